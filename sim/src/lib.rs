@@ -1,0 +1,5 @@
+//! tireeye-sim: scene model, meshes, the headless wgpu renderer and the
+//! dataset writer.
+
+pub mod camera;
+pub mod scene;
