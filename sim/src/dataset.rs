@@ -1,0 +1,408 @@
+//! The dataset writer behind `tireeye render` (DESIGN.md, "Dataset written
+//! by tireeye render").
+//!
+//! ```text
+//! DIR/manifest.json                     tool version, scenario, seed, counts, camera model, adapter
+//! DIR/sequences/NNNN/truth.json         per-sequence geometry and truth
+//! DIR/sequences/NNNN/frames.jsonl       one JSON line per frame
+//! DIR/sequences/NNNN/frames/NNNNNN.png  camera images (.jpg where the sensor compresses)
+//! DIR/sequences/NNNN/depth/NNNNNN.exr   optional f32 distance from the camera centre, mm
+//! DIR/sequences/NNNN/mask/NNNNNN.png    optional material ids (scene::MaterialId)
+//! ```
+//!
+//! Resumability: a sequence is built in `DIR/.partial/NNNN/` (outside
+//! `sequences/`, so nobody reads it as a dataset) and renamed to
+//! `DIR/sequences/NNNN` only when every file is in place. Every file is
+//! written atomically ([`crate::fsio`]). A rerun skips complete sequences
+//! and, inside a partial one, frames whose image is already there; truth is
+//! recomputed from geometry, so the result equals an uninterrupted run's.
+//!
+//! Pipelining: the renderer keeps frames in flight on the GPU while a
+//! writer thread encodes and writes the previous ones; the channel between
+//! them is bounded so memory stays flat over long runs.
+
+use std::collections::VecDeque;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+use crate::fsio::{self, write_atomic};
+use crate::model::SceneModel;
+use crate::render::{RenderOptions, RenderedFrame, Renderer};
+use crate::scenario::{Scenario, SequenceParams};
+
+/// Frames the renderer keeps in flight before the oldest is collected.
+const FRAMES_IN_FLIGHT: usize = 2;
+/// Rendered frames waiting for the writer thread; bounds memory.
+const WRITE_QUEUE: usize = 3;
+/// Version of the dataset layout, bumped on incompatible changes.
+pub const DATASET_FORMAT: u32 = 1;
+
+/// What `tireeye render` was asked to do.
+#[derive(Debug, Clone)]
+pub struct RenderRequest {
+    /// Scenario file.
+    pub scenario: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Number of sequences (default: the scenario's).
+    pub sequences: Option<usize>,
+    /// `(k, n)`: render only sequences with index % n == k.
+    pub shard: Option<(usize, usize)>,
+    /// Seed override.
+    pub seed: Option<u64>,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    /// Dataset layout version.
+    pub format: u32,
+    /// `tireeye` version that wrote it.
+    pub tool_version: String,
+    /// Scenario file as given.
+    pub scenario_file: String,
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// Scenario seed in force.
+    pub seed: u64,
+    /// Total sequences in the dataset (all shards).
+    pub sequences: usize,
+    /// Camera model and conventions.
+    pub camera_model: String,
+    /// The adapter that rendered (of the run that wrote the manifest).
+    pub adapter: String,
+}
+
+/// What a render run did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RenderSummary {
+    /// Sequences rendered in this run.
+    pub rendered_sequences: usize,
+    /// Sequences skipped because they were complete.
+    pub skipped_sequences: usize,
+    /// Frames rendered in this run.
+    pub rendered_frames: usize,
+    /// Wall time of the run, s.
+    pub seconds: f64,
+    /// Adapter used.
+    pub adapter: String,
+}
+
+/// Folder name of sequence `index`.
+pub fn sequence_dir_name(index: usize) -> String {
+    format!("{index:04}")
+}
+
+/// File stem of frame `index`.
+pub fn frame_stem(index: usize) -> String {
+    format!("{index:06}")
+}
+
+/// Renders (or completes) a dataset.
+pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
+    let start = Instant::now();
+    let mut scenario = Scenario::load(&req.scenario)?;
+    if let Some(seed) = req.seed {
+        scenario.set_seed(seed);
+    }
+    let total = req.sequences.unwrap_or_else(|| scenario.sequence_count());
+    let (k, n) = req.shard.unwrap_or((0, 1));
+    if n == 0 || k >= n {
+        return Err(SimError::BadArgument(format!(
+            "--shard {k}/{n}: expected K/N with 0 <= K < N"
+        )));
+    }
+    let indices: Vec<usize> = (0..total).filter(|i| i % n == k).collect();
+
+    let out_err = |path: &Path, e: std::io::Error| SimError::Output { path: path.to_path_buf(), source: e };
+    fs::create_dir_all(req.out.join("sequences")).map_err(|e| out_err(&req.out, e))?;
+    fs::create_dir_all(req.out.join(".partial")).map_err(|e| out_err(&req.out, e))?;
+
+    let params: Vec<SequenceParams> = indices.iter().map(|&i| scenario.sequence(i)).collect::<Result<_, _>>()?;
+    let todo: Vec<(usize, SequenceParams)> = indices
+        .iter()
+        .copied()
+        .zip(params)
+        .filter(|(i, _)| !req.out.join("sequences").join(sequence_dir_name(*i)).is_dir())
+        .collect();
+    let mut summary = RenderSummary {
+        skipped_sequences: indices.len() - todo.len(),
+        ..RenderSummary::default()
+    };
+
+    let first = todo.first().map(|(_, p)| p.render_options());
+    let mut renderer = match first {
+        Some(opts) => Some(Renderer::new(&opts)?),
+        None => None,
+    };
+    summary.adapter = renderer.as_ref().map(|r| r.adapter_summary()).unwrap_or_default();
+
+    write_manifest(req, &scenario, total, &summary.adapter)?;
+
+    let total_frames: usize = todo.iter().map(|(_, p)| p.frame_count()).sum();
+    let bar = progress_bar(req.progress, total_frames as u64);
+    if let Some(renderer) = renderer.as_mut() {
+        for (index, params) in &todo {
+            summary.rendered_frames += render_sequence(renderer, &req.out, *index, params, &bar)?;
+            summary.rendered_sequences += 1;
+        }
+    }
+    bar.finish_and_clear();
+    summary.seconds = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "render {bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapter: &str) -> Result<(), SimError> {
+    let path = req.out.join("manifest.json");
+    let manifest = Manifest {
+        format: DATASET_FORMAT,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        scenario_file: req.scenario.display().to_string(),
+        scenario: scenario.clone(),
+        seed: scenario.seed(),
+        sequences: total,
+        camera_model: "pinhole + Brown-Conrady [k1,k2,p1,p2,k3], OpenCV conventions: \
+                       K, world-to-camera R,t; camera x right, y down, z forward; \
+                       pixel centres at integer coordinates; mm"
+            .to_string(),
+        adapter: adapter.to_string(),
+    };
+    if let Ok(text) = fs::read_to_string(&path) {
+        let old: Manifest = serde_json::from_str(&text).map_err(|e| SimError::Dataset {
+            path: path.clone(),
+            message: format!("cannot read the existing manifest: {e}"),
+        })?;
+        if old.scenario != manifest.scenario || old.seed != manifest.seed || old.sequences != manifest.sequences {
+            return Err(SimError::Dataset {
+                path,
+                message: "holds a dataset of another scenario, seed or sequence count; \
+                          choose another --out folder"
+                    .to_string(),
+            });
+        }
+        if !adapter.is_empty() && old.adapter == adapter {
+            return Ok(());
+        }
+        if adapter.is_empty() {
+            return Ok(());
+        }
+    }
+    let bytes = serde_json::to_vec_pretty(&manifest).map_err(|e| SimError::Dataset {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    write_atomic(&path, &bytes).map_err(|e| SimError::Output { path, source: e })
+}
+
+/// A rendered frame on its way to the writer thread.
+struct WriteJob {
+    frame: RenderedFrame,
+    image: PathBuf,
+    mask: Option<PathBuf>,
+    depth: Option<PathBuf>,
+    jpeg_quality: Option<u8>,
+}
+
+fn render_sequence(
+    renderer: &mut Renderer,
+    out: &Path,
+    index: usize,
+    params: &SequenceParams,
+    bar: &indicatif::ProgressBar,
+) -> Result<usize, SimError> {
+    let name = sequence_dir_name(index);
+    let partial = out.join(".partial").join(&name);
+    let io_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e: std::io::Error| SimError::Output { path, source: e }
+    };
+    let opts = params.render_options();
+    for sub in ["frames", "mask", "depth"] {
+        let wanted = match sub {
+            "mask" => opts.write_mask,
+            "depth" => opts.write_depth,
+            _ => true,
+        };
+        if wanted {
+            let d = partial.join(sub);
+            fs::create_dir_all(&d).map_err(io_err(&d))?;
+        }
+    }
+
+    let model = SceneModel::new(params)?;
+    renderer.load_sequence(&model.sequence_scene()?)?;
+    let ext = params.image_extension();
+    let jpeg_quality = params.jpeg_quality();
+
+    let (tx, rx) = mpsc::sync_channel::<WriteJob>(WRITE_QUEUE);
+    let writer = thread::spawn(move || -> Result<(), SimError> {
+        for job in rx {
+            write_frame_files(&job)?;
+        }
+        Ok(())
+    });
+
+    let mut lines = String::new();
+    let mut in_flight: VecDeque<WriteJob> = VecDeque::new();
+    let mut rendered = 0;
+    let result = (|| -> Result<(), SimError> {
+        for f in 0..model.frame_count() {
+            let (scene, truth) = model.frame(f)?;
+            let line = serde_json::to_string(&truth).map_err(|e| SimError::Dataset {
+                path: partial.clone(),
+                message: e.to_string(),
+            })?;
+            lines.push_str(&line);
+            lines.push('\n');
+            let stem = frame_stem(f);
+            let image = partial.join("frames").join(format!("{stem}.{ext}"));
+            let mask = opts.write_mask.then(|| partial.join("mask").join(format!("{stem}.png")));
+            let depth = opts.write_depth.then(|| partial.join("depth").join(format!("{stem}.exr")));
+            let done = image.is_file()
+                && mask.as_ref().is_none_or(|p| p.is_file())
+                && depth.as_ref().is_none_or(|p| p.is_file());
+            bar.inc(1);
+            if done {
+                continue;
+            }
+            renderer.submit(&scene)?;
+            in_flight.push_back(WriteJob { frame: RenderedFrame::default(), image, mask, depth, jpeg_quality });
+            if in_flight.len() >= FRAMES_IN_FLIGHT {
+                send_collected(renderer, &mut in_flight, &tx)?;
+                rendered += 1;
+            }
+        }
+        while !in_flight.is_empty() {
+            send_collected(renderer, &mut in_flight, &tx)?;
+            rendered += 1;
+        }
+        Ok(())
+    })();
+    drop(tx);
+    let written = writer.join().map_err(|_| SimError::Dataset {
+        path: partial.clone(),
+        message: "the frame writer thread panicked".to_string(),
+    })?;
+    result?;
+    written?;
+
+    let truth = serde_json::to_vec_pretty(&model.sequence_truth()).map_err(|e| SimError::Dataset {
+        path: partial.clone(),
+        message: e.to_string(),
+    })?;
+    let p = partial.join("truth.json");
+    write_atomic(&p, &truth).map_err(io_err(&p))?;
+    let p = partial.join("frames.jsonl");
+    write_atomic(&p, lines.as_bytes()).map_err(io_err(&p))?;
+    let dest = out.join("sequences").join(&name);
+    fs::rename(&partial, &dest).map_err(io_err(&dest))?;
+    Ok(rendered)
+}
+
+fn send_collected(
+    renderer: &mut Renderer,
+    in_flight: &mut VecDeque<WriteJob>,
+    tx: &mpsc::SyncSender<WriteJob>,
+) -> Result<(), SimError> {
+    let frame = renderer.collect()?;
+    if let Some(mut job) = in_flight.pop_front() {
+        job.frame = frame;
+        tx.send(job).map_err(|_| SimError::Dataset {
+            path: PathBuf::new(),
+            message: "the frame writer stopped early".to_string(),
+        })?;
+    }
+    Ok(())
+}
+
+fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
+    let f = &job.frame;
+    let err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e: std::io::Error| SimError::Output { path, source: e }
+    };
+    if let Some(path) = &job.mask {
+        if let Some(mask) = &f.mask {
+            let bytes = encode_png(f.width, f.height, mask, image::ExtendedColorType::L8)?;
+            write_atomic(path, &bytes).map_err(err(path))?;
+        }
+    }
+    if let Some(path) = &job.depth {
+        if let Some(depth) = &f.depth {
+            write_depth_exr(path, f.width, f.height, depth)?;
+        }
+    }
+    // The camera image last: its presence marks the frame complete.
+    let bytes = match job.jpeg_quality {
+        Some(q) => encode_jpeg(f.width, f.height, &f.rgb, q)?,
+        None => encode_png(f.width, f.height, &f.rgb, image::ExtendedColorType::Rgb8)?,
+    };
+    write_atomic(&job.image, &bytes).map_err(err(&job.image))
+}
+
+/// PNG with fast deflate and the Sub filter: encoding must keep up with the
+/// renderer, and size matters less than time here.
+pub fn encode_png(width: u32, height: u32, data: &[u8], color: image::ExtendedColorType) -> Result<Vec<u8>, SimError> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut bytes = Vec::new();
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Sub)
+        .write_image(data, width, height, color)
+        .map_err(|e| SimError::Encode(e.to_string()))?;
+    Ok(bytes)
+}
+
+/// Baseline JPEG at `quality` (1–100).
+pub fn encode_jpeg(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>, SimError> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality)
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| SimError::Encode(e.to_string()))?;
+    Ok(bytes)
+}
+
+fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Result<(), SimError> {
+    use exr::prelude::*;
+    let (w, h) = (width as usize, height as usize);
+    let channel = AnyChannel::new("Z", FlatSamples::F32(depth.to_vec()));
+    let image = Image::from_layer(Layer::new(
+        (w, h),
+        LayerAttributes::named("depth_mm"),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(SmallVec::from_vec(vec![channel])),
+    ));
+    let tmp = fsio::temp_path(path);
+    let result = image
+        .write()
+        .to_file(&tmp)
+        .map_err(|e| SimError::Encode(format!("{}: {e}", path.display())))
+        .and_then(|()| {
+            fs::rename(&tmp, path).map_err(|e| SimError::Output { path: path.to_path_buf(), source: e })
+        });
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
