@@ -2,4 +2,12 @@
 //! dataset writer.
 
 pub mod camera;
+pub mod error;
+pub mod export;
+pub mod model;
+pub mod scenario;
 pub mod scene;
+pub mod tire;
+pub mod truth;
+
+pub use error::SimError;

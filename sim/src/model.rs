@@ -1,0 +1,407 @@
+//! Scene model: from a sequence's resolved parameters to what the renderer
+//! draws ([`SequenceScene`], [`FrameScene`]) and the analytic truth of every
+//! frame ([`FrameTruth`], [`SequenceTruth`]).
+//!
+//! # Frames and pose
+//! Vehicle frame (DESIGN.md): x forward, y left, z up, origin on the road
+//! under the wheel centre; the wheel centre is at `(0, 0, R)` with `R` the
+//! worn crown radius (the tire touches the road). The camera looks straight
+//! down ([`Camera::look_down`]) from `height_mm` above the grazing point of
+//! the centred groove's tread surface — `(surface(y_g), y_g, R)`, the tire's
+//! front at wheel-centre height, where the vertical line of sight is tangent
+//! to the tread — so the groove is centred in the image; the scenario's
+//! small tilts are applied about the camera's own axes.
+//!
+//! # Motion
+//! Frame `i` is at `t = i / fps`; the tread advances `d = v·t` (speed in
+//! km/h → mm/s) and the wheel angle is `α = α₀ + d / R`. Turning in place
+//! keeps the road fixed; rolling moves it: road offset `x = −d`. `α₀` puts
+//! the chosen TWI of the centred groove at the grazing point of the floor
+//! raised by its height (the 2-D tangent point, slightly below the front)
+//! at `t = twi_pass_at · (frames − 1) / fps`, so every sequence contains a
+//! TWI pass.
+
+use std::f64::consts::TAU;
+
+use glam::{DVec2, DVec3};
+
+use crate::camera::{Camera, Intrinsics, Tilt};
+use crate::error::SimError;
+use crate::scenario::{MotionMode, SequenceParams, Surface};
+use crate::scene::{
+    FrameScene, Light, MATERIAL_COUNT, MaterialId, Mesh, RoadTexture, SequenceScene,
+};
+use crate::tire::{TireGeometry, TireSpec};
+use crate::truth::{
+    self, CameraLabel, FrameFlags, FrameTruth, Pose, SequenceTruth, TWI_IN_VIEW_PX, Vibration,
+    outlines,
+};
+
+/// km/h → mm/s.
+const KMH_TO_MM_PER_S: f64 = 1e6 / 3600.0;
+/// Linear albedo of tread rubber (carbon-black tires reflect 3–5 %).
+const RUBBER_ALBEDO: f32 = 0.045;
+/// Groove floors and walls: the same rubber, a touch darker (less worn,
+/// slightly dusty in reality; kept close so edges come from geometry).
+const GROOVE_ALBEDO: f32 = 0.04;
+/// Sidewall rubber.
+const SIDEWALL_ALBEDO: f32 = 0.05;
+/// Wheel-arch plastic.
+const ARCH_ALBEDO: f32 = 0.06;
+/// Stones and debris.
+const DEBRIS_ALBEDO: f32 = 0.3;
+
+/// Linear road albedo per surface (multiplies the road texture): all lighter
+/// than rubber, as DESIGN.md asks.
+pub fn road_albedo(surface: Surface) -> [f32; 3] {
+    match surface {
+        Surface::Floor => [0.45, 0.44, 0.42],
+        Surface::Asphalt => [0.12, 0.12, 0.12],
+        Surface::Concrete => [0.35, 0.34, 0.32],
+        Surface::Paving => [0.3, 0.27, 0.25],
+        Surface::Gravel => [0.25, 0.24, 0.22],
+    }
+}
+
+/// The per-material albedo table of a sequence.
+pub fn albedo_table(surface: Surface) -> [[f32; 3]; MATERIAL_COUNT] {
+    let mut a = [[0.0_f32; 3]; MATERIAL_COUNT];
+    a[MaterialId::Tread as usize] = [RUBBER_ALBEDO; 3];
+    a[MaterialId::Groove as usize] = [GROOVE_ALBEDO; 3];
+    a[MaterialId::Twi as usize] = [RUBBER_ALBEDO; 3];
+    a[MaterialId::Sidewall as usize] = [SIDEWALL_ALBEDO; 3];
+    a[MaterialId::Road as usize] = road_albedo(surface);
+    a[MaterialId::Arch as usize] = [ARCH_ALBEDO; 3];
+    a[MaterialId::Debris as usize] = [DEBRIS_ALBEDO; 3];
+    a
+}
+
+/// The scene and truth model of one sequence.
+#[derive(Debug, Clone)]
+pub struct SceneModel {
+    params: SequenceParams,
+    geom: TireGeometry,
+    camera: Camera,
+    wheel_centre: DVec3,
+    start_angle: f64,
+    speed_mm_s: f64,
+}
+
+impl SceneModel {
+    /// Builds the geometry, camera and motion of a sequence.
+    pub fn new(params: &SequenceParams) -> Result<Self, SimError> {
+        let spec = TireSpec::parse(&params.tire_size)?;
+        let geom = TireGeometry::new(spec, params.tread.clone())?;
+        let c = &params.camera;
+        let intr =
+            Intrinsics::from_hfov(c.width, c.height, c.hfov_deg, c.dist).ok_or_else(|| {
+                SimError::Geometry {
+                    key: "camera.hfov_deg".into(),
+                    message: format!(
+                        "{} with {}×{} px is not a valid camera",
+                        c.hfov_deg, c.width, c.height
+                    ),
+                }
+            })?;
+        if c.groove >= geom.grooves().len() {
+            return Err(SimError::Geometry {
+                key: "camera.groove".into(),
+                message: format!(
+                    "{} but the tire has {} grooves",
+                    c.groove,
+                    geom.grooves().len()
+                ),
+            });
+        }
+        let r = geom.max_radius_mm();
+        let wheel_centre = DVec3::new(0.0, 0.0, r);
+        let gp = truth::grazing_point(&geom, c.groove, wheel_centre);
+        let tilt = Tilt {
+            pitch: c.tilt_deg.pitch.to_radians(),
+            yaw: c.tilt_deg.yaw.to_radians(),
+            roll: c.tilt_deg.roll.to_radians(),
+        };
+        let camera = Camera::look_down(intr, gp + DVec3::new(0.0, 0.0, c.height_mm), tilt);
+        let m = &params.motion;
+        let speed_mm_s = m.speed_kmh * KMH_TO_MM_PER_S;
+        let twi = geom
+            .groove_twis(c.groove)
+            .nth(m.passing_twi)
+            .copied()
+            .ok_or_else(|| SimError::Geometry {
+                key: "motion.passing_twi".into(),
+                message: format!(
+                    "{} but the groove has {} TWIs",
+                    m.passing_twi, geom.params.twi.count
+                ),
+            })?;
+        // 2-D tangent point on the floor raised by the TWI's height.
+        let (cx, cz) = (gp.x - wheel_centre.x, c.height_mm);
+        let rho = geom.grooves()[c.groove].floor_radius_mm + twi.height_mm;
+        let theta_graze = cz.atan2(cx) - (rho / cx.hypot(cz)).min(1.0).acos();
+        let t_pass = m.twi_pass_at * m.frames.saturating_sub(1) as f64 / m.fps;
+        let start_angle = twi.angle_rad - theta_graze - speed_mm_s * t_pass / r;
+        Ok(Self {
+            params: params.clone(),
+            geom,
+            camera,
+            wheel_centre,
+            start_angle,
+            speed_mm_s,
+        })
+    }
+
+    /// The resolved parameters.
+    pub fn params(&self) -> &SequenceParams {
+        &self.params
+    }
+
+    /// The tire geometry.
+    pub fn geometry(&self) -> &TireGeometry {
+        &self.geom
+    }
+
+    /// The camera without vibration.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Frames in the sequence.
+    pub fn frame_count(&self) -> usize {
+        self.params.motion.frames
+    }
+
+    /// The tire mesh (tire frame).
+    pub fn tire_mesh(&self) -> Mesh {
+        self.geom.mesh()
+    }
+
+    /// Everything fixed over the sequence; the renderer supplies the road
+    /// texture and the static meshes (wheel arch, …).
+    pub fn sequence_scene(&self, road: RoadTexture, static_meshes: Vec<Mesh>) -> SequenceScene {
+        SequenceScene {
+            tire: self.tire_mesh(),
+            static_meshes,
+            road,
+            albedo: albedo_table(self.params.surface),
+        }
+    }
+
+    /// Time of frame `i`, s.
+    pub fn time_s(&self, i: usize) -> f64 {
+        i as f64 / self.params.motion.fps
+    }
+
+    /// Wheel angle α of frame `i`, radians.
+    pub fn wheel_angle(&self, i: usize) -> f64 {
+        self.start_angle + self.speed_mm_s * self.time_s(i) / self.geom.max_radius_mm()
+    }
+
+    fn light(&self) -> Light {
+        let l = &self.params.light;
+        let (el, az) = (
+            l.sun_elevation_deg.to_radians(),
+            l.sun_azimuth_deg.to_radians(),
+        );
+        Light {
+            sun_dir: DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()),
+            sun_intensity: l.sun_intensity,
+            ambient: l.ambient,
+            exposure: l.exposure,
+        }
+    }
+
+    /// The renderer's view of frame `i` (no truth solve).
+    pub fn frame_scene(&self, i: usize) -> Result<FrameScene, SimError> {
+        let count = self.frame_count();
+        if i >= count {
+            return Err(SimError::IndexOutOfRange {
+                what: "frame",
+                index: i,
+                count,
+            });
+        }
+        let travelled = self.speed_mm_s * self.time_s(i);
+        let road_offset = match self.params.motion.mode {
+            MotionMode::TurnInPlace => DVec2::ZERO,
+            MotionMode::Roll => DVec2::new(-travelled, 0.0),
+        };
+        Ok(FrameScene {
+            camera: self.camera,
+            wheel_centre: self.wheel_centre,
+            wheel_angle: self.wheel_angle(i),
+            road_offset,
+            light: self.light(),
+        })
+    }
+
+    /// Frame `i`: the renderer's scene and the analytic truth.
+    pub fn frame(&self, i: usize) -> Result<(FrameScene, FrameTruth), SimError> {
+        let fs = self.frame_scene(i)?;
+        let groove = self.params.camera.groove;
+        let pose = Pose {
+            camera: fs.camera,
+            wheel_centre: fs.wheel_centre,
+            wheel_angle: fs.wheel_angle,
+        };
+        let o = outlines(&self.geom, groove, &pose)?;
+        let raise = o.twi_raise_px();
+        let t = FrameTruth {
+            index: i,
+            time_s: self.time_s(i),
+            wheel_angle_deg: fs.wheel_angle.to_degrees(),
+            wheel_centre_mm: fs.wheel_centre.to_array(),
+            road_offset_mm: fs.road_offset.to_array(),
+            camera: CameraLabel::from_camera(&fs.camera),
+            vibration: Vibration::default(),
+            light: self.params.light,
+            surface: self.params.surface,
+            tread_line_px: [o.u_px, o.tread_v_px],
+            floor_line_px: [o.u_px, o.floor_v_px],
+            dp_px: o.dp_px(),
+            twi_raise_px: raise,
+            twi_world_deg: truth::twi_world_deg(&self.geom, groove, fs.wheel_angle),
+            flags: FrameFlags {
+                twi_in_view: raise > TWI_IN_VIEW_PX,
+                debris_in_view: false,
+                soiling: false,
+            },
+        };
+        Ok((fs, t))
+    }
+
+    /// `truth.json`: tire geometry, grooves and TWIs, and the perspective
+    /// error of the paper's formula for this camera (between two TWIs).
+    pub fn sequence_truth(&self) -> Result<SequenceTruth, SimError> {
+        let groove = self.params.camera.groove;
+        let (tire, grooves) = truth::tire_truth(&self.geom);
+        let half_spacing = 0.5 * TAU / f64::from(self.geom.params.twi.count);
+        let pose = Pose {
+            camera: self.camera,
+            wheel_centre: self.wheel_centre,
+            wheel_angle: self.start_angle + half_spacing,
+        };
+        let perspective = truth::perspective(
+            &self.geom,
+            groove,
+            &pose,
+            self.geom.params.twi.nominal_height_mm,
+        )?;
+        Ok(SequenceTruth {
+            sequence: self.params.index,
+            seed: self.params.seed,
+            tire,
+            wheel_centre_mm: self.wheel_centre.to_array(),
+            centred_groove: groove,
+            depth_mm: self.geom.groove_depth_mm(groove),
+            grooves,
+            perspective,
+            params: self.params.clone(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use std::path::Path;
+
+    fn setup_i_seq(i: usize) -> SequenceParams {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
+        Scenario::load(&path).unwrap().sequence(i).unwrap()
+    }
+
+    #[test]
+    fn camera_sits_above_the_grazing_point() {
+        let p = setup_i_seq(0);
+        let m = SceneModel::new(&p).unwrap();
+        let g = m.geometry();
+        let y = g.grooves()[p.camera.groove].centre_mm;
+        let c = m.camera().centre_world();
+        assert!((c.x - g.surface_radius(y)).abs() < 1e-9);
+        assert!((c.y - y).abs() < 1e-9);
+        assert!((c.z - g.max_radius_mm() - p.camera.height_mm).abs() < 1e-9);
+    }
+
+    #[test]
+    fn every_sequence_passes_a_twi_and_the_raise_dips_over_frames() {
+        let p = setup_i_seq(3);
+        let m = SceneModel::new(&p).unwrap();
+        let truths: Vec<FrameTruth> = (0..m.frame_count())
+            .map(|i| m.frame(i).unwrap().1)
+            .collect();
+        let raised = truths.iter().filter(|t| t.flags.twi_in_view).count();
+        assert!(raised >= 2, "only {raised} frames with a raised floor");
+        let dp_max = truths.iter().map(|t| t.dp_px).fold(0.0, f64::max);
+        let dp_min = truths.iter().map(|t| t.dp_px).fold(f64::INFINITY, f64::min);
+        // The TWI takes 1.6 of the 6 mm: dp dips by roughly a quarter.
+        assert!(
+            dp_min < 0.85 * dp_max && dp_min > 0.6 * dp_max,
+            "{dp_min} / {dp_max}"
+        );
+        // Wheel angle grows with time at v / R.
+        let r = m.geometry().max_radius_mm();
+        let da = (truths[1].wheel_angle_deg - truths[0].wheel_angle_deg).to_radians();
+        assert!((da - p.motion.speed_kmh * KMH_TO_MM_PER_S / p.motion.fps / r).abs() < 1e-12);
+    }
+
+    #[test]
+    fn truth_is_deterministic_and_serialises_one_line() {
+        let p = setup_i_seq(1);
+        let a = SceneModel::new(&p).unwrap().frame(5).unwrap().1;
+        let b = SceneModel::new(&p).unwrap().frame(5).unwrap().1;
+        assert_eq!(a, b);
+        let line = serde_json::to_string(&a).unwrap();
+        assert!(!line.contains('\n'));
+        for key in [
+            "\"K\"",
+            "\"R\"",
+            "\"dist\"",
+            "\"t\"",
+            "tread_line_px",
+            "floor_line_px",
+            "dp_px",
+            "twi_raise_px",
+            "twi_in_view",
+        ] {
+            assert!(line.contains(key), "{key} missing in {line}");
+        }
+        assert_eq!(line, serde_json::to_string(&b).unwrap());
+        let back: FrameTruth = serde_json::from_str(&line).unwrap();
+        assert_eq!((back.index, back.flags), (a.index, a.flags));
+        assert!((back.dp_px - a.dp_px).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sequence_truth_records_geometry_and_perspective() {
+        let p = setup_i_seq(2);
+        let m = SceneModel::new(&p).unwrap();
+        let t = m.sequence_truth().unwrap();
+        assert_eq!(t.grooves.len(), 4);
+        assert!(
+            t.grooves
+                .iter()
+                .all(|g| g.twis.len() == 6 && (g.depth_mm - 6.0).abs() < 1e-9)
+        );
+        // Camera 120–300 mm above: the formula over-reads by 0.05–0.3 mm.
+        assert!(
+            t.perspective.error_mm > 0.03 && t.perspective.error_mm < 0.35,
+            "{:?}",
+            t.perspective
+        );
+        let json = serde_json::to_string(&t).unwrap();
+        assert!(json.contains("outer_radius_mm") && json.contains("heights_mm"));
+    }
+
+    #[test]
+    fn rolling_moves_the_road() {
+        let mut p = setup_i_seq(0);
+        p.motion.mode = MotionMode::Roll;
+        let m = SceneModel::new(&p).unwrap();
+        let f = m.frame_scene(10).unwrap();
+        let d = p.motion.speed_kmh * KMH_TO_MM_PER_S * 10.0 / p.motion.fps;
+        assert!((f.road_offset.x + d).abs() < 1e-9);
+        assert!(m.frame_scene(p.motion.frames).is_err());
+    }
+}

@@ -1,0 +1,1714 @@
+//! Scenario files (TOML, DESIGN.md "Scenario file") and their resolution into
+//! per-sequence parameters.
+//!
+//! # Format
+//! Top-level keys `name`, `description`, `seed`, `sequences` (per sweep
+//! cell) and the sections `[tire]` (with `[tire.grooves]`, `[tire.lateral]`,
+//! `[tire.sipes]`, `[tire.twi]`), `[camera]` (with `[camera.tilt_deg]`),
+//! `[motion]`, `[light]`, `[scene]`, `[render]` and `[sweep]`. Every key is
+//! optional and has a documented default (see `scenarios/setup-i.toml`, which
+//! lists them all). A numeric value is a number or a distribution drawn once
+//! per sequence: `{ uniform = [a, b] }`, `{ normal = [mean, sd] }`,
+//! `{ choice = [x, y, …] }`; a string value is a string or
+//! `{ choice = ["a", "b"] }`. Integers, booleans and `tire.size` are plain.
+//!
+//! `[sweep]` maps dotted keys (`"tire.depth_mm" = [2.0, 4.0, 6.0]`, or the
+//! same as nested tables) to lists of values; the run is the grid over them,
+//! keys in lexicographic order with the last key varying fastest. Each cell
+//! holds `sequences` sequences; the global sequence index is
+//! `cell · sequences + k`.
+//!
+//! Unknown keys, wrong types, out-of-range values and impossible geometry are
+//! errors naming the file, the dotted key, the line and what was expected.
+//! All sequences are resolved and validated at load time, so a scenario that
+//! loads renders.
+//!
+//! # Seeds
+//! Sequence `i`'s seed is `splitmix64(seed + i·0x9E3779B97F4A7C15)`, i.e. the
+//! `(i+1)`-th output of a SplitMix64 stream started at the scenario seed
+//! ([`sequence_seed`]). Each section draws from its own `ChaCha8Rng` seeded
+//! with `splitmix64(sequence_seed ^ fnv1a64(section))`, so adding a section
+//! (issue 5's effects) never changes the draws of the others.
+//!
+//! # Extending
+//! Effects of issue 5 (vibration, sensor, dirt, debris, soiling, steer, wet
+//! patches, speed profile) become new sections read by new `read_*`
+//! functions and new fields of [`SequenceParams`]; until then their keys are
+//! unknown keys (errors), never silently ignored.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use toml::de::{DeTable, DeValue};
+
+use crate::error::SimError;
+use crate::tire::{
+    GrooveParams, LateralParams, LateralRibs, NEW_TREAD_DEPTH_MM, SipeParams, TWI_HEIGHT_MM,
+    TireGeometry, TireSpec, TreadParams, TwiParams,
+};
+
+/// SplitMix64's increment (the golden ratio in 64-bit fixed point).
+const SPLITMIX_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+/// Default scenario seed.
+const DEFAULT_SEED: u64 = 2022;
+/// Default sequences per sweep cell.
+const DEFAULT_SEQUENCES: i64 = 20;
+/// Largest wheel advance per frame that still catches a TWI's plateau:
+/// DESIGN.md's "≤ 1 km/h at 30 fps" = 9.26 mm per frame; faster gets a
+/// warning, not an error (the paper's positive outliers are worth studying).
+const MAX_TWI_CAPTURE_MM_PER_FRAME: f64 = 1e6 / 3600.0 / 30.0 + 1e-9;
+/// Largest accepted mounting tilt, degrees (beyond it the view no longer
+/// grazes the tire).
+const MAX_TILT_DEG: f64 = 10.0;
+
+/// SplitMix64's output function applied to `state + γ`.
+pub fn splitmix64(state: u64) -> u64 {
+    let mut z = state.wrapping_add(SPLITMIX_GAMMA);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Seed of sequence `index`: the `(index+1)`-th SplitMix64 output from the
+/// scenario seed.
+pub fn sequence_seed(scenario_seed: u64, index: usize) -> u64 {
+    splitmix64(scenario_seed.wrapping_add((index as u64).wrapping_mul(SPLITMIX_GAMMA)))
+}
+
+/// FNV-1a 64-bit hash of a section name (stream separation).
+fn fnv1a64(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The random stream of one section of one sequence.
+pub fn section_rng(sequence_seed: u64, section: &str) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(splitmix64(sequence_seed ^ fnv1a64(section)))
+}
+
+// ---------------------------------------------------------------------------
+// Parsed document with line numbers
+
+#[derive(Debug, Clone)]
+struct Node {
+    v: V,
+    line: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+enum V {
+    Int(i64),
+    Float(f64),
+    Str(String),
+    Bool(bool),
+    Array(Vec<Node>),
+    Table(Vec<(String, Node)>),
+    Datetime,
+}
+
+impl V {
+    fn type_name(&self) -> &'static str {
+        match self {
+            V::Int(_) => "an integer",
+            V::Float(_) => "a float",
+            V::Str(_) => "a string",
+            V::Bool(_) => "a boolean",
+            V::Array(_) => "an array",
+            V::Table(_) => "a table",
+            V::Datetime => "a datetime",
+        }
+    }
+}
+
+fn line_of(src: &str, offset: usize) -> usize {
+    src.as_bytes()[..offset.min(src.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+fn convert(src: &str, v: &DeValue<'_>, line: Option<usize>) -> Node {
+    let v = match v {
+        DeValue::String(s) => V::Str(s.to_string()),
+        DeValue::Integer(i) => {
+            let text: String = i.as_str().chars().filter(|&c| c != '_').collect();
+            match i64::from_str_radix(&text, i.radix()) {
+                Ok(n) => V::Int(n),
+                Err(_) => V::Float(f64::NAN),
+            }
+        }
+        DeValue::Float(f) => {
+            let text: String = f.as_str().chars().filter(|&c| c != '_').collect();
+            V::Float(text.parse().unwrap_or(f64::NAN))
+        }
+        DeValue::Boolean(b) => V::Bool(*b),
+        DeValue::Datetime(_) => V::Datetime,
+        DeValue::Array(a) => V::Array(
+            a.iter()
+                .map(|e| convert(src, e.get_ref(), Some(line_of(src, e.span().start))))
+                .collect(),
+        ),
+        DeValue::Table(t) => V::Table(convert_table(src, t)),
+    };
+    Node { v, line }
+}
+
+fn convert_table(src: &str, t: &DeTable<'_>) -> Vec<(String, Node)> {
+    t.iter()
+        .map(|(k, v)| {
+            (
+                k.get_ref().to_string(),
+                convert(src, v.get_ref(), Some(line_of(src, k.span().start))),
+            )
+        })
+        .collect()
+}
+
+/// Sets `path` in a table tree, creating tables on the way.
+fn set_path(table: &mut Vec<(String, Node)>, path: &[&str], value: Node) {
+    let Some((first, rest)) = path.split_first() else {
+        return;
+    };
+    let pos = table.iter().position(|(k, _)| k == first);
+    if rest.is_empty() {
+        match pos {
+            Some(i) => table[i].1 = value,
+            None => table.push(((*first).to_string(), value)),
+        }
+        return;
+    }
+    let i = match pos {
+        Some(i) => i,
+        None => {
+            table.push((
+                (*first).to_string(),
+                Node {
+                    v: V::Table(Vec::new()),
+                    line: value.line,
+                },
+            ));
+            table.len() - 1
+        }
+    };
+    if !matches!(table[i].1.v, V::Table(_)) {
+        table[i].1 = Node {
+            v: V::Table(Vec::new()),
+            line: value.line,
+        };
+    }
+    if let V::Table(sub) = &mut table[i].1.v {
+        set_path(sub, rest, value);
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Parameters
+
+/// A number or a distribution drawn once per sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Dist {
+    /// A fixed value.
+    Fixed(f64),
+    /// Uniform on `[a, b]`.
+    Uniform(f64, f64),
+    /// Normal with mean and standard deviation.
+    Normal(f64, f64),
+    /// One of the listed values, equally likely.
+    Choice(Vec<f64>),
+}
+
+impl Serialize for Dist {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        match self {
+            Dist::Fixed(x) => s.serialize_f64(*x),
+            Dist::Uniform(a, b) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("uniform", &[a, b])?;
+                m.end()
+            }
+            Dist::Normal(a, b) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("normal", &[a, b])?;
+                m.end()
+            }
+            Dist::Choice(v) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("choice", v)?;
+                m.end()
+            }
+        }
+    }
+}
+
+/// A numeric scenario parameter with its key and line (for messages).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Param {
+    /// The value or distribution.
+    pub dist: Dist,
+    /// Dotted key.
+    #[serde(skip)]
+    pub key: String,
+    /// 1-based line in the file (None for defaults).
+    #[serde(skip)]
+    pub line: Option<usize>,
+}
+
+impl Param {
+    fn fixed(key: &str, x: f64) -> Self {
+        Self {
+            dist: Dist::Fixed(x),
+            key: key.to_string(),
+            line: None,
+        }
+    }
+
+    /// Draws the value.
+    pub fn draw(&self, rng: &mut ChaCha8Rng) -> f64 {
+        match &self.dist {
+            Dist::Fixed(x) => *x,
+            Dist::Uniform(a, b) => a + (b - a) * rng.random::<f64>(),
+            Dist::Normal(m, sd) => match Normal::new(*m, *sd) {
+                Ok(n) => n.sample(rng),
+                Err(_) => *m,
+            },
+            Dist::Choice(v) => v[rng.random_range(0..v.len())],
+        }
+    }
+}
+
+/// A string parameter: fixed or a choice.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum StrParam {
+    /// A fixed string.
+    Fixed(String),
+    /// One of the listed strings, equally likely.
+    Choice {
+        /// The options.
+        choice: Vec<String>,
+    },
+}
+
+impl StrParam {
+    fn draw(&self, rng: &mut ChaCha8Rng) -> String {
+        match self {
+            StrParam::Fixed(s) => s.clone(),
+            StrParam::Choice { choice } => choice[rng.random_range(0..choice.len())].clone(),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Reading tables
+
+struct Tab<'a> {
+    file: &'a Path,
+    path: String,
+    entries: &'a [(String, Node)],
+    used: Vec<bool>,
+    known: Vec<&'static str>,
+}
+
+impl<'a> Tab<'a> {
+    fn new(file: &'a Path, path: String, entries: &'a [(String, Node)]) -> Self {
+        Self {
+            file,
+            path,
+            entries,
+            used: vec![false; entries.len()],
+            known: Vec::new(),
+        }
+    }
+
+    fn key(&self, k: &str) -> String {
+        if self.path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{}.{k}", self.path)
+        }
+    }
+
+    fn get(&mut self, k: &'static str) -> Option<&'a Node> {
+        self.known.push(k);
+        let i = self.entries.iter().position(|(key, _)| key == k)?;
+        self.used[i] = true;
+        Some(&self.entries[i].1)
+    }
+
+    fn wrong(&self, k: &str, node: &Node, expected: &str) -> SimError {
+        SimError::WrongType {
+            file: self.file.to_path_buf(),
+            line: node.line,
+            key: self.key(k),
+            expected: expected.to_string(),
+            found: node.v.type_name().to_string(),
+        }
+    }
+
+    fn invalid(&self, k: &str, line: Option<usize>, message: String) -> SimError {
+        SimError::InvalidValue {
+            file: self.file.to_path_buf(),
+            line,
+            key: self.key(k),
+            message,
+        }
+    }
+
+    fn number_of(&self, k: &str, node: &Node, expected: &str) -> Result<f64, SimError> {
+        let x = match node.v {
+            V::Int(i) => i as f64,
+            V::Float(f) => f,
+            _ => return Err(self.wrong(k, node, expected)),
+        };
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.invalid(k, node.line, format!("must be finite, got {x}")))
+        }
+    }
+
+    fn dist_of(&self, k: &str, node: &Node) -> Result<Dist, SimError> {
+        const EXPECTED: &str = "a number or a distribution { uniform = [a, b] } / { normal = [mean, sd] } / { choice = [x, …] }";
+        match &node.v {
+            V::Int(_) | V::Float(_) => Ok(Dist::Fixed(self.number_of(k, node, EXPECTED)?)),
+            V::Table(t) if t.len() == 1 => {
+                let (name, arg) = &t[0];
+                let nums = |n: &Node| -> Result<Vec<f64>, SimError> {
+                    match &n.v {
+                        V::Array(a) => a
+                            .iter()
+                            .map(|e| self.number_of(k, e, "an array of numbers"))
+                            .collect(),
+                        _ => Err(self.wrong(k, n, &format!("an array of numbers after `{name}`"))),
+                    }
+                };
+                match name.as_str() {
+                    "uniform" | "normal" => {
+                        let v = nums(arg)?;
+                        if v.len() != 2 {
+                            return Err(self.invalid(
+                                k,
+                                arg.line,
+                                format!("`{name}` needs exactly 2 numbers, got {}", v.len()),
+                            ));
+                        }
+                        if name == "uniform" {
+                            if v[0] > v[1] {
+                                return Err(self.invalid(
+                                    k,
+                                    arg.line,
+                                    format!("uniform bounds [{}, {}] are reversed", v[0], v[1]),
+                                ));
+                            }
+                            Ok(Dist::Uniform(v[0], v[1]))
+                        } else {
+                            if v[1] < 0.0 {
+                                return Err(self.invalid(
+                                    k,
+                                    arg.line,
+                                    format!("normal sd {} is negative", v[1]),
+                                ));
+                            }
+                            Ok(Dist::Normal(v[0], v[1]))
+                        }
+                    }
+                    "choice" => {
+                        let v = nums(arg)?;
+                        if v.is_empty() {
+                            return Err(self.invalid(
+                                k,
+                                arg.line,
+                                "`choice` needs at least one value".into(),
+                            ));
+                        }
+                        Ok(Dist::Choice(v))
+                    }
+                    _ => Err(self.wrong(k, node, EXPECTED)),
+                }
+            }
+            _ => Err(self.wrong(k, node, EXPECTED)),
+        }
+    }
+
+    /// A numeric parameter (number or distribution).
+    fn num(&mut self, k: &'static str, default: f64) -> Result<Param, SimError> {
+        match self.get(k) {
+            None => Ok(Param::fixed(&self.key(k), default)),
+            Some(node) => Ok(Param {
+                dist: self.dist_of(k, node)?,
+                key: self.key(k),
+                line: node.line,
+            }),
+        }
+    }
+
+    /// An optional numeric parameter.
+    fn num_opt(&mut self, k: &'static str) -> Result<Option<Param>, SimError> {
+        match self.get(k) {
+            None => Ok(None),
+            Some(node) => Ok(Some(Param {
+                dist: self.dist_of(k, node)?,
+                key: self.key(k),
+                line: node.line,
+            })),
+        }
+    }
+
+    /// An array of numeric parameters.
+    fn num_array(&mut self, k: &'static str) -> Result<Option<Vec<Param>>, SimError> {
+        match self.get(k) {
+            None => Ok(None),
+            Some(node) => match &node.v {
+                V::Array(a) => a
+                    .iter()
+                    .map(|e| {
+                        Ok(Param {
+                            dist: self.dist_of(k, e)?,
+                            key: self.key(k),
+                            line: e.line,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Some),
+                _ => Err(self.wrong(k, node, "an array of numbers or distributions")),
+            },
+        }
+    }
+
+    fn int(&mut self, k: &'static str, default: i64, min: i64, max: i64) -> Result<i64, SimError> {
+        match self.get(k) {
+            None => Ok(default),
+            Some(node) => match node.v {
+                V::Int(i) if (min..=max).contains(&i) => Ok(i),
+                V::Int(i) => {
+                    Err(self.invalid(k, node.line, format!("must be in {min}..={max}, got {i}")))
+                }
+                _ => Err(self.wrong(k, node, "an integer")),
+            },
+        }
+    }
+
+    fn boolean(&mut self, k: &'static str, default: bool) -> Result<bool, SimError> {
+        match self.get(k) {
+            None => Ok(default),
+            Some(node) => match node.v {
+                V::Bool(b) => Ok(b),
+                _ => Err(self.wrong(k, node, "a boolean (true or false)")),
+            },
+        }
+    }
+
+    fn plain_str(
+        &mut self,
+        k: &'static str,
+        default: &str,
+    ) -> Result<(String, Option<usize>), SimError> {
+        match self.get(k) {
+            None => Ok((default.to_string(), None)),
+            Some(node) => match &node.v {
+                V::Str(s) => Ok((s.clone(), node.line)),
+                _ => Err(self.wrong(k, node, "a string")),
+            },
+        }
+    }
+
+    /// A string parameter from a fixed set of options.
+    fn str_param(
+        &mut self,
+        k: &'static str,
+        default: &str,
+        allowed: &[&str],
+    ) -> Result<StrParam, SimError> {
+        let expected = format!("one of {allowed:?} or {{ choice = [...] }} of them");
+        let Some(node) = self.get(k) else {
+            return Ok(StrParam::Fixed(default.to_string()));
+        };
+        let check = |s: &str, line| {
+            if allowed.contains(&s) {
+                Ok(s.to_string())
+            } else {
+                Err(self.invalid(k, line, format!("{s:?} is not one of {allowed:?}")))
+            }
+        };
+        match &node.v {
+            V::Str(s) => Ok(StrParam::Fixed(check(s, node.line)?)),
+            V::Table(t) if t.len() == 1 && t[0].0 == "choice" => match &t[0].1.v {
+                V::Array(a) if !a.is_empty() => {
+                    let choice = a
+                        .iter()
+                        .map(|e| match &e.v {
+                            V::Str(s) => check(s, e.line),
+                            _ => Err(self.wrong(k, e, &expected)),
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                    Ok(StrParam::Choice { choice })
+                }
+                _ => Err(self.wrong(k, &t[0].1, "a non-empty array of strings")),
+            },
+            _ => Err(self.wrong(k, node, &expected)),
+        }
+    }
+
+    fn table(&mut self, k: &'static str) -> Result<Tab<'a>, SimError> {
+        let path = self.key(k);
+        match self.get(k) {
+            None => Ok(Tab::new(self.file, path, &[])),
+            Some(node) => match &node.v {
+                V::Table(t) => Ok(Tab::new(self.file, path, t)),
+                _ => Err(self.wrong(k, node, "a table")),
+            },
+        }
+    }
+
+    /// Errors on the first key nobody read.
+    fn finish(self) -> Result<(), SimError> {
+        for (i, (k, node)) in self.entries.iter().enumerate() {
+            if !self.used[i] {
+                return Err(SimError::UnknownKey {
+                    file: self.file.to_path_buf(),
+                    line: node.line,
+                    key: self.key(k),
+                    known: self.known.join(", "),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Typed scenario (parameters before drawing)
+
+#[derive(Debug, Clone, Serialize)]
+struct TireSection {
+    size: String,
+    depth_mm: Param,
+    new_depth_mm: Param,
+    tread_width_mm: Option<Param>,
+    crown_drop_mm: Param,
+    shoulder_radius_mm: Param,
+    pitch_mm: Param,
+    groove_centres_mm: Option<Vec<Param>>,
+    groove_width_mm: Param,
+    groove_draft_deg: Param,
+    groove_fillet_mm: Param,
+    lateral_width_mm: Param,
+    lateral_depth_mm: Param,
+    lateral_ribs: StrParam,
+    sipes_per_pitch: i64,
+    sipe_width_mm: Param,
+    sipe_depth_mm: Param,
+    twi_count: i64,
+    twi_length_mm: Param,
+    twi_ramp_mm: Param,
+    twi_height_mm: Param,
+    twi_deviation_mean_mm: Param,
+    twi_deviation_sd_mm: Param,
+    twi_phase_deg: Param,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct CameraSection {
+    width: i64,
+    height: i64,
+    hfov_deg: Param,
+    dist: Vec<Param>,
+    height_mm: Param,
+    groove: i64,
+    tilt_pitch_deg: Param,
+    tilt_yaw_deg: Param,
+    tilt_roll_deg: Param,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct MotionSection {
+    mode: StrParam,
+    speed_kmh: Param,
+    fps: Param,
+    frames: i64,
+    twi_pass_at: Param,
+    passing_twi: i64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct LightSection {
+    sun_elevation_deg: Param,
+    sun_azimuth_deg: Param,
+    sun_intensity: Param,
+    ambient: Param,
+    exposure: Param,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct SceneSection {
+    surface: StrParam,
+    arch: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct RenderSection {
+    supersample: i64,
+    write_depth: bool,
+    write_mask: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Spec {
+    tire: TireSection,
+    camera: CameraSection,
+    motion: MotionSection,
+    light: LightSection,
+    scene: SceneSection,
+    render: RenderSection,
+}
+
+const SURFACES: &[&str] = &["floor", "asphalt", "concrete", "paving", "gravel"];
+const MOTION_MODES: &[&str] = &["turn_in_place", "roll"];
+const LATERAL_RIBS: &[&str] = &["shoulders", "all", "none"];
+
+fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
+    let (size, size_line) = t.plain_str("size", "205/50 R17")?;
+    TireSpec::parse(&size).map_err(|e| t.invalid("size", size_line, e.to_string()))?;
+    let depth_mm = t.num("depth_mm", 6.0)?;
+    let new_depth_mm = t.num("new_depth_mm", NEW_TREAD_DEPTH_MM)?;
+    let tread_width_mm = t.num_opt("tread_width_mm")?;
+    let crown_drop_mm = t.num("crown_drop_mm", 3.0)?;
+    let shoulder_radius_mm = t.num("shoulder_radius_mm", 12.0)?;
+    let pitch_mm = t.num("pitch_mm", 32.0)?;
+    let mut g = t.table("grooves")?;
+    let groove_centres_mm = g.num_array("centres_mm")?;
+    let groove_width_mm = g.num("width_mm", 9.5)?;
+    let groove_draft_deg = g.num("draft_deg", 8.0)?;
+    let groove_fillet_mm = g.num("fillet_mm", 1.2)?;
+    g.finish()?;
+    let mut l = t.table("lateral")?;
+    let lateral_width_mm = l.num("width_mm", 5.0)?;
+    let lateral_depth_mm = l.num("depth_mm", 6.5)?;
+    let lateral_ribs = l.str_param("ribs", "shoulders", LATERAL_RIBS)?;
+    l.finish()?;
+    let mut s = t.table("sipes")?;
+    let sipes_per_pitch = s.int("per_pitch", 1, 0, 4)?;
+    let sipe_width_mm = s.num("width_mm", 0.4)?;
+    let sipe_depth_mm = s.num("depth_mm", 5.0)?;
+    s.finish()?;
+    let mut w = t.table("twi")?;
+    let twi_count = w.int("count", 6, 1, 12)?;
+    let twi_length_mm = w.num("length_mm", 12.0)?;
+    let twi_ramp_mm = w.num("ramp_mm", 2.5)?;
+    let twi_height_mm = w.num("height_mm", TWI_HEIGHT_MM)?;
+    let twi_deviation_mean_mm = w.num("deviation_mean_mm", 0.0)?;
+    let twi_deviation_sd_mm = w.num("deviation_sd_mm", 0.025)?;
+    let twi_phase_deg = w.num("phase_deg", 0.0)?;
+    w.finish()?;
+    Ok(TireSection {
+        size,
+        depth_mm,
+        new_depth_mm,
+        tread_width_mm,
+        crown_drop_mm,
+        shoulder_radius_mm,
+        pitch_mm,
+        groove_centres_mm,
+        groove_width_mm,
+        groove_draft_deg,
+        groove_fillet_mm,
+        lateral_width_mm,
+        lateral_depth_mm,
+        lateral_ribs,
+        sipes_per_pitch,
+        sipe_width_mm,
+        sipe_depth_mm,
+        twi_count,
+        twi_length_mm,
+        twi_ramp_mm,
+        twi_height_mm,
+        twi_deviation_mean_mm,
+        twi_deviation_sd_mm,
+        twi_phase_deg,
+    })
+}
+
+fn read_camera(t: &mut Tab<'_>) -> Result<CameraSection, SimError> {
+    let width = t.int("width", 1920, 16, 16384)?;
+    let height = t.int("height", 1080, 16, 16384)?;
+    let hfov_deg = t.num("hfov_deg", 65.0)?;
+    let dist = match t.num_array("dist")? {
+        None => (0..5).map(|_| Param::fixed(&t.key("dist"), 0.0)).collect(),
+        Some(v) if v.len() == 5 => v,
+        Some(v) => {
+            let line = v.first().and_then(|p| p.line);
+            return Err(t.invalid(
+                "dist",
+                line,
+                format!("needs 5 values [k1, k2, p1, p2, k3], got {}", v.len()),
+            ));
+        }
+    };
+    let height_mm = t.num("height_mm", 200.0)?;
+    let groove = t.int("groove", 1, 0, 5)?;
+    let mut tilt = t.table("tilt_deg")?;
+    let tilt_pitch_deg = tilt.num("pitch", 0.0)?;
+    let tilt_yaw_deg = tilt.num("yaw", 0.0)?;
+    let tilt_roll_deg = tilt.num("roll", 0.0)?;
+    tilt.finish()?;
+    Ok(CameraSection {
+        width,
+        height,
+        hfov_deg,
+        dist,
+        height_mm,
+        groove,
+        tilt_pitch_deg,
+        tilt_yaw_deg,
+        tilt_roll_deg,
+    })
+}
+
+fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64, i64), SimError> {
+    let mut top = Tab::new(file, String::new(), root);
+    let (name, _) = top.plain_str(
+        "name",
+        file.file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario"),
+    )?;
+    top.plain_str("description", "")?;
+    let seed = top.int("seed", DEFAULT_SEED as i64, 0, i64::MAX)? as u64;
+    let sequences = top.int("sequences", DEFAULT_SEQUENCES, 1, 1_000_000)?;
+    top.get("sweep"); // read separately
+    let mut tt = top.table("tire")?;
+    let tire = read_tire(&mut tt)?;
+    tt.finish()?;
+    let mut ct = top.table("camera")?;
+    let camera = read_camera(&mut ct)?;
+    ct.finish()?;
+    let mut m = top.table("motion")?;
+    let motion = MotionSection {
+        mode: m.str_param("mode", "turn_in_place", MOTION_MODES)?,
+        speed_kmh: m.num("speed_kmh", 0.5)?,
+        fps: m.num("fps", 30.0)?,
+        frames: m.int("frames", 48, 1, 1_000_000)?,
+        twi_pass_at: m.num("twi_pass_at", 0.5)?,
+        passing_twi: m.int("passing_twi", 0, 0, 11)?,
+    };
+    m.finish()?;
+    let mut l = top.table("light")?;
+    let light = LightSection {
+        sun_elevation_deg: l.num("sun_elevation_deg", 45.0)?,
+        sun_azimuth_deg: l.num("sun_azimuth_deg", 0.0)?,
+        sun_intensity: l.num("sun_intensity", 0.0)?,
+        ambient: l.num("ambient", 1.0)?,
+        exposure: l.num("exposure", 1.0)?,
+    };
+    l.finish()?;
+    let mut s = top.table("scene")?;
+    let scene = SceneSection {
+        surface: s.str_param("surface", "floor", SURFACES)?,
+        arch: s.boolean("arch", false)?,
+    };
+    s.finish()?;
+    let mut r = top.table("render")?;
+    let render = RenderSection {
+        supersample: r.int("supersample", 4, 1, 16)?,
+        write_depth: r.boolean("write_depth", false)?,
+        write_mask: r.boolean("write_mask", false)?,
+    };
+    r.finish()?;
+    top.finish()?;
+    Ok((
+        Spec {
+            tire,
+            camera,
+            motion,
+            light,
+            scene,
+            render,
+        },
+        name,
+        seed,
+        sequences,
+    ))
+}
+
+// ---------------------------------------------------------------------------
+// Resolved parameters
+
+/// How the wheel moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionMode {
+    /// The wheel turns in place; the road is fixed (setup I's rig).
+    TurnInPlace,
+    /// The wheel rolls; the road moves under it.
+    Roll,
+}
+
+/// Road surface texture family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Surface {
+    /// Indoor floor (setup I).
+    Floor,
+    /// Asphalt.
+    Asphalt,
+    /// Concrete.
+    Concrete,
+    /// Paving stones.
+    Paving,
+    /// Gravel.
+    Gravel,
+}
+
+/// Mounting tilts, degrees (camera axes, see [`crate::camera::Tilt`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TiltDeg {
+    /// About the camera x axis.
+    pub pitch: f64,
+    /// About the camera y axis.
+    pub yaw: f64,
+    /// About the optical axis.
+    pub roll: f64,
+}
+
+/// Resolved camera parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraParams {
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Horizontal field of view, degrees.
+    pub hfov_deg: f64,
+    /// Brown–Conrady `[k1, k2, p1, p2, k3]`.
+    pub dist: [f64; 5],
+    /// Height of the camera centre above the grazing point, mm.
+    pub height_mm: f64,
+    /// Index of the groove centred in the image (ascending tire-frame y).
+    pub groove: usize,
+    /// Mounting tilts.
+    pub tilt_deg: TiltDeg,
+}
+
+/// Resolved motion parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotionParams {
+    /// Turn in place or roll.
+    pub mode: MotionMode,
+    /// Wheel surface speed, km/h.
+    pub speed_kmh: f64,
+    /// Frames per second.
+    pub fps: f64,
+    /// Frames in the sequence.
+    pub frames: usize,
+    /// Fraction of the sequence's duration at which the passing TWI's centre
+    /// is at the grazing point (0 = first frame, 1 = last).
+    pub twi_pass_at: f64,
+    /// Which TWI (index in the centred groove) passes.
+    pub passing_twi: usize,
+}
+
+/// Resolved light parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LightParams {
+    /// Sun elevation above the road plane, degrees.
+    pub sun_elevation_deg: f64,
+    /// Sun azimuth from +x (forward) towards +y (left), degrees.
+    pub sun_azimuth_deg: f64,
+    /// Sun irradiance relative to full sun (0 = none).
+    pub sun_intensity: f64,
+    /// Ambient (sky / indoor) irradiance, same scale.
+    pub ambient: f64,
+    /// Exposure scale.
+    pub exposure: f64,
+}
+
+/// Resolved render options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RenderParams {
+    /// Supersampling factor per axis (the renderer's anti-aliasing).
+    pub supersample: u32,
+    /// Write `depth/NNNNNN.exr`.
+    pub write_depth: bool,
+    /// Write `mask/NNNNNN.png`.
+    pub write_mask: bool,
+}
+
+/// Everything one sequence needs, all draws resolved. Goes into
+/// `truth.json` and the manifest as it is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequenceParams {
+    /// Scenario name.
+    pub scenario: String,
+    /// Global sequence index.
+    pub index: usize,
+    /// Sweep cell index.
+    pub cell: usize,
+    /// Sweep cell label (`key=value, …`; empty without a sweep).
+    pub cell_label: String,
+    /// The sequence's seed ([`sequence_seed`]).
+    pub seed: u64,
+    /// ISO size string.
+    pub tire_size: String,
+    /// Tread parameters (TWI heights drawn per TWI).
+    pub tread: TreadParams,
+    /// Camera.
+    pub camera: CameraParams,
+    /// Motion.
+    pub motion: MotionParams,
+    /// Light.
+    pub light: LightParams,
+    /// Road surface.
+    pub surface: Surface,
+    /// Whether the wheel-arch shell is in the scene.
+    pub arch: bool,
+    /// Render options.
+    pub render: RenderParams,
+}
+
+/// One cell of the sweep grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepCell {
+    /// Cell index.
+    pub index: usize,
+    /// `(dotted key, value)` pairs this cell sets.
+    pub assignments: Vec<(String, serde_json::Value)>,
+    /// `key=value, …`.
+    pub label: String,
+}
+
+#[derive(Debug, Clone)]
+struct Cell {
+    info: SweepCell,
+    spec: Spec,
+    lines: BTreeMap<String, usize>,
+}
+
+/// A loaded, validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    file: PathBuf,
+    name: String,
+    seed: u64,
+    sequences_per_cell: usize,
+    cells: Vec<Cell>,
+    warnings: Vec<String>,
+}
+
+fn node_to_json(n: &Node) -> serde_json::Value {
+    match &n.v {
+        V::Int(i) => (*i).into(),
+        V::Float(f) => serde_json::Number::from_f64(*f)
+            .map_or(serde_json::Value::Null, serde_json::Value::Number),
+        V::Str(s) => s.clone().into(),
+        V::Bool(b) => (*b).into(),
+        V::Array(a) => a.iter().map(node_to_json).collect(),
+        V::Table(t) => t
+            .iter()
+            .map(|(k, v)| (k.clone(), node_to_json(v)))
+            .collect::<serde_json::Map<_, _>>()
+            .into(),
+        V::Datetime => serde_json::Value::Null,
+    }
+}
+
+fn collect_lines(prefix: &str, t: &[(String, Node)], out: &mut BTreeMap<String, usize>) {
+    for (k, n) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        if let Some(l) = n.line {
+            out.insert(key.clone(), l);
+        }
+        if let V::Table(sub) = &n.v {
+            collect_lines(&key, sub, out);
+        }
+    }
+}
+
+/// Flattens `[sweep]` into (dotted key, values, line).
+fn flatten_sweep(
+    file: &Path,
+    prefix: &str,
+    t: &[(String, Node)],
+    out: &mut Vec<(String, Vec<Node>, Option<usize>)>,
+) -> Result<(), SimError> {
+    for (k, n) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match &n.v {
+            V::Table(sub) => flatten_sweep(file, &key, sub, out)?,
+            V::Array(a) if !a.is_empty() => out.push((key, a.clone(), n.line)),
+            _ => {
+                return Err(SimError::WrongType {
+                    file: file.to_path_buf(),
+                    line: n.line,
+                    key: format!("sweep.{key}"),
+                    expected: "a non-empty array of values".into(),
+                    found: n.v.type_name().into(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// Loads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            action: "cannot read scenario",
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses scenario text; `file` names it in messages.
+    pub fn parse(text: &str, file: &Path) -> Result<Self, SimError> {
+        let doc = DeTable::parse(text).map_err(|e| SimError::TomlSyntax {
+            file: file.to_path_buf(),
+            line: e.span().map(|s| line_of(text, s.start)),
+            message: e.message().to_string(),
+        })?;
+        let root = convert_table(text, doc.get_ref());
+        let mut sweep = Vec::new();
+        if let Some((_, n)) = root.iter().find(|(k, _)| k == "sweep") {
+            match &n.v {
+                V::Table(t) => flatten_sweep(file, "", t, &mut sweep)?,
+                _ => {
+                    return Err(SimError::WrongType {
+                        file: file.to_path_buf(),
+                        line: n.line,
+                        key: "sweep".into(),
+                        expected: "a table".into(),
+                        found: n.v.type_name().into(),
+                    });
+                }
+            }
+        }
+        sweep.sort_by(|a, b| a.0.cmp(&b.0));
+        let base: Vec<(String, Node)> =
+            root.iter().filter(|(k, _)| k != "sweep").cloned().collect();
+        let (_, name, seed, sequences) = read_spec(file, &root)?;
+        // Grid over the sweep keys, last key fastest.
+        let mut combos: Vec<Vec<usize>> = vec![Vec::new()];
+        for (_, values, _) in &sweep {
+            combos = combos
+                .into_iter()
+                .flat_map(|c| (0..values.len()).map(move |i| [c.clone(), vec![i]].concat()))
+                .collect();
+        }
+        let mut cells = Vec::with_capacity(combos.len());
+        for (index, combo) in combos.iter().enumerate() {
+            let mut doc = base.clone();
+            let mut assignments = Vec::new();
+            for ((key, values, _), &i) in sweep.iter().zip(combo) {
+                let parts: Vec<&str> = key.split('.').collect();
+                set_path(&mut doc, &parts, values[i].clone());
+                assignments.push((key.clone(), node_to_json(&values[i])));
+            }
+            let (spec, ..) = read_spec(file, &doc)?;
+            let mut lines = BTreeMap::new();
+            collect_lines("", &doc, &mut lines);
+            let label = assignments
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            cells.push(Cell {
+                info: SweepCell {
+                    index,
+                    assignments,
+                    label,
+                },
+                spec,
+                lines,
+            });
+        }
+        let mut s = Self {
+            file: file.to_path_buf(),
+            name,
+            seed,
+            sequences_per_cell: sequences as usize,
+            cells,
+            warnings: Vec::new(),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Resolves every sequence once (so errors surface at load time) and
+    /// collects warnings.
+    fn validate(&mut self) -> Result<(), SimError> {
+        let mut warnings = Vec::new();
+        for i in 0..self.sequence_count() {
+            let p = self.sequence(i)?;
+            let mm_per_frame = p.motion.speed_kmh / 3.6 * 1000.0 / p.motion.fps;
+            if mm_per_frame > MAX_TWI_CAPTURE_MM_PER_FRAME {
+                let w = format!(
+                    "{}: sweep cell {} (`motion.speed_kmh` {:.2} at {} fps) advances {mm_per_frame:.1} mm per frame, more than 1 km/h at 30 fps: frames may miss the TWI's plateau",
+                    self.file.display(),
+                    p.cell,
+                    p.motion.speed_kmh,
+                    p.motion.fps
+                );
+                if !warnings
+                    .iter()
+                    .any(|x: &String| x.starts_with(&w[..w.find(" (").unwrap_or(w.len())]))
+                {
+                    warnings.push(w);
+                }
+            }
+        }
+        self.warnings = warnings;
+        Ok(())
+    }
+
+    /// Scenario name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The file it was loaded from.
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// Scenario seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Overrides the seed (`--seed`) and revalidates.
+    pub fn set_seed(&mut self, seed: u64) -> Result<(), SimError> {
+        self.seed = seed;
+        self.validate()
+    }
+
+    /// Sequences per sweep cell.
+    pub fn sequences_per_cell(&self) -> usize {
+        self.sequences_per_cell
+    }
+
+    /// Overrides the sequences per cell (`--sequences`) and revalidates.
+    pub fn set_sequences_per_cell(&mut self, n: usize) -> Result<(), SimError> {
+        if n == 0 {
+            return Err(SimError::InvalidValue {
+                file: self.file.clone(),
+                line: None,
+                key: "sequences".into(),
+                message: "must be at least 1".into(),
+            });
+        }
+        self.sequences_per_cell = n;
+        self.validate()
+    }
+
+    /// Total number of sequences: cells × sequences per cell.
+    pub fn sequence_count(&self) -> usize {
+        self.cells.len() * self.sequences_per_cell
+    }
+
+    /// The sweep cells (one without a sweep).
+    pub fn cells(&self) -> Vec<&SweepCell> {
+        self.cells.iter().map(|c| &c.info).collect()
+    }
+
+    /// Warnings for the CLI to print (e.g. speeds too high to catch a TWI).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The scenario with its distributions, per cell, as JSON (for the
+    /// manifest).
+    pub fn resolved_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "name": self.name,
+            "file": self.file.display().to_string(),
+            "seed": self.seed,
+            "sequences_per_cell": self.sequences_per_cell,
+            "cells": self.cells.iter().map(|c| serde_json::json!({
+                "cell": c.info,
+                "spec": c.spec,
+            })).collect::<Vec<_>>(),
+        })
+    }
+
+    /// Resolves sequence `index`: draws every distribution with the
+    /// sequence's seed and validates the result.
+    pub fn sequence(&self, index: usize) -> Result<SequenceParams, SimError> {
+        let count = self.sequence_count();
+        if index >= count {
+            return Err(SimError::IndexOutOfRange {
+                what: "sequence",
+                index,
+                count,
+            });
+        }
+        let cell = &self.cells[index / self.sequences_per_cell];
+        let seed = sequence_seed(self.seed, index);
+        let err = |key: &str, message: String| SimError::InvalidValue {
+            file: self.file.clone(),
+            line: cell.lines.get(key).copied(),
+            key: key.to_string(),
+            message: format!("{message} (sequence {index})"),
+        };
+        let p = resolve(&cell.spec, &self.name, index, cell, seed, &err)?;
+        let spec = TireSpec::parse(&p.tire_size).map_err(|e| err("tire.size", e.to_string()))?;
+        TireGeometry::new(spec, p.tread.clone()).map_err(|e| match e {
+            SimError::Geometry { key, message } => err(&key, message),
+            other => other,
+        })?;
+        Ok(p)
+    }
+}
+
+fn resolve(
+    spec: &Spec,
+    name: &str,
+    index: usize,
+    cell: &Cell,
+    seed: u64,
+    err: &dyn Fn(&str, String) -> SimError,
+) -> Result<SequenceParams, SimError> {
+    let t = &spec.tire;
+    let mut rng = section_rng(seed, "tire");
+    let tire_spec = TireSpec::parse(&t.size).map_err(|e| err("tire.size", e.to_string()))?;
+    let defaults = TreadParams::passenger(&tire_spec, 6.0);
+    let depth_mm = t.depth_mm.draw(&mut rng);
+    let new_depth_mm = t.new_depth_mm.draw(&mut rng);
+    let tread_width_mm = t
+        .tread_width_mm
+        .as_ref()
+        .map_or(defaults.tread_width_mm, |p| p.draw(&mut rng));
+    let crown_drop_mm = t.crown_drop_mm.draw(&mut rng);
+    let shoulder_radius_mm = t.shoulder_radius_mm.draw(&mut rng);
+    let pitch_mm = t.pitch_mm.draw(&mut rng);
+    let centres_mm: Vec<f64> = match &t.groove_centres_mm {
+        Some(v) => v.iter().map(|p| p.draw(&mut rng)).collect(),
+        // Default layout scales with the tread width.
+        None => defaults
+            .grooves
+            .centres_mm
+            .iter()
+            .map(|c| c * tread_width_mm / defaults.tread_width_mm)
+            .collect(),
+    };
+    let grooves = GrooveParams {
+        centres_mm,
+        width_mm: t.groove_width_mm.draw(&mut rng),
+        draft_deg: t.groove_draft_deg.draw(&mut rng),
+        fillet_mm: t.groove_fillet_mm.draw(&mut rng),
+    };
+    let ribs = match t.lateral_ribs.draw(&mut rng).as_str() {
+        "all" => LateralRibs::All,
+        "none" => LateralRibs::None,
+        _ => LateralRibs::Shoulders,
+    };
+    let lateral = LateralParams {
+        width_mm: t.lateral_width_mm.draw(&mut rng),
+        depth_mm: t.lateral_depth_mm.draw(&mut rng),
+        ribs,
+    };
+    let sipes = SipeParams {
+        per_pitch: t.sipes_per_pitch as u32,
+        width_mm: t.sipe_width_mm.draw(&mut rng),
+        depth_mm: t.sipe_depth_mm.draw(&mut rng),
+    };
+    let nominal = t.twi_height_mm.draw(&mut rng);
+    let dev_mean = t.twi_deviation_mean_mm.draw(&mut rng);
+    let dev_sd = t.twi_deviation_sd_mm.draw(&mut rng);
+    if dev_sd < 0.0 {
+        return Err(err(
+            "tire.twi.deviation_sd_mm",
+            format!("must not be negative, got {dev_sd}"),
+        ));
+    }
+    let length_mm = t.twi_length_mm.draw(&mut rng);
+    let ramp_mm = t.twi_ramp_mm.draw(&mut rng);
+    let phase_deg = t.twi_phase_deg.draw(&mut rng);
+    // Production deviation: one draw per TWI, from its own stream.
+    let mut twi_rng = section_rng(seed, "tire.twi.deviation");
+    let deviation = Normal::new(dev_mean, dev_sd)
+        .map_err(|e| err("tire.twi.deviation_sd_mm", e.to_string()))?;
+    let heights_mm = (0..grooves.centres_mm.len())
+        .map(|_| {
+            (0..t.twi_count)
+                .map(|_| nominal + deviation.sample(&mut twi_rng))
+                .collect()
+        })
+        .collect();
+    let twi = TwiParams {
+        count: t.twi_count as u32,
+        length_mm,
+        ramp_mm,
+        phase_deg,
+        nominal_height_mm: nominal,
+        heights_mm,
+    };
+    let tread = TreadParams {
+        new_depth_mm,
+        depth_mm,
+        tread_width_mm,
+        crown_drop_mm,
+        shoulder_radius_mm,
+        grooves,
+        pitch_mm,
+        lateral,
+        sipes,
+        twi,
+    };
+
+    let c = &spec.camera;
+    let mut rng = section_rng(seed, "camera");
+    let hfov_deg = c.hfov_deg.draw(&mut rng);
+    if !(hfov_deg > 0.0 && hfov_deg < 180.0) {
+        return Err(err(
+            "camera.hfov_deg",
+            format!("{hfov_deg} is outside (0, 180) degrees"),
+        ));
+    }
+    let mut dist = [0.0; 5];
+    for (d, p) in dist.iter_mut().zip(&c.dist) {
+        *d = p.draw(&mut rng);
+    }
+    let height_mm = c.height_mm.draw(&mut rng);
+    if !(height_mm > 0.0) {
+        return Err(err(
+            "camera.height_mm",
+            format!("must be above the grazing point (> 0), got {height_mm}"),
+        ));
+    }
+    let groove = c.groove as usize;
+    if groove >= tread.grooves.centres_mm.len() {
+        return Err(err(
+            "camera.groove",
+            format!(
+                "{groove} but the tire has {} grooves (0-based)",
+                tread.grooves.centres_mm.len()
+            ),
+        ));
+    }
+    let mut tilt = [0.0; 3];
+    for (v, (p, key)) in tilt.iter_mut().zip([
+        (&c.tilt_pitch_deg, "camera.tilt_deg.pitch"),
+        (&c.tilt_yaw_deg, "camera.tilt_deg.yaw"),
+        (&c.tilt_roll_deg, "camera.tilt_deg.roll"),
+    ]) {
+        *v = p.draw(&mut rng);
+        if v.abs() > MAX_TILT_DEG {
+            return Err(err(key, format!("{v} degrees exceeds ±{MAX_TILT_DEG}")));
+        }
+    }
+    let camera = CameraParams {
+        width: c.width as u32,
+        height: c.height as u32,
+        hfov_deg,
+        dist,
+        height_mm,
+        groove,
+        tilt_deg: TiltDeg {
+            pitch: tilt[0],
+            yaw: tilt[1],
+            roll: tilt[2],
+        },
+    };
+
+    let m = &spec.motion;
+    let mut rng = section_rng(seed, "motion");
+    let mode = if m.mode.draw(&mut rng) == "roll" {
+        MotionMode::Roll
+    } else {
+        MotionMode::TurnInPlace
+    };
+    let speed_kmh = m.speed_kmh.draw(&mut rng);
+    if !(speed_kmh > 0.0) {
+        return Err(err(
+            "motion.speed_kmh",
+            format!("must be positive, got {speed_kmh}"),
+        ));
+    }
+    let fps = m.fps.draw(&mut rng);
+    if !(fps > 0.0) {
+        return Err(err("motion.fps", format!("must be positive, got {fps}")));
+    }
+    let twi_pass_at = m.twi_pass_at.draw(&mut rng);
+    if !(0.0..=1.0).contains(&twi_pass_at) {
+        return Err(err(
+            "motion.twi_pass_at",
+            format!("must be in [0, 1], got {twi_pass_at}"),
+        ));
+    }
+    let passing_twi = m.passing_twi as usize;
+    if passing_twi >= tread.twi.count as usize {
+        return Err(err(
+            "motion.passing_twi",
+            format!("{passing_twi} but there are {} TWIs", tread.twi.count),
+        ));
+    }
+    let frames = m.frames as usize;
+    let covered_mm = speed_kmh / 3.6 * 1000.0 * (frames.saturating_sub(1)) as f64 / fps;
+    if covered_mm < tread.twi.length_mm {
+        return Err(err(
+            "motion.frames",
+            format!(
+                "{frames} frames at {speed_kmh:.2} km/h and {fps} fps cover {covered_mm:.1} mm of tread, less than one TWI ({} mm): no TWI pass",
+                tread.twi.length_mm
+            ),
+        ));
+    }
+    let motion = MotionParams {
+        mode,
+        speed_kmh,
+        fps,
+        frames,
+        twi_pass_at,
+        passing_twi,
+    };
+
+    let l = &spec.light;
+    let mut rng = section_rng(seed, "light");
+    let light = LightParams {
+        sun_elevation_deg: l.sun_elevation_deg.draw(&mut rng),
+        sun_azimuth_deg: l.sun_azimuth_deg.draw(&mut rng),
+        sun_intensity: l.sun_intensity.draw(&mut rng),
+        ambient: l.ambient.draw(&mut rng),
+        exposure: l.exposure.draw(&mut rng),
+    };
+    for (v, key) in [
+        (light.sun_intensity, "light.sun_intensity"),
+        (light.ambient, "light.ambient"),
+        (light.exposure, "light.exposure"),
+    ] {
+        if v < 0.0 {
+            return Err(err(key, format!("must not be negative, got {v}")));
+        }
+    }
+    if !(-90.0..=90.0).contains(&light.sun_elevation_deg) {
+        return Err(err(
+            "light.sun_elevation_deg",
+            format!("{} is outside [-90, 90]", light.sun_elevation_deg),
+        ));
+    }
+
+    let mut rng = section_rng(seed, "scene");
+    let surface = match spec.scene.surface.draw(&mut rng).as_str() {
+        "asphalt" => Surface::Asphalt,
+        "concrete" => Surface::Concrete,
+        "paving" => Surface::Paving,
+        "gravel" => Surface::Gravel,
+        _ => Surface::Floor,
+    };
+    let r = &spec.render;
+    Ok(SequenceParams {
+        scenario: name.to_string(),
+        index,
+        cell: cell.info.index,
+        cell_label: cell.info.label.clone(),
+        seed,
+        tire_size: t.size.clone(),
+        tread,
+        camera,
+        motion,
+        light,
+        surface,
+        arch: spec.scene.arch,
+        render: RenderParams {
+            supersample: r.supersample as u32,
+            write_depth: r.write_depth,
+            write_mask: r.write_mask,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, SimError> {
+        Scenario::parse(text, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn setup_i_loads_with_twenty_sequences() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
+        let s = Scenario::load(&path).unwrap();
+        assert!(s.sequence_count() >= 20);
+        for i in 0..s.sequence_count() {
+            let p = s.sequence(i).unwrap();
+            assert_eq!(p.tire_size, "205/50 R17");
+            assert!((p.tread.depth_mm - 6.0).abs() < 1e-12);
+            assert!((120.0..=300.0).contains(&p.camera.height_mm));
+            assert!((0.3..=1.0).contains(&p.motion.speed_kmh));
+            assert!((60.0..=70.0).contains(&p.camera.hfov_deg));
+            assert_eq!((p.camera.width, p.camera.height), (1920, 1080));
+            assert_eq!(p.motion.mode, MotionMode::TurnInPlace);
+            assert_eq!(p.surface, Surface::Floor);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_params_and_sequences_differ() {
+        let text = "seed = 7\nsequences = 3\n[camera]\nheight_mm = { uniform = [120, 300] }\n";
+        let a = parse(text).unwrap();
+        let b = parse(text).unwrap();
+        for i in 0..3 {
+            assert_eq!(a.sequence(i).unwrap(), b.sequence(i).unwrap());
+        }
+        assert_ne!(
+            a.sequence(0).unwrap().camera.height_mm,
+            a.sequence(1).unwrap().camera.height_mm
+        );
+        let mut c = parse(text).unwrap();
+        c.set_seed(8).unwrap();
+        assert_ne!(
+            a.sequence(0).unwrap().camera.height_mm,
+            c.sequence(0).unwrap().camera.height_mm
+        );
+    }
+
+    #[test]
+    fn seeds_follow_splitmix64() {
+        // Reference values of SplitMix64 seeded with 0 (Vigna's splitmix64.c).
+        assert_eq!(sequence_seed(0, 0), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(sequence_seed(0, 1), 0x6E78_9E6A_A1B9_65F4);
+        assert_ne!(sequence_seed(1, 0), sequence_seed(0, 0));
+    }
+
+    #[test]
+    fn distributions_stay_in_range_and_choice_picks_listed() {
+        let text = "sequences = 50\n[tire]\ndepth_mm = { choice = [2.0, 4.0, 7.5] }\n[camera]\nhfov_deg = { normal = [65, 1] }\n";
+        let s = parse(text).unwrap();
+        let mut seen = std::collections::BTreeSet::new();
+        for i in 0..50 {
+            let p = s.sequence(i).unwrap();
+            seen.insert((p.tread.depth_mm * 10.0) as i64);
+        }
+        assert_eq!(seen.into_iter().collect::<Vec<_>>(), vec![20, 40, 75]);
+    }
+
+    #[test]
+    fn sweep_is_a_grid() {
+        let text = "sequences = 2\n[sweep]\n\"tire.depth_mm\" = [2.0, 4.0, 6.0]\ncamera.height_mm = [120, 300]\n";
+        let s = parse(text).unwrap();
+        assert_eq!(s.cells().len(), 6);
+        assert_eq!(s.sequence_count(), 12);
+        // camera.height_mm < tire.depth_mm lexicographically: depth varies fastest.
+        let p = s.sequence(2).unwrap();
+        assert_eq!(p.cell, 1);
+        assert!(
+            (p.tread.depth_mm - 4.0).abs() < 1e-12 && (p.camera.height_mm - 120.0).abs() < 1e-12
+        );
+        let p = s.sequence(11).unwrap();
+        assert!(
+            (p.tread.depth_mm - 6.0).abs() < 1e-12 && (p.camera.height_mm - 300.0).abs() < 1e-12
+        );
+        assert!(s.cells()[5].label.contains("tire.depth_mm=6.0"));
+    }
+
+    #[test]
+    fn unknown_key_names_file_key_and_line() {
+        let e = parse("[tire]\ndepth_mm = 5\ndepht = 3\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, SimError::UnknownKey { .. }), "{msg}");
+        assert!(
+            msg.contains("test.toml:3") && msg.contains("tire.depht"),
+            "{msg}"
+        );
+        let e = parse("[tire.twi]\nsd = 1\n").unwrap_err();
+        assert!(e.to_string().contains("tire.twi.sd"), "{e}");
+        let e = parse("[sweep]\n\"tire.nope\" = [1, 2]\n").unwrap_err();
+        assert!(
+            e.to_string().contains("tire.nope") && e.to_string().contains(":2"),
+            "{e}"
+        );
+        let e = parse("[vibration]\nsigma_mm = 0.3\n").unwrap_err();
+        assert!(e.to_string().contains("vibration"), "{e}");
+    }
+
+    #[test]
+    fn wrong_types_name_the_expected_type() {
+        let e = parse("[camera]\nhfov_deg = \"wide\"\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, SimError::WrongType { .. }));
+        assert!(
+            msg.contains("camera.hfov_deg") && msg.contains("a number") && msg.contains(":2"),
+            "{msg}"
+        );
+        let e = parse("[camera]\nwidth = 1920.5\n").unwrap_err();
+        assert!(e.to_string().contains("an integer"), "{e}");
+        let e = parse("[scene]\narch = 1\n").unwrap_err();
+        assert!(e.to_string().contains("a boolean"), "{e}");
+        let e = parse("[tire]\ndepth_mm = { gauss = [1, 2] }\n").unwrap_err();
+        assert!(e.to_string().contains("uniform"), "{e}");
+        let e = parse("[scene]\nsurface = \"ice\"\n").unwrap_err();
+        assert!(e.to_string().contains("scene.surface"), "{e}");
+    }
+
+    #[test]
+    fn impossible_values_are_errors() {
+        let e = parse("[tire]\ndepth_mm = 9.0\n").unwrap_err();
+        assert!(
+            matches!(e, SimError::InvalidValue { .. }) && e.to_string().contains("tire.depth_mm"),
+            "{e}"
+        );
+        assert!(e.to_string().contains(":2"), "{e}");
+        let e = parse("[tire.grooves]\nwidth_mm = 40\n").unwrap_err();
+        assert!(e.to_string().contains("tire.grooves.width_mm"), "{e}");
+        let e = parse("[camera]\nhfov_deg = 180\n").unwrap_err();
+        assert!(e.to_string().contains("(0, 180)"), "{e}");
+        let e = parse("[motion]\nframes = 2\nspeed_kmh = 0.3\n").unwrap_err();
+        assert!(e.to_string().contains("motion.frames"), "{e}");
+        let e = parse("[tire]\nsize = \"205/50 17\"\n").unwrap_err();
+        assert!(e.to_string().contains("205/50 17"), "{e}");
+        let e = parse("[tire\n").unwrap_err();
+        assert!(matches!(e, SimError::TomlSyntax { .. }), "{e}");
+        for e in [
+            parse("[tire]\ndepth_mm = 9.0\n").unwrap_err(),
+            parse("x = 1").unwrap_err(),
+        ] {
+            assert!(e.is_bad_input());
+        }
+    }
+
+    #[test]
+    fn fast_motion_warns() {
+        let s = parse("[motion]\nspeed_kmh = 3.0\n").unwrap();
+        assert_eq!(s.warnings().len(), 1, "{:?}", s.warnings());
+        let s = parse("[motion]\nspeed_kmh = 0.8\n").unwrap();
+        assert!(s.warnings().is_empty());
+    }
+
+    #[test]
+    fn twi_heights_drawn_per_twi() {
+        let s = parse("[tire.twi]\ndeviation_sd_mm = 0.025\n").unwrap();
+        let p = s.sequence(0).unwrap();
+        let h: Vec<f64> = p.tread.twi.heights_mm.concat();
+        assert_eq!(h.len(), 24);
+        assert!(h.iter().all(|x| (x - 1.6).abs() < 0.2));
+        assert!(h.windows(2).any(|w| w[0] != w[1]));
+        let s = parse("[tire.twi]\ndeviation_sd_mm = 0\n").unwrap();
+        assert!(
+            s.sequence(0)
+                .unwrap()
+                .tread
+                .twi
+                .heights_mm
+                .concat()
+                .iter()
+                .all(|&x| x == 1.6)
+        );
+    }
+}

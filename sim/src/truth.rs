@@ -1,0 +1,798 @@
+//! Analytic ground truth: the tire's outline in the image, solved from the
+//! geometry and the camera, never from images and never through the paper's
+//! linear formula.
+//!
+//! # Outlines
+//! For a frame (camera with tilts and distortion, wheel centre, wheel angle)
+//! the truth column is the image column `u` of the centred groove's grazing
+//! point (world point at the groove centre's y, tread-surface radius ahead of
+//! the wheel centre, at its height). Along that pixel column (in distorted
+//! pixel space, so distortion is exact) every pixel `v` has a ray; the
+//! outline of a surface is the `v` where the ray family turns from missing
+//! the surface to hitting it: the ray that grazes it.
+//!
+//! A ray misses when its clearance `g = min_s (ρ(s) − r(ψ(s), y(s)))` is
+//! positive, with `ρ` the distance from the wheel axis and `r` the surface's
+//! radius function in the tire frame. The inner minimum samples the ray
+//! every [`RAY_STEP_MM`] where it passes within the tire's largest radius,
+//! then refines the best sample by golden-section search (the TWI ramps make
+//! `g` non-convex along the ray, so a pure local search is not enough). The
+//! outer solve brackets the sign change and bisects on `v` to
+//! [`V_TOLERANCE_PX`].
+//!
+//! - **tread line**: outline of the crown surface `r = surface(y)` continued
+//!   across the groove (the tread bar's line in the paper's Figure 2);
+//! - **floor line**: outline of the full tread radius function with TWIs
+//!   (what the image shows at that column: the groove floor, a TWI, or a wall
+//!   where tilts carry the column there); scanned from the tread line in
+//!   [`SCAN_STEP_PX`] steps because a TWI can make the hit set non-monotone;
+//! - `dp_px` = floor line − tread line (v, pixels, positive);
+//! - `twi_raise_px` = floor line without TWIs − floor line with them.
+//!
+//! # Perspective
+//! The paper's estimate from perfect pixels `d̂ = 1.6·dp/(dp − dp_TWI)`
+//! over-reads because the grazing ray to the floor touches it lower down
+//! than the ray to the tread. [`perspective`] computes it from this solver
+//! (`dp_TWI` from the floor raised by the nominal TWI height, i.e. a TWI
+//! plateau at the grazing point) and [`tangent_estimate_2d`] in closed form
+//! for a cylinder; DESIGN.md's figures are reproduced by a test.
+
+use glam::{DMat3, DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::error::SimError;
+use crate::scenario::{LightParams, SequenceParams, Surface};
+use crate::tire::{TireGeometry, TireSpec, TwiMode, wrap_angle};
+
+/// Sampling step of the inner minimisation along a ray, mm: well below the
+/// shortest raised feature (a TWI plateau, ≥ 2 mm), so the coarse minimum is
+/// in the right basin.
+pub const RAY_STEP_MM: f64 = 0.1;
+/// Golden-section iterations refining the coarse minimum (bracket 0.2 mm →
+/// 0.2·0.618⁴⁰ ≈ 1e-9 mm).
+const GOLDEN_ITERATIONS: usize = 40;
+/// Bisection tolerance on the outline's row, px.
+pub const V_TOLERANCE_PX: f64 = 1e-7;
+/// Differences of two outlines below this are bisection noise, px (ten
+/// times [`V_TOLERANCE_PX`]).
+pub const RAISE_NOISE_PX: f64 = 10.0 * V_TOLERANCE_PX;
+/// Step of the scan for the first hit when TWIs are on, px.
+pub const SCAN_STEP_PX: f64 = 0.25;
+/// A TWI raising the floor outline by more than this counts as in view, px.
+pub const TWI_IN_VIEW_PX: f64 = 1e-3;
+/// Largest bracket search distance from the first guess, px.
+const BRACKET_MAX_PX: f64 = 1e5;
+
+/// Which surface an outline is of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OutlineSurface {
+    /// The crown surface continued across the grooves.
+    Crown,
+    /// The full tread radius function.
+    Tread(TwiMode),
+}
+
+/// Where the tire is in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// The camera.
+    pub camera: Camera,
+    /// Wheel centre, world (vehicle) frame, mm.
+    pub wheel_centre: DVec3,
+    /// Wheel angle α, radians (tire frame = `DMat3::from_rotation_y(α)`).
+    pub wheel_angle: f64,
+}
+
+impl Pose {
+    fn to_tire(&self) -> DMat3 {
+        DMat3::from_rotation_y(self.wheel_angle).transpose()
+    }
+}
+
+/// Exact outline solver over a tire geometry.
+#[derive(Debug, Clone, Copy)]
+pub struct OutlineSolver<'a> {
+    geom: &'a TireGeometry,
+}
+
+impl<'a> OutlineSolver<'a> {
+    /// A solver for `geom`.
+    pub fn new(geom: &'a TireGeometry) -> Self {
+        Self { geom }
+    }
+
+    fn radius(&self, surf: OutlineSurface, psi: f64, y: f64) -> f64 {
+        match surf {
+            OutlineSurface::Crown => self.geom.surface_radius(y),
+            OutlineSurface::Tread(m) => self.geom.tread_radius(psi, y, m).0,
+        }
+    }
+
+    /// Clearance of a world ray (origin, unit direction) from the surface:
+    /// `min_s ρ(s) − r(ψ(s), y(s))` over `s ≥ 0`, mm. Positive: the ray
+    /// misses.
+    pub fn clearance(&self, pose: &Pose, surf: OutlineSurface, origin: DVec3, dir: DVec3) -> f64 {
+        let m = pose.to_tire();
+        let o = m * (origin - pose.wheel_centre);
+        let d = m * dir;
+        let k = d.x * d.x + d.z * d.z;
+        let r_max = self.geom.max_radius_mm();
+        if k < 1e-18 {
+            return o.x.hypot(o.z) - r_max;
+        }
+        let s0 = -(o.x * d.x + o.z * d.z) / k;
+        let rho0 = (o.x + s0 * d.x).hypot(o.z + s0 * d.z);
+        if rho0 >= r_max {
+            return rho0 - r_max + 1.0;
+        }
+        let half = ((r_max * r_max - rho0 * rho0) / k).sqrt();
+        let (lo, hi) = ((s0 - half).max(0.0), s0 + half);
+        if hi <= lo {
+            return 1.0;
+        }
+        let f = |s: f64| {
+            let p = o + s * d;
+            p.x.hypot(p.z) - self.radius(surf, p.z.atan2(p.x), p.y)
+        };
+        let n = ((hi - lo) / RAY_STEP_MM).ceil().max(2.0) as usize;
+        let step = (hi - lo) / n as f64;
+        let (mut best_i, mut best) = (0, f64::INFINITY);
+        for i in 0..=n {
+            let g = f(lo + step * i as f64);
+            if g < best {
+                best = g;
+                best_i = i;
+            }
+        }
+        // Golden-section refinement in the neighbouring intervals.
+        let (mut a, mut b) = (
+            lo + step * best_i.saturating_sub(1) as f64,
+            lo + step * (best_i + 1).min(n) as f64,
+        );
+        let phi = 0.5 * (5.0_f64.sqrt() - 1.0);
+        let (mut c, mut e) = (b - phi * (b - a), a + phi * (b - a));
+        let (mut fc, mut fe) = (f(c), f(e));
+        for _ in 0..GOLDEN_ITERATIONS {
+            if fc < fe {
+                b = e;
+                e = c;
+                fe = fc;
+                c = b - phi * (b - a);
+                fc = f(c);
+            } else {
+                a = c;
+                c = e;
+                fc = fe;
+                e = a + phi * (b - a);
+                fe = f(e);
+            }
+        }
+        best.min(fc).min(fe)
+    }
+
+    /// Clearance of the ray through pixel (u, v).
+    pub fn pixel_clearance(&self, pose: &Pose, surf: OutlineSurface, u: f64, v: f64) -> f64 {
+        let dir = pose.camera.ray_world(DVec2::new(u, v));
+        self.clearance(pose, surf, pose.camera.centre_world(), dir)
+    }
+
+    fn bisect(
+        &self,
+        pose: &Pose,
+        surf: OutlineSurface,
+        u: f64,
+        mut miss: f64,
+        mut hit: f64,
+    ) -> f64 {
+        while (hit - miss).abs() > V_TOLERANCE_PX {
+            let mid = 0.5 * (miss + hit);
+            if self.pixel_clearance(pose, surf, u, mid) > 0.0 {
+                miss = mid
+            } else {
+                hit = mid
+            }
+        }
+        0.5 * (miss + hit)
+    }
+
+    /// Outline row of a surface whose hit set along the column is an
+    /// interval (crown, TWIs off), searched outward from `v_guess`.
+    pub fn outline_v(
+        &self,
+        pose: &Pose,
+        surf: OutlineSurface,
+        u: f64,
+        v_guess: f64,
+    ) -> Result<f64, SimError> {
+        let g0 = self.pixel_clearance(pose, surf, u, v_guess);
+        let mut step = 1.0;
+        // Rays towards the tire (larger v in the look-down pose) hit.
+        let dir = if g0 > 0.0 { 1.0 } else { -1.0 };
+        let mut prev = v_guess;
+        while step < BRACKET_MAX_PX {
+            let v = v_guess + dir * step;
+            let g = self.pixel_clearance(pose, surf, u, v);
+            if (g > 0.0) != (g0 > 0.0) {
+                let (miss, hit) = if g0 > 0.0 { (prev, v) } else { (v, prev) };
+                return Ok(self.bisect(pose, surf, u, miss, hit));
+            }
+            prev = v;
+            step *= 2.0;
+        }
+        Err(SimError::NoOutline(format!(
+            "column u = {u:.2} px never grazes the {surf:?} surface"
+        )))
+    }
+
+    /// First hit scanning from `v_miss` towards `v_hit` in
+    /// [`SCAN_STEP_PX`] steps, then bisection: the outline for surfaces whose
+    /// hit set may not be an interval (TWIs on).
+    pub fn outline_scan(
+        &self,
+        pose: &Pose,
+        surf: OutlineSurface,
+        u: f64,
+        v_miss: f64,
+        v_hit: f64,
+    ) -> Result<f64, SimError> {
+        let span = v_hit - v_miss;
+        let n = (span.abs() / SCAN_STEP_PX).ceil().max(1.0) as usize;
+        let mut prev = v_miss;
+        if self.pixel_clearance(pose, surf, u, v_miss) <= 0.0 {
+            return Err(SimError::NoOutline(format!(
+                "scan start v = {v_miss:.2} px already hits the surface"
+            )));
+        }
+        for i in 1..=n {
+            let v = v_miss + span * i as f64 / n as f64;
+            if self.pixel_clearance(pose, surf, u, v) <= 0.0 {
+                return Ok(self.bisect(pose, surf, u, prev, v));
+            }
+            prev = v;
+        }
+        Err(SimError::NoOutline(format!(
+            "no hit between v = {v_miss:.2} and {v_hit:.2} px"
+        )))
+    }
+}
+
+/// Camera as OpenCV stores it, for `frames.jsonl`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraLabel {
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// 3×3 camera matrix, row-major.
+    #[serde(rename = "K")]
+    pub k: [[f64; 3]; 3],
+    /// `[k1, k2, p1, p2, k3]`.
+    pub dist: [f64; 5],
+    /// World-to-camera rotation, row-major.
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    /// World-to-camera translation, mm.
+    pub t: [f64; 3],
+}
+
+impl CameraLabel {
+    /// From a camera.
+    pub fn from_camera(c: &Camera) -> Self {
+        Self {
+            width: c.intrinsics.width,
+            height: c.intrinsics.height,
+            k: c.intrinsics.k_matrix(),
+            dist: c.intrinsics.dist,
+            r: c.r.transpose().to_cols_array_2d(),
+            t: c.t.to_array(),
+        }
+    }
+}
+
+/// Camera–tire relative motion applied in this frame (zeros until issue 5's
+/// vibration).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vibration {
+    /// Camera offset along world x, mm.
+    pub dx_mm: f64,
+    /// Camera offset along world y, mm.
+    pub dy_mm: f64,
+    /// Camera offset along world z, mm.
+    pub dz_mm: f64,
+    /// Extra pitch, degrees.
+    pub pitch_deg: f64,
+    /// Extra yaw, degrees.
+    pub yaw_deg: f64,
+    /// Extra roll, degrees.
+    pub roll_deg: f64,
+}
+
+/// Per-frame flags.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameFlags {
+    /// A TWI of the centred groove raises the floor outline at the truth
+    /// column (`twi_raise_px` > [`TWI_IN_VIEW_PX`]).
+    pub twi_in_view: bool,
+    /// Debris in view (issue 5; false for now).
+    pub debris_in_view: bool,
+    /// Lens soiling (issue 5; false for now).
+    pub soiling: bool,
+}
+
+/// One line of `frames.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameTruth {
+    /// Frame index in the sequence.
+    pub index: usize,
+    /// Time since the first frame, s.
+    pub time_s: f64,
+    /// Wheel angle α, degrees.
+    pub wheel_angle_deg: f64,
+    /// Wheel centre, world frame, mm.
+    pub wheel_centre_mm: [f64; 3],
+    /// Road texture offset (x, y), mm.
+    pub road_offset_mm: [f64; 2],
+    /// The camera of this frame (vibration included).
+    pub camera: CameraLabel,
+    /// Vibration offsets applied.
+    pub vibration: Vibration,
+    /// Light.
+    pub light: LightParams,
+    /// Road surface.
+    pub surface: Surface,
+    /// Tread-surface outline at the truth column, (u, v) px, distorted.
+    pub tread_line_px: [f64; 2],
+    /// Groove-floor outline at the truth column, (u, v) px, distorted.
+    pub floor_line_px: [f64; 2],
+    /// `floor v − tread v`, px.
+    pub dp_px: f64,
+    /// How far TWIs raise the floor outline in this frame, px (0 when none).
+    pub twi_raise_px: f64,
+    /// World angles θ of the centred groove's TWI centres, degrees in
+    /// (−180, 180] (0 = front at wheel-centre height, +90 = top).
+    pub twi_world_deg: Vec<f64>,
+    /// Flags.
+    pub flags: FrameFlags,
+}
+
+/// The outlines of one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outlines {
+    /// Truth column, px.
+    pub u_px: f64,
+    /// Tread line row, px.
+    pub tread_v_px: f64,
+    /// Floor line row with TWIs, px.
+    pub floor_v_px: f64,
+    /// Floor line row without TWIs, px.
+    pub bare_floor_v_px: f64,
+}
+
+impl Outlines {
+    /// `floor − tread`, px.
+    pub fn dp_px(&self) -> f64 {
+        self.floor_v_px - self.tread_v_px
+    }
+
+    /// TWI raise of the floor line, px (solver noise below
+    /// [`RAISE_NOISE_PX`] → 0).
+    pub fn twi_raise_px(&self) -> f64 {
+        let raise = self.bare_floor_v_px - self.floor_v_px;
+        if raise > RAISE_NOISE_PX { raise } else { 0.0 }
+    }
+}
+
+/// World grazing point of a groove's tread surface for a wheel centre.
+pub fn grazing_point(geom: &TireGeometry, groove: usize, wheel_centre: DVec3) -> DVec3 {
+    let y = geom.grooves()[groove].centre_mm;
+    wheel_centre + DVec3::new(geom.surface_radius(y), y, 0.0)
+}
+
+/// Solves the three outlines of a frame at the groove's truth column.
+pub fn outlines(geom: &TireGeometry, groove: usize, pose: &Pose) -> Result<Outlines, SimError> {
+    let solver = OutlineSolver::new(geom);
+    let gp = grazing_point(geom, groove, pose.wheel_centre);
+    let px = pose
+        .camera
+        .project(gp)
+        .ok_or_else(|| SimError::NoOutline("grazing point behind the camera".into()))?;
+    let u = px.x;
+    let tread = solver.outline_v(pose, OutlineSurface::Crown, u, px.y)?;
+    let bare = solver.outline_v(pose, OutlineSurface::Tread(TwiMode::Off), u, tread)?;
+    let floor = if twi_near_column(geom, groove, pose) {
+        // No TWI raises the floor above the floor raised by the tallest TWI
+        // everywhere, so a ray just short of that outline misses for sure.
+        let h_max = geom
+            .groove_twis(groove)
+            .map(|t| t.height_mm)
+            .fold(0.0, f64::max);
+        let raised = OutlineSurface::Tread(TwiMode::Raised {
+            groove,
+            height_mm: h_max,
+        });
+        let v_raised = solver.outline_v(pose, raised, u, tread)?;
+        let dir = (bare - tread).signum();
+        let start = v_raised - dir * SCAN_STEP_PX;
+        let end = bare + dir * SCAN_STEP_PX;
+        solver.outline_scan(pose, OutlineSurface::Tread(TwiMode::On), u, start, end)?
+    } else {
+        bare
+    };
+    Ok(Outlines {
+        u_px: u,
+        tread_v_px: tread,
+        floor_v_px: floor,
+        bare_floor_v_px: bare,
+    })
+}
+
+/// Whether any TWI of the groove lies within the arc the floor-grazing rays
+/// sample (`±√(R_max² − r_floor²)` around the front, with a factor 2 of
+/// margin for tilts): otherwise TWIs cannot change the floor outline.
+fn twi_near_column(geom: &TireGeometry, groove: usize, pose: &Pose) -> bool {
+    let r_max = geom.max_radius_mm();
+    let fr = geom.grooves()[groove].floor_radius_mm;
+    let reach_mm = 2.0 * (r_max * r_max - fr * fr).max(0.0).sqrt();
+    geom.groove_twis(groove).any(|t| {
+        let theta = wrap_angle(t.angle_rad - pose.wheel_angle);
+        theta.abs() * fr < reach_mm + 0.5 * t.length_mm
+    })
+}
+
+/// The paper's estimate from perfect pixels for one pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PerspectiveTruth {
+    /// dp without TWIs, px.
+    pub dp_px: f64,
+    /// dp with a nominal TWI plateau at the grazing point, px.
+    pub dp_twi_px: f64,
+    /// TWI height the formula assumes, mm.
+    pub twi_height_mm: f64,
+    /// `h·dp/(dp − dp_twi)`, mm.
+    pub estimate_mm: f64,
+    /// Estimate minus the true depth, mm: the perspective part of the error.
+    pub error_mm: f64,
+}
+
+/// The paper's formula applied to exact outlines of `pose` (vibration-free).
+pub fn perspective(
+    geom: &TireGeometry,
+    groove: usize,
+    pose: &Pose,
+    twi_height_mm: f64,
+) -> Result<PerspectiveTruth, SimError> {
+    let solver = OutlineSolver::new(geom);
+    let o = outlines(geom, groove, pose)?;
+    let raised = OutlineSurface::Tread(TwiMode::Raised {
+        groove,
+        height_mm: twi_height_mm,
+    });
+    let v_twi = solver.outline_v(pose, raised, o.u_px, o.tread_v_px)?;
+    let dp = o.bare_floor_v_px - o.tread_v_px;
+    let dp_twi = v_twi - o.tread_v_px;
+    let estimate_mm = twi_height_mm * dp / (dp - dp_twi);
+    Ok(PerspectiveTruth {
+        dp_px: dp,
+        dp_twi_px: dp_twi,
+        twi_height_mm,
+        estimate_mm,
+        error_mm: estimate_mm - geom.groove_depth_mm(groove),
+    })
+}
+
+/// The 2-D tangent geometry in closed form: a cylinder of radius `r_mm`, a
+/// camera `h_mm` above its front point looking straight down; the grazing
+/// ray to a circle of radius `ρ` leaves at angle `atan(r/h) − asin(ρ/|C|)`
+/// from the vertical. Returns the paper's estimate `t·tanβ_d/(tanβ_d −
+/// tanβ_{d−t})` for a groove `depth_mm` deep and a TWI of `twi_mm`.
+pub fn tangent_estimate_2d(r_mm: f64, h_mm: f64, depth_mm: f64, twi_mm: f64) -> f64 {
+    let c = r_mm.hypot(h_mm);
+    let angle = |rho: f64| (r_mm.atan2(h_mm) - (rho / c).asin()).tan();
+    let (a, b) = (angle(r_mm - depth_mm), angle(r_mm - depth_mm + twi_mm));
+    twi_mm * a / (a - b)
+}
+
+/// A TWI in `truth.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwiTruth {
+    /// Index within its groove.
+    pub index: usize,
+    /// Tire-frame angle ψ of its centre, degrees (world θ = ψ − α).
+    pub angle_deg: f64,
+    /// Length at the floor, ramps included, mm.
+    pub length_mm: f64,
+    /// Ramp length at each end, mm.
+    pub ramp_mm: f64,
+    /// Height above the groove floor, mm.
+    pub height_mm: f64,
+}
+
+/// A main groove in `truth.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GrooveTruth {
+    /// Index (ascending y).
+    pub index: usize,
+    /// Centre, tire-frame y, mm.
+    pub centre_y_mm: f64,
+    /// Width at the worn surface (between the wall tops), mm.
+    pub width_mm: f64,
+    /// Width of the floor between the walls' lines, mm.
+    pub floor_width_mm: f64,
+    /// Wall draft from radial, degrees.
+    pub draft_deg: f64,
+    /// Floor fillet radius, mm.
+    pub fillet_mm: f64,
+    /// Floor radius, mm.
+    pub floor_radius_mm: f64,
+    /// Tread surface radius above the centre, mm.
+    pub surface_radius_mm: f64,
+    /// True depth, mm.
+    pub depth_mm: f64,
+    /// Its TWIs.
+    pub twis: Vec<TwiTruth>,
+}
+
+/// Tire description in `truth.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TireTruth {
+    /// ISO size and its numbers.
+    pub spec: TireSpec,
+    /// Sidewall height, mm.
+    pub sidewall_mm: f64,
+    /// ISO outer diameter (new tire), mm.
+    pub outer_diameter_mm: f64,
+    /// ISO outer radius, mm.
+    pub outer_radius_mm: f64,
+    /// Crown radius of the worn tire = wheel-centre height, mm.
+    pub crown_radius_mm: f64,
+    /// New tread depth, mm.
+    pub new_depth_mm: f64,
+    /// Current depth, mm.
+    pub depth_mm: f64,
+    /// Tread width, mm.
+    pub tread_width_mm: f64,
+    /// Crown drop of the new surface at the tread edge, mm.
+    pub crown_drop_mm: f64,
+    /// The surface model in words.
+    pub surface_model: String,
+}
+
+/// `truth.json` of one sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequenceTruth {
+    /// Global sequence index.
+    pub sequence: usize,
+    /// Sequence seed.
+    pub seed: u64,
+    /// Tire.
+    pub tire: TireTruth,
+    /// Wheel centre at frame 0, world frame, mm.
+    pub wheel_centre_mm: [f64; 3],
+    /// Index of the centred groove.
+    pub centred_groove: usize,
+    /// True depth of the centred groove, mm.
+    pub depth_mm: f64,
+    /// Every main groove.
+    pub grooves: Vec<GrooveTruth>,
+    /// The paper's estimate from perfect pixels and its error (perspective).
+    pub perspective: PerspectiveTruth,
+    /// The resolved parameters.
+    pub params: SequenceParams,
+}
+
+/// Describes the tire and its grooves for `truth.json`.
+pub fn tire_truth(geom: &TireGeometry) -> (TireTruth, Vec<GrooveTruth>) {
+    let p = &geom.params;
+    let tire = TireTruth {
+        spec: geom.spec.clone(),
+        sidewall_mm: geom.spec.sidewall_mm(),
+        outer_diameter_mm: geom.spec.outer_diameter_mm(),
+        outer_radius_mm: geom.spec.outer_radius_mm(),
+        crown_radius_mm: geom.max_radius_mm(),
+        new_depth_mm: p.new_depth_mm,
+        depth_mm: p.depth_mm,
+        tread_width_mm: p.tread_width_mm,
+        crown_drop_mm: p.crown_drop_mm,
+        surface_model: "tire frame: point (r cos psi, y, r sin psi), world = wheel_centre + rot_y(wheel_angle) * point; \
+            surface r(y) = outer_radius - crown_drop*(2y/tread_width)^2 - (new_depth - depth); \
+            groove floor r = floor_radius (flat); TWI: floor + height over |s| <= length/2 - ramp, linear ramps, \
+            s = arc length at the floor radius from the TWI centre"
+            .into(),
+    };
+    let grooves = geom
+        .grooves()
+        .iter()
+        .enumerate()
+        .map(|(i, g)| GrooveTruth {
+            index: i,
+            centre_y_mm: g.centre_mm,
+            width_mm: g.wall_tops_mm[1] - g.wall_tops_mm[0],
+            floor_width_mm: 2.0 * g.floor_half_mm,
+            draft_deg: p.grooves.draft_deg,
+            fillet_mm: p.grooves.fillet_mm,
+            floor_radius_mm: g.floor_radius_mm,
+            surface_radius_mm: geom.surface_radius(g.centre_mm),
+            depth_mm: geom.groove_depth_mm(i),
+            twis: geom
+                .groove_twis(i)
+                .map(|t| TwiTruth {
+                    index: t.index,
+                    angle_deg: t.angle_rad.to_degrees(),
+                    length_mm: t.length_mm,
+                    ramp_mm: t.ramp_mm,
+                    height_mm: t.height_mm,
+                })
+                .collect(),
+        })
+        .collect();
+    (tire, grooves)
+}
+
+/// World angles θ (degrees) of a groove's TWI centres at wheel angle α.
+pub fn twi_world_deg(geom: &TireGeometry, groove: usize, wheel_angle: f64) -> Vec<f64> {
+    geom.groove_twis(groove)
+        .map(|t| wrap_angle(t.angle_rad - wheel_angle).to_degrees())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{Intrinsics, Tilt};
+    use crate::tire::TreadParams;
+
+    fn geometry(depth: f64, crown_drop: f64) -> TireGeometry {
+        let spec = TireSpec::parse("205/50 R17").unwrap();
+        let mut p = TreadParams::passenger(&spec, depth);
+        p.crown_drop_mm = crown_drop;
+        TireGeometry::new(spec, p).unwrap()
+    }
+
+    fn pose(
+        geom: &TireGeometry,
+        groove: usize,
+        h: f64,
+        tilt: Tilt,
+        dist: [f64; 5],
+        alpha: f64,
+    ) -> Pose {
+        let centre = DVec3::new(0.0, 0.0, geom.max_radius_mm());
+        let gp = grazing_point(geom, groove, centre);
+        let intr = Intrinsics::from_hfov(1920, 1080, 65.0, dist).unwrap();
+        Pose {
+            camera: Camera::look_down(intr, gp + DVec3::new(0.0, 0.0, h), tilt),
+            wheel_centre: centre,
+            wheel_angle: alpha,
+        }
+    }
+
+    /// An angle where no TWI of groove 1 is near the grazing line.
+    const OFF_TWI: f64 = 0.5;
+
+    #[test]
+    fn design_perspective_figures_2d() {
+        // DESIGN.md: +0.5 mm (7 mm, 95 mm), +0.25 mm (6 mm, 120 mm),
+        // +0.06 mm (7 mm, 300 mm), for the 205/50 R17's 318.4 mm radius.
+        let r = 318.4;
+        let cases = [(7.0, 95.0, 0.53), (6.0, 120.0, 0.254), (7.0, 300.0, 0.063)];
+        for (d, h, expected) in cases {
+            let err = tangent_estimate_2d(r, h, d, 1.6) - d;
+            assert!((err - expected).abs() < 0.005, "{d} mm at {h} mm: {err}");
+        }
+    }
+
+    #[test]
+    fn solver_matches_2d_geometry_on_a_cylinder() {
+        for (d, h) in [(7.0, 95.0), (6.0, 120.0), (7.0, 300.0)] {
+            let g = geometry(d, 0.0);
+            let p = pose(&g, 1, h, Tilt::default(), [0.0; 5], OFF_TWI);
+            let pt = perspective(&g, 1, &p, 1.6).unwrap();
+            let closed = tangent_estimate_2d(g.max_radius_mm(), h, d, 1.6);
+            assert!(
+                (pt.estimate_mm - closed).abs() < 1e-4,
+                "{} vs {closed}",
+                pt.estimate_mm
+            );
+            assert!(pt.error_mm > 0.0);
+        }
+    }
+
+    #[test]
+    fn grazing_ray_touches_and_neighbours_miss_or_hit() {
+        let g = geometry(6.0, 3.0);
+        let tilt = Tilt {
+            pitch: 0.003,
+            yaw: -0.004,
+            roll: 0.002,
+        };
+        let p = pose(
+            &g,
+            1,
+            150.0,
+            tilt,
+            [-0.05, 0.01, 0.0005, -0.0003, 0.0],
+            OFF_TWI,
+        );
+        let s = OutlineSolver::new(&g);
+        let o = outlines(&g, 1, &p).unwrap();
+        for (surf, v) in [
+            (OutlineSurface::Crown, o.tread_v_px),
+            (OutlineSurface::Tread(TwiMode::Off), o.bare_floor_v_px),
+            (OutlineSurface::Tread(TwiMode::On), o.floor_v_px),
+        ] {
+            let at = s.pixel_clearance(&p, surf, o.u_px, v);
+            assert!(
+                at.abs() < 1e-5,
+                "{surf:?}: clearance {at} mm at the outline"
+            );
+            // 0.05 px toward the road misses, 0.05 px toward the tire hits.
+            assert!(s.pixel_clearance(&p, surf, o.u_px, v - 0.05) > 0.0);
+            assert!(s.pixel_clearance(&p, surf, o.u_px, v + 0.05) < 0.0);
+        }
+        assert!(o.dp_px() > 10.0);
+        assert_eq!(o.twi_raise_px(), 0.0);
+    }
+
+    #[test]
+    fn untilted_tread_line_is_at_the_principal_point() {
+        let g = geometry(6.0, 3.0);
+        let p = pose(&g, 1, 200.0, Tilt::default(), [0.0; 5], OFF_TWI);
+        let o = outlines(&g, 1, &p).unwrap();
+        let c = p.camera.intrinsics;
+        assert!((o.u_px - c.cx).abs() < 1e-9);
+        // Tangent to the crown at the camera's foot: the central row (the
+        // crown curvature across y does not move it at the groove centre).
+        assert!((o.tread_v_px - c.cy).abs() < 1e-3, "{}", o.tread_v_px);
+    }
+
+    #[test]
+    fn twi_at_grazing_point_raises_floor_to_the_plateau_outline() {
+        let g = geometry(6.0, 3.0);
+        let h = 150.0;
+        let base = pose(&g, 1, h, Tilt::default(), [0.0; 5], OFF_TWI);
+        let pt = perspective(&g, 1, &base, 1.6).unwrap();
+        // Scan wheel angles around TWI 0's pass: the smallest dp equals the
+        // raised-floor outline (the plateau covers the grazing point).
+        let twi = g.groove_twis(1).next().copied().unwrap();
+        let fr = g.grooves()[1].floor_radius_mm;
+        let mut min_dp = f64::INFINITY;
+        let mut raised_frames = 0;
+        for k in -60..=60 {
+            let alpha = twi.angle_rad + f64::from(k) * 0.5 / fr;
+            let p = Pose {
+                wheel_angle: alpha,
+                ..base
+            };
+            let o = outlines(&g, 1, &p).unwrap();
+            min_dp = min_dp.min(o.dp_px());
+            if o.twi_raise_px() > TWI_IN_VIEW_PX {
+                raised_frames += 1;
+            }
+        }
+        let expected = pt.dp_twi_px; // passenger TWIs are nominal
+        assert!((min_dp - expected).abs() < 0.02, "{min_dp} vs {expected}");
+        // The raise extends over tens of mm of arc (DESIGN.md), more than the
+        // TWI's own 12 mm.
+        assert!(f64::from(raised_frames) * 0.5 > 15.0, "{raised_frames}");
+    }
+
+    #[test]
+    fn depth_shallower_gives_smaller_dp() {
+        let a = geometry(6.0, 3.0);
+        let b = geometry(3.0, 3.0);
+        let oa = outlines(
+            &a,
+            1,
+            &pose(&a, 1, 150.0, Tilt::default(), [0.0; 5], OFF_TWI),
+        )
+        .unwrap();
+        let ob = outlines(
+            &b,
+            1,
+            &pose(&b, 1, 150.0, Tilt::default(), [0.0; 5], OFF_TWI),
+        )
+        .unwrap();
+        assert!(ob.dp_px() < oa.dp_px() && ob.dp_px() > 0.0);
+    }
+}
