@@ -132,7 +132,7 @@ fn glb_bytes(mesh: &Mesh) -> Vec<u8> {
     let mut push_view = |bin: &mut Vec<u8>, data: &[u8], target: u32| {
         let offset = bin.len();
         bin.extend_from_slice(data);
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(serde_json::json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len(), "target": target}));
@@ -201,7 +201,7 @@ fn glb_bytes(mesh: &Mesh) -> Vec<u8> {
         "scene": 0
     });
     let mut js = json.to_string().into_bytes();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();
@@ -223,6 +223,7 @@ fn glb_bytes(mesh: &Mesh) -> Vec<u8> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
 mod tests {
     use super::*;
     use crate::scene::MaterialId;

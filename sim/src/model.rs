@@ -302,9 +302,11 @@ impl SceneModel {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
 mod tests {
     use super::*;
     use crate::scenario::Scenario;
+    use crate::truth::Pose;
     use std::path::Path;
 
     fn setup_i_seq(i: usize) -> SequenceParams {
@@ -403,5 +405,132 @@ mod tests {
         let d = p.motion.speed_kmh * KMH_TO_MM_PER_S * 10.0 / p.motion.fps;
         assert!((f.road_offset.x + d).abs() < 1e-9);
         assert!(m.frame_scene(p.motion.frames).is_err());
+    }
+
+    /// Triangles of the tire mesh in world coordinates near a world point.
+    fn world_triangles(mesh: &Mesh, fs: &FrameScene, near: DVec3, radius: f64) -> Vec<[DVec3; 3]> {
+        let rot = glam::DMat3::from_rotation_y(fs.wheel_angle);
+        let world: Vec<DVec3> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                fs.wheel_centre
+                    + rot * DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
+            })
+            .collect();
+        mesh.indices
+            .chunks_exact(3)
+            .map(|t| {
+                [
+                    world[t[0] as usize],
+                    world[t[1] as usize],
+                    world[t[2] as usize],
+                ]
+            })
+            .filter(|t| t.iter().any(|p| (*p - near).length() < radius))
+            .collect()
+    }
+
+    /// Möller–Trumbore: does the ray hit any triangle?
+    fn ray_hits(tris: &[[DVec3; 3]], o: DVec3, d: DVec3) -> bool {
+        tris.iter().any(|[a, b, c]| {
+            let (e1, e2) = (*b - *a, *c - *a);
+            let p = d.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-15 {
+                return false;
+            }
+            let s = o - *a;
+            let u = s.dot(p) / det;
+            let q = s.cross(e1);
+            let v = d.dot(q) / det;
+            u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det > 0.0
+        })
+    }
+
+    fn mesh_outline_v(
+        tris: &[[DVec3; 3]],
+        cam: &Camera,
+        u: f64,
+        mut miss: f64,
+        mut hit: f64,
+    ) -> f64 {
+        let o = cam.centre_world();
+        assert!(!ray_hits(tris, o, cam.ray_world(DVec2::new(u, miss))));
+        assert!(ray_hits(tris, o, cam.ray_world(DVec2::new(u, hit))));
+        for _ in 0..40 {
+            let mid = 0.5 * (miss + hit);
+            if ray_hits(tris, o, cam.ray_world(DVec2::new(u, mid))) {
+                hit = mid
+            } else {
+                miss = mid
+            }
+        }
+        0.5 * (miss + hit)
+    }
+
+    #[test]
+    fn mesh_outline_agrees_with_the_analytic_truth() {
+        // Rendering the mesh must show the truth's lines: ray-cast the mesh
+        // placed as the renderer places it (wheel centre + rot_y(α)).
+        let p = setup_i_seq(6);
+        let m = SceneModel::new(&p).unwrap();
+        let mesh = m.tire_mesh();
+        let truths: Vec<FrameTruth> = (0..m.frame_count())
+            .map(|i| m.frame(i).unwrap().1)
+            .collect();
+        let twi_frame = truths
+            .iter()
+            .max_by(|a, b| a.twi_raise_px.total_cmp(&b.twi_raise_px))
+            .unwrap()
+            .index;
+        let plain_frame = truths.iter().find(|t| t.twi_raise_px == 0.0).unwrap().index;
+        assert!(truths[twi_frame].twi_raise_px > 5.0);
+        let g = m.geometry();
+        let yg = g.grooves()[p.camera.groove].centre_mm;
+        let gp = DVec3::new(g.surface_radius(yg), yg, g.max_radius_mm());
+        for i in [twi_frame, plain_frame] {
+            let (fs, t) = m.frame(i).unwrap();
+            let tris = world_triangles(&mesh, &fs, gp, 40.0);
+            let [u, v_floor] = t.floor_line_px;
+            let v_mesh = mesh_outline_v(
+                &tris,
+                &fs.camera,
+                u,
+                t.tread_line_px[1] - 2.0,
+                v_floor + 2.0,
+            );
+            // 0.005 mm of silhouette error is ~0.05 px at these distances
+            // (measured: floor 0.0015 px, crown 0.027 px).
+            assert!(
+                (v_mesh - v_floor).abs() < 0.06,
+                "frame {i}: mesh {v_mesh} vs truth {v_floor}"
+            );
+        }
+        // The tread line: the crown over the rib beside the groove (rib
+        // centre between grooves 1 and 2 at y = 0) against the crown outline.
+        let (fs, _) = m.frame(plain_frame).unwrap();
+        let pose = Pose {
+            camera: fs.camera,
+            wheel_centre: fs.wheel_centre,
+            wheel_angle: fs.wheel_angle,
+        };
+        let rib = DVec3::new(g.surface_radius(0.0), 0.0, g.max_radius_mm());
+        let u = fs.camera.project(rib).unwrap().x;
+        let solver = truth::OutlineSolver::new(g);
+        let v_crown = solver
+            .outline_v(
+                &pose,
+                truth::OutlineSurface::Crown,
+                u,
+                fs.camera.project(rib).unwrap().y,
+            )
+            .unwrap();
+        let tris = world_triangles(&mesh, &fs, rib, 40.0);
+        let v_mesh = mesh_outline_v(&tris, &fs.camera, u, v_crown - 2.0, v_crown + 2.0);
+        assert!(
+            (v_mesh - v_crown).abs() < 0.06,
+            "crown: mesh {v_mesh} vs truth {v_crown}"
+        );
     }
 }

@@ -1374,7 +1374,7 @@ fn resolve(
     let c = &spec.camera;
     let mut rng = section_rng(seed, "camera");
     let hfov_deg = c.hfov_deg.draw(&mut rng);
-    if !(hfov_deg > 0.0 && hfov_deg < 180.0) {
+    if hfov_deg <= 0.0 || hfov_deg >= 180.0 {
         return Err(err(
             "camera.hfov_deg",
             format!("{hfov_deg} is outside (0, 180) degrees"),
@@ -1385,7 +1385,7 @@ fn resolve(
         *d = p.draw(&mut rng);
     }
     let height_mm = c.height_mm.draw(&mut rng);
-    if !(height_mm > 0.0) {
+    if height_mm <= 0.0 {
         return Err(err(
             "camera.height_mm",
             format!("must be above the grazing point (> 0), got {height_mm}"),
@@ -1434,14 +1434,14 @@ fn resolve(
         MotionMode::TurnInPlace
     };
     let speed_kmh = m.speed_kmh.draw(&mut rng);
-    if !(speed_kmh > 0.0) {
+    if speed_kmh <= 0.0 {
         return Err(err(
             "motion.speed_kmh",
             format!("must be positive, got {speed_kmh}"),
         ));
     }
     let fps = m.fps.draw(&mut rng);
-    if !(fps > 0.0) {
+    if fps <= 0.0 {
         return Err(err("motion.fps", format!("must be positive, got {fps}")));
     }
     let twi_pass_at = m.twi_pass_at.draw(&mut rng);
@@ -1534,6 +1534,7 @@ fn resolve(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
 mod tests {
     use super::*;
 

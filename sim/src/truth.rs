@@ -85,7 +85,7 @@ pub struct Pose {
 }
 
 impl Pose {
-    fn to_tire(&self) -> DMat3 {
+    fn world_to_tire(&self) -> DMat3 {
         DMat3::from_rotation_y(self.wheel_angle).transpose()
     }
 }
@@ -113,7 +113,7 @@ impl<'a> OutlineSolver<'a> {
     /// `min_s ρ(s) − r(ψ(s), y(s))` over `s ≥ 0`, mm. Positive: the ray
     /// misses.
     pub fn clearance(&self, pose: &Pose, surf: OutlineSurface, origin: DVec3, dir: DVec3) -> f64 {
-        let m = pose.to_tire();
+        let m = pose.world_to_tire();
         let o = m * (origin - pose.wheel_centre);
         let d = m * dir;
         let k = d.x * d.x + d.z * d.z;
@@ -637,6 +637,7 @@ pub fn twi_world_deg(geom: &TireGeometry, groove: usize, wheel_angle: f64) -> Ve
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
 mod tests {
     use super::*;
     use crate::camera::{Intrinsics, Tilt};
