@@ -1,1 +1,39 @@
-//! tireeye-measure
+//! tireeye-measure: the TireEye method (PHM Society 2022, Section 3) on
+//! images only — it never sees labels or truth.
+//!
+//! Per frame ([`measure_frame`]): median filter ([`median`]) → Gaussian
+//! ([`blur`]) → Sobel, non-maximum suppression, hysteresis ([`canny`]) with
+//! thresholds searched to reach an edge-intensity range ([`adaptive`]) →
+//! edge curves with gap tolerance and short-curve removal ([`curves`]) →
+//! U-groove localisation and robust line fits giving a sub-pixel `dp_px`
+//! ([`groove`], [`fit`]). Per sequence ([`measure_sequence`]): TWI frames,
+//! `h_twi_px = dp − dp_min`, `depth_mm = 1.6 · dp / h_twi_px` ([`sequence`]).
+//! Per dataset ([`measure_dataset`]): what `tireeye measure` writes to
+//! `results.json` ([`dataset`]). Every tunable is in [`MeasureConfig`]
+//! (`measure.toml`).
+//!
+//! Image conventions: row-major 8-bit luma, pixel centres at integer
+//! coordinates, x right, y down.
+
+pub mod adaptive;
+pub mod blur;
+pub mod canny;
+pub mod config;
+pub mod curves;
+pub mod dataset;
+pub mod error;
+pub mod fit;
+pub mod frame;
+pub mod groove;
+pub mod image;
+pub mod median;
+pub mod sequence;
+
+pub use config::{MeasureConfig, Method};
+pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
+pub use error::MeasureError;
+pub use fit::Line;
+pub use frame::{FrameMeasurement, FrameReason, Measurer, measure_frame};
+pub use groove::RoadSide;
+pub use image::GrayImage;
+pub use sequence::{PassEstimate, SequenceEstimate, SequenceReason, measure_sequence};

@@ -1,0 +1,151 @@
+//! Adaptive Canny (paper, Section 3.2): choose the hysteresis thresholds so
+//! that the edge intensity — edge pixels / all pixels — lies in the target
+//! range `[intensity_lo, intensity_hi]`.
+//!
+//! Only hysteresis depends on the thresholds, so gradients and NMS are
+//! computed once and the search reruns [`Hysteresis::run`] only.
+//! The low threshold is `low_high_ratio × high`; the unknown is the high
+//! threshold `T`, searched over whole strength units (1 … 1443).
+//!
+//! Search: **histogram-bracketed bisection**. The intensity `f(T)` does not
+//! increase with `T` (lower thresholds give a superset of edges), and the
+//! histogram of NMS survivors bounds it without running hysteresis:
+//! `#(m ≥ T) ≤ f(T)·N ≤ #(m ≥ ratio·T)`. Those bounds give a bracket
+//! `(a, b)` with `f(a)` surely too high and `f(b)` surely too low, and a
+//! first guess where the mean of the two bounds meets the middle of the
+//! range; then bisection on `T` inside the bracket. Plain bisection over
+//! 1 … 1443 needs ~10 runs; the bracket and the guess typically need 1–4.
+//! Bisection rather than a secant because `f` is a step function with
+//! plateaus and jumps, where interpolation can stall.
+//! When no whole `T` lands in the range (the count jumps over it between
+//! `T` and `T+1`, or even `T = 1` gives too few edges, as on a flat image),
+//! the result says so (`in_range = false`) and keeps the `T` whose
+//! intensity is closest to the range (by ratio).
+
+use serde::{Deserialize, Serialize};
+
+use crate::canny::{Gradients, HIST_BINS, Hysteresis, Suppressed};
+
+/// What the search chose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveResult {
+    /// Low hysteresis threshold (edge strength units, L2 Sobel).
+    pub low_threshold: f64,
+    /// High hysteresis threshold.
+    pub high_threshold: f64,
+    /// Hysteresis runs made (the final edge map is the last run's).
+    pub tries: u32,
+    /// Edge pixels / all pixels of the final edge map.
+    pub edge_intensity: f64,
+    /// Whether `edge_intensity` lies in the target range.
+    pub in_range: bool,
+}
+
+/// Search parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchParams {
+    /// Target range, lower end.
+    pub lo: f64,
+    /// Target range, upper end.
+    pub hi: f64,
+    /// low/high threshold ratio.
+    pub ratio: f64,
+    /// Most hysteresis runs.
+    pub max_tries: u32,
+}
+
+/// Runs the search; `hyst` holds the chosen edge map afterwards.
+pub fn search(
+    g: &Gradients,
+    s: &Suppressed,
+    p: SearchParams,
+    hyst: &mut Hysteresis,
+) -> AdaptiveResult {
+    let n = (s.width * s.height).max(1);
+    let lo_n = (p.lo * n as f64).ceil().max(1.0) as usize;
+    let hi_n = ((p.hi * n as f64).floor() as usize).max(lo_n);
+    // at_least[t] = number of survivors with floor(strength) ≥ t.
+    let mut at_least = vec![0usize; HIST_BINS + 1];
+    for t in (0..HIST_BINS).rev() {
+        at_least[t] = at_least[t + 1] + s.hist[t] as usize;
+    }
+    let count_ge = |t: f64| -> usize {
+        let b = t.max(0.0).floor() as usize;
+        if b >= HIST_BINS { 0 } else { at_least[b] }
+    };
+    let t_max = HIST_BINS as i64; // f(t_max) = 0
+    // Upper bound of f(T)·N and lower bound.
+    let upper = |t: i64| count_ge(p.ratio * t as f64);
+    let lower = |t: i64| count_ge(t as f64);
+    // a: largest T with lower(T) > hi_n (surely too many), else 0 (= unknown, treated as too many).
+    let mut a: i64 = (1..=t_max).rev().find(|&t| lower(t) > hi_n).unwrap_or(0);
+    // b: smallest T > a with upper(T) < lo_n (surely too few).
+    let mut b: i64 = ((a + 1)..=(t_max * 4))
+        .find(|&t| upper(t) < lo_n)
+        .unwrap_or(t_max * 4);
+    let mut tries = 0u32;
+    let mut best: Option<(i64, usize)> = None;
+    let mut last_run: Option<i64> = None;
+    let dist = |count: usize| -> f64 {
+        let c = count.max(1) as f64;
+        if count < lo_n {
+            (lo_n as f64 / c).ln()
+        } else if count > hi_n {
+            (c / hi_n as f64).ln()
+        } else {
+            0.0
+        }
+    };
+    let run = |t: i64, hyst: &mut Hysteresis, tries: &mut u32| -> usize {
+        *tries += 1;
+        hyst.run(g, s, p.ratio * t as f64, t as f64)
+    };
+    // First guess: where the mean of the bounds meets the middle of the range.
+    let mid = (lo_n + hi_n) as f64 / 2.0;
+    let mut next: Option<i64> = ((a + 1)..b).min_by(|&x, &y| {
+        let ex = (lower(x) + upper(x)) as f64 / 2.0 - mid;
+        let ey = (lower(y) + upper(y)) as f64 / 2.0 - mid;
+        ex.abs().total_cmp(&ey.abs())
+    });
+    let mut found = false;
+    while let Some(t) = next {
+        if tries >= p.max_tries {
+            break;
+        }
+        let count = run(t, hyst, &mut tries);
+        last_run = Some(t);
+        if best.is_none_or(|(_, c)| dist(count) < dist(c)) {
+            best = Some((t, count));
+        }
+        if count > hi_n {
+            a = t;
+        } else if count < lo_n {
+            b = t;
+        } else {
+            found = true;
+            break;
+        }
+        next = (b - a > 1).then_some(a + (b - a) / 2);
+    }
+    if !found {
+        // No whole threshold in range: keep the closest seen, or the bracket end
+        // nearest to the range when nothing ran (T = 1 when even it is too few).
+        let t = match best {
+            Some((t, _)) => t,
+            None => (a + 1).clamp(1, t_max),
+        };
+        if last_run != Some(t) {
+            run(t, hyst, &mut tries);
+            last_run = Some(t);
+        }
+    }
+    let t = last_run.unwrap_or(1);
+    let count = hyst.edges.len();
+    AdaptiveResult {
+        low_threshold: p.ratio * t as f64,
+        high_threshold: t as f64,
+        tries,
+        edge_intensity: count as f64 / n as f64,
+        in_range: count >= lo_n && count <= hi_n && found,
+    }
+}

@@ -1,0 +1,185 @@
+//! Separable Gaussian smoothing, Canny's step 1, in 8-bit fixed point.
+//!
+//! Kernel radius `round(3σ)` (OpenCV's size rule for 8-bit images:
+//! `ksize = round(6σ + 1) | 1`), weights `exp(−k²/2σ²)` normalised and
+//! quantised to [`WEIGHT_BITS`] bits with the rounding error folded into
+//! the centre tap so they sum to exactly `1 << WEIGHT_BITS`. Two passes,
+//! horizontal then vertical, each accumulating `u16` and rounding back to
+//! `u8`; borders replicate the edge pixels. The `u16` loops vectorise.
+
+use crate::image::GrayImage;
+
+/// Fractional bits of the weights: `256 · 255` still fits a `u16` accumulator.
+pub const WEIGHT_BITS: u32 = 8;
+
+/// Integer kernel for `sigma` (odd length, sums to `1 << WEIGHT_BITS`).
+pub fn kernel(sigma: f64) -> Vec<u16> {
+    let radius = (3.0 * sigma).round().max(0.0) as usize;
+    if radius == 0 || sigma <= 0.0 {
+        return vec![1 << WEIGHT_BITS];
+    }
+    let raw: Vec<f64> = (0..=2 * radius)
+        .map(|i| {
+            let k = i as f64 - radius as f64;
+            (-k * k / (2.0 * sigma * sigma)).exp()
+        })
+        .collect();
+    let sum: f64 = raw.iter().sum();
+    let scale = f64::from(1u32 << WEIGHT_BITS);
+    let mut q: Vec<u16> = raw
+        .iter()
+        .map(|w| (w / sum * scale).round() as u16)
+        .collect();
+    let total: i32 = q.iter().map(|&w| i32::from(w)).sum();
+    let centre = i32::from(q[radius]) + (1 << WEIGHT_BITS) - total;
+    q[radius] = centre.clamp(0, 1 << WEIGHT_BITS) as u16;
+    q
+}
+
+/// Gaussian blur with standard deviation `sigma` pixels (≤ 0: copy).
+pub fn gaussian_blur(image: &GrayImage, sigma: f64) -> GrayImage {
+    let k = kernel(sigma);
+    if k.len() == 1 || image.width == 0 || image.height == 0 {
+        return image.clone();
+    }
+    let (w, h) = (image.width, image.height);
+    let r = k.len() / 2;
+    let round = 1u16 << (WEIGHT_BITS - 1);
+    // Horizontal pass into `tmp`.
+    let mut tmp = vec![0u8; w * h];
+    let mut padded = vec![0u8; w + 2 * r];
+    let mut acc = vec![0u16; w];
+    for y in 0..h {
+        let src = image.row(y);
+        padded[r..r + w].copy_from_slice(src);
+        padded[..r].fill(src[0]);
+        padded[r + w..].fill(src[w - 1]);
+        acc.fill(round);
+        for (t, &wt) in k.iter().enumerate() {
+            let s = &padded[t..t + w];
+            for (a, &p) in acc.iter_mut().zip(s) {
+                *a += wt * u16::from(p);
+            }
+        }
+        for (d, &a) in tmp[y * w..(y + 1) * w].iter_mut().zip(&acc) {
+            *d = (a >> WEIGHT_BITS) as u8;
+        }
+    }
+    // Vertical pass into `out`.
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        acc.fill(round);
+        for (t, &wt) in k.iter().enumerate() {
+            let sy = (y + t).saturating_sub(r).min(h - 1);
+            let s = &tmp[sy * w..(sy + 1) * w];
+            for (a, &p) in acc.iter_mut().zip(s) {
+                *a += wt * u16::from(p);
+            }
+        }
+        for (d, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
+            *d = (a >> WEIGHT_BITS) as u8;
+        }
+    }
+    GrayImage {
+        width: w,
+        height: h,
+        data: out,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Naive reference with the same quantised weights: direct 2-D loops.
+    fn naive_fixed(image: &GrayImage, sigma: f64) -> GrayImage {
+        let k = kernel(sigma);
+        let r = (k.len() / 2) as isize;
+        let (w, h) = (image.width as isize, image.height as isize);
+        let mut tmp = vec![0u8; image.data.len()];
+        for y in 0..h {
+            for x in 0..w {
+                let mut s: u32 = 128;
+                for t in -r..=r {
+                    let sx = (x + t).clamp(0, w - 1);
+                    s += u32::from(k[(t + r) as usize])
+                        * u32::from(image.data[(y * w + sx) as usize]);
+                }
+                tmp[(y * w + x) as usize] = (s >> 8) as u8;
+            }
+        }
+        let mut out = image.clone();
+        for y in 0..h {
+            for x in 0..w {
+                let mut s: u32 = 128;
+                for t in -r..=r {
+                    let sy = (y + t).clamp(0, h - 1);
+                    s += u32::from(k[(t + r) as usize]) * u32::from(tmp[(sy * w + x) as usize]);
+                }
+                out.data[(y * w + x) as usize] = (s >> 8) as u8;
+            }
+        }
+        out
+    }
+
+    /// Naive floating-point Gaussian (the mathematical definition).
+    fn naive_float(image: &GrayImage, sigma: f64) -> Vec<f64> {
+        let r = (3.0 * sigma).round() as isize;
+        let g: Vec<f64> = (-r..=r)
+            .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
+            .collect();
+        let s: f64 = g.iter().sum();
+        let (w, h) = (image.width as isize, image.height as isize);
+        let mut out = vec![0.0; image.data.len()];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0.0;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let sx = (x + dx).clamp(0, w - 1);
+                        let sy = (y + dy).clamp(0, h - 1);
+                        acc += g[(dx + r) as usize]
+                            * g[(dy + r) as usize]
+                            * f64::from(image.data[(sy * w + sx) as usize]);
+                    }
+                }
+                out[(y * w + x) as usize] = acc / (s * s);
+            }
+        }
+        out
+    }
+
+    fn arb_image() -> impl Strategy<Value = GrayImage> {
+        (1usize..60, 1usize..20).prop_flat_map(|(w, h)| {
+            prop::collection::vec(any::<u8>(), w * h)
+                .prop_map(move |data| GrayImage::from_raw(w, h, data).unwrap())
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn blur_matches_naive_fixed_point(img in arb_image(), sigma in 0.3f64..3.0) {
+            prop_assert_eq!(gaussian_blur(&img, sigma), naive_fixed(&img, sigma));
+        }
+        #[test]
+        fn blur_is_close_to_float_gaussian(img in arb_image(), sigma in 0.8f64..2.5) {
+            let fast = gaussian_blur(&img, sigma);
+            let exact = naive_float(&img, sigma);
+            for (a, b) in fast.data.iter().zip(&exact) {
+                // Weight quantisation (≤ 0.5/256 per tap) and two roundings.
+                prop_assert!((f64::from(*a) - b).abs() <= 3.0, "{} vs {}", a, b);
+            }
+        }
+    }
+
+    #[test]
+    fn kernel_sums_to_one_and_is_symmetric() {
+        for sigma in [0.5, 1.0, 1.4, 2.0, 3.3] {
+            let k = kernel(sigma);
+            assert_eq!(k.iter().map(|&w| u32::from(w)).sum::<u32>(), 256);
+            assert_eq!(k.len(), 2 * (3.0 * sigma).round() as usize + 1);
+            assert!(k.iter().zip(k.iter().rev()).all(|(a, b)| a == b));
+        }
+    }
+}

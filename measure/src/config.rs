@@ -1,0 +1,188 @@
+//! Every tunable of the measurement, loaded from `measure.toml`.
+//!
+//! Unknown keys are errors (`deny_unknown_fields`) that name the file and
+//! the key; missing keys take the defaults below. The defaults were chosen
+//! by measurement on the drawn test frames (see the crate README/report):
+//! each default's doc says why.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::MeasureError;
+
+/// The depth formula. Only the paper's exists so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// `d = 1.6 mm · dp / (dp − dp_min)` exactly as the paper's Eq. (3).
+    #[default]
+    Paper,
+}
+
+/// All parameters of the TireEye method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeasureConfig {
+    /// Depth formula; `"paper"`.
+    pub method: Method,
+    /// Median filter window: 3, 5, or 0/1 for none. Default 5: the paper's
+    /// larger window removes road grain that a 3×3 leaves as edge fragments.
+    pub median_size: usize,
+    /// Gaussian σ in pixels before Canny. Default 1.4 (imageproc's and the
+    /// classic Canny choice); the kernel radius is OpenCV's `round(3σ)`.
+    pub gaussian_sigma: f64,
+    /// Lower end of the edge-intensity target range (edge pixels / all pixels).
+    pub intensity_lo: f64,
+    /// Upper end of the edge-intensity target range.
+    pub intensity_hi: f64,
+    /// Low threshold = ratio × high threshold. Default 0.5 (Canny's 1:2–1:3).
+    pub low_high_ratio: f64,
+    /// Most Canny hysteresis runs per frame in the adaptive search.
+    pub max_tries: u32,
+    /// When true, a frame whose edge intensity cannot be brought into the
+    /// range is invalid even if a groove is found with the closest
+    /// thresholds. Default false: a clean, low-noise frame may have fewer
+    /// edges than `intensity_lo` at any threshold and still show its groove.
+    pub require_intensity_in_range: bool,
+    /// Gap tolerance in pixels: edge pixels up to `1 + gap_px` apart
+    /// (Chebyshev distance) belong to the same curve.
+    pub gap_px: usize,
+    /// Curves with fewer pixels are removed (dirt, road texture).
+    pub min_curve_px: usize,
+    /// A frame whose 99th-percentile luma is below this is "too dark".
+    pub min_p99_luma: u8,
+    /// Smallest groove depth (vertical extent) in pixels considered a groove.
+    pub min_groove_depth_px: f64,
+    /// Smallest groove width in pixels.
+    pub min_groove_width_px: usize,
+    /// Columns within this fraction of the groove width next to each wall
+    /// are left out of the floor fit (wall fillets, corner blur).
+    pub wall_margin_frac: f64,
+    /// Residual in pixels beyond which an edge point is an outlier in the
+    /// robust line fits.
+    pub fit_outlier_px: f64,
+    /// TWI detection: a frame is a TWI frame when its dp is below
+    /// `(1 − twi_drop_frac)` × the median dp of its neighbours.
+    pub twi_drop_frac: f64,
+    /// Half-width in frames of the neighbourhood whose median dp is the
+    /// reference for TWI detection.
+    pub twi_baseline_half_window: usize,
+    /// Number of non-TWI frames on each side of a pass whose dp is the
+    /// paper's "dp from the adjacent frames".
+    pub twi_adjacent_frames: usize,
+    /// TWI frames separated by at most this many other frames form one pass.
+    pub twi_merge_gap_frames: usize,
+    /// A pass is rejected when dp before and after it differ by more than
+    /// this fraction of the TWI height in pixels (the dip did not recover).
+    pub twi_recovery_frac: f64,
+    /// A pass is rejected when the groove centre moves by more than this
+    /// many pixels between consecutive frames around it.
+    pub max_groove_shift_px: f64,
+    /// TWI height in mm (UNECE R30: 1.6).
+    pub twi_height_mm: f64,
+    /// Estimates above this depth in mm are physically impossible for a
+    /// passenger tire (new tread is ~8 mm) and rejected.
+    pub max_depth_mm: f64,
+}
+
+impl Default for MeasureConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Paper,
+            median_size: 5,
+            gaussian_sigma: 1.4,
+            intensity_lo: 0.005,
+            intensity_hi: 0.02,
+            low_high_ratio: 0.5,
+            max_tries: 16,
+            require_intensity_in_range: false,
+            gap_px: 2,
+            min_curve_px: 40,
+            min_p99_luma: 12,
+            min_groove_depth_px: 4.0,
+            min_groove_width_px: 8,
+            wall_margin_frac: 0.15,
+            fit_outlier_px: 1.5,
+            twi_drop_frac: 0.1,
+            twi_baseline_half_window: 15,
+            twi_adjacent_frames: 3,
+            twi_merge_gap_frames: 1,
+            twi_recovery_frac: 0.5,
+            max_groove_shift_px: 40.0,
+            twi_height_mm: 1.6,
+            max_depth_mm: 12.0,
+        }
+    }
+}
+
+impl MeasureConfig {
+    /// Reads a TOML file; every key is optional, unknown keys are errors
+    /// naming the file and the key.
+    pub fn load(path: &Path) -> Result<Self, MeasureError> {
+        let text = std::fs::read_to_string(path).map_err(|source| MeasureError::ConfigIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let config: Self = toml::from_str(&text).map_err(|e| MeasureError::Config {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks value ranges (the TOML parser checks types).
+    pub fn validate(&self) -> Result<(), MeasureError> {
+        let bad = |key: &'static str, value: String, expected: &'static str| {
+            Err(MeasureError::ConfigValue {
+                key,
+                value,
+                expected,
+            })
+        };
+        if !matches!(self.median_size, 0 | 1 | 3 | 5) {
+            return bad("median_size", self.median_size.to_string(), "0, 1, 3 or 5");
+        }
+        if !(self.gaussian_sigma >= 0.0 && self.gaussian_sigma <= 10.0) {
+            return bad("gaussian_sigma", self.gaussian_sigma.to_string(), "0 to 10");
+        }
+        if !(self.intensity_lo > 0.0
+            && self.intensity_lo < self.intensity_hi
+            && self.intensity_hi < 1.0)
+        {
+            return bad(
+                "intensity_lo/intensity_hi",
+                format!("[{}, {}]", self.intensity_lo, self.intensity_hi),
+                "0 < intensity_lo < intensity_hi < 1",
+            );
+        }
+        if !(self.low_high_ratio > 0.0 && self.low_high_ratio <= 1.0) {
+            return bad(
+                "low_high_ratio",
+                self.low_high_ratio.to_string(),
+                "in (0, 1]",
+            );
+        }
+        if self.max_tries == 0 {
+            return bad("max_tries", "0".into(), "at least 1");
+        }
+        if !(self.twi_drop_frac > 0.0 && self.twi_drop_frac < 1.0) {
+            return bad("twi_drop_frac", self.twi_drop_frac.to_string(), "in (0, 1)");
+        }
+        if self.twi_adjacent_frames == 0 {
+            return bad("twi_adjacent_frames", "0".into(), "at least 1");
+        }
+        if !(self.wall_margin_frac >= 0.0 && self.wall_margin_frac < 0.5) {
+            return bad(
+                "wall_margin_frac",
+                self.wall_margin_frac.to_string(),
+                "in [0, 0.5)",
+            );
+        }
+        if !(self.twi_height_mm > 0.0) {
+            return bad("twi_height_mm", self.twi_height_mm.to_string(), "positive");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,76 @@
+//! The crate's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in `tireeye-measure`.
+///
+/// [`MeasureError::is_bad_input`] tells the CLI which errors are the user's
+/// input (exit code 2 in DESIGN.md) and which are failures of the run (1).
+#[derive(Debug, thiserror::Error)]
+pub enum MeasureError {
+    /// The configuration file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    ConfigIo {
+        /// The config file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The configuration file is not valid TOML, has an unknown key or a bad value.
+    #[error("bad config {path}: {message}")]
+    Config {
+        /// The config file.
+        path: PathBuf,
+        /// What is wrong, naming the key (from the TOML parser).
+        message: String,
+    },
+    /// A configuration value is out of its allowed range.
+    #[error("bad config value `{key}` = {value}: expected {expected}")]
+    ConfigValue {
+        /// The key.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: &'static str,
+    },
+    /// The dataset directory (or its `sequences/` folder) does not exist.
+    #[error("dataset directory {path} not found (expected DIR/sequences/*/frames/*.png|jpg)")]
+    MissingDir {
+        /// The missing directory.
+        path: PathBuf,
+    },
+    /// An image could not be decoded (empty, truncated, not PNG/JPEG).
+    #[error("cannot decode image {path}: {message}")]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The decoder's message.
+        message: String,
+    },
+    /// A file or directory could not be read or written.
+    #[error("I/O error on {path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Results could not be serialised.
+    #[error("cannot serialise results: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+impl MeasureError {
+    /// True for errors caused by the user's input (bad config, missing
+    /// dataset directory): the CLI exits with code 2 for these, 1 otherwise.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            Self::ConfigIo { .. }
+                | Self::Config { .. }
+                | Self::ConfigValue { .. }
+                | Self::MissingDir { .. }
+        )
+    }
+}

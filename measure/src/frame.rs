@@ -1,0 +1,177 @@
+//! The per-frame pipeline: median → Gaussian → Sobel → NMS → adaptive
+//! hysteresis → curves → groove → `dp_px`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::adaptive::{self, SearchParams};
+use crate::blur::gaussian_blur;
+use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_into, suppress_into};
+use crate::config::MeasureConfig;
+use crate::curves::link;
+use crate::fit::Line;
+use crate::groove::{GrooveFailure, GrooveParams, RoadSide, locate};
+use crate::image::GrayImage;
+use crate::median::median_filter;
+
+/// Why a frame produced no measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameReason {
+    /// 99th-percentile luma below `min_p99_luma`.
+    TooDark,
+    /// No thresholds reach the edge-intensity range and no groove was found
+    /// with the closest ones (or `require_intensity_in_range` is set).
+    EdgeIntensityUnreachable,
+    /// Edges in range, but no U-shaped groove among them.
+    NoGroove,
+    /// The deepest groove touches the image's side.
+    GrooveCutOff,
+    /// The image is smaller than 3×3.
+    TooSmall,
+}
+
+/// The measurement of one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameMeasurement {
+    /// Whether `dp_px` was measured.
+    pub valid: bool,
+    /// Why not, when `valid` is false.
+    pub reason: Option<FrameReason>,
+    /// Tread-to-floor distance in pixels at the groove centre, perpendicular to the lines.
+    pub dp_px: Option<f64>,
+    /// Tread line `y = a + b·x` fitted beside the groove.
+    pub tread_line: Option<Line>,
+    /// Groove floor line (same slope as the tread line).
+    pub floor_line: Option<Line>,
+    /// Groove centre column, pixels.
+    pub groove_center_x_px: Option<f64>,
+    /// Groove width between the walls, pixels.
+    pub groove_width_px: Option<f64>,
+    /// Where the road is.
+    pub road_side: Option<RoadSide>,
+    /// Chosen low hysteresis threshold (L2 Sobel strength).
+    pub low_threshold: f64,
+    /// Chosen high hysteresis threshold.
+    pub high_threshold: f64,
+    /// Hysteresis runs of the adaptive search.
+    pub tries: u32,
+    /// Edge pixels / all pixels with the chosen thresholds.
+    pub edge_intensity: f64,
+    /// Whether the edge intensity is in the target range.
+    pub intensity_in_range: bool,
+    /// Curves kept after linking and short-curve removal.
+    pub curves: usize,
+}
+
+impl FrameMeasurement {
+    fn invalid(reason: FrameReason) -> Self {
+        Self {
+            valid: false,
+            reason: Some(reason),
+            dp_px: None,
+            tread_line: None,
+            floor_line: None,
+            groove_center_x_px: None,
+            groove_width_px: None,
+            road_side: None,
+            low_threshold: 0.0,
+            high_threshold: 0.0,
+            tries: 0,
+            edge_intensity: 0.0,
+            intensity_in_range: false,
+            curves: 0,
+        }
+    }
+}
+
+/// Reusable buffers for measuring many frames of the same size on one thread.
+#[derive(Debug, Default)]
+pub struct Measurer {
+    /// Gradients of the last frame.
+    pub gradients: Gradients,
+    /// NMS survivors of the last frame.
+    pub suppressed: Suppressed,
+    /// Hysteresis state: the last frame's edge map.
+    pub hysteresis: Hysteresis,
+}
+
+impl Measurer {
+    /// Empty buffers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Measures one frame.
+    pub fn measure(&mut self, image: &GrayImage, config: &MeasureConfig) -> FrameMeasurement {
+        if image.width < 3 || image.height < 3 {
+            return FrameMeasurement::invalid(FrameReason::TooSmall);
+        }
+        if image.luma_stats().p99 < config.min_p99_luma {
+            return FrameMeasurement::invalid(FrameReason::TooDark);
+        }
+        let filtered = median_filter(image, config.median_size);
+        let smoothed = gaussian_blur(&filtered, config.gaussian_sigma);
+        sobel_into(&smoothed, &mut self.gradients);
+        suppress_into(&self.gradients, &mut self.suppressed);
+        let chosen = adaptive::search(
+            &self.gradients,
+            &self.suppressed,
+            SearchParams {
+                lo: config.intensity_lo,
+                hi: config.intensity_hi,
+                ratio: config.low_high_ratio,
+                max_tries: config.max_tries,
+            },
+            &mut self.hysteresis,
+        );
+        let curves = link(
+            &self.hysteresis.edges,
+            image.width,
+            config.gap_px,
+            config.min_curve_px,
+        );
+        let mut m = FrameMeasurement::invalid(FrameReason::NoGroove);
+        m.low_threshold = chosen.low_threshold;
+        m.high_threshold = chosen.high_threshold;
+        m.tries = chosen.tries;
+        m.edge_intensity = chosen.edge_intensity;
+        m.intensity_in_range = chosen.in_range;
+        m.curves = curves.lengths.len();
+        if config.require_intensity_in_range && !chosen.in_range {
+            m.reason = Some(FrameReason::EdgeIntensityUnreachable);
+            return m;
+        }
+        let params = GrooveParams {
+            min_depth_px: config.min_groove_depth_px,
+            min_width_px: config.min_groove_width_px,
+            wall_margin_frac: config.wall_margin_frac,
+            outlier_px: config.fit_outlier_px,
+        };
+        match locate(&curves, &self.gradients, params) {
+            Ok(g) => {
+                m.valid = true;
+                m.reason = None;
+                m.dp_px = Some(g.dp_px);
+                m.tread_line = Some(g.tread_line);
+                m.floor_line = Some(g.floor_line);
+                m.groove_center_x_px = Some(g.center_x_px);
+                m.groove_width_px = Some(g.width_px);
+                m.road_side = Some(g.road_side);
+            }
+            Err(GrooveFailure::CutOff) => m.reason = Some(FrameReason::GrooveCutOff),
+            Err(GrooveFailure::NotFound) => {
+                m.reason = Some(if chosen.in_range {
+                    FrameReason::NoGroove
+                } else {
+                    FrameReason::EdgeIntensityUnreachable
+                })
+            }
+        }
+        m
+    }
+}
+
+/// Measures one frame (allocating fresh buffers; use [`Measurer`] in loops).
+pub fn measure_frame(image: &GrayImage, config: &MeasureConfig) -> FrameMeasurement {
+    Measurer::new().measure(image, config)
+}

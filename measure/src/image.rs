@@ -1,0 +1,119 @@
+//! 8-bit grey images, the input of every kernel.
+//!
+//! Row-major, `data[y * width + x]`, pixel centres at integer coordinates
+//! (DESIGN.md). Colour frames are converted to luma with the ITU-R BT.601
+//! weights that `image` uses (`to_luma8`).
+
+use std::path::Path;
+
+use crate::error::MeasureError;
+
+/// An 8-bit single-channel image, row-major without padding.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GrayImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` luma values, row by row.
+    pub data: Vec<u8>,
+}
+
+impl GrayImage {
+    /// A `width × height` image filled with `value`.
+    pub fn filled(width: usize, height: usize, value: u8) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![value; width * height],
+        }
+    }
+
+    /// Wraps `data`; `None` when its length is not `width * height`.
+    pub fn from_raw(width: usize, height: usize, data: Vec<u8>) -> Option<Self> {
+        (data.len() == width * height).then_some(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// The pixel at column `x`, row `y` (panics when out of bounds: a bug).
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> u8 {
+        self.data[y * self.width + x]
+    }
+
+    /// Row `y` as a slice.
+    #[inline]
+    pub fn row(&self, y: usize) -> &[u8] {
+        &self.data[y * self.width..(y + 1) * self.width]
+    }
+
+    /// Converts any decoded image (RGB, RGBA, grey, 16-bit) to 8-bit luma.
+    pub fn from_dynamic(image: &image::DynamicImage) -> Self {
+        let luma = image.to_luma8();
+        let (width, height) = (luma.width() as usize, luma.height() as usize);
+        Self {
+            width,
+            height,
+            data: luma.into_raw(),
+        }
+    }
+
+    /// Decodes a PNG or JPEG file (format guessed from its content).
+    pub fn load(path: &Path) -> Result<Self, MeasureError> {
+        let bytes = std::fs::read(path).map_err(|source| MeasureError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if bytes.is_empty() {
+            return Err(MeasureError::Image {
+                path: path.to_path_buf(),
+                message: "empty file".into(),
+            });
+        }
+        let decoded = image::load_from_memory(&bytes).map_err(|e| MeasureError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Ok(Self::from_dynamic(&decoded))
+    }
+
+    /// Mean luma and the 1st/99th percentile, for the "too dark" check.
+    pub fn luma_stats(&self) -> LumaStats {
+        let mut hist = [0u64; 256];
+        for &v in &self.data {
+            hist[v as usize] += 1;
+        }
+        let n = self.data.len().max(1) as u64;
+        let sum: u64 = hist.iter().enumerate().map(|(v, &c)| v as u64 * c).sum();
+        let pct = |q: f64| -> u8 {
+            let target = (q * n as f64).ceil().max(1.0) as u64;
+            let mut acc = 0u64;
+            for (v, &c) in hist.iter().enumerate() {
+                acc += c;
+                if acc >= target {
+                    return v as u8;
+                }
+            }
+            255
+        };
+        LumaStats {
+            mean: sum as f64 / n as f64,
+            p01: pct(0.01),
+            p99: pct(0.99),
+        }
+    }
+}
+
+/// Summary of an image's brightness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LumaStats {
+    /// Mean luma, 0–255.
+    pub mean: f64,
+    /// 1st percentile of luma.
+    pub p01: u8,
+    /// 99th percentile of luma.
+    pub p99: u8,
+}

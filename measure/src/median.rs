@@ -1,0 +1,343 @@
+//! Median filter with a 3×3 or 5×5 square window (the paper's pre-filter).
+//!
+//! Borders replicate the edge pixels (OpenCV's `medianBlur` convention).
+//!
+//! Method, shared by both sizes: each column of the window is sorted once
+//! with a sorting network (the sorted columns are reused by every window
+//! that contains them), then the rows of the column-sorted window are
+//! sorted as well; in a matrix whose rows and columns are sorted, element
+//! (i, j) has at least (i+1)(j+1)−1 elements below it and (n−i)(n−j)−1
+//! above it, which leaves 13 candidates for the 5×5 median (rank 12 of 25)
+//! with 6 known below and 6 known above: the median is the 7th of those
+//! 13, found by forgetful selection (repeatedly dropping the minimum and
+//! maximum). For 3×3 the classic `med3(max row 0, med row 1, min row 2)`
+//! applies. All steps are element-wise min/max over lanes of
+//! [`LANES`] neighbouring pixels, which LLVM turns into SIMD `pminub`/`pmaxub`.
+
+use crate::image::GrayImage;
+
+/// Pixels processed together; 32 fills two SSE or one AVX2 register per value.
+const LANES: usize = 32;
+
+/// Applies a `size`×`size` median (`size` 3 or 5; 0 or 1 return a copy).
+pub fn median_filter(image: &GrayImage, size: usize) -> GrayImage {
+    match size {
+        3 => median3(image),
+        5 => median5(image),
+        _ => image.clone(),
+    }
+}
+
+/// Copies `image` into a buffer with `pad` replicated pixels on every side.
+fn pad_replicate(image: &GrayImage, pad: usize) -> (Vec<u8>, usize) {
+    let (w, h) = (image.width, image.height);
+    let pw = w + 2 * pad;
+    let mut out = vec![0u8; pw * (h + 2 * pad)];
+    for py in 0..h + 2 * pad {
+        let sy = py.saturating_sub(pad).min(h - 1);
+        let src = image.row(sy);
+        let dst = &mut out[py * pw..(py + 1) * pw];
+        dst[pad..pad + w].copy_from_slice(src);
+        let (first, last) = (src[0], src[w - 1]);
+        dst[..pad].fill(first);
+        dst[pad + w..].fill(last);
+    }
+    (out, pw)
+}
+
+/// Compare-exchange of two lane vectors: `a` gets the minima, `b` the maxima.
+#[inline(always)]
+fn cx<const L: usize>(v: &mut [[u8; L]], i: usize, j: usize) {
+    debug_assert!(i < j);
+    let (lo, hi) = v.split_at_mut(j);
+    let (a, b) = (&mut lo[i], &mut hi[0]);
+    for k in 0..L {
+        let (x, y) = (a[k], b[k]);
+        a[k] = x.min(y);
+        b[k] = x.max(y);
+    }
+}
+
+/// Sorts `v[o..o+5]` lane-wise with the optimal 9-comparator network.
+#[inline(always)]
+fn sort5<const L: usize>(v: &mut [[u8; L]], o: usize) {
+    const NET: [(usize, usize); 9] = [
+        (0, 1),
+        (3, 4),
+        (2, 4),
+        (2, 3),
+        (0, 3),
+        (0, 2),
+        (1, 4),
+        (1, 3),
+        (1, 2),
+    ];
+    for (i, j) in NET {
+        cx(v, o + i, o + j);
+    }
+}
+
+/// Sorts `v[o..o+3]` lane-wise.
+#[inline(always)]
+fn sort3<const L: usize>(v: &mut [[u8; L]], o: usize) {
+    cx(v, o, o + 1);
+    cx(v, o + 1, o + 2);
+    cx(v, o, o + 1);
+}
+
+/// Drops the minimum and maximum of `v[lo..hi]` lane-wise: afterwards
+/// `v[lo]` holds the minima and `v[hi-1]` the maxima.
+#[inline(always)]
+fn drop_extremes<const L: usize>(v: &mut [[u8; L]], lo: usize, hi: usize) {
+    for i in lo + 1..hi {
+        cx(v, lo, i);
+    }
+    for i in lo + 1..hi - 1 {
+        cx(v, i, hi - 1);
+    }
+}
+
+/// 5×5 median.
+pub fn median5(image: &GrayImage) -> GrayImage {
+    let (w, h) = (image.width, image.height);
+    if w == 0 || h == 0 {
+        return image.clone();
+    }
+    let (padded, pw) = pad_replicate(image, 2);
+    let mut out = vec![0u8; w * h];
+    // Column-sorted planes for the current output row: ranks 0..5 by x.
+    let mut cols = vec![0u8; 5 * pw];
+    for y in 0..h {
+        let rows: [&[u8]; 5] = std::array::from_fn(|k| &padded[(y + k) * pw..(y + k + 1) * pw]);
+        {
+            let (c0, rest) = cols.split_at_mut(pw);
+            let (c1, rest) = rest.split_at_mut(pw);
+            let (c2, rest) = rest.split_at_mut(pw);
+            let (c3, c4) = rest.split_at_mut(pw);
+            sort_columns5(rows, [c0, c1, c2, c3, c4]);
+        }
+        let planes: [&[u8]; 5] = std::array::from_fn(|r| &cols[r * pw..(r + 1) * pw]);
+        let dst = &mut out[y * w..(y + 1) * w];
+        let mut x0 = 0;
+        while x0 + LANES <= w {
+            median5_lanes::<LANES>(&planes, x0, &mut dst[x0..x0 + LANES]);
+            x0 += LANES;
+        }
+        while x0 < w {
+            median5_lanes::<1>(&planes, x0, &mut dst[x0..x0 + 1]);
+            x0 += 1;
+        }
+    }
+    GrayImage {
+        width: w,
+        height: h,
+        data: out,
+    }
+}
+
+/// Sorts the 5 vertically stacked values at every x into `out[0..5]`.
+fn sort_columns5(rows: [&[u8]; 5], out: [&mut [u8]; 5]) {
+    let n = out[0].len();
+    let [o0, o1, o2, o3, o4] = out;
+    let (r0, r1, r2, r3, r4) = (
+        &rows[0][..n],
+        &rows[1][..n],
+        &rows[2][..n],
+        &rows[3][..n],
+        &rows[4][..n],
+    );
+    let (o0, o1, o2, o3, o4) = (
+        &mut o0[..n],
+        &mut o1[..n],
+        &mut o2[..n],
+        &mut o3[..n],
+        &mut o4[..n],
+    );
+    for x in 0..n {
+        let mut v = [r0[x], r1[x], r2[x], r3[x], r4[x]];
+        macro_rules! c {
+            ($i:expr, $j:expr) => {{
+                let (a, b) = (v[$i], v[$j]);
+                v[$i] = a.min(b);
+                v[$j] = a.max(b);
+            }};
+        }
+        c!(0, 1);
+        c!(3, 4);
+        c!(2, 4);
+        c!(2, 3);
+        c!(0, 3);
+        c!(0, 2);
+        c!(1, 4);
+        c!(1, 3);
+        c!(1, 2);
+        o0[x] = v[0];
+        o1[x] = v[1];
+        o2[x] = v[2];
+        o3[x] = v[3];
+        o4[x] = v[4];
+    }
+}
+
+/// Medians of the windows whose left padded column is `x0..x0+L`.
+#[inline(always)]
+fn median5_lanes<const L: usize>(planes: &[&[u8]; 5], x0: usize, dst: &mut [u8]) {
+    // v[r*5 + dx] = column-rank r of the column at x0 + dx (+ lane).
+    let mut v = [[0u8; L]; 25];
+    for r in 0..5 {
+        for dx in 0..5 {
+            v[r * 5 + dx].copy_from_slice(&planes[r][x0 + dx..x0 + dx + L]);
+        }
+    }
+    for r in 0..5 {
+        sort5(&mut v, r * 5);
+    }
+    // The 13 candidates (rank r in column, rank j in row) of the doc above.
+    const CANDIDATES: [(usize, usize); 13] = [
+        (0, 3),
+        (0, 4),
+        (1, 2),
+        (1, 3),
+        (1, 4),
+        (2, 1),
+        (2, 2),
+        (2, 3),
+        (3, 0),
+        (3, 1),
+        (3, 2),
+        (4, 0),
+        (4, 1),
+    ];
+    let mut c = [[0u8; L]; 13];
+    for (k, (r, j)) in CANDIDATES.into_iter().enumerate() {
+        c[k] = v[r * 5 + j];
+    }
+    // Forgetful selection of the 7th of 13: keep 8, drop min and max, add one, ...
+    // The working set is c[lo..hi]; each round drops c[lo] and c[hi-1].
+    let (mut lo, mut hi) = (0usize, 8usize);
+    drop_extremes(&mut c, lo, hi);
+    for next in 8..13 {
+        lo += 1;
+        hi -= 1;
+        // Move the next candidate into the slot just after the working set.
+        c.swap(hi, next);
+        hi += 1;
+        drop_extremes(&mut c, lo, hi);
+    }
+    // After the last round c[lo+1..hi-1] holds one value: the median.
+    dst.copy_from_slice(&c[lo + 1]);
+}
+
+/// 3×3 median.
+pub fn median3(image: &GrayImage) -> GrayImage {
+    let (w, h) = (image.width, image.height);
+    if w == 0 || h == 0 {
+        return image.clone();
+    }
+    let (padded, pw) = pad_replicate(image, 1);
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        let rows: [&[u8]; 3] = std::array::from_fn(|k| &padded[(y + k) * pw..(y + k + 1) * pw]);
+        let dst = &mut out[y * w..(y + 1) * w];
+        let mut x0 = 0;
+        while x0 + LANES <= w {
+            median3_lanes::<LANES>(&rows, x0, &mut dst[x0..x0 + LANES]);
+            x0 += LANES;
+        }
+        while x0 < w {
+            median3_lanes::<1>(&rows, x0, &mut dst[x0..x0 + 1]);
+            x0 += 1;
+        }
+    }
+    GrayImage {
+        width: w,
+        height: h,
+        data: out,
+    }
+}
+
+#[inline(always)]
+fn median3_lanes<const L: usize>(rows: &[&[u8]; 3], x0: usize, dst: &mut [u8]) {
+    // v[dx*3 + k] = row k of column x0 + dx; sort each column.
+    let mut v = [[0u8; L]; 9];
+    for dx in 0..3 {
+        for k in 0..3 {
+            v[dx * 3 + k].copy_from_slice(&rows[k][x0 + dx..x0 + dx + L]);
+        }
+        sort3(&mut v, dx * 3);
+    }
+    for i in 0..L {
+        let lo = v[0][i].max(v[3][i]).max(v[6][i]);
+        let (a, b, c) = (v[1][i], v[4][i], v[7][i]);
+        let mid = a.min(b).max(a.max(b).min(c));
+        let hi = v[2][i].min(v[5][i]).min(v[8][i]);
+        dst[i] = lo.min(mid).max(lo.max(mid).min(hi));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Deliberately naive reference: gather the clamped window, sort, take the middle.
+    fn naive_median(image: &GrayImage, size: usize) -> GrayImage {
+        let r = (size / 2) as isize;
+        let (w, h) = (image.width as isize, image.height as isize);
+        let mut out = image.clone();
+        for y in 0..h {
+            for x in 0..w {
+                let mut win = Vec::new();
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let sx = (x + dx).clamp(0, w - 1) as usize;
+                        let sy = (y + dy).clamp(0, h - 1) as usize;
+                        win.push(image.get(sx, sy));
+                    }
+                }
+                win.sort_unstable();
+                out.data[(y * w + x) as usize] = win[win.len() / 2];
+            }
+        }
+        out
+    }
+
+    fn arb_image() -> impl Strategy<Value = GrayImage> {
+        (1usize..70, 1usize..12).prop_flat_map(|(w, h)| {
+            prop::collection::vec(any::<u8>(), w * h)
+                .prop_map(move |data| GrayImage::from_raw(w, h, data).unwrap())
+        })
+    }
+
+    /// Images with few grey levels, so ties (the hard case for selection networks) abound.
+    fn arb_image_ties() -> impl Strategy<Value = GrayImage> {
+        (1usize..70, 1usize..12).prop_flat_map(|(w, h)| {
+            prop::collection::vec(0u8..3, w * h)
+                .prop_map(move |data| GrayImage::from_raw(w, h, data).unwrap())
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn median5_matches_naive(img in arb_image()) {
+            prop_assert_eq!(median5(&img), naive_median(&img, 5));
+        }
+        #[test]
+        fn median5_matches_naive_with_ties(img in arb_image_ties()) {
+            prop_assert_eq!(median5(&img), naive_median(&img, 5));
+        }
+        #[test]
+        fn median3_matches_naive(img in arb_image()) {
+            prop_assert_eq!(median3(&img), naive_median(&img, 3));
+        }
+    }
+
+    #[test]
+    fn median5_removes_salt_noise() {
+        let mut img = GrayImage::filled(40, 20, 50);
+        img.data[10 * 40 + 20] = 255;
+        img.data[5 * 40 + 7] = 0;
+        let out = median5(&img);
+        assert!(out.data.iter().all(|&v| v == 50));
+    }
+}

@@ -1,0 +1,227 @@
+//! Calibration by tread wear indicators over a sequence (paper, Section 3.4).
+//!
+//! A TWI frame shows a markedly lower dp than its neighbours: its dp is below
+//! `(1 − twi_drop_frac)` × the median dp of the valid frames within
+//! `twi_baseline_half_window` positions (the frame itself left out). TWI
+//! frames at most `twi_merge_gap_frames` apart form one *pass*. Per pass:
+//! `dp_min` = the pass's lowest dp; `dp` = the median dp of the
+//! `twi_adjacent_frames` valid non-TWI frames just before and just after
+//! the pass; `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
+//! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
+//!
+//! A pass is rejected (with its reason) when it lacks the adjacent frames
+//! on one side (cut by the sequence's start or end), when dp before and
+//! after differ by more than `twi_recovery_frac · h_twi_px` (the dip does
+//! not recover), when the groove centre jumps by more than
+//! `max_groove_shift_px` between consecutive valid frames around it, or
+//! when the depth is not in `(0, max_depth_mm]`. The sequence estimate is
+//! the **median** of the accepted passes' depths (robust to one bad pass;
+//! equal to the mean for two), `h_twi_px` the median of their heights.
+//!
+//! Frame positions here are indices into the slice given, in time order.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{MeasureConfig, Method};
+use crate::frame::FrameMeasurement;
+
+/// Why a sequence or a TWI pass gave no depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SequenceReason {
+    /// No frame of the sequence was measured.
+    NoValidFrames,
+    /// No frame with a markedly lower dp than its neighbours.
+    NoTwi,
+    /// The pass lacks adjacent frames before or after it.
+    TwiCutOff,
+    /// dp after the pass does not come back to dp before it.
+    DipDoesNotRecover,
+    /// The groove centre jumps between frames around the pass.
+    GrooveJump,
+    /// The depth is beyond what is physically possible.
+    ImplausibleDepth,
+}
+
+/// The estimate of one TWI pass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PassEstimate {
+    /// Positions of the pass's TWI frames.
+    pub frames: Vec<usize>,
+    /// Lowest dp in the pass, pixels.
+    pub dp_min_px: f64,
+    /// dp from the adjacent frames, pixels (when both sides exist).
+    pub dp_px: Option<f64>,
+    /// `dp − dp_min`, pixels.
+    pub h_twi_px: Option<f64>,
+    /// Depth from this pass, mm (also when rejected, for diagnosis).
+    pub depth_mm: Option<f64>,
+    /// Whether the pass counts towards the estimate.
+    pub accepted: bool,
+    /// Why not.
+    pub reason: Option<SequenceReason>,
+}
+
+/// The depth estimate of a sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequenceEstimate {
+    /// Estimated tread depth, mm; `None` with `reason`.
+    pub depth_mm: Option<f64>,
+    /// Why there is no estimate.
+    pub reason: Option<SequenceReason>,
+    /// Positions of all TWI frames found.
+    pub twi_frames: Vec<usize>,
+    /// Median TWI height in pixels of the accepted passes.
+    pub h_twi_px: Option<f64>,
+    /// Every pass, accepted or not.
+    pub passes: Vec<PassEstimate>,
+    /// Number of valid frames.
+    pub valid_frames: usize,
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// Estimates the depth of one sequence from its frames in time order.
+pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
+    let dp: Vec<Option<f64>> = frames
+        .iter()
+        .map(|f| if f.valid { f.dp_px } else { None })
+        .collect();
+    let valid_frames = dp.iter().flatten().count();
+    let mut est = SequenceEstimate {
+        depth_mm: None,
+        reason: None,
+        twi_frames: Vec::new(),
+        h_twi_px: None,
+        passes: Vec::new(),
+        valid_frames,
+    };
+    if valid_frames == 0 {
+        est.reason = Some(SequenceReason::NoValidFrames);
+        return est;
+    }
+    let n = frames.len();
+    let hw = config.twi_baseline_half_window;
+    let is_twi: Vec<bool> = (0..n)
+        .map(|i| {
+            let Some(d) = dp[i] else { return false };
+            let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+                .filter(|&j| j != i)
+                .filter_map(|j| dp[j])
+                .collect();
+            median(&mut nb).is_some_and(|m| d < (1.0 - config.twi_drop_frac) * m)
+        })
+        .collect();
+    est.twi_frames = (0..n).filter(|&i| is_twi[i]).collect();
+    if est.twi_frames.is_empty() {
+        est.reason = Some(SequenceReason::NoTwi);
+        return est;
+    }
+    // Group into passes.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for &i in &est.twi_frames {
+        match groups.last_mut() {
+            Some(g) if i - g[g.len() - 1] <= config.twi_merge_gap_frames + 1 => g.push(i),
+            _ => groups.push(vec![i]),
+        }
+    }
+    for g in groups {
+        est.passes
+            .push(estimate_pass(&g, &dp, &is_twi, frames, config));
+    }
+    let mut depths: Vec<f64> = est
+        .passes
+        .iter()
+        .filter(|p| p.accepted)
+        .filter_map(|p| p.depth_mm)
+        .collect();
+    let mut heights: Vec<f64> = est
+        .passes
+        .iter()
+        .filter(|p| p.accepted)
+        .filter_map(|p| p.h_twi_px)
+        .collect();
+    est.depth_mm = median(&mut depths);
+    est.h_twi_px = median(&mut heights);
+    if est.depth_mm.is_none() {
+        est.reason = est.passes.iter().find_map(|p| p.reason);
+    }
+    est
+}
+
+fn estimate_pass(
+    g: &[usize],
+    dp: &[Option<f64>],
+    is_twi: &[bool],
+    frames: &[FrameMeasurement],
+    config: &MeasureConfig,
+) -> PassEstimate {
+    let (first, last) = (g[0], g[g.len() - 1]);
+    let dp_min_px = g
+        .iter()
+        .filter_map(|&i| dp[i])
+        .fold(f64::INFINITY, f64::min);
+    let mut pass = PassEstimate {
+        frames: g.to_vec(),
+        dp_min_px,
+        dp_px: None,
+        h_twi_px: None,
+        depth_mm: None,
+        accepted: false,
+        reason: None,
+    };
+    let k = config.twi_adjacent_frames;
+    let usable = |i: &usize| !is_twi[*i] && dp[*i].is_some();
+    let before: Vec<usize> = (0..first).rev().filter(usable).take(k).collect();
+    let after: Vec<usize> = (last + 1..dp.len()).filter(usable).take(k).collect();
+    if before.len() < k || after.len() < k {
+        pass.reason = Some(SequenceReason::TwiCutOff);
+        return pass;
+    }
+    let vals = |idx: &[usize]| -> Vec<f64> { idx.iter().filter_map(|&i| dp[i]).collect() };
+    let (mut b, mut a) = (vals(&before), vals(&after));
+    let mut all: Vec<f64> = b.iter().chain(a.iter()).copied().collect();
+    let (Some(dp_b), Some(dp_a), Some(dp_adj)) = (median(&mut b), median(&mut a), median(&mut all))
+    else {
+        pass.reason = Some(SequenceReason::TwiCutOff);
+        return pass;
+    };
+    let h = dp_adj - dp_min_px;
+    pass.dp_px = Some(dp_adj);
+    pass.h_twi_px = Some(h);
+    let depth = match config.method {
+        Method::Paper => config.twi_height_mm * dp_adj / h,
+    };
+    pass.depth_mm = (h > 0.0 && depth.is_finite()).then_some(depth);
+    // Groove jumps: consecutive valid frames from the first "before" to the last "after".
+    let span_lo = before.iter().copied().min().unwrap_or(first);
+    let span_hi = after.iter().copied().max().unwrap_or(last);
+    let centres: Vec<f64> = (span_lo..=span_hi)
+        .filter_map(|i| frames[i].groove_center_x_px.filter(|_| frames[i].valid))
+        .collect();
+    let jump = centres
+        .windows(2)
+        .any(|c| (c[1] - c[0]).abs() > config.max_groove_shift_px);
+    pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {
+        Some(SequenceReason::ImplausibleDepth)
+    } else if (dp_b - dp_a).abs() > config.twi_recovery_frac * h {
+        Some(SequenceReason::DipDoesNotRecover)
+    } else if jump {
+        Some(SequenceReason::GrooveJump)
+    } else {
+        None
+    };
+    pass.accepted = pass.reason.is_none();
+    pass
+}

@@ -1,0 +1,187 @@
+//! Behavioural tests of the per-frame pipeline on drawn frames.
+
+mod common;
+use common::synth::Scene;
+use tireeye_measure::{FrameReason, GrayImage, MeasureConfig, RoadSide, measure_frame};
+
+fn dp_of(scene: &Scene) -> f64 {
+    let m = measure_frame(&scene.draw(), &MeasureConfig::default());
+    assert!(m.valid, "not valid: {m:?}");
+    m.dp_px.unwrap()
+}
+
+#[test]
+fn flat_image_has_no_edges_and_no_groove() {
+    let m = measure_frame(&GrayImage::filled(300, 200, 128), &MeasureConfig::default());
+    assert!(!m.valid);
+    assert_eq!(m.dp_px, None);
+    assert_eq!(m.edge_intensity, 0.0);
+    assert!(!m.intensity_in_range);
+    assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
+}
+
+#[test]
+fn notch_with_noise_and_blur_gives_dp_within_half_pixel() {
+    for (depth, seed) in [(60.0, 1), (37.4, 2), (12.7, 3)] {
+        let s = Scene {
+            depth_px: depth,
+            seed,
+            noise_sigma: 6.0,
+            blur_sigma: 1.5,
+            ..Scene::basic()
+        };
+        let dp = dp_of(&s);
+        assert!((dp - depth).abs() < 0.5, "depth {depth}: dp {dp}");
+    }
+}
+
+#[test]
+fn groove_centre_and_lines_are_where_drawn() {
+    let s = Scene::basic();
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 1.5, "{m:?}");
+    assert!((m.groove_width_px.unwrap() - 80.0).abs() < 3.0, "{m:?}");
+    assert_eq!(m.road_side, Some(RoadSide::Top));
+    // Pixel centres at integers: the drawn boundary v = 120.3 is y = 120.3.
+    let t = m.tread_line.unwrap();
+    assert!((t.y_at(100.0) - 120.3).abs() < 0.2, "{t:?}");
+    assert!(t.b.abs() < 1e-3, "{t:?}");
+    let f = m.floor_line.unwrap();
+    assert!((f.y_at(200.0) - 180.3).abs() < 0.2, "{f:?}");
+}
+
+#[test]
+fn rotated_notch_plus_minus_3_degrees() {
+    for angle in [-3.0, 3.0] {
+        let s = Scene {
+            angle_deg: angle,
+            ..Scene::basic()
+        };
+        let dp = dp_of(&s);
+        assert!((dp - 60.0).abs() < 0.5, "angle {angle}: dp {dp}");
+    }
+}
+
+#[test]
+fn road_below_the_tire() {
+    let s = Scene {
+        road_top: false,
+        tread_y: 180.0,
+        ..Scene::basic()
+    };
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert_eq!(m.road_side, Some(RoadSide::Bottom), "{m:?}");
+    assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
+}
+
+#[test]
+fn notch_with_road_texture_behind_it() {
+    let s = Scene {
+        texture_amp: 30.0,
+        noise_sigma: 4.0,
+        ..Scene::basic()
+    };
+    let dp = dp_of(&s);
+    assert!((dp - 60.0).abs() < 0.5, "dp {dp}");
+}
+
+#[test]
+fn groove_touching_the_side_is_cut_off() {
+    let s = Scene {
+        groove_x: 10.0,
+        ..Scene::basic()
+    };
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert!(!m.valid);
+    assert_eq!(m.reason, Some(FrameReason::GrooveCutOff), "{m:?}");
+}
+
+#[test]
+fn too_dark_frame_is_flagged() {
+    let s = Scene {
+        tire_luma: 2.0,
+        road_luma: 6.0,
+        noise_sigma: 0.5,
+        ..Scene::basic()
+    };
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert_eq!(m.reason, Some(FrameReason::TooDark));
+}
+
+#[test]
+fn adaptive_search_reaches_range_on_dark_bright_and_low_contrast() {
+    let cfg = MeasureConfig::default();
+    let cases = [
+        (
+            "dark",
+            Scene {
+                tire_luma: 8.0,
+                road_luma: 40.0,
+                texture_amp: 8.0,
+                ..Scene::basic()
+            },
+        ),
+        (
+            "bright",
+            Scene {
+                tire_luma: 190.0,
+                road_luma: 250.0,
+                texture_amp: 4.0,
+                ..Scene::basic()
+            },
+        ),
+        (
+            "low contrast",
+            Scene {
+                tire_luma: 120.0,
+                road_luma: 135.0,
+                texture_amp: 5.0,
+                noise_sigma: 2.0,
+                ..Scene::basic()
+            },
+        ),
+        (
+            "textured",
+            Scene {
+                texture_amp: 40.0,
+                ..Scene::basic()
+            },
+        ),
+    ];
+    for (name, s) in cases {
+        let m = measure_frame(&s.draw(), &cfg);
+        assert!(m.intensity_in_range, "{name}: {m:?}");
+        assert!(
+            m.edge_intensity >= cfg.intensity_lo && m.edge_intensity <= cfg.intensity_hi,
+            "{name}"
+        );
+        assert!(m.tries >= 1 && m.tries <= cfg.max_tries, "{name}");
+        assert!(m.valid, "{name}: {m:?}");
+        assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{name}: {m:?}");
+    }
+}
+
+#[test]
+fn adaptive_search_says_when_range_is_unreachable() {
+    // A clean, noise-free notch has too few edge pixels for a 10–20 % range.
+    let s = Scene {
+        noise_sigma: 0.0,
+        ..Scene::basic()
+    };
+    let cfg = MeasureConfig {
+        intensity_lo: 0.1,
+        intensity_hi: 0.2,
+        ..MeasureConfig::default()
+    };
+    let m = measure_frame(&s.draw(), &cfg);
+    assert!(!m.intensity_in_range, "{m:?}");
+    assert!(m.edge_intensity < 0.1);
+    // It still measures with the closest thresholds, unless asked not to.
+    assert!(m.valid && (m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
+    let strict = MeasureConfig {
+        require_intensity_in_range: true,
+        ..cfg
+    };
+    let m = measure_frame(&s.draw(), &strict);
+    assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
+}

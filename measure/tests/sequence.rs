@@ -1,0 +1,111 @@
+//! TWI calibration on drawn sequences.
+
+mod common;
+use common::synth::Scene;
+use tireeye_measure::{MeasureConfig, SequenceReason, measure_frame, measure_sequence};
+
+/// Frames of a 60 px groove; at `twi` positions the floor is raised by `raise` px.
+fn sequence(n: usize, twi: &[usize], raise: f64) -> Vec<tireeye_measure::FrameMeasurement> {
+    let cfg = MeasureConfig::default();
+    (0..n)
+        .map(|i| {
+            let depth = if twi.contains(&i) { 60.0 - raise } else { 60.0 };
+            let s = Scene {
+                depth_px: depth,
+                seed: 100 + i as u64,
+                ..Scene::basic()
+            };
+            measure_frame(&s.draw(), &cfg)
+        })
+        .collect()
+}
+
+#[test]
+fn one_shallower_frame_gives_the_encoded_depth() {
+    // dp = 60, dp_min = 60 − 20 → d = 1.6 · 60 / 20 = 4.8 mm.
+    let frames = sequence(12, &[6], 20.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.twi_frames, vec![6]);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 4.8).abs() < 0.1, "{d} {est:?}");
+    assert!((est.h_twi_px.unwrap() - 20.0).abs() < 0.4);
+}
+
+#[test]
+fn two_passes_are_combined_by_median() {
+    // 1.6 · 60 / 15 = 6.4 mm for both passes.
+    let frames = sequence(20, &[5, 14], 15.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 2);
+    assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
+    assert!((est.depth_mm.unwrap() - 6.4).abs() < 0.1, "{est:?}");
+}
+
+#[test]
+fn no_twi_means_no_estimate() {
+    let frames = sequence(8, &[], 0.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.depth_mm, None);
+    assert_eq!(est.reason, Some(SequenceReason::NoTwi));
+}
+
+#[test]
+fn pass_at_the_sequence_start_is_cut_off() {
+    let frames = sequence(8, &[1], 20.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.twi_frames, vec![1]);
+    assert_eq!(est.depth_mm, None);
+    assert_eq!(est.reason, Some(SequenceReason::TwiCutOff));
+}
+
+/// Synthetic frame measurements, to test the sequence logic alone.
+fn fake(dps: &[f64]) -> Vec<tireeye_measure::FrameMeasurement> {
+    let base = measure_frame(&Scene::basic().draw(), &MeasureConfig::default());
+    dps.iter()
+        .map(|&d| tireeye_measure::FrameMeasurement {
+            dp_px: Some(d),
+            ..base.clone()
+        })
+        .collect()
+}
+
+#[test]
+fn dip_that_does_not_recover_is_rejected() {
+    let est = measure_sequence(
+        &fake(&[60., 60., 60., 60., 40., 50., 50., 50., 50.]),
+        &MeasureConfig::default(),
+    );
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(
+        est.reason,
+        Some(SequenceReason::DipDoesNotRecover),
+        "{est:?}"
+    );
+}
+
+#[test]
+fn implausible_depth_is_rejected() {
+    // h = 7 px of 60 → 13.7 mm.
+    let mut frames = fake(&[60., 60., 60., 60., 60., 53., 60., 60., 60., 60.]);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(
+        est.reason,
+        Some(SequenceReason::ImplausibleDepth),
+        "{est:?}"
+    );
+    // And a groove that jumps sideways next to a good dip is rejected too.
+    frames[5].dp_px = Some(45.0);
+    frames[7].groove_center_x_px = Some(300.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.reason, Some(SequenceReason::GrooveJump), "{est:?}");
+}
+
+#[test]
+fn invalid_frames_only() {
+    let mut frames = fake(&[60.0; 5]);
+    for f in &mut frames {
+        f.valid = false;
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.reason, Some(SequenceReason::NoValidFrames));
+}
