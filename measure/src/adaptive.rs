@@ -5,7 +5,8 @@
 //! Only hysteresis depends on the thresholds, so gradients and NMS are
 //! computed once and the search reruns [`Hysteresis::run`] only.
 //! The low threshold is `low_high_ratio × high`; the unknown is the high
-//! threshold `T`, searched over whole strength units (1 … 1443).
+//! threshold `T`, searched on a grid of [`STEPS_PER_UNIT`]ths of a strength
+//! unit from 1 to 1443 (noise edges can flood in between two whole units).
 //!
 //! Search: **histogram-bracketed bisection**. The intensity `f(T)` does not
 //! increase with `T` (lower thresholds give a superset of edges), and the
@@ -14,17 +15,20 @@
 //! `(a, b)` with `f(a)` surely too high and `f(b)` surely too low, and a
 //! first guess where the mean of the two bounds meets the middle of the
 //! range; then bisection on `T` inside the bracket. Plain bisection over
-//! 1 … 1443 needs ~10 runs; the bracket and the guess typically need 1–4.
+//! the whole grid needs ~14 runs; the bracket and the guess typically need 2–6.
 //! Bisection rather than a secant because `f` is a step function with
 //! plateaus and jumps, where interpolation can stall.
-//! When no whole `T` lands in the range (the count jumps over it between
-//! `T` and `T+1`, or even `T = 1` gives too few edges, as on a flat image),
+//! When no grid `T` lands in the range (the count jumps over it between
+//! neighbouring grid values, or even `T = 1` gives too few edges, as on a flat image),
 //! the result says so (`in_range = false`) and keeps the `T` whose
 //! intensity is closest to the range (by ratio).
 
 use serde::{Deserialize, Serialize};
 
 use crate::canny::{Gradients, HIST_BINS, Hysteresis, Suppressed};
+
+/// Grid of the threshold search: 1/8 strength unit.
+pub const STEPS_PER_UNIT: i64 = 8;
 
 /// What the search chose.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -73,12 +77,18 @@ pub fn search(
         let b = t.max(0.0).floor() as usize;
         if b >= HIST_BINS { 0 } else { at_least[b] }
     };
-    let t_max = HIST_BINS as i64; // f(t_max) = 0
+    // Thresholds are T = t / STEPS_PER_UNIT for integer t; f(t_max) = 0.
+    let t_max = HIST_BINS as i64 * STEPS_PER_UNIT;
+    let t_min = STEPS_PER_UNIT; // T = 1
+    let value = |t: i64| t as f64 / STEPS_PER_UNIT as f64;
     // Upper bound of f(T)·N and lower bound.
-    let upper = |t: i64| count_ge(p.ratio * t as f64);
-    let lower = |t: i64| count_ge(t as f64);
+    let upper = |t: i64| count_ge(p.ratio * value(t));
+    let lower = |t: i64| count_ge(value(t));
     // a: largest T with lower(T) > hi_n (surely too many), else 0 (= unknown, treated as too many).
-    let mut a: i64 = (1..=t_max).rev().find(|&t| lower(t) > hi_n).unwrap_or(0);
+    let mut a: i64 = (t_min..=t_max)
+        .rev()
+        .find(|&t| lower(t) > hi_n)
+        .unwrap_or(t_min - 1);
     // b: smallest T > a with upper(T) < lo_n (surely too few).
     let mut b: i64 = ((a + 1)..=(t_max * 4))
         .find(|&t| upper(t) < lo_n)
@@ -98,7 +108,7 @@ pub fn search(
     };
     let run = |t: i64, hyst: &mut Hysteresis, tries: &mut u32| -> usize {
         *tries += 1;
-        hyst.run(g, s, p.ratio * t as f64, t as f64)
+        hyst.run(g, s, p.ratio * value(t), value(t))
     };
     // First guess: where the mean of the bounds meets the middle of the range.
     let mid = (lo_n + hi_n) as f64 / 2.0;
@@ -132,18 +142,18 @@ pub fn search(
         // nearest to the range when nothing ran (T = 1 when even it is too few).
         let t = match best {
             Some((t, _)) => t,
-            None => (a + 1).clamp(1, t_max),
+            None => (a + 1).clamp(t_min, t_max),
         };
         if last_run != Some(t) {
             run(t, hyst, &mut tries);
             last_run = Some(t);
         }
     }
-    let t = last_run.unwrap_or(1);
+    let t = last_run.unwrap_or(t_min);
     let count = hyst.edges.len();
     AdaptiveResult {
-        low_threshold: p.ratio * t as f64,
-        high_threshold: t as f64,
+        low_threshold: p.ratio * value(t),
+        high_threshold: value(t),
         tries,
         edge_intensity: count as f64 / n as f64,
         in_range: count >= lo_n && count <= hi_n && found,

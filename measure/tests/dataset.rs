@@ -1,0 +1,149 @@
+//! `measure_dataset` on a temp dir of drawn PNGs, one corrupt and one empty
+//! file, a frame-number gap, and files that must be ignored; config loading.
+
+mod common;
+use common::synth::{Scene, save_png};
+use tireeye_measure::{MeasureConfig, MeasureError, Results, SequenceReason, measure_dataset};
+
+fn write_sequence(root: &std::path::Path, id: &str, n: usize, twi: usize) -> std::path::PathBuf {
+    let frames = root.join("sequences").join(id).join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    for i in 0..n {
+        let depth = if i == twi { 45.0 } else { 60.0 };
+        let s = Scene {
+            depth_px: depth,
+            seed: i as u64,
+            ..Scene::basic()
+        };
+        save_png(&s.draw(), &frames.join(format!("{i:06}.png")));
+    }
+    frames
+}
+
+#[test]
+fn dataset_with_bad_files_is_measured_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_sequence(dir.path(), "0000", 9, 4);
+    std::fs::write(frames.join("000009.png"), b"this is not a png").unwrap();
+    std::fs::write(frames.join("000010.png"), b"").unwrap();
+    std::fs::write(frames.join("notes.txt"), b"ignored").unwrap();
+    std::fs::write(
+        dir.path().join("sequences/0000/truth.json"),
+        b"{\"depth\": 1}",
+    )
+    .unwrap();
+    // Sequence 0001: 3 frames with a gap (index 1 missing) and no TWI.
+    let f1 = write_sequence(dir.path(), "0001", 4, 99);
+    std::fs::remove_file(f1.join("000001.png")).unwrap();
+
+    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    assert_eq!(r.sequences.len(), 2);
+    let s0 = &r.sequences[0];
+    assert_eq!(s0.id, "0000");
+    assert_eq!(s0.frames.len(), 9);
+    assert_eq!(
+        s0.frames.iter().map(|f| f.index).collect::<Vec<_>>(),
+        (0..9).collect::<Vec<u64>>()
+    );
+    assert!(s0.frames.iter().all(|f| f.measurement.valid));
+    assert_eq!(s0.twi_frames, vec![4]);
+    // 1.6 · 60 / 15 = 6.4 mm.
+    assert!((s0.depth_mm.unwrap() - 6.4).abs() < 0.1, "{s0:?}");
+    let s1 = &r.sequences[1];
+    assert_eq!(
+        s1.frames.iter().map(|f| f.index).collect::<Vec<_>>(),
+        vec![0, 2, 3]
+    );
+    assert_eq!(s1.depth_mm, None);
+    assert_eq!(s1.reason, Some(SequenceReason::NoTwi));
+
+    let issue_files: Vec<String> = r
+        .file_issues
+        .iter()
+        .map(|i| i.path.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        issue_files.contains(&"000009.png".to_string()),
+        "{:?}",
+        r.file_issues
+    );
+    assert!(issue_files.contains(&"000010.png".to_string()));
+    assert!(
+        issue_files.contains(&"000001".to_string()),
+        "{:?}",
+        r.file_issues
+    );
+    assert_eq!(r.file_issues.len(), 3, "{:?}", r.file_issues);
+    let empty = r
+        .file_issues
+        .iter()
+        .find(|i| i.path.ends_with("000010.png"))
+        .unwrap();
+    assert!(empty.reason.contains("empty"), "{}", empty.reason);
+
+    // Round trip through results.json.
+    let out = dir.path().join("results.json");
+    r.write_atomic(&out).unwrap();
+    let back: Results = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(back.file_issues, r.file_issues);
+    assert_eq!(back.sequences.len(), 2);
+    assert!((back.sequences[0].depth_mm.unwrap() - s0.depth_mm.unwrap()).abs() < 1e-9);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let f0 = &json["sequences"][0]["frames"][0];
+    for key in [
+        "index",
+        "file",
+        "dp_px",
+        "low_threshold",
+        "high_threshold",
+        "tries",
+        "edge_intensity",
+        "valid",
+        "reason",
+    ] {
+        assert!(f0.get(key).is_some(), "frame key {key} missing: {f0}");
+    }
+    assert!(json["sequences"][1]["depth_mm"].is_null());
+    assert_eq!(json["sequences"][1]["reason"], "no_twi");
+}
+
+#[test]
+fn missing_dir_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let e =
+        measure_dataset(&dir.path().join("nope"), &MeasureConfig::default(), false).unwrap_err();
+    assert!(matches!(e, MeasureError::MissingDir { .. }));
+    assert!(e.is_bad_input());
+}
+
+#[test]
+fn config_loads_and_names_bad_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("measure.toml");
+    assert_eq!(
+        MeasureConfig::load(&shipped).unwrap(),
+        MeasureConfig::default()
+    );
+
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, "median_size = 3\nintensity_lo = 0.01\n").unwrap();
+    let c = MeasureConfig::load(&p).unwrap();
+    assert_eq!(c.median_size, 3);
+    assert_eq!(c.intensity_hi, MeasureConfig::default().intensity_hi);
+
+    std::fs::write(&p, "median_sise = 3\n").unwrap();
+    let e = MeasureConfig::load(&p).unwrap_err();
+    let msg = e.to_string();
+    assert!(e.is_bad_input());
+    assert!(
+        msg.contains("median_sise") && msg.contains("m.toml"),
+        "{msg}"
+    );
+
+    std::fs::write(&p, "median_size = 4\n").unwrap();
+    let msg = MeasureConfig::load(&p).unwrap_err().to_string();
+    assert!(msg.contains("median_size"), "{msg}");
+
+    std::fs::write(&p, "method = \"better\"\n").unwrap();
+    assert!(MeasureConfig::load(&p).unwrap_err().is_bad_input());
+}
