@@ -61,7 +61,11 @@ impl Intrinsics {
 
     /// The 3×3 camera matrix, row-major, as OpenCV writes it.
     pub fn k_matrix(&self) -> [[f64; 3]; 3] {
-        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+        [
+            [self.fx, 0.0, self.cx],
+            [0.0, self.fy, self.cy],
+            [0.0, 0.0, 1.0],
+        ]
     }
 
     /// Applies the Brown–Conrady model to undistorted normalised coordinates.
@@ -145,7 +149,11 @@ impl Camera {
             * DMat3::from_rotation_y(tilt.yaw)
             * DMat3::from_rotation_x(tilt.pitch);
         let r = tilt_rot * Self::look_down_rotation();
-        Self { intrinsics, r, t: -(r * centre_world) }
+        Self {
+            intrinsics,
+            r,
+            t: -(r * centre_world),
+        }
     }
 
     /// Camera centre in world coordinates.
@@ -213,18 +221,28 @@ mod tests {
         let cam = Camera::look_down(intr(), DVec3::new(300.0, 0.0, 450.0), Tilt::default());
         assert!((cam.centre_world() - DVec3::new(300.0, 0.0, 450.0)).length() < 1e-9);
         // A point straight below projects to the principal point.
-        let below = cam.project(DVec3::new(300.0, 0.0, 0.0)).unwrap_or_else(|| panic!("in front"));
+        let below = cam
+            .project(DVec3::new(300.0, 0.0, 0.0))
+            .unwrap_or_else(|| panic!("in front"));
         assert!((below - DVec2::new(cam.intrinsics.cx, cam.intrinsics.cy)).length() < 1e-9);
         // Forward (+x) is up in the image; left (+y) is to the left.
-        let fwd = cam.project(DVec3::new(310.0, 0.0, 0.0)).unwrap_or_else(|| panic!("in front"));
+        let fwd = cam
+            .project(DVec3::new(310.0, 0.0, 0.0))
+            .unwrap_or_else(|| panic!("in front"));
         assert!(fwd.y < below.y);
-        let left = cam.project(DVec3::new(300.0, 10.0, 0.0)).unwrap_or_else(|| panic!("in front"));
+        let left = cam
+            .project(DVec3::new(300.0, 10.0, 0.0))
+            .unwrap_or_else(|| panic!("in front"));
         assert!(left.x < below.x);
     }
 
     #[test]
     fn ray_through_projected_pixel_hits_the_point() {
-        let tilt = Tilt { pitch: 0.01, yaw: -0.02, roll: 0.03 };
+        let tilt = Tilt {
+            pitch: 0.01,
+            yaw: -0.02,
+            roll: 0.03,
+        };
         let cam = Camera::look_down(intr(), DVec3::new(320.0, 5.0, 440.0), tilt);
         let p = DVec3::new(350.0, -40.0, 10.0);
         let px = cam.project(p).unwrap_or_else(|| panic!("in front"));

@@ -2,4 +2,5 @@
 //! dataset writer.
 
 pub mod camera;
+pub mod effects;
 pub mod scene;

@@ -1,0 +1,337 @@
+//! Hard-condition effects of setups II and III (issue 5): pure, seeded
+//! maths and image processing that the scene model and the dataset writer
+//! call.
+//!
+//! | module | effect | DESIGN.md / issue 5 figure |
+//! |---|---|---|
+//! | [`vibration`] | camera–wheel relative motion, continuous in time | II: σ ≈ 0.3 mm at 5–20 Hz, ±0.1°; III: engine 20–50 Hz 0.1–0.3 mm + suspension 1–2 Hz 2–5 mm |
+//! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG, defocus, motion blur | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90, motion blur |
+//! | [`soiling`] | lens soiling: blurred spots + veiling film | III: light lens soiling |
+//! | [`tolerance`] | per-TWI production height | 1.6 mm + N(0, 0.025) mm, sweep to +0.6 mm |
+//! | [`dirt`] | dusty tread, wet road patches, stone placement | III: dusty tire, wet patches, stones in the groove |
+//!
+//! # Conventions
+//!
+//! * **Images.** Optical effects (motion blur, defocus, soiling) and the
+//!   sensor noise act on [`LinearImage`]: linear-light RGB `f32`, where
+//!   `1.0` is the sensor's saturation level *after* the analogue gain at
+//!   the frame's exposure. The tone curve ([`sensor::ToneCurve`]) turns it
+//!   into an sRGB-encoded `image::RgbImage` (8 bit), which JPEG compresses.
+//!   [`LinearImage::from_srgb8`] decodes a renderer's sRGB output so the
+//!   averaging of sub-frames happens in linear light.
+//! * **Seeds.** Every random draw uses `rand_chacha::ChaCha8Rng`. Each
+//!   effect derives its own sub-seed from the caller's `u64` with
+//!   [`sub_seed`]`(seed, SALT)` = `splitmix64(seed ^ SALT)`, one salt
+//!   constant per effect (below), so switching one effect on or off never
+//!   changes another effect's draws. Per-frame effects (noise) take the
+//!   frame's seed; per-sequence effects (vibration, soiling spots, TWI
+//!   heights, dirt) take the sequence's seed. Image kernels that draw per
+//!   pixel split the work into rows and give row `y` the ChaCha stream `y`
+//!   of the same key, so the result does not depend on the thread count.
+//! * **Configs.** Each effect has a config struct (serde `Deserialize`,
+//!   `deny_unknown_fields`, `Default` = effect off) that the scenario
+//!   loader embeds as a TOML section. Units are in the field names.
+
+pub mod dirt;
+pub mod sensor;
+pub mod soiling;
+pub mod tolerance;
+pub mod vibration;
+
+use image::RgbImage;
+
+/// Salt of the vibration signal's sub-seed.
+pub const SALT_VIBRATION: u64 = 0x5649_4252_4154_494f; // "VIBRATIO"
+/// Salt of the sensor-noise sub-seed.
+pub const SALT_NOISE: u64 = 0x4e4f_4953_4553_454e; // "NOISESEN"
+/// Salt of the lens-soiling sub-seed.
+pub const SALT_SOILING: u64 = 0x534f_494c_494e_4721; // "SOILING!"
+/// Salt of the TWI-tolerance sub-seed.
+pub const SALT_TOLERANCE: u64 = 0x5457_4948_4549_4748; // "TWIHEIGH"
+/// Salt of the wet-patch mask sub-seed.
+pub const SALT_WET: u64 = 0x5745_5450_4154_4348; // "WETPATCH"
+/// Salt of the stone-placement sub-seed.
+pub const SALT_STONES: u64 = 0x5354_4f4e_4553_2121; // "STONES!!"
+/// Salt of the dusty-tread sub-seed.
+pub const SALT_DUST: u64 = 0x4455_5354_5954_4952; // "DUSTYTIR"
+
+/// Errors of the effects.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum EffectError {
+    /// Two images (or an image and a map) that must agree in size do not.
+    #[error("size mismatch: {what} is {got_w}x{got_h}, expected {want_w}x{want_h}")]
+    SizeMismatch {
+        /// Which input disagrees.
+        what: &'static str,
+        /// Its width.
+        got_w: u32,
+        /// Its height.
+        got_h: u32,
+        /// The expected width.
+        want_w: u32,
+        /// The expected height.
+        want_h: u32,
+    },
+    /// A buffer's length does not match its stated dimensions.
+    #[error("{what}: buffer of {got} values, expected {want}")]
+    BufferLength {
+        /// Which buffer.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The expected length.
+        want: usize,
+    },
+    /// A configuration value is outside its valid range.
+    #[error("invalid parameter {name} = {value}: {expected}")]
+    InvalidParameter {
+        /// Field name (with unit).
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// No frames were given where at least one is needed.
+    #[error("no frames to accumulate")]
+    NoFrames,
+    /// The JPEG encoder or decoder failed.
+    #[error("jpeg: {0}")]
+    Jpeg(String),
+}
+
+/// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective, well-mixed
+/// map of `u64`, used to derive independent sub-seeds.
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The sub-seed of one effect: `splitmix64(seed ^ salt)`.
+pub fn sub_seed(seed: u64, salt: u64) -> u64 {
+    splitmix64(seed ^ salt)
+}
+
+/// Checks that a config value lies in a closed range.
+pub(crate) fn check_range(
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    expected: &'static str,
+) -> Result<(), EffectError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(EffectError::InvalidParameter {
+            name,
+            value,
+            expected,
+        })
+    }
+}
+
+/// Linear-light RGB image, `f32` per channel, row-major, interleaved; `1.0`
+/// is sensor saturation at the frame's exposure and gain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width · height · 3` values.
+    pub data: Vec<f32>,
+}
+
+/// Entries of the sRGB-to-linear table (one per 8-bit code).
+const SRGB_CODES: usize = 256;
+
+/// sRGB electro-optical transfer function (IEC 61966-2-1): encoded value in
+/// 0..1 → linear light.
+pub fn srgb_to_linear(v: f64) -> f64 {
+    if v <= 0.040_45 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Inverse of [`srgb_to_linear`]: linear light in 0..1 → encoded value.
+pub fn linear_to_srgb(v: f64) -> f64 {
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+fn srgb_decode_table() -> [f32; SRGB_CODES] {
+    let mut t = [0.0f32; SRGB_CODES];
+    for (i, v) in t.iter_mut().enumerate() {
+        *v = srgb_to_linear(i as f64 / 255.0) as f32;
+    }
+    t
+}
+
+impl LinearImage {
+    /// A black image.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![0.0; width as usize * height as usize * 3],
+        }
+    }
+
+    /// An image filled with one linear RGB value.
+    pub fn filled(width: u32, height: u32, rgb: [f32; 3]) -> Self {
+        let n = width as usize * height as usize;
+        let mut data = Vec::with_capacity(n * 3);
+        for _ in 0..n {
+            data.extend_from_slice(&rgb);
+        }
+        Self {
+            width,
+            height,
+            data,
+        }
+    }
+
+    /// Wraps a buffer, checking its length.
+    pub fn from_raw(width: u32, height: u32, data: Vec<f32>) -> Result<Self, EffectError> {
+        let want = width as usize * height as usize * 3;
+        if data.len() != want {
+            return Err(EffectError::BufferLength {
+                what: "linear image",
+                got: data.len(),
+                want,
+            });
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Decodes an sRGB-encoded 8-bit image.
+    pub fn from_srgb8(img: &RgbImage) -> Self {
+        let table = srgb_decode_table();
+        let data = img
+            .as_raw()
+            .iter()
+            .map(|&c| table[usize::from(c)])
+            .collect();
+        Self {
+            width: img.width(),
+            height: img.height(),
+            data,
+        }
+    }
+
+    /// Decodes an sRGB-encoded RGBA8 buffer (as read back from the GPU),
+    /// dropping alpha.
+    pub fn from_srgb8_rgba(width: u32, height: u32, rgba: &[u8]) -> Result<Self, EffectError> {
+        let want = width as usize * height as usize * 4;
+        if rgba.len() != want {
+            return Err(EffectError::BufferLength {
+                what: "rgba8 frame",
+                got: rgba.len(),
+                want,
+            });
+        }
+        let table = srgb_decode_table();
+        let mut data = Vec::with_capacity(width as usize * height as usize * 3);
+        for px in rgba.chunks_exact(4) {
+            data.extend(px[..3].iter().map(|&c| table[usize::from(c)]));
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The RGB value at `(x, y)`.
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        let i = (y as usize * self.width as usize + x as usize) * 3;
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+
+    /// Sets the RGB value at `(x, y)`.
+    pub fn set(&mut self, x: u32, y: u32, rgb: [f32; 3]) {
+        let i = (y as usize * self.width as usize + x as usize) * 3;
+        self.data[i..i + 3].copy_from_slice(&rgb);
+    }
+
+    /// Mean over all pixels and channels.
+    pub fn mean(&self) -> f64 {
+        if self.data.is_empty() {
+            return 0.0;
+        }
+        self.data.iter().map(|&v| f64::from(v)).sum::<f64>() / self.data.len() as f64
+    }
+
+    pub(crate) fn check_same_size(
+        &self,
+        other: &Self,
+        what: &'static str,
+    ) -> Result<(), EffectError> {
+        if self.width != other.width || self.height != other.height {
+            return Err(EffectError::SizeMismatch {
+                what,
+                got_w: other.width,
+                got_h: other.height,
+                want_w: self.width,
+                want_h: self.height,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sub_seeds_differ_per_salt_and_seed() {
+        let salts = [
+            SALT_VIBRATION,
+            SALT_NOISE,
+            SALT_SOILING,
+            SALT_TOLERANCE,
+            SALT_WET,
+            SALT_STONES,
+            SALT_DUST,
+        ];
+        let mut seen = std::collections::HashSet::new();
+        for s in 0..4u64 {
+            for &salt in &salts {
+                assert!(seen.insert(sub_seed(s, salt)), "collision at seed {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn srgb_round_trips() {
+        for i in 0..=255u32 {
+            let e = f64::from(i) / 255.0;
+            assert!((linear_to_srgb(srgb_to_linear(e)) - e).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rgba_decode_checks_length_and_drops_alpha() {
+        assert!(LinearImage::from_srgb8_rgba(2, 2, &[0; 15]).is_err());
+        let img = LinearImage::from_srgb8_rgba(1, 1, &[255, 0, 255, 7]).unwrap();
+        assert_eq!(img.data, vec![1.0, 0.0, 1.0]);
+    }
+}
