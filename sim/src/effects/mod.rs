@@ -5,7 +5,9 @@
 //! | module | effect | DESIGN.md / issue 5 figure |
 //! |---|---|---|
 //! | [`vibration`] | camera–wheel relative motion, continuous in time | II: σ ≈ 0.3 mm at 5–20 Hz, ±0.1°; III: engine 20–50 Hz 0.1–0.3 mm + suspension 1–2 Hz 2–5 mm |
-//! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG, defocus, motion blur | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90, motion blur |
+//! | [`motion_blur`] | average of sub-frame renders over the exposure; blur length | III: motion blur from exposure; ≤ 1 km/h at 30 fps |
+//! | [`defocus`] | thin-lens depth of field from a depth map | phone lens focused at ~0.1 m |
+//! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90 |
 //! | [`soiling`] | lens soiling: blurred spots + veiling film | III: light lens soiling |
 //! | [`tolerance`] | per-TWI production height | 1.6 mm + N(0, 0.025) mm, sweep to +0.6 mm |
 //! | [`dirt`] | dusty tread, wet road patches, stone placement | III: dusty tire, wet patches, stones in the groove |
@@ -32,7 +34,9 @@
 //!   `deny_unknown_fields`, `Default` = effect off) that the scenario
 //!   loader embeds as a TOML section. Units are in the field names.
 
+pub mod defocus;
 pub mod dirt;
+pub mod motion_blur;
 pub mod sensor;
 pub mod soiling;
 pub mod tolerance;
@@ -278,26 +282,39 @@ impl LinearImage {
         }
         self.data.iter().map(|&v| f64::from(v)).sum::<f64>() / self.data.len() as f64
     }
+}
 
-    pub(crate) fn check_same_size(
-        &self,
-        other: &Self,
-        what: &'static str,
-    ) -> Result<(), EffectError> {
-        if self.width != other.width || self.height != other.height {
-            return Err(EffectError::SizeMismatch {
-                what,
-                got_w: other.width,
-                got_h: other.height,
-                want_w: self.width,
-                want_h: self.height,
-            });
-        }
-        Ok(())
+/// Images shared by the effects' tests.
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
+pub(crate) mod test_util {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::LinearImage;
+
+    /// A 64×64 image of one grey level.
+    pub(crate) fn flat(v: f32) -> LinearImage {
+        LinearImage::filled(64, 64, [v; 3])
+    }
+
+    /// Sample variance.
+    pub(crate) fn variance(x: &[f32]) -> f64 {
+        let n = x.len() as f64;
+        let m = x.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+        x.iter().map(|&v| (f64::from(v) - m).powi(2)).sum::<f64>() / (n - 1.0)
+    }
+
+    /// Uniform random values in [0, 1).
+    pub(crate) fn textured(w: u32, h: u32, seed: u64) -> LinearImage {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let data = (0..w * h * 3).map(|_| rng.random::<f32>()).collect();
+        LinearImage::from_raw(w, h, data).unwrap()
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
 mod tests {
     use super::*;
 

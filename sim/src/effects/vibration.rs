@@ -317,6 +317,7 @@ impl Vibration {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
 mod tests {
     use super::*;
     use crate::camera::{Intrinsics, Tilt};

@@ -1,0 +1,239 @@
+//! Motion blur (issue 5, item 4; DESIGN.md: setup III "motion blur from
+//! exposure"): the frame is the average, in linear light, of renders at
+//! sub-frame times spread over the exposure, so everything that moves —
+//! the tread, the road, the vibrating camera — smears by its own image
+//! motion. The renderer is called at [`subframe_times`]; the
+//! [`SubframeAccumulator`] averages the results. [`motion_blur_px`] gives
+//! the blur length of a surface moving at a speed, which sets how many
+//! sub-frames are needed ([`subframes_needed`]).
+//!
+//! Figures: DESIGN.md's ≤ 1 km/h at 30 fps for TWI capture; at 1 km/h,
+//! 1/60 s exposure and 0.1 mm/px the tread moves 46 px during the exposure.
+
+use image::RgbImage;
+use serde::Deserialize;
+
+use super::{EffectError, LinearImage};
+
+/// km/h → mm/s.
+const MM_PER_S_PER_KMH: f64 = 1e6 / 3600.0;
+
+/// Motion blur from sub-frame renders; `Default` is off (one sample).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionBlurConfig {
+    /// Switch.
+    pub enabled: bool,
+    /// Largest image motion between sub-frames, px (1 px: the blur looks
+    /// continuous).
+    pub max_step_px: f64,
+    /// Upper bound on sub-frames per frame (render cost).
+    pub max_subframes: usize,
+}
+
+impl Default for MotionBlurConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            max_step_px: 1.0,
+            max_subframes: 16,
+        }
+    }
+}
+
+/// Size of one pixel on a surface `distance_mm` away (fronto-parallel), mm.
+pub fn pixel_footprint_mm(distance_mm: f64, fx_px: f64) -> f64 {
+    distance_mm / fx_px
+}
+
+/// Image motion during the exposure, px: `speed · exposure / footprint`.
+/// At 1 km/h, 1/60 s and 0.1 mm/px: 46 px of tread surface motion.
+pub fn motion_blur_px(speed_kmh: f64, exposure_s: f64, footprint_mm_per_px: f64) -> f64 {
+    speed_kmh.abs() * MM_PER_S_PER_KMH * exposure_s / footprint_mm_per_px
+}
+
+/// Sub-frames for a blur length: enough that consecutive ones are at most
+/// `max_step_px` apart, at least 1, at most `max_subframes`; 1 when off.
+pub fn subframes_needed(blur_px: f64, cfg: &MotionBlurConfig) -> usize {
+    if !cfg.enabled
+        || blur_px.is_nan()
+        || blur_px <= 0.0
+        || cfg.max_step_px.is_nan()
+        || cfg.max_step_px <= 0.0
+    {
+        return 1;
+    }
+    ((blur_px / cfg.max_step_px).ceil() as usize).clamp(1, cfg.max_subframes.max(1))
+}
+
+/// Times of `n` sub-frames over an exposure centred on the frame time (the
+/// frame's truth is at mid-exposure): the midpoints of `n` equal slices of
+/// `[t − e/2, t + e/2]`. `n = 1` gives the frame time; `n = 0` is treated
+/// as 1.
+pub fn subframe_times(frame_time_s: f64, exposure_s: f64, n: usize) -> Vec<f64> {
+    let n = n.max(1);
+    (0..n)
+        .map(|i| frame_time_s + exposure_s * ((i as f64 + 0.5) / n as f64 - 0.5))
+        .collect()
+}
+
+/// Averages sub-frame renders in linear light, one at a time (only the sum
+/// is held).
+#[derive(Debug, Clone, Default)]
+pub struct SubframeAccumulator {
+    width: u32,
+    height: u32,
+    sum: Vec<f32>,
+    count: u32,
+}
+
+impl SubframeAccumulator {
+    /// An empty accumulator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds one linear sub-frame; all must have the first one's size.
+    pub fn add(&mut self, img: &LinearImage) -> Result<(), EffectError> {
+        if self.count == 0 {
+            self.width = img.width;
+            self.height = img.height;
+            self.sum = img.data.clone();
+        } else {
+            if img.width != self.width || img.height != self.height {
+                return Err(EffectError::SizeMismatch {
+                    what: "sub-frame",
+                    got_w: img.width,
+                    got_h: img.height,
+                    want_w: self.width,
+                    want_h: self.height,
+                });
+            }
+            self.sum
+                .iter_mut()
+                .zip(&img.data)
+                .for_each(|(s, v)| *s += v);
+        }
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Adds one sRGB-encoded sub-frame (decoded to linear first).
+    pub fn add_srgb8(&mut self, img: &RgbImage) -> Result<(), EffectError> {
+        self.add(&LinearImage::from_srgb8(img))
+    }
+
+    /// Sub-frames added so far.
+    pub fn count(&self) -> u32 {
+        self.count
+    }
+
+    /// The mean of the sub-frames.
+    pub fn finish(self) -> Result<LinearImage, EffectError> {
+        if self.count == 0 {
+            return Err(EffectError::NoFrames);
+        }
+        let k = 1.0 / self.count as f32;
+        let data = self.sum.into_iter().map(|s| s * k).collect();
+        Ok(LinearImage {
+            width: self.width,
+            height: self.height,
+            data,
+        })
+    }
+}
+
+/// Averages sub-frames (see [`SubframeAccumulator`]).
+pub fn average_subframes(frames: &[LinearImage]) -> Result<LinearImage, EffectError> {
+    let mut acc = SubframeAccumulator::new();
+    frames.iter().try_for_each(|f| acc.add(f))?;
+    acc.finish()
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
+mod tests {
+    use super::*;
+
+    fn flat(v: f32) -> LinearImage {
+        LinearImage::filled(64, 64, [v; 3])
+    }
+
+    #[test]
+    fn subframe_times_span_the_exposure() {
+        assert_eq!(subframe_times(1.0, 0.02, 1), vec![1.0]);
+        let t = subframe_times(1.0, 0.02, 4);
+        let want = [0.9925, 0.9975, 1.0025, 1.0075];
+        assert!(
+            t.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{t:?}"
+        );
+        let cfg = MotionBlurConfig {
+            enabled: true,
+            ..MotionBlurConfig::default()
+        };
+        assert_eq!(subframes_needed(5.5, &cfg), 6);
+        assert_eq!(subframes_needed(500.0, &cfg), 16);
+        assert_eq!(subframes_needed(5.5, &MotionBlurConfig::default()), 1);
+    }
+
+    #[test]
+    fn blur_length_helper_scales_with_speed_times_exposure() {
+        let fp = pixel_footprint_mm(150.0, 1500.0);
+        assert!((fp - 0.1).abs() < 1e-12);
+        let b = motion_blur_px(1.0, 1.0 / 60.0, fp);
+        assert!((b - 1e6 / 3600.0 / 60.0 / 0.1).abs() < 1e-9);
+        assert!((motion_blur_px(2.0, 1.0 / 60.0, fp) - 2.0 * b).abs() < 1e-9);
+        assert!((motion_blur_px(1.0, 1.0 / 30.0, fp) - 2.0 * b).abs() < 1e-9);
+    }
+
+    /// A dark bar moving down the image: the accumulated frame's transition
+    /// width equals the helper's blur length.
+    #[test]
+    fn accumulated_edge_blur_grows_with_speed_times_exposure() {
+        let (w, h) = (16u32, 200u32);
+        let fp = 0.1; // mm/px
+        let measure = |speed_kmh: f64, exposure_s: f64| {
+            let blur = motion_blur_px(speed_kmh, exposure_s, fp);
+            let n = 64;
+            let mut acc = SubframeAccumulator::new();
+            for t in subframe_times(0.0, exposure_s, n) {
+                let edge_px = 100.0 + speed_kmh * MM_PER_S_PER_KMH * t / fp;
+                let mut f = LinearImage::filled(w, h, [1.0; 3]);
+                for y in 0..h {
+                    if f64::from(y) < edge_px {
+                        for x in 0..w {
+                            f.set(x, y, [0.0; 3]);
+                        }
+                    }
+                }
+                acc.add(&f).unwrap();
+            }
+            let img = acc.finish().unwrap();
+            // Rows strictly between black and white.
+            let width = (0..h)
+                .filter(|&y| (0.01..0.99).contains(&img.get(0, y)[0]))
+                .count() as f64;
+            (blur, width)
+        };
+        let (b1, w1) = measure(0.5, 1.0 / 120.0);
+        let (b2, w2) = measure(1.0, 1.0 / 60.0);
+        assert!(w2 > 3.0 * w1, "{w1} → {w2}");
+        for (b, w) in [(b1, w1), (b2, w2)] {
+            assert!((w - b).abs() <= 2.0, "blur {b} px, transition {w} px");
+        }
+    }
+
+    #[test]
+    fn accumulator_rejects_mixed_sizes_and_empty() {
+        assert_eq!(
+            SubframeAccumulator::new().finish().unwrap_err(),
+            EffectError::NoFrames
+        );
+        let mut acc = SubframeAccumulator::new();
+        acc.add(&flat(0.1)).unwrap();
+        assert!(acc.add(&LinearImage::new(8, 8)).is_err());
+        let avg = average_subframes(&[flat(0.2), flat(0.4)]).unwrap();
+        assert!(avg.data.iter().all(|&v| (v - 0.3).abs() < 1e-6));
+    }
+}
