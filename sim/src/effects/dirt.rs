@@ -1,1 +1,605 @@
-//! Dusty tread, wet road patches and stones in the groove (issue 5, item 5).
+//! Dirt and debris that the scene model turns into geometry and albedo
+//! (issue 5, item 5; DESIGN.md setup III: "dusty tire, stones in the groove
+//! in some runs", surfaces with "wet patches, dirt"). Pure functions only:
+//! the model applies the results to meshes and textures.
+//!
+//! * **Dusty tread** ([`DustField`]): a dry dust layer lightens the black
+//!   rubber towards the dust's albedo. Coverage varies smoothly over the
+//!   tread (seeded 3-D value noise in the tire frame, feature size
+//!   `patch_mm`), with mean `coverage`; the model evaluates it per vertex
+//!   (or per texel) and mixes the tread albedo: `a = (1 − c)·a_rubber +
+//!   c·a_dust`.
+//! * **Wet road patches** ([`wet_mask`]): seeded blobs (each a cluster of
+//!   soft discs) in the repeating road texture, as a per-texel wetness in
+//!   0..1. Water filling the pores darkens a rough surface (internal
+//!   reflection in the film; wet asphalt reflects roughly half of its dry
+//!   diffuse light) and adds a specular film: [`WetConfig::albedo_factor`]
+//!   and [`WetConfig::specular`] per texel; [`darken_road`] applies the
+//!   first to a [`RoadTexture`].
+//! * **Stones in the groove** ([`place_stones`]): positions and sizes on a
+//!   main groove's floor in the tire frame, some at tire angles that pass
+//!   the camera's grazing line (where they disturb the groove-floor outline
+//!   the measurement reads).
+//!
+//! Seeds: sub-seeds `SALT_DUST`, `SALT_WET`, `SALT_STONES` of the sequence
+//! seed (see [`super::sub_seed`]).
+
+use std::f64::consts::TAU;
+
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{EffectError, SALT_DUST, SALT_STONES, SALT_WET, check_range, splitmix64, sub_seed};
+use crate::scene::RoadTexture;
+
+// ---------------------------------------------------------------------------
+// Dusty tread
+// ---------------------------------------------------------------------------
+
+/// Dust on the tread; `Default` is off (coverage 0).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DustConfig {
+    /// Mean fraction of the tread covered, 0..1.
+    pub coverage: f64,
+    /// Peak-to-mean variation of the coverage over the tread, 0..1.
+    pub variation: f64,
+    /// Feature size of the variation, mm.
+    pub patch_mm: f64,
+    /// Linear albedo of the dust (light grey-brown road dust).
+    pub dust_albedo_linear: [f32; 3],
+}
+
+impl Default for DustConfig {
+    fn default() -> Self {
+        Self {
+            coverage: 0.0,
+            variation: 0.5,
+            patch_mm: 15.0,
+            dust_albedo_linear: [0.30, 0.27, 0.22],
+        }
+    }
+}
+
+impl DustConfig {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), EffectError> {
+        check_range("coverage", self.coverage, 0.0, 1.0, "in [0, 1]")?;
+        check_range("variation", self.variation, 0.0, 1.0, "in [0, 1]")?;
+        check_range("patch_mm", self.patch_mm, 0.01, 1e4, "in (0, 1e4] mm")?;
+        for v in self.dust_albedo_linear {
+            check_range("dust_albedo_linear", f64::from(v), 0.0, 1.0, "in [0, 1]")?;
+        }
+        Ok(())
+    }
+}
+
+/// The drawn dust field of one sequence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DustField {
+    cfg: DustConfig,
+    key: u64,
+}
+
+/// Smoothstep-interpolated lattice value noise in [0, 1], keyed by `key`.
+fn value_noise(key: u64, p: DVec3) -> f64 {
+    let base = p.floor();
+    let f = p - base;
+    let s = f * f * (DVec3::splat(3.0) - 2.0 * f);
+    let lattice = |dx: i64, dy: i64, dz: i64| {
+        let (ix, iy, iz) = (base.x as i64 + dx, base.y as i64 + dy, base.z as i64 + dz);
+        let h =
+            splitmix64(key ^ splitmix64(ix as u64 ^ splitmix64(iy as u64 ^ splitmix64(iz as u64))));
+        (h >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+    let x00 = lerp(lattice(0, 0, 0), lattice(1, 0, 0), s.x);
+    let x10 = lerp(lattice(0, 1, 0), lattice(1, 1, 0), s.x);
+    let x01 = lerp(lattice(0, 0, 1), lattice(1, 0, 1), s.x);
+    let x11 = lerp(lattice(0, 1, 1), lattice(1, 1, 1), s.x);
+    lerp(lerp(x00, x10, s.y), lerp(x01, x11, s.y), s.z)
+}
+
+impl DustField {
+    /// The field of `cfg` for the sequence seed.
+    pub fn new(cfg: &DustConfig, seed: u64) -> Result<Self, EffectError> {
+        cfg.validate()?;
+        Ok(Self {
+            cfg: *cfg,
+            key: sub_seed(seed, SALT_DUST),
+        })
+    }
+
+    /// Dust coverage in 0..1 at a point of the tread, tire frame, mm:
+    /// `coverage · (1 + variation · 2(n − ½))`, clipped, with `n` the value
+    /// noise at `p / patch_mm`.
+    pub fn coverage_at(&self, p_tire_mm: DVec3) -> f64 {
+        if self.cfg.coverage == 0.0 {
+            return 0.0;
+        }
+        let n = value_noise(self.key, p_tire_mm / self.cfg.patch_mm);
+        (self.cfg.coverage * (1.0 + self.cfg.variation * 2.0 * (n - 0.5))).clamp(0.0, 1.0)
+    }
+
+    /// The dusty albedo at `p_tire_mm` of a surface of clean linear albedo
+    /// `base`.
+    pub fn albedo_at(&self, base: [f32; 3], p_tire_mm: DVec3) -> [f32; 3] {
+        let c = self.coverage_at(p_tire_mm) as f32;
+        let d = self.cfg.dust_albedo_linear;
+        [0, 1, 2].map(|i| (1.0 - c) * base[i] + c * d[i])
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Wet patches
+// ---------------------------------------------------------------------------
+
+/// Soft discs per wet patch (its blobby outline).
+const DISCS_PER_PATCH: usize = 4;
+
+/// Wet road patches; `Default` is off (no patches).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WetConfig {
+    /// Number of patches in the road texture.
+    pub patches: usize,
+    /// Smallest patch radius, mm.
+    pub radius_min_mm: f64,
+    /// Largest patch radius, mm.
+    pub radius_max_mm: f64,
+    /// Width of the damp margin over which wetness fades, mm.
+    pub edge_mm: f64,
+    /// Albedo factor of fully wet texels (dry = 1; ~0.5 for wet asphalt).
+    pub wet_albedo_factor: f64,
+    /// Specular strength of fully wet texels (dry = 0).
+    pub wet_specular: f64,
+}
+
+impl Default for WetConfig {
+    fn default() -> Self {
+        Self {
+            patches: 0,
+            radius_min_mm: 40.0,
+            radius_max_mm: 150.0,
+            edge_mm: 20.0,
+            wet_albedo_factor: 0.5,
+            wet_specular: 1.0,
+        }
+    }
+}
+
+impl WetConfig {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), EffectError> {
+        check_range("patches", self.patches as f64, 0.0, 1024.0, "in [0, 1024]")?;
+        check_range(
+            "radius_min_mm",
+            self.radius_min_mm,
+            0.0,
+            1e5,
+            "in [0, 1e5] mm",
+        )?;
+        check_range(
+            "radius_max_mm",
+            self.radius_max_mm,
+            self.radius_min_mm,
+            1e5,
+            "≥ radius_min_mm",
+        )?;
+        check_range("edge_mm", self.edge_mm, 0.0, 1e5, "in [0, 1e5] mm")?;
+        check_range(
+            "wet_albedo_factor",
+            self.wet_albedo_factor,
+            0.0,
+            1.0,
+            "in [0, 1]",
+        )?;
+        check_range("wet_specular", self.wet_specular, 0.0, 1.0, "in [0, 1]")
+    }
+
+    /// Albedo factor at a wetness in 0..1 (linear between dry and wet).
+    pub fn albedo_factor(&self, wetness: f32) -> f32 {
+        1.0 - wetness * (1.0 - self.wet_albedo_factor as f32)
+    }
+
+    /// Specular strength at a wetness in 0..1.
+    pub fn specular(&self, wetness: f32) -> f32 {
+        wetness * self.wet_specular as f32
+    }
+}
+
+/// Per-texel wetness of a repeating road texture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WetMask {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width · height` values in 0..1, row-major.
+    pub wetness: Vec<f32>,
+}
+
+impl WetMask {
+    /// Fraction of texels with wetness ≥ ½.
+    pub fn wet_fraction(&self) -> f64 {
+        if self.wetness.is_empty() {
+            return 0.0;
+        }
+        self.wetness.iter().filter(|&&w| w >= 0.5).count() as f64 / self.wetness.len() as f64
+    }
+}
+
+/// The wetness of a `width × height` texture of `texel_mm` texels. Patches
+/// wrap around the edges, as the texture repeats. A disc of radius `r`
+/// is fully wet inside `r − edge/2` and dry beyond `r + edge/2`.
+pub fn wet_mask(
+    cfg: &WetConfig,
+    width: u32,
+    height: u32,
+    texel_mm: f64,
+    seed: u64,
+) -> Result<WetMask, EffectError> {
+    cfg.validate()?;
+    check_range("texel_mm", texel_mm, 1e-6, 1e4, "> 0 mm")?;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, SALT_WET));
+    let (w_mm, h_mm) = (f64::from(width) * texel_mm, f64::from(height) * texel_mm);
+    // (centre x, centre y, radius), mm.
+    let mut discs = Vec::with_capacity(cfg.patches * DISCS_PER_PATCH);
+    for _ in 0..cfg.patches {
+        let (cx, cy) = (rng.random::<f64>() * w_mm, rng.random::<f64>() * h_mm);
+        let r = cfg.radius_min_mm + (cfg.radius_max_mm - cfg.radius_min_mm) * rng.random::<f64>();
+        for k in 0..DISCS_PER_PATCH {
+            // The first disc is the patch; the others bulge its outline.
+            let (ang, off, rr) = if k == 0 {
+                (0.0, 0.0, r)
+            } else {
+                (
+                    TAU * rng.random::<f64>(),
+                    r * 0.6 * rng.random::<f64>(),
+                    r * (0.4 + 0.4 * rng.random::<f64>()),
+                )
+            };
+            discs.push((cx + off * ang.cos(), cy + off * ang.sin(), rr));
+        }
+    }
+    let wrap = |d: f64, period: f64| {
+        let d = d.rem_euclid(period);
+        d.min(period - d)
+    };
+    let half_edge = 0.5 * cfg.edge_mm;
+    let mut wetness = vec![0.0f32; width as usize * height as usize];
+    for (i, wv) in wetness.iter_mut().enumerate() {
+        let x = ((i % width as usize) as f64 + 0.5) * texel_mm;
+        let y = ((i / width as usize) as f64 + 0.5) * texel_mm;
+        let mut best = 0.0f64;
+        for &(cx, cy, r) in &discs {
+            let d = wrap(x - cx, w_mm).hypot(wrap(y - cy, h_mm));
+            let v = if half_edge > 0.0 {
+                (((r + half_edge) - d) / (2.0 * half_edge)).clamp(0.0, 1.0)
+            } else if d <= r {
+                1.0
+            } else {
+                0.0
+            };
+            best = best.max(v);
+        }
+        *wv = best as f32;
+    }
+    Ok(WetMask {
+        width,
+        height,
+        wetness,
+    })
+}
+
+/// Darkens a road texture's RGB by the wet albedo factor per texel (alpha
+/// untouched; the renderer takes the specular from the mask).
+pub fn darken_road(
+    road: &mut RoadTexture,
+    mask: &WetMask,
+    cfg: &WetConfig,
+) -> Result<(), EffectError> {
+    if road.width != mask.width || road.height != mask.height {
+        return Err(EffectError::SizeMismatch {
+            what: "wet mask",
+            got_w: mask.width,
+            got_h: mask.height,
+            want_w: road.width,
+            want_h: road.height,
+        });
+    }
+    for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
+        let k = cfg.albedo_factor(w);
+        for c in &mut px[..3] {
+            *c = (f32::from(*c) * k).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Stones in the groove
+// ---------------------------------------------------------------------------
+
+/// Stones in the main groove; `Default` is off (none).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StoneConfig {
+    /// Number of stones.
+    pub count: usize,
+    /// Smallest stone size (diameter), mm.
+    pub size_min_mm: f64,
+    /// Largest stone size, mm (a stone wider than the groove is wedged and
+    /// capped at the groove width).
+    pub size_max_mm: f64,
+    /// Fraction of the stones placed at tire angles that pass the grazing
+    /// line during the sequence, 0..1.
+    pub grazing_fraction: f64,
+}
+
+impl Default for StoneConfig {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            size_min_mm: 2.0,
+            size_max_mm: 6.0,
+            grazing_fraction: 0.5,
+        }
+    }
+}
+
+/// The groove the stones sit in, tire frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrooveSpec {
+    /// Lateral position (tire-frame y) of the groove's centre line, mm.
+    pub centre_y_mm: f64,
+    /// Groove width, mm.
+    pub width_mm: f64,
+    /// Distance of the groove floor from the wheel axis, mm.
+    pub floor_radius_mm: f64,
+}
+
+/// One stone for the model to place a mesh at.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StonePlacement {
+    /// Tire-frame angle about +y, radians; 0 is the tire frame's +x, and a
+    /// positive angle turns +x towards −z (the sense of a right-handed
+    /// rotation about +y).
+    pub angle_rad: f64,
+    /// Tire-frame y of the stone's centre, mm.
+    pub y_mm: f64,
+    /// Distance of the stone's centre from the axis (resting on the floor:
+    /// floor radius + size/2), mm.
+    pub radius_mm: f64,
+    /// Stone size (diameter), mm.
+    pub size_mm: f64,
+    /// Drawn in the grazing arc.
+    pub at_grazing: bool,
+}
+
+impl StonePlacement {
+    /// The stone's centre in the tire frame, mm:
+    /// `(r·cos a, y, −r·sin a)`.
+    pub fn centre_tire_mm(&self) -> DVec3 {
+        DVec3::new(
+            self.radius_mm * self.angle_rad.cos(),
+            self.y_mm,
+            -self.radius_mm * self.angle_rad.sin(),
+        )
+    }
+}
+
+/// Places stones on the groove floor. `visible_arc_rad` is the range of
+/// tire-frame angles that come into view during the sequence,
+/// `grazing_arc_rad` those that pass the grazing line (both `(from, to)`,
+/// `from ≤ to`; the model knows them from the wheel's rotation). Stones lie
+/// laterally anywhere they fit between the groove walls.
+pub fn place_stones(
+    cfg: &StoneConfig,
+    groove: &GrooveSpec,
+    visible_arc_rad: (f64, f64),
+    grazing_arc_rad: (f64, f64),
+    seed: u64,
+) -> Result<Vec<StonePlacement>, EffectError> {
+    check_range("count", cfg.count as f64, 0.0, 1e4, "in [0, 1e4]")?;
+    check_range("size_min_mm", cfg.size_min_mm, 0.0, 1e3, "in [0, 1e3] mm")?;
+    check_range(
+        "size_max_mm",
+        cfg.size_max_mm,
+        cfg.size_min_mm,
+        1e3,
+        "≥ size_min_mm",
+    )?;
+    check_range(
+        "grazing_fraction",
+        cfg.grazing_fraction,
+        0.0,
+        1.0,
+        "in [0, 1]",
+    )?;
+    check_range("width_mm", groove.width_mm, 1e-3, 1e3, "> 0 mm")?;
+    check_range(
+        "floor_radius_mm",
+        groove.floor_radius_mm,
+        1e-3,
+        1e4,
+        "> 0 mm",
+    )?;
+    for (name, (a, b)) in [
+        ("visible_arc_rad", visible_arc_rad),
+        ("grazing_arc_rad", grazing_arc_rad),
+    ] {
+        check_range(name, b - a, 0.0, 1e3, "(from, to) with from ≤ to")?;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, SALT_STONES));
+    // Exactly round(count · fraction) stones at the grazing line.
+    let n_grazing = (cfg.count as f64 * cfg.grazing_fraction).round() as usize;
+    Ok((0..cfg.count)
+        .map(|i| {
+            let at_grazing = i < n_grazing;
+            let (a0, a1) = if at_grazing {
+                grazing_arc_rad
+            } else {
+                visible_arc_rad
+            };
+            let angle_rad = a0 + (a1 - a0) * rng.random::<f64>();
+            let size_mm = (cfg.size_min_mm
+                + (cfg.size_max_mm - cfg.size_min_mm) * rng.random::<f64>())
+            .min(groove.width_mm);
+            let slack = 0.5 * (groove.width_mm - size_mm);
+            let y_mm = groove.centre_y_mm + slack * (2.0 * rng.random::<f64>() - 1.0);
+            StonePlacement {
+                angle_rad,
+                y_mm,
+                radius_mm: groove.floor_radius_mm + 0.5 * size_mm,
+                size_mm,
+                at_grazing,
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dust_off_keeps_the_albedo_and_on_has_the_mean_coverage() {
+        let off = DustField::new(&DustConfig::default(), 1).unwrap();
+        let p = DVec3::new(300.0, 20.0, -5.0);
+        assert_eq!(off.albedo_at([0.04; 3], p), [0.04; 3]);
+        let cfg = DustConfig {
+            coverage: 0.4,
+            ..DustConfig::default()
+        };
+        let f = DustField::new(&cfg, 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let n = 20_000;
+        let (mut sum, mut lo, mut hi) = (0.0, 1.0f64, 0.0f64);
+        for _ in 0..n {
+            let q = DVec3::new(
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+            ) * 2000.0;
+            let c = f.coverage_at(q);
+            sum += c;
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        let mean = sum / f64::from(n);
+        assert!((mean - 0.4).abs() < 0.02, "mean coverage {mean}");
+        assert!(lo < 0.3 && hi > 0.5, "varies over the tread: {lo}..{hi}");
+        // Smooth: nearby points have nearly the same coverage.
+        let (c0, c1) = (f.coverage_at(p), f.coverage_at(p + DVec3::splat(0.01)));
+        assert!((c0 - c1).abs() < 0.01);
+        // Dust lightens black rubber.
+        assert!(f.albedo_at([0.04; 3], p)[0] > 0.04);
+        assert_eq!(f, DustField::new(&cfg, 1).unwrap());
+        assert_ne!(
+            f.coverage_at(p),
+            DustField::new(&cfg, 2).unwrap().coverage_at(p)
+        );
+    }
+
+    #[test]
+    fn wet_mask_has_patches_wraps_and_darkens() {
+        let cfg = WetConfig {
+            patches: 3,
+            ..WetConfig::default()
+        };
+        let (w, h, texel) = (128u32, 96u32, 4.0);
+        let m = wet_mask(&cfg, w, h, texel, 5).unwrap();
+        let frac = m.wet_fraction();
+        assert!(frac > 0.02 && frac < 0.9, "wet fraction {frac}");
+        assert!(m.wetness.iter().all(|&v| (0.0..=1.0).contains(&v)));
+        assert_eq!(m, wet_mask(&cfg, w, h, texel, 5).unwrap());
+        assert_ne!(m, wet_mask(&cfg, w, h, texel, 6).unwrap());
+        assert_eq!(
+            wet_mask(&WetConfig::default(), w, h, texel, 5)
+                .unwrap()
+                .wet_fraction(),
+            0.0
+        );
+        // One patch centred anywhere: its area matches πr² (wrapping keeps
+        // all of it in the texture).
+        let one = WetConfig {
+            patches: 1,
+            radius_min_mm: 60.0,
+            radius_max_mm: 60.0,
+            edge_mm: 0.0,
+            ..cfg
+        };
+        for seed in 0..4 {
+            let m = wet_mask(&one, w, h, texel, seed).unwrap();
+            let area_mm2 = m.wet_fraction() * f64::from(w * h) * texel * texel;
+            let disc = std::f64::consts::PI * 60.0 * 60.0;
+            assert!(
+                area_mm2 >= disc * 0.95 && area_mm2 <= disc * 2.0,
+                "area {area_mm2} vs {disc}"
+            );
+        }
+        // Darkening.
+        let mut road = RoadTexture {
+            width: w,
+            height: h,
+            texel_mm: texel,
+            rgba: vec![200; (w * h * 4) as usize],
+        };
+        darken_road(&mut road, &m, &cfg).unwrap();
+        for (px, &wv) in road.rgba.chunks_exact(4).zip(&m.wetness) {
+            if wv == 1.0 {
+                assert_eq!(px, [100, 100, 100, 200]);
+            } else if wv == 0.0 {
+                assert_eq!(px, [200, 200, 200, 200]);
+            }
+        }
+        assert!((cfg.specular(1.0) - 1.0).abs() < 1e-6 && cfg.specular(0.0) == 0.0);
+        let wrong = WetMask {
+            width: 2,
+            height: 2,
+            wetness: vec![0.0; 4],
+        };
+        assert!(darken_road(&mut road, &wrong, &cfg).is_err());
+    }
+
+    #[test]
+    fn stones_sit_on_the_groove_floor() {
+        let cfg = StoneConfig {
+            count: 40,
+            size_max_mm: 12.0,
+            ..StoneConfig::default()
+        };
+        let groove = GrooveSpec {
+            centre_y_mm: 15.0,
+            width_mm: 10.0,
+            floor_radius_mm: 300.0,
+        };
+        let (vis, graz) = ((-0.5, 0.5), (0.1, 0.12));
+        let s = place_stones(&cfg, &groove, vis, graz, 3).unwrap();
+        assert_eq!(s.len(), 40);
+        assert_eq!(s.iter().filter(|p| p.at_grazing).count(), 20);
+        for p in &s {
+            assert!(p.size_mm >= 2.0 && p.size_mm <= 10.0, "{p:?}");
+            assert!(
+                (p.y_mm - 15.0).abs() + 0.5 * p.size_mm <= 5.0 + 1e-9,
+                "outside the walls: {p:?}"
+            );
+            assert!((p.radius_mm - (300.0 + 0.5 * p.size_mm)).abs() < 1e-12);
+            let (a0, a1) = if p.at_grazing { graz } else { vis };
+            assert!(p.angle_rad >= a0 && p.angle_rad <= a1, "{p:?}");
+            let c = p.centre_tire_mm();
+            assert!((c.x.hypot(c.z) - p.radius_mm).abs() < 1e-9 && c.y == p.y_mm);
+        }
+        assert_eq!(s, place_stones(&cfg, &groove, vis, graz, 3).unwrap());
+        assert!(place_stones(&cfg, &groove, (1.0, 0.0), graz, 3).is_err());
+        assert!(
+            place_stones(&StoneConfig::default(), &groove, vis, graz, 3)
+                .unwrap()
+                .is_empty()
+        );
+    }
+}
