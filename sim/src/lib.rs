@@ -2,6 +2,7 @@
 //! dataset writer.
 
 pub mod camera;
+pub mod effects;
 pub mod error;
 pub mod export;
 pub mod model;
