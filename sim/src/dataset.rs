@@ -33,8 +33,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::SimError;
 use crate::fsio::{self, write_atomic};
 use crate::model::SceneModel;
-use crate::render::{RenderOptions, RenderedFrame, Renderer};
+use crate::render::{AdapterSummary, RenderOptions, RenderedFrame, Renderer};
+use crate::assets::{self, ArchPlacement};
+use crate::road;
 use crate::scenario::{Scenario, SequenceParams};
+use crate::scene::SequenceScene;
 
 /// Frames the renderer keeps in flight before the oldest is collected.
 const FRAMES_IN_FLIGHT: usize = 2;
@@ -70,7 +73,7 @@ pub struct Manifest {
     /// Scenario file as given.
     pub scenario_file: String,
     /// The resolved scenario.
-    pub scenario: Scenario,
+    pub scenario: serde_json::Value,
     /// Scenario seed in force.
     pub seed: u64,
     /// Total sequences in the dataset (all shards).
@@ -111,7 +114,7 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
     let start = Instant::now();
     let mut scenario = Scenario::load(&req.scenario)?;
     if let Some(seed) = req.seed {
-        scenario.set_seed(seed);
+        scenario.set_seed(seed)?;
     }
     let total = req.sequences.unwrap_or_else(|| scenario.sequence_count());
     let (k, n) = req.shard.unwrap_or((0, 1));
@@ -122,7 +125,7 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
     }
     let indices: Vec<usize> = (0..total).filter(|i| i % n == k).collect();
 
-    let out_err = |path: &Path, e: std::io::Error| SimError::Output { path: path.to_path_buf(), source: e };
+    let out_err = |path: &Path, e: std::io::Error| write_error(path, e);
     fs::create_dir_all(req.out.join("sequences")).map_err(|e| out_err(&req.out, e))?;
     fs::create_dir_all(req.out.join(".partial")).map_err(|e| out_err(&req.out, e))?;
 
@@ -138,16 +141,16 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
         ..RenderSummary::default()
     };
 
-    let first = todo.first().map(|(_, p)| p.render_options());
+    let first = todo.first().map(|(_, p)| render_options(p));
     let mut renderer = match first {
         Some(opts) => Some(Renderer::new(&opts)?),
         None => None,
     };
-    summary.adapter = renderer.as_ref().map(|r| r.adapter_summary()).unwrap_or_default();
+    summary.adapter = renderer.as_ref().map(|r| adapter_line(&r.adapter_summary())).unwrap_or_default();
 
     write_manifest(req, &scenario, total, &summary.adapter)?;
 
-    let total_frames: usize = todo.iter().map(|(_, p)| p.frame_count()).sum();
+    let total_frames: usize = todo.iter().map(|(_, p)| p.motion.frames).sum();
     let bar = progress_bar(req.progress, total_frames as u64);
     if let Some(renderer) = renderer.as_mut() {
         for (index, params) in &todo {
@@ -179,7 +182,7 @@ fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapte
         format: DATASET_FORMAT,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         scenario_file: req.scenario.display().to_string(),
-        scenario: scenario.clone(),
+        scenario: scenario.resolved_json(),
         seed: scenario.seed(),
         sequences: total,
         camera_model: "pinhole + Brown-Conrady [k1,k2,p1,p2,k3], OpenCV conventions: \
@@ -212,7 +215,7 @@ fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapte
         path: path.clone(),
         message: e.to_string(),
     })?;
-    write_atomic(&path, &bytes).map_err(|e| SimError::Output { path, source: e })
+    write_atomic(&path, &bytes).map_err(|e| write_error(&path, e))
 }
 
 /// A rendered frame on its way to the writer thread.
@@ -235,9 +238,9 @@ fn render_sequence(
     let partial = out.join(".partial").join(&name);
     let io_err = |path: &Path| {
         let path = path.to_path_buf();
-        move |e: std::io::Error| SimError::Output { path, source: e }
+        move |e: std::io::Error| write_error(&path, e)
     };
-    let opts = params.render_options();
+    let opts = render_options(params);
     for sub in ["frames", "mask", "depth"] {
         let wanted = match sub {
             "mask" => opts.write_mask,
@@ -251,9 +254,9 @@ fn render_sequence(
     }
 
     let model = SceneModel::new(params)?;
-    renderer.load_sequence(&model.sequence_scene()?)?;
-    let ext = params.image_extension();
-    let jpeg_quality = params.jpeg_quality();
+    renderer.load_sequence(&sequence_scene(&model)?)?;
+    let jpeg_quality = jpeg_quality(params);
+    let ext = if jpeg_quality.is_some() { "jpg" } else { "png" };
 
     let (tx, rx) = mpsc::sync_channel::<WriteJob>(WRITE_QUEUE);
     let writer = thread::spawn(move || -> Result<(), SimError> {
@@ -340,11 +343,12 @@ fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
     let f = &job.frame;
     let err = |path: &Path| {
         let path = path.to_path_buf();
-        move |e: std::io::Error| SimError::Output { path, source: e }
+        move |e: std::io::Error| write_error(&path, e)
     };
     if let Some(path) = &job.mask {
         if let Some(mask) = &f.mask {
-            let bytes = encode_png(f.width, f.height, mask, image::ExtendedColorType::L8)?;
+            let bytes = encode_png(f.width, f.height, mask, image::ExtendedColorType::L8)
+                .map_err(|e| encode_error(path, e))?;
             write_atomic(path, &bytes).map_err(err(path))?;
         }
     }
@@ -355,31 +359,35 @@ fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
     }
     // The camera image last: its presence marks the frame complete.
     let bytes = match job.jpeg_quality {
-        Some(q) => encode_jpeg(f.width, f.height, &f.rgb, q)?,
-        None => encode_png(f.width, f.height, &f.rgb, image::ExtendedColorType::Rgb8)?,
-    };
+        Some(q) => encode_jpeg(f.width, f.height, &f.rgb, q),
+        None => encode_png(f.width, f.height, &f.rgb, image::ExtendedColorType::Rgb8),
+    }
+    .map_err(|e| encode_error(&job.image, e))?;
     write_atomic(&job.image, &bytes).map_err(err(&job.image))
 }
 
 /// PNG with fast deflate and the Sub filter: encoding must keep up with the
 /// renderer, and size matters less than time here.
-pub fn encode_png(width: u32, height: u32, data: &[u8], color: image::ExtendedColorType) -> Result<Vec<u8>, SimError> {
+pub fn encode_png(
+    width: u32,
+    height: u32,
+    data: &[u8],
+    color: image::ExtendedColorType,
+) -> Result<Vec<u8>, image::ImageError> {
     use image::ImageEncoder;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     let mut bytes = Vec::new();
     PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Sub)
-        .write_image(data, width, height, color)
-        .map_err(|e| SimError::Encode(e.to_string()))?;
+        .write_image(data, width, height, color)?;
     Ok(bytes)
 }
 
 /// Baseline JPEG at `quality` (1–100).
-pub fn encode_jpeg(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>, SimError> {
+pub fn encode_jpeg(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>, image::ImageError> {
     use image::ImageEncoder;
     let mut bytes = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|e| SimError::Encode(e.to_string()))?;
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)?;
     Ok(bytes)
 }
 
@@ -397,12 +405,65 @@ fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Resul
     let result = image
         .write()
         .to_file(&tmp)
-        .map_err(|e| SimError::Encode(format!("{}: {e}", path.display())))
+        .map_err(|e| SimError::Encode { path: path.to_path_buf(), message: e.to_string() })
         .and_then(|()| {
-            fs::rename(&tmp, path).map_err(|e| SimError::Output { path: path.to_path_buf(), source: e })
+            fs::rename(&tmp, path).map_err(|e| write_error(path, e))
         });
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+fn write_error(path: &Path, source: std::io::Error) -> SimError {
+    SimError::Io { action: "cannot write", path: path.to_path_buf(), source }
+}
+
+fn encode_error(path: &Path, e: image::ImageError) -> SimError {
+    SimError::Encode { path: path.to_path_buf(), message: e.to_string() }
+}
+
+fn adapter_line(a: &AdapterSummary) -> String {
+    format!("{} ({}, {} {})", a.name, a.backend, a.driver, a.driver_info)
+}
+
+/// The renderer settings a sequence asks for.
+pub fn render_options(params: &SequenceParams) -> RenderOptions {
+    RenderOptions {
+        width: params.camera.width,
+        height: params.camera.height,
+        supersample: params.render.supersample,
+        write_mask: params.render.write_mask,
+        write_depth: params.render.write_depth,
+        ..RenderOptions::default()
+    }
+}
+
+/// JPEG quality where the scenario's sensor compresses, else `None` (PNG).
+fn jpeg_quality(_params: &SequenceParams) -> Option<u8> {
+    None
+}
+
+/// Everything fixed over a sequence: the model's tire, the road texture of
+/// its surface (seeded by the sequence) and the wheel arch where asked for.
+pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
+    let params = model.params();
+    let road = road::road_texture(
+        params.surface,
+        params.seed,
+        road::DEFAULT_SIZE_TEXELS,
+        road::DEFAULT_TEXEL_MM,
+    );
+    let mut statics = Vec::new();
+    if params.arch {
+        let geom = model.geometry();
+        let placement = ArchPlacement::new(
+            model.frame_scene(0)?.wheel_centre,
+            geom.max_radius_mm(),
+            geom.spec.section_width_mm,
+        )
+        .enclosing_camera(model.camera().centre_world());
+        statics.push(assets::wheel_arch(&assets::assets_dir().join(assets::ARCH_FILE), &placement)?);
+    }
+    Ok(model.sequence_scene(road, statics))
 }

@@ -108,6 +108,31 @@ pub enum SimError {
     /// see the tire's outline at the groove's column).
     #[error("no outline found: {0}")]
     NoOutline(String),
+    /// The renderer failed (no adapter, device lost, …).
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    /// A scene asset (OBJ/glTF) is missing or malformed.
+    #[error(transparent)]
+    Asset(#[from] crate::assets::AssetError),
+    /// An image or depth file could not be encoded.
+    #[error("cannot encode {}: {message}", path.display())]
+    Encode {
+        /// The file being written.
+        path: PathBuf,
+        /// What the encoder reported.
+        message: String,
+    },
+    /// An output folder that holds something else, or an inconsistent dataset.
+    #[error("{}: {message}", path.display())]
+    Dataset {
+        /// The folder or file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A command-line argument outside its valid range.
+    #[error("{0}")]
+    BadArgument(String),
 }
 
 impl SimError {
@@ -124,7 +149,9 @@ impl SimError {
             | Self::Geometry { .. }
             | Self::IndexOutOfRange { .. }
             | Self::UnknownFormat { .. } => true,
-            Self::NoOutline(_) => false,
+            Self::Render(e) => matches!(e, crate::render::RenderError::NoAdapter(_)),
+            Self::Asset(_) | Self::Dataset { .. } | Self::BadArgument(_) => true,
+            Self::NoOutline(_) | Self::Encode { .. } => false,
         }
     }
 }
