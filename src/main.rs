@@ -115,7 +115,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             eprintln!("measured {} sequences, {estimated} with an estimate -> {}", results.sequences.len(), out.display());
         }
         Command::ExportMesh { scenario, out, sequence } => {
-            tireeye_sim::export::export_scenario_mesh(&scenario, sequence, &out).map_err(sim_failure)?;
+            let scenario = tireeye_sim::scenario::Scenario::load(&scenario).map_err(sim_failure)?;
+            let params = scenario.sequence(sequence).map_err(sim_failure)?;
+            let model = tireeye_sim::model::SceneModel::new(&params).map_err(sim_failure)?;
+            tireeye_sim::export::export_mesh(&model.tire_mesh(), &out).map_err(sim_failure)?;
             eprintln!("wrote {}", out.display());
         }
     }

@@ -1,0 +1,216 @@
+//! Integration tests of the `tireeye` binary on tiny scenarios: each test
+//! gets its own temp dir; failures print the command, its exit code and its
+//! output.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tireeye"));
+    c.arg("--quiet");
+    c
+}
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+}
+
+fn run(mut cmd: Command) -> Output {
+    let shown = format!("{cmd:?}");
+    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {shown}: {e}"));
+    eprintln!(
+        "$ {shown}\nexit: {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn render(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut c = bin();
+    c.arg("render").arg(scenario).arg("--out").arg(out).args(extra);
+    run(c)
+}
+
+/// All files under `dir`, relative, sorted.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    fn walk(root: &Path, dir: &Path, acc: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, acc);
+            } else {
+                acc.push(p.strip_prefix(root).unwrap().to_path_buf());
+            }
+        }
+    }
+    let mut acc = Vec::new();
+    walk(dir, dir, &mut acc);
+    acc.sort();
+    acc
+}
+
+/// Two sequence folders are equal: truth files byte for byte, images within
+/// a small tolerance (llvmpipe may differ slightly between runs on some
+/// CPUs; here it should not, but never compare renders bit for bit).
+fn assert_sequences_equal(a: &Path, b: &Path) {
+    let fa = files(a);
+    assert_eq!(fa, files(b), "file lists differ between {} and {}", a.display(), b.display());
+    for rel in fa {
+        let (pa, pb) = (a.join(&rel), b.join(&rel));
+        match rel.extension().and_then(|e| e.to_str()) {
+            Some("png") => {
+                let ia = image::open(&pa).unwrap().to_rgb8();
+                let ib = image::open(&pb).unwrap().to_rgb8();
+                assert_eq!(ia.dimensions(), ib.dimensions());
+                let differing = ia.pixels().zip(ib.pixels()).filter(|(x, y)| {
+                    x.0.iter().zip(y.0.iter()).any(|(p, q)| p.abs_diff(*q) > 2)
+                });
+                let n = differing.count();
+                let total = (ia.width() * ia.height()) as usize;
+                assert!(n * 1000 <= total, "{}: {n} of {total} pixels differ by more than 2 levels", rel.display());
+            }
+            _ => assert_eq!(
+                std::fs::read(&pa).unwrap(),
+                std::fs::read(&pb).unwrap(),
+                "{} differs",
+                rel.display()
+            ),
+        }
+    }
+}
+
+#[test]
+fn render_writes_the_dataset_layout_and_a_rerun_skips_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ds");
+    let o = render(&fixture("tiny.toml"), &out, &[]);
+    assert!(o.status.success());
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["sequences"], 2);
+    assert!(manifest["adapter"].as_str().is_some_and(|a| !a.is_empty()), "{manifest}");
+    for seq in ["0000", "0001"] {
+        let dir = out.join("sequences").join(seq);
+        let truth: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
+        assert!(truth["depth_mm"].as_f64().is_some_and(|d| (d - 6.0).abs() < 1e-9), "{truth}");
+        let lines = std::fs::read_to_string(dir.join("frames.jsonl")).unwrap();
+        assert_eq!(lines.lines().count(), 6);
+        for (i, line) in lines.lines().enumerate() {
+            let v: serde_json::Value = serde_json::from_str(line).unwrap();
+            assert_eq!(v["index"], i);
+            assert!(v["dp_px"].as_f64().is_some_and(|d| d > 0.0), "{v}");
+            let img = image::open(dir.join("frames").join(format!("{i:06}.png"))).unwrap();
+            assert_eq!((img.width(), img.height()), (320, 180));
+        }
+    }
+    assert!(files(&out.join(".partial")).is_empty(), "nothing left half-done");
+    let again = render(&fixture("tiny.toml"), &out, &[]);
+    assert!(again.status.success());
+    assert!(stderr(&again).contains("rendered 0 sequences"), "{}", stderr(&again));
+    assert!(stderr(&again).contains("skipped 2"), "{}", stderr(&again));
+}
+
+#[test]
+fn shards_together_equal_the_unsharded_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let sharded = tmp.path().join("sharded");
+    assert!(render(&fixture("tiny.toml"), &whole, &[]).status.success());
+    assert!(render(&fixture("tiny.toml"), &sharded, &["--shard", "1/2"]).status.success());
+    assert!(!sharded.join("sequences/0000").exists(), "shard 1/2 renders only odd sequences");
+    assert!(render(&fixture("tiny.toml"), &sharded, &["--shard", "0/2"]).status.success());
+    assert_sequences_equal(&whole.join("sequences"), &sharded.join("sequences"));
+}
+
+#[test]
+fn kill_9_then_rerun_equals_an_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let killed = tmp.path().join("killed");
+    let args = ["--sequences", "1"];
+    assert!(render(&fixture("tiny.toml"), &whole, &args).status.success());
+
+    let mut child = bin()
+        .arg("render")
+        .arg(fixture("tiny.toml"))
+        .arg("--out")
+        .arg(&killed)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill as soon as the first frame of the sequence is on disk.
+    let first = killed.join(".partial/0000/frames/000000.png");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !first.exists() && Instant::now() < deadline {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = child.kill(); // SIGKILL on Unix
+    let _ = child.wait();
+
+    assert!(render(&fixture("tiny.toml"), &killed, &args).status.success());
+    assert_sequences_equal(&whole.join("sequences"), &killed.join("sequences"));
+    assert!(files(&killed.join(".partial")).is_empty());
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_file_and_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(fixture("tiny.toml")).unwrap();
+    let cases = [
+        ("syntax.toml", good.replace("seed = 2022", "seed = = 2022"), vec!["syntax.toml", "TOML"]),
+        ("unknown.toml", good.replace("seed = 2022", "seed = 2022\ncolour = 3"), vec!["unknown.toml", "colour"]),
+        ("type.toml", good.replace("fps = 30.0", "fps = \"fast\""), vec!["type.toml", "motion.fps"]),
+        ("depth.toml", good.replace("depth_mm = 6.0", "depth_mm = 9.0"), vec!["depth.toml", "depth_mm"]),
+        ("fov.toml", good.replace("hfov_deg = { uniform = [60.0, 70.0] }", "hfov_deg = 180.0"), vec!["fov.toml", "hfov_deg"]),
+    ];
+    for (name, text, needles) in cases {
+        assert_ne!(text, good, "{name}: the fixture edit did not apply");
+        let path = tmp.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = tmp.path().join(format!("out-{name}"));
+        let o = render(&path, &out, &[]);
+        assert_eq!(o.status.code(), Some(2), "{name}");
+        let msg = stderr(&o);
+        for n in needles {
+            assert!(msg.contains(n), "{name}: message lacks {n:?}: {msg}");
+        }
+        assert!(!msg.contains("panicked"), "{msg}");
+        assert!(!out.join("sequences").exists(), "{name}: nothing written for bad input");
+    }
+}
+
+#[test]
+fn unwritable_output_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let o = render(&fixture("tiny.toml"), &file.join("ds"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("a-file"), "{}", stderr(&o));
+}
+
+#[test]
+fn export_mesh_writes_an_obj() {
+    let tmp = tempfile::tempdir().unwrap();
+    let obj = tmp.path().join("tire.obj");
+    let mut c = bin();
+    c.arg("export-mesh").arg(fixture("tiny.toml")).arg("--out").arg(&obj);
+    assert!(run(c).status.success());
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let vertices = text.lines().filter(|l| l.starts_with("v ")).count();
+    let faces = text.lines().filter(|l| l.starts_with("f ")).count();
+    assert!(vertices > 10_000 && faces > vertices, "{vertices} vertices, {faces} faces");
+}
