@@ -3,3 +3,6 @@
 
 pub mod camera;
 pub mod scene;
+pub mod assets;
+pub mod render;
+pub mod road;

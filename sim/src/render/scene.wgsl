@@ -1,0 +1,148 @@
+// Scene passes: the sun's shadow map (depth only) and the multisampled main
+// pass (linear Lambert shading, exposure, tone curve; the sRGB encoding is
+// done by the Rgba8UnormSrgb target). Conventions in render/mod.rs.
+
+struct Frame {
+    view_proj: mat4x4<f32>,
+    light_view_proj: mat4x4<f32>,
+    tire_model: mat4x4<f32>,
+    // xyz: unit vector towards the sun; w: sun irradiance (0 = no sun).
+    sun: vec4<f32>,
+    // x: ambient irradiance, y: exposure, z: shadow normal offset (mm),
+    // w: one shadow-map texel in texture coordinates.
+    params: vec4<f32>,
+    // xy: road texture offset (mm, world x / y), z: 1 / (texel_mm · height)
+    // (world x → texture v), w: 1 / (texel_mm · width) (world y → texture u).
+    road: vec4<f32>,
+    albedo: array<vec4<f32>, 8>,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+@group(0) @binding(3) var road_tex: texture_2d<f32>;
+@group(0) @binding(4) var road_sampler: sampler;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) material: u32,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) shadow: vec3<f32>,
+    @location(3) @interpolate(flat) material: u32,
+}
+
+fn vertex_common(world: vec3<f32>, normal: vec3<f32>, material: u32) -> VertexOut {
+    var out: VertexOut;
+    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    out.world = world;
+    out.normal = normal;
+    // Normal offset against shadow acne on surfaces grazed by the sun.
+    let s = frame.light_view_proj * vec4<f32>(world + normal * frame.params.z, 1.0);
+    out.shadow = vec3<f32>(s.x * 0.5 + 0.5, 0.5 - s.y * 0.5, s.z);
+    out.material = min(material, 7u);
+    return out;
+}
+
+@vertex
+fn vs_tire(v: VertexIn) -> VertexOut {
+    let world = (frame.tire_model * vec4<f32>(v.position, 1.0)).xyz;
+    let normal = (frame.tire_model * vec4<f32>(v.normal, 0.0)).xyz;
+    return vertex_common(world, normal, v.material);
+}
+
+@vertex
+fn vs_world(v: VertexIn) -> VertexOut {
+    return vertex_common(v.position, v.normal, v.material);
+}
+
+@vertex
+fn vs_shadow_tire(v: VertexIn) -> @builtin(position) vec4<f32> {
+    return frame.light_view_proj * (frame.tire_model * vec4<f32>(v.position, 1.0));
+}
+
+@vertex
+fn vs_shadow_world(v: VertexIn) -> @builtin(position) vec4<f32> {
+    return frame.light_view_proj * vec4<f32>(v.position, 1.0);
+}
+
+// 3×3 taps of the hardware 2×2 comparison filter: a smooth PCF footprint of
+// about four shadow texels.
+fn sun_visibility(s: vec3<f32>) -> f32 {
+    if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z <= 0.0) {
+        return 1.0;
+    }
+    let texel = frame.params.w;
+    var sum = 0.0;
+    for (var j = -1; j <= 1; j += 1) {
+        for (var i = -1; i <= 1; i += 1) {
+            let uv = s.xy + vec2<f32>(f32(i), f32(j)) * texel;
+            sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv, s.z);
+        }
+    }
+    return sum / 9.0;
+}
+
+// Linear up to the knee, then an exponential shoulder that reaches 1 only
+// asymptotically, so direct sun on light surfaces rolls off instead of
+// clipping hard.
+const TONE_KNEE: f32 = 0.8;
+
+fn tone(x: vec3<f32>) -> vec3<f32> {
+    let over = max(x - vec3<f32>(TONE_KNEE), vec3<f32>(0.0));
+    let soft = vec3<f32>(TONE_KNEE) + (1.0 - TONE_KNEE) * (vec3<f32>(1.0) - exp(-over / (1.0 - TONE_KNEE)));
+    return select(max(x, vec3<f32>(0.0)), soft, x > vec3<f32>(TONE_KNEE));
+}
+
+fn shade(albedo: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f32> {
+    let n = normalize(normal);
+    let ndl = max(dot(n, frame.sun.xyz), 0.0);
+    var sun = 0.0;
+    if (ndl > 0.0 && frame.sun.w > 0.0) {
+        sun = frame.sun.w * ndl * sun_visibility(shadow);
+    }
+    let irradiance = frame.params.x + sun;
+    return vec4<f32>(tone(albedo * irradiance * frame.params.y), 1.0);
+}
+
+fn road_albedo(world: vec3<f32>) -> vec3<f32> {
+    let rel = world.xy - frame.road.xy;
+    let uv = vec2<f32>(rel.y * frame.road.w, rel.x * frame.road.z);
+    return textureSample(road_tex, road_sampler, uv).rgb * frame.albedo[5].rgb;
+}
+
+struct MaskedOut {
+    @location(0) colour: vec4<f32>,
+    @location(1) id: u32,
+}
+
+@fragment
+fn fs_mesh(in: VertexOut) -> @location(0) vec4<f32> {
+    return shade(frame.albedo[in.material].rgb, in.normal, in.shadow);
+}
+
+@fragment
+fn fs_mesh_mask(in: VertexOut) -> MaskedOut {
+    var out: MaskedOut;
+    out.colour = shade(frame.albedo[in.material].rgb, in.normal, in.shadow);
+    out.id = in.material;
+    return out;
+}
+
+@fragment
+fn fs_road(in: VertexOut) -> @location(0) vec4<f32> {
+    return shade(road_albedo(in.world), in.normal, in.shadow);
+}
+
+@fragment
+fn fs_road_mask(in: VertexOut) -> MaskedOut {
+    var out: MaskedOut;
+    out.colour = shade(road_albedo(in.world), in.normal, in.shadow);
+    out.id = 5u;
+    return out;
+}
