@@ -1,11 +1,16 @@
 //! tireeye-sim: scene model, meshes, the headless wgpu renderer and the
 //! dataset writer.
 
+pub mod assets;
 pub mod camera;
+pub mod dataset;
 pub mod effects;
 pub mod error;
 pub mod export;
+pub mod fsio;
 pub mod model;
+pub mod render;
+pub mod road;
 pub mod scenario;
 pub mod scene;
 pub mod tire;
