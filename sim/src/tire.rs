@@ -1348,8 +1348,19 @@ mod tests {
 
     #[test]
     fn mesh_is_exact_at_features() {
-        let g = setup_i();
+        let spec = TireSpec::parse("225/50 R17").unwrap();
+        let mut vertical = TreadParams::passenger(&spec, 3.2);
+        vertical.grooves.draft_deg = 0.0;
+        vertical.lateral.ribs = LateralRibs::All;
+        vertical.sipes.per_pitch = 2;
+        for g in [setup_i(), TireGeometry::new(spec, vertical).unwrap()] {
+            check_mesh_exact(&g);
+        }
+    }
+
+    fn check_mesh_exact(g: &TireGeometry) {
         let mesh = g.mesh();
+        assert!(g.max_silhouette_error_mm() < SILHOUETTE_TOLERANCE_MM);
         // Every vertex on a tread row lies on the radius function evaluated
         // at (or beside) its own coordinates.
         let half = g.params.tread_width_mm / 2.0;
@@ -1361,12 +1372,19 @@ mod tests {
             }
             let psi = z.atan2(x);
             let r = x.hypot(z);
-            let candidates = [-1e-6, 0.0, 1e-6];
-            let ok = candidates.iter().any(|&dp| {
-                candidates.iter().any(|&dy| {
-                    (g.tread_radius(psi + dp, y + dy * 1e3, TwiMode::On).0 - r).abs() < 2e-4
-                })
-            });
+            // The vertex must lie between the surface's one-sided values
+            // around its (f32-rounded) coordinates: on it where smooth, on
+            // the wall where the surface steps.
+            let mut lo = f64::INFINITY;
+            let mut hi = f64::NEG_INFINITY;
+            for dp in [-1e-7, 0.0, 1e-7] {
+                for dy in [-1e-5, 0.0, 1e-5] {
+                    let v = g.tread_radius(psi + dp, y + dy, TwiMode::On).0;
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+            let ok = r > lo - 2e-4 && r < hi + 2e-4;
             assert!(ok, "vertex {p:?} off the surface");
             if m == MaterialId::Twi as u8 && (r - g.grooves()[0].floor_radius_mm - 1.6).abs() < 1e-3
             {
@@ -1374,5 +1392,35 @@ mod tests {
             }
         }
         assert!(on_twi_top > 0);
+        // Feature edges are vertices: each groove's wall tops on the worn
+        // surface, and each TWI's plateau ends at plateau height.
+        let has_vertex = |y: f64, psi: Option<f64>, r: f64| {
+            mesh.positions.iter().any(|p| {
+                let (x, py, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+                (py - y).abs() < 1e-4
+                    && (x.hypot(z) - r).abs() < 1e-3
+                    && psi.is_none_or(|a| wrap_angle(z.atan2(x) - a).abs() < 1e-6)
+            })
+        };
+        for (gi, gr) in g.grooves().iter().enumerate() {
+            for y in gr.wall_tops_mm {
+                assert!(
+                    has_vertex(y, None, g.surface_radius(y)),
+                    "groove {gi} wall top {y}"
+                );
+            }
+            for t in g.groove_twis(gi) {
+                let plateau = (0.5 * t.length_mm - t.ramp_mm) / gr.floor_radius_mm;
+                for a in [t.angle_rad - plateau, t.angle_rad + plateau] {
+                    let top =
+                        (gr.floor_radius_mm + t.height_mm).min(g.surface_radius(gr.centre_mm));
+                    assert!(
+                        has_vertex(gr.centre_mm, Some(a), top),
+                        "TWI {} of groove {gi}",
+                        t.index
+                    );
+                }
+            }
+        }
     }
 }
