@@ -368,6 +368,8 @@ pub struct TireGeometry {
     grooves: Vec<Groove>,
     twis: Vec<Twi>,
     pitch_count: usize,
+    /// tan(draft), cached for the radius function's inner loop.
+    tan_draft: f64,
 }
 
 fn geometry_err(key: &str, message: String) -> SimError {
@@ -622,6 +624,7 @@ impl TireGeometry {
             grooves,
             twis,
             pitch_count,
+            tan_draft: tan_d,
         };
         for gi in 0..geom.grooves.len() {
             let tops = [geom.wall_top(gi, -1.0), geom.wall_top(gi, 1.0)];
@@ -651,7 +654,12 @@ impl TireGeometry {
 
     /// TWIs of one groove.
     pub fn groove_twis(&self, groove: usize) -> impl Iterator<Item = &Twi> {
-        self.twis.iter().filter(move |t| t.groove == groove)
+        // TWIs are stored groove by groove, `count` each.
+        let n = self.params.twi.count as usize;
+        self.twis
+            .get(groove * n..(groove + 1) * n)
+            .unwrap_or(&[])
+            .iter()
     }
 
     /// Number of lateral-pattern pitches around the circumference.
@@ -695,7 +703,7 @@ impl TireGeometry {
             let d = s - g.fillet_start_mm;
             return rho - (rho * rho - d * d).max(0.0).sqrt();
         }
-        let tan_d = self.params.grooves.draft_deg.to_radians().tan();
+        let tan_d = self.tan_draft;
         if tan_d <= 0.0 {
             return f64::INFINITY;
         }

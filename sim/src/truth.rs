@@ -113,6 +113,21 @@ impl<'a> OutlineSolver<'a> {
     /// `min_s ρ(s) − r(ψ(s), y(s))` over `s ≥ 0`, mm. Positive: the ray
     /// misses.
     pub fn clearance(&self, pose: &Pose, surf: OutlineSurface, origin: DVec3, dir: DVec3) -> f64 {
+        self.clearance_impl(pose, surf, origin, dir, false)
+    }
+
+    /// [`Self::clearance`]; with `stop_at_hit` it returns the first negative
+    /// sample instead of the minimum (the sign is all the outline solves need,
+    /// and sampling outward from the ray's closest approach to the axis finds
+    /// a hit in a few samples).
+    fn clearance_impl(
+        &self,
+        pose: &Pose,
+        surf: OutlineSurface,
+        origin: DVec3,
+        dir: DVec3,
+        stop_at_hit: bool,
+    ) -> f64 {
         let m = pose.world_to_tire();
         let o = m * (origin - pose.wheel_centre);
         let d = m * dir;
@@ -138,11 +153,28 @@ impl<'a> OutlineSolver<'a> {
         let n = ((hi - lo) / RAY_STEP_MM).ceil().max(2.0) as usize;
         let step = (hi - lo) / n as f64;
         let (mut best_i, mut best) = (0, f64::INFINITY);
-        for i in 0..=n {
-            let g = f(lo + step * i as f64);
-            if g < best {
-                best = g;
-                best_i = i;
+        // Outward from the sample nearest the closest approach.
+        let i0 = (((s0 - lo) / step).round().max(0.0) as usize).min(n);
+        for j in 0..=n {
+            for i in [
+                i0.checked_add(j),
+                if j > 0 { i0.checked_sub(j) } else { None },
+            ]
+            .into_iter()
+            .flatten()
+            .filter(|&i| i <= n)
+            {
+                let g = f(lo + step * i as f64);
+                if g < best {
+                    best = g;
+                    best_i = i;
+                    if stop_at_hit && g < 0.0 {
+                        return g;
+                    }
+                }
+            }
+            if j > i0 && i0 + j > n {
+                break;
             }
         }
         // Golden-section refinement in the neighbouring intervals.
@@ -177,6 +209,12 @@ impl<'a> OutlineSolver<'a> {
         self.clearance(pose, surf, pose.camera.centre_world(), dir)
     }
 
+    /// Whether the ray through pixel (u, v) misses the surface.
+    fn pixel_misses(&self, pose: &Pose, surf: OutlineSurface, u: f64, v: f64) -> bool {
+        let dir = pose.camera.ray_world(DVec2::new(u, v));
+        self.clearance_impl(pose, surf, pose.camera.centre_world(), dir, true) > 0.0
+    }
+
     fn bisect(
         &self,
         pose: &Pose,
@@ -187,7 +225,7 @@ impl<'a> OutlineSolver<'a> {
     ) -> f64 {
         while (hit - miss).abs() > V_TOLERANCE_PX {
             let mid = 0.5 * (miss + hit);
-            if self.pixel_clearance(pose, surf, u, mid) > 0.0 {
+            if self.pixel_misses(pose, surf, u, mid) {
                 miss = mid
             } else {
                 hit = mid
@@ -205,16 +243,15 @@ impl<'a> OutlineSolver<'a> {
         u: f64,
         v_guess: f64,
     ) -> Result<f64, SimError> {
-        let g0 = self.pixel_clearance(pose, surf, u, v_guess);
+        let miss0 = self.pixel_misses(pose, surf, u, v_guess);
         let mut step = 1.0;
         // Rays towards the tire (larger v in the look-down pose) hit.
-        let dir = if g0 > 0.0 { 1.0 } else { -1.0 };
+        let dir = if miss0 { 1.0 } else { -1.0 };
         let mut prev = v_guess;
         while step < BRACKET_MAX_PX {
             let v = v_guess + dir * step;
-            let g = self.pixel_clearance(pose, surf, u, v);
-            if (g > 0.0) != (g0 > 0.0) {
-                let (miss, hit) = if g0 > 0.0 { (prev, v) } else { (v, prev) };
+            if self.pixel_misses(pose, surf, u, v) != miss0 {
+                let (miss, hit) = if miss0 { (prev, v) } else { (v, prev) };
                 return Ok(self.bisect(pose, surf, u, miss, hit));
             }
             prev = v;
@@ -239,14 +276,14 @@ impl<'a> OutlineSolver<'a> {
         let span = v_hit - v_miss;
         let n = (span.abs() / SCAN_STEP_PX).ceil().max(1.0) as usize;
         let mut prev = v_miss;
-        if self.pixel_clearance(pose, surf, u, v_miss) <= 0.0 {
+        if !self.pixel_misses(pose, surf, u, v_miss) {
             return Err(SimError::NoOutline(format!(
                 "scan start v = {v_miss:.2} px already hits the surface"
             )));
         }
         for i in 1..=n {
             let v = v_miss + span * i as f64 / n as f64;
-            if self.pixel_clearance(pose, surf, u, v) <= 0.0 {
+            if !self.pixel_misses(pose, surf, u, v) {
                 return Ok(self.bisect(pose, surf, u, prev, v));
             }
             prev = v;
