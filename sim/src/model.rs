@@ -82,6 +82,7 @@ pub struct SceneModel {
     params: SequenceParams,
     geom: TireGeometry,
     camera: Camera,
+    tilt: Tilt,
     wheel_centre: DVec3,
     start_angle: f64,
     speed_mm_s: f64,
@@ -145,6 +146,7 @@ impl SceneModel {
             params: params.clone(),
             geom,
             camera,
+            tilt,
             wheel_centre,
             start_angle,
             speed_mm_s,
@@ -237,7 +239,33 @@ impl SceneModel {
 
     /// Frame `i`: the renderer's scene and the analytic truth.
     pub fn frame(&self, i: usize) -> Result<(FrameScene, FrameTruth), SimError> {
-        let fs = self.frame_scene(i)?;
+        self.frame_with_vibration(i, Vibration::default())
+    }
+
+    /// The camera moved by a vibration offset: its centre shifted in the
+    /// world frame, its tilts increased about its own axes.
+    pub fn vibrated_camera(&self, vib: &Vibration) -> Camera {
+        let tilt = Tilt {
+            pitch: self.tilt.pitch + vib.pitch_deg.to_radians(),
+            yaw: self.tilt.yaw + vib.yaw_deg.to_radians(),
+            roll: self.tilt.roll + vib.roll_deg.to_radians(),
+        };
+        let centre = self.camera.centre_world() + DVec3::new(vib.dx_mm, vib.dy_mm, vib.dz_mm);
+        Camera::look_down(self.camera.intrinsics, centre, tilt)
+    }
+
+    /// Frame `i` with the camera displaced by `vib` (issue 5's vibration
+    /// samples it; the truth is solved for the displaced camera and records
+    /// the offsets).
+    pub fn frame_with_vibration(
+        &self,
+        i: usize,
+        vib: Vibration,
+    ) -> Result<(FrameScene, FrameTruth), SimError> {
+        let mut fs = self.frame_scene(i)?;
+        if vib != Vibration::default() {
+            fs.camera = self.vibrated_camera(&vib);
+        }
         let groove = self.params.camera.groove;
         let pose = Pose {
             camera: fs.camera,
@@ -253,7 +281,7 @@ impl SceneModel {
             wheel_centre_mm: fs.wheel_centre.to_array(),
             road_offset_mm: fs.road_offset.to_array(),
             camera: CameraLabel::from_camera(&fs.camera),
-            vibration: Vibration::default(),
+            vibration: vib,
             light: self.params.light,
             surface: self.params.surface,
             tread_line_px: [o.u_px, o.tread_v_px],
@@ -532,5 +560,36 @@ mod tests {
             (v_mesh - v_crown).abs() < 0.06,
             "crown: mesh {v_mesh} vs truth {v_crown}"
         );
+    }
+
+    #[test]
+    fn vibration_moves_the_truth_like_a_moved_camera() {
+        let p = setup_i_seq(4);
+        let m = SceneModel::new(&p).unwrap();
+        let vib = Vibration {
+            dz_mm: 10.0,
+            ..Vibration::default()
+        };
+        let (fs, t) = m.frame_with_vibration(3, vib).unwrap();
+        assert_eq!(t.vibration, vib);
+        assert!((fs.camera.centre_world().z - m.camera().centre_world().z - 10.0).abs() < 1e-9);
+        // Same as a sequence whose camera is mounted 10 mm higher.
+        let mut higher = p.clone();
+        higher.camera.height_mm += 10.0;
+        let mh = SceneModel::new(&higher).unwrap();
+        let pose = Pose {
+            camera: *mh.camera(),
+            wheel_centre: fs.wheel_centre,
+            wheel_angle: fs.wheel_angle,
+        };
+        let o = outlines(m.geometry(), p.camera.groove, &pose).unwrap();
+        assert!(
+            (o.dp_px() - t.dp_px).abs() < 1e-6,
+            "{} vs {}",
+            o.dp_px(),
+            t.dp_px
+        );
+        // Farther away, the groove looks shallower.
+        assert!(t.dp_px < m.frame(3).unwrap().1.dp_px);
     }
 }

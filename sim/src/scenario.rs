@@ -1685,6 +1685,16 @@ mod tests {
     }
 
     #[test]
+    fn resolved_json_keeps_the_distributions() {
+        let s = parse("[camera]\nheight_mm = { uniform = [120, 300] }\n").unwrap();
+        let j = s.resolved_json();
+        let h = &j["cells"][0]["spec"]["camera"]["height_mm"]["dist"];
+        assert_eq!(h["uniform"], serde_json::json!([120.0, 300.0]), "{j}");
+        let p = serde_json::to_value(s.sequence(0).unwrap()).unwrap();
+        assert!(p["camera"]["height_mm"].as_f64().unwrap() >= 120.0);
+    }
+
+    #[test]
     fn fast_motion_warns() {
         let s = parse("[motion]\nspeed_kmh = 3.0\n").unwrap();
         assert_eq!(s.warnings().len(), 1, "{:?}", s.warnings());

@@ -833,4 +833,36 @@ mod tests {
         .unwrap();
         assert!(ob.dp_px() < oa.dp_px() && ob.dp_px() > 0.0);
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+        /// For any camera the scenarios allow, every outline is a grazing
+        /// ray: zero clearance, a miss just towards the road, a hit just
+        /// towards the tire.
+        #[test]
+        fn outlines_are_tangent_for_random_cameras(
+            h in 100.0..300.0f64,
+            depth in 1.7..8.0f64,
+            tilt in proptest::array::uniform3(-0.01..0.01f64),
+            k1 in -0.1..0.1f64,
+            alpha in 0.0..std::f64::consts::TAU,
+        ) {
+            let g = geometry(depth, 3.0);
+            let t = Tilt { pitch: tilt[0], yaw: tilt[1], roll: tilt[2] };
+            let p = pose(&g, 2, h, t, [k1, 0.0, 0.0, 0.0, 0.0], alpha);
+            let s = OutlineSolver::new(&g);
+            let o = outlines(&g, 2, &p).unwrap();
+            for (surf, v) in [
+                (OutlineSurface::Crown, o.tread_v_px),
+                (OutlineSurface::Tread(TwiMode::Off), o.bare_floor_v_px),
+                (OutlineSurface::Tread(TwiMode::On), o.floor_v_px),
+            ] {
+                proptest::prop_assert!(s.pixel_clearance(&p, surf, o.u_px, v).abs() < 1e-5);
+                proptest::prop_assert!(s.pixel_clearance(&p, surf, o.u_px, v - 0.05) > 0.0);
+                proptest::prop_assert!(s.pixel_clearance(&p, surf, o.u_px, v + 0.05) < 0.0);
+            }
+            proptest::prop_assert!(o.floor_v_px <= o.bare_floor_v_px + RAISE_NOISE_PX);
+            proptest::prop_assert!(o.tread_v_px < o.floor_v_px);
+        }
+    }
 }
