@@ -67,6 +67,14 @@ pub fn export_mesh(mesh: &Mesh, path: &Path) -> Result<(), SimError> {
     write_atomic(path, &bytes)
 }
 
+/// `tireeye export-mesh SCENARIO --out FILE`: the tire of the scenario's
+/// first sequence (its draws resolved) written as OBJ or glb.
+pub fn export_scenario_tire(scenario: &Path, out: &Path) -> Result<(), SimError> {
+    let s = crate::scenario::Scenario::load(scenario)?;
+    let model = crate::model::SceneModel::new(&s.sequence(0)?)?;
+    export_mesh(&model.tire_mesh(), out)
+}
+
 /// Writes `bytes` to a temporary file beside `path` and renames it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
     let io = |action: &'static str, p: &Path| {
@@ -276,6 +284,19 @@ mod tests {
             tris += r.read_indices().unwrap().into_u32().count() / 3;
         }
         assert_eq!(tris, 2);
+    }
+
+    #[test]
+    fn setup_i_tire_exports_as_obj() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("tire.obj");
+        let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
+        export_scenario_tire(&scenario, &out).unwrap();
+        let (models, _) = tobj::load_obj(&out, &tobj::LoadOptions::default()).unwrap();
+        let verts: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
+        assert!(verts > 100_000, "{verts}");
+        let e = export_scenario_tire(Path::new("missing.toml"), &out).unwrap_err();
+        assert!(e.is_bad_input() && e.to_string().contains("missing.toml"));
     }
 
     #[test]
