@@ -5,6 +5,9 @@
 //! The crate is format-agnostic: the CLI's adapter joins sim's truth with
 //! measure's results into [`SequenceOutcome`]s ([`outcome`]) and hands them here.
 
+// Tests may unwrap: a panic there is a failed test, not a user-facing crash.
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+
 pub mod atomic;
 pub mod decompose;
 pub mod error;

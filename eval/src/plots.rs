@@ -149,6 +149,13 @@ fn jitter(i: usize) -> f64 {
     ((i as f64 * GOLDEN).fract()) * 2.0 - 1.0
 }
 
+/// Axis tick label with two decimals; adding +0.0 turns −0.0 into 0.0, so
+/// the zero line is never labelled "-0.00".
+fn tick(v: &f64) -> String {
+    // round first: a key point of −1e−17 would otherwise print as "-0.00"
+    format!("{:.2}", (*v * 100.0).round() / 100.0 + 0.0)
+}
+
 /// Colour of series `i`.
 fn series_colour(i: usize) -> RGBColor {
     const COLOURS: [RGBColor; 8] = [
@@ -211,6 +218,7 @@ pub fn draw_error_distribution<DB: DrawingBackend>(
         // one label per category: with k labels on a span of k the step is 1
         .x_labels(k)
         .x_label_formatter(&label_of)
+        .y_label_formatter(&tick)
         .y_desc("error = estimate − truth (mm)")
         .x_desc("scenario (coverage)")
         .label_style((fonts::FONT_FAMILY, LABEL_PX))
@@ -281,6 +289,9 @@ pub fn draw_error_distribution<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Reads one figure of a sweep point.
+type SweepGetter = fn(&SweepPoint) -> Option<f64>;
+
 /// Error against one sweep variable `key`.
 pub fn draw_sweep<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -313,11 +324,12 @@ pub fn draw_sweep<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .x_desc(key)
+        .y_label_formatter(&tick)
         .y_desc("mm (labels: coverage)")
         .label_style((fonts::FONT_FAMILY, LABEL_PX))
         .draw()
         .map_err(&err)?;
-    let lines: [(&str, fn(&SweepPoint) -> Option<f64>, usize); 3] = [
+    let lines: [(&str, SweepGetter, usize); 3] = [
         ("mean |e|", |p| p.mean_abs_mm, 0),
         ("median |e|", |p| p.median_abs_mm, 2),
         ("bias", |p| p.bias_mm, 1),
@@ -408,6 +420,7 @@ pub fn draw_bland_altman<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .x_desc("(estimate + truth) / 2 (mm)")
+        .y_label_formatter(&tick)
         .y_desc("estimate − truth (mm)")
         .label_style((fonts::FONT_FAMILY, LABEL_PX))
         .draw()
@@ -422,10 +435,8 @@ pub fn draw_bland_altman<DB: DrawingBackend>(
         chart
             .draw_series(std::iter::once(Text::new(
                 label,
-                (x0 + 0.01 * (x1 - x0), y),
-                (fonts::FONT_FAMILY, LABEL_PX)
-                    .into_font()
-                    .color(&BLACK.mix(0.8)),
+                (x0 + 0.01 * (x1 - x0), y + 0.01 * (y1 - y0)),
+                above_line_font(RGBColor(40, 40, 40)),
             )))
             .map_err(plot_err("Bland–Altman"))?;
         Ok(())
@@ -469,6 +480,17 @@ pub fn draw_bland_altman<DB: DrawingBackend>(
     }
     root.present().map_err(&err)?;
     Ok(())
+}
+
+/// Text anchored at its bottom-left corner: labels sit just above their line.
+fn above_line_font(colour: RGBColor) -> TextStyle<'static> {
+    (fonts::FONT_FAMILY, LABEL_PX)
+        .into_font()
+        .color(&colour)
+        .pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Bottom,
+        ))
 }
 
 /// Colour for `t` in [0, 1] on a viridis-like ramp (dark blue → yellow):

@@ -498,7 +498,7 @@ pub fn summary_table(report: &Report) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>15}",
+        "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>16}",
         "scenario", "sequences", "coverage", "MAE mm", "P95 mm", "bias mm", "paper MAE mm"
     );
     for s in &report.scenarios {
@@ -508,7 +508,7 @@ pub fn summary_table(report: &Report) -> String {
         };
         let _ = writeln!(
             t,
-            "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>15}",
+            "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>16}",
             s.name,
             s.sequences,
             pct(s.metrics.coverage),
