@@ -1,10 +1,4 @@
-//! tireeye-eval: scoring of the tread-depth method against the simulator's
-//! truth, error decomposition, reports (JSON, Markdown, HTML with inline SVG,
-//! CSV), plots, overlays, the regression gate and the tuning report.
-//!
-//! The crate is format-agnostic: the CLI's adapter joins sim's truth with
-//! measure's results into [`SequenceOutcome`]s ([`outcome`]) and hands them here.
-
+#![doc = include_str!("../README.md")]
 // Tests may unwrap: a panic there is a failed test, not a user-facing crash.
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 

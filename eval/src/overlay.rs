@@ -181,6 +181,20 @@ pub fn draw_overlay(
     Ok(())
 }
 
+/// Draws the overlay on a copy of the frame and returns it PNG-encoded, e.g.
+/// for [`crate::report::OverlayImage`].
+pub fn overlay_png_bytes(
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+    lines: &OverlayLines,
+    caption: &str,
+) -> Result<Vec<u8>, EvalError> {
+    let mut buf = rgb.to_vec();
+    draw_overlay(width, height, &mut buf, lines, caption)?;
+    encode_png(width, height, &buf)
+}
+
 /// Draws the overlay on a copy of the frame and writes it as PNG to `path`.
 pub fn write_overlay_png(
     path: &Path,
@@ -244,6 +258,10 @@ mod tests {
         // the floor line stops at x1 = 250
         assert_eq!(img.get_pixel(300, 250).0, [40, 40, 40]);
         assert_eq!(img.get_pixel(120, 230).0, [OUTLINE.0, OUTLINE.1, OUTLINE.2]);
+        // the in-memory encoding decodes to the same picture
+        let bytes = overlay_png_bytes(w, h, &frame, &lines, "seq 3: +0.8 mm").unwrap();
+        let mem = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        assert_eq!(mem, img);
     }
 
     #[test]

@@ -623,7 +623,11 @@ struct Table {
 
 impl Table {
     fn markdown(&self) -> String {
-        let mut s = format!("| {} |\n", self.header.join(" | "));
+        let esc = |c: &String| c.replace('|', "\\|");
+        let mut s = format!(
+            "| {} |\n",
+            self.header.iter().map(esc).collect::<Vec<_>>().join(" | ")
+        );
         s.push_str(&format!("|{}\n", "---|".repeat(self.header.len())));
         for r in &self.rows {
             s.push_str(&format!(
@@ -769,7 +773,7 @@ fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table
     for s in &report.scenarios {
         let d = &s.decomposition;
         let cell = |p: &crate::decompose::PartSummary, digits: usize| {
-            format!("{} (|·| {})", fmt(p.mean, digits), fmt(p.mean_abs, digits))
+            format!("{} (abs {})", fmt(p.mean, digits), fmt(p.mean_abs, digits))
         };
         let coverage = (s.sequences > 0).then(|| d.sequences as f64 / s.sequences as f64);
         dec.rows.push(vec![
@@ -787,7 +791,7 @@ fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table
     }
     out.push((
         "Where the millimetres are lost".to_owned(),
-        "Mean signed part (mean absolute part in brackets) over the decomposed sequences; the four parts add up \
+        "Mean signed part (mean absolute part as \"abs\") over the decomposed sequences; the four parts add up \
          to the total. Edge localisation: estimated against analytic dp/h_twi pixels. TWI tolerance: 1.6 mm \
          assumed against each TWI's true height. Perspective + timing: the formula on the analytic pixels of the \
          chosen frames against the true depth. Remainder: the estimator beyond the formula on the reported passes."
@@ -1309,6 +1313,21 @@ mod tests {
             "coverage beside MAE in the table"
         );
         assert!(md.contains("(plots/bland-altman.svg)"));
+        assert!(
+            md.contains("| median \\|e\\| mm |"),
+            "pipes in headers escaped"
+        );
+        // every table line of the summary has the header's column count
+        let cols = |l: &str| l.replace("\\|", "").matches('|').count();
+        let summary: Vec<&str> = md
+            .lines()
+            .skip_while(|l| !l.starts_with("| scenario"))
+            .take(5)
+            .collect();
+        assert!(
+            summary.iter().all(|l| cols(l) == cols(summary[0])),
+            "{summary:?}"
+        );
         let json: Report =
             serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
                 .unwrap();
