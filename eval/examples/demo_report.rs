@@ -127,7 +127,62 @@ fn main() {
         outcomes: sweep,
         timing: Timing::default(),
     });
-    let written = write_report(&out, &runs, &[]).unwrap();
+    // a synthetic frame (grey gradient: road above, tire below) with lines over it
+    let (w, h) = (640u32, 360u32);
+    let frame: Vec<u8> = (0..w * h)
+        .flat_map(|i| {
+            let y = i / w;
+            let v = if y > 180 {
+                60
+            } else {
+                150 + (i % w / 8) as u8 % 40
+            };
+            [v, v, v]
+        })
+        .collect();
+    let lines = tireeye_eval::overlay::OverlayLines {
+        detected_tread: Some(tireeye_eval::overlay::FittedLine {
+            a: 181.0,
+            b: 0.002,
+            x0: 40.0,
+            x1: 600.0,
+        }),
+        detected_floor: Some(tireeye_eval::overlay::FittedLine {
+            a: 242.0,
+            b: 0.0,
+            x0: 280.0,
+            x1: 360.0,
+        }),
+        detected_outline_px: (40..600)
+            .step_by(4)
+            .map(|x| {
+                (
+                    f64::from(x),
+                    if (280..360).contains(&x) {
+                        242.0
+                    } else {
+                        181.0
+                    },
+                )
+            })
+            .collect(),
+        truth_tread_px: vec![(40.0, 180.0), (600.0, 180.0)],
+        truth_floor_px: vec![(280.0, 240.0), (360.0, 240.0)],
+    };
+    let worst = tireeye_eval::report::worst_sequences(&runs[2].outcomes, 1)[0];
+    let caption = format!(
+        "{} seq {} seed {}: {:+.3} mm",
+        worst.scenario,
+        worst.sequence,
+        worst.seed,
+        worst.error_mm().unwrap()
+    );
+    let overlay = tireeye_eval::report::OverlayImage {
+        file_name: format!("{}-{:04}.png", worst.scenario, worst.sequence),
+        png: tireeye_eval::overlay::overlay_png_bytes(w, h, &frame, &lines, &caption).unwrap(),
+        caption,
+    };
+    let written = write_report(&out, &runs, &[overlay]).unwrap();
     print!("{}", tireeye_eval::report::summary_table(&written.report));
 
     let groups: Vec<plots::ErrorGroup> = runs
