@@ -8,7 +8,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
-#[command(name = "tireeye", version, about = "Camera-based tire tread depth: simulate, measure, evaluate")]
+#[command(
+    name = "tireeye",
+    version,
+    about = "Camera-based tire tread depth: simulate, measure, evaluate"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -61,9 +65,17 @@ enum Command {
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (k, n) = s.split_once('/').ok_or_else(|| format!("expected K/N, got {s:?}"))?;
-    let k: usize = k.trim().parse().map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
-    let n: usize = n.trim().parse().map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("expected K/N, got {s:?}"))?;
+    let k: usize = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
     if n == 0 || k >= n {
         return Err(format!("expected K/N with 0 <= K < N, got {s:?}"));
     }
@@ -78,23 +90,45 @@ struct Failure {
 
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
-        Self { code: 1, error: e.into() }
+        Self {
+            code: 1,
+            error: e.into(),
+        }
     }
 }
 
 fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
-    Failure { code: 2, error: error.into() }
+    Failure {
+        code: 2,
+        error: error.into(),
+    }
 }
 
 fn sim_failure(e: tireeye_sim::error::SimError) -> Failure {
-    Failure { code: if e.is_bad_input() { 2 } else { 1 }, error: e.into() }
+    Failure {
+        code: if e.is_bad_input() { 2 } else { 1 },
+        error: e.into(),
+    }
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {
     let progress = !cli.quiet;
     match cli.command {
-        Command::Render { scenario, out, sequences, shard, seed } => {
-            let req = tireeye_sim::dataset::RenderRequest { scenario, out, sequences, shard, seed, progress };
+        Command::Render {
+            scenario,
+            out,
+            sequences,
+            shard,
+            seed,
+        } => {
+            let req = tireeye_sim::dataset::RenderRequest {
+                scenario,
+                out,
+                sequences,
+                shard,
+                seed,
+                progress,
+            };
             let s = tireeye_sim::dataset::render_dataset(&req).map_err(sim_failure)?;
             eprintln!(
                 "rendered {} sequences ({} frames) in {:.1} s, skipped {} complete; adapter: {}",
@@ -106,15 +140,31 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Some(p) => tireeye_measure::MeasureConfig::load(&p).map_err(bad_input)?,
                 None => tireeye_measure::MeasureConfig::default(),
             };
-            let results = tireeye_measure::measure_dataset(&dir, &config, progress).map_err(|e| {
-                let code = if e.is_bad_input() { 2 } else { 1 };
-                Failure { code, error: e.into() }
-            })?;
+            let results =
+                tireeye_measure::measure_dataset(&dir, &config, progress).map_err(|e| {
+                    let code = if e.is_bad_input() { 2 } else { 1 };
+                    Failure {
+                        code,
+                        error: e.into(),
+                    }
+                })?;
             results.write_atomic(&out)?;
-            let estimated = results.sequences.iter().filter(|s| s.depth_mm.is_some()).count();
-            eprintln!("measured {} sequences, {estimated} with an estimate -> {}", results.sequences.len(), out.display());
+            let estimated = results
+                .sequences
+                .iter()
+                .filter(|s| s.depth_mm.is_some())
+                .count();
+            eprintln!(
+                "measured {} sequences, {estimated} with an estimate -> {}",
+                results.sequences.len(),
+                out.display()
+            );
         }
-        Command::ExportMesh { scenario, out, sequence } => {
+        Command::ExportMesh {
+            scenario,
+            out,
+            sequence,
+        } => {
             let scenario = tireeye_sim::scenario::Scenario::load(&scenario).map_err(sim_failure)?;
             let params = scenario.sequence(sequence).map_err(sim_failure)?;
             let model = tireeye_sim::model::SceneModel::new(&params).map_err(sim_failure)?;

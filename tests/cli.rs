@@ -13,12 +13,16 @@ fn bin() -> Command {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
 }
 
 fn run(mut cmd: Command) -> Output {
     let shown = format!("{cmd:?}");
-    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {shown}: {e}"));
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {shown}: {e}"));
     eprintln!(
         "$ {shown}\nexit: {:?}\nstdout:\n{}\nstderr:\n{}",
         out.status.code(),
@@ -34,7 +38,11 @@ fn stderr(out: &Output) -> String {
 
 fn render(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut c = bin();
-    c.arg("render").arg(scenario).arg("--out").arg(out).args(extra);
+    c.arg("render")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(extra);
     run(c)
 }
 
@@ -61,7 +69,13 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 /// CPUs; here it should not, but never compare renders bit for bit).
 fn assert_sequences_equal(a: &Path, b: &Path) {
     let fa = files(a);
-    assert_eq!(fa, files(b), "file lists differ between {} and {}", a.display(), b.display());
+    assert_eq!(
+        fa,
+        files(b),
+        "file lists differ between {} and {}",
+        a.display(),
+        b.display()
+    );
     for rel in fa {
         let (pa, pb) = (a.join(&rel), b.join(&rel));
         match rel.extension().and_then(|e| e.to_str()) {
@@ -69,12 +83,17 @@ fn assert_sequences_equal(a: &Path, b: &Path) {
                 let ia = image::open(&pa).unwrap().to_rgb8();
                 let ib = image::open(&pb).unwrap().to_rgb8();
                 assert_eq!(ia.dimensions(), ib.dimensions());
-                let differing = ia.pixels().zip(ib.pixels()).filter(|(x, y)| {
-                    x.0.iter().zip(y.0.iter()).any(|(p, q)| p.abs_diff(*q) > 2)
-                });
+                let differing = ia
+                    .pixels()
+                    .zip(ib.pixels())
+                    .filter(|(x, y)| x.0.iter().zip(y.0.iter()).any(|(p, q)| p.abs_diff(*q) > 2));
                 let n = differing.count();
                 let total = (ia.width() * ia.height()) as usize;
-                assert!(n * 1000 <= total, "{}: {n} of {total} pixels differ by more than 2 levels", rel.display());
+                assert!(
+                    n * 1000 <= total,
+                    "{}: {n} of {total} pixels differ by more than 2 levels",
+                    rel.display()
+                );
             }
             _ => assert_eq!(
                 std::fs::read(&pa).unwrap(),
@@ -95,12 +114,20 @@ fn render_writes_the_dataset_layout_and_a_rerun_skips_it() {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["sequences"], 2);
-    assert!(manifest["adapter"].as_str().is_some_and(|a| !a.is_empty()), "{manifest}");
+    assert!(
+        manifest["adapter"].as_str().is_some_and(|a| !a.is_empty()),
+        "{manifest}"
+    );
     for seq in ["0000", "0001"] {
         let dir = out.join("sequences").join(seq);
         let truth: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
-        assert!(truth["depth_mm"].as_f64().is_some_and(|d| (d - 6.0).abs() < 1e-9), "{truth}");
+        assert!(
+            truth["depth_mm"]
+                .as_f64()
+                .is_some_and(|d| (d - 6.0).abs() < 1e-9),
+            "{truth}"
+        );
         let lines = std::fs::read_to_string(dir.join("frames.jsonl")).unwrap();
         assert_eq!(lines.lines().count(), 6);
         for (i, line) in lines.lines().enumerate() {
@@ -111,10 +138,17 @@ fn render_writes_the_dataset_layout_and_a_rerun_skips_it() {
             assert_eq!((img.width(), img.height()), (320, 180));
         }
     }
-    assert!(files(&out.join(".partial")).is_empty(), "nothing left half-done");
+    assert!(
+        files(&out.join(".partial")).is_empty(),
+        "nothing left half-done"
+    );
     let again = render(&fixture("tiny.toml"), &out, &[]);
     assert!(again.status.success());
-    assert!(stderr(&again).contains("rendered 0 sequences"), "{}", stderr(&again));
+    assert!(
+        stderr(&again).contains("rendered 0 sequences"),
+        "{}",
+        stderr(&again)
+    );
     assert!(stderr(&again).contains("skipped 2"), "{}", stderr(&again));
 }
 
@@ -124,9 +158,20 @@ fn shards_together_equal_the_unsharded_run() {
     let whole = tmp.path().join("whole");
     let sharded = tmp.path().join("sharded");
     assert!(render(&fixture("tiny.toml"), &whole, &[]).status.success());
-    assert!(render(&fixture("tiny.toml"), &sharded, &["--shard", "1/2"]).status.success());
-    assert!(!sharded.join("sequences/0000").exists(), "shard 1/2 renders only odd sequences");
-    assert!(render(&fixture("tiny.toml"), &sharded, &["--shard", "0/2"]).status.success());
+    assert!(
+        render(&fixture("tiny.toml"), &sharded, &["--shard", "1/2"])
+            .status
+            .success()
+    );
+    assert!(
+        !sharded.join("sequences/0000").exists(),
+        "shard 1/2 renders only odd sequences"
+    );
+    assert!(
+        render(&fixture("tiny.toml"), &sharded, &["--shard", "0/2"])
+            .status
+            .success()
+    );
     assert_sequences_equal(&whole.join("sequences"), &sharded.join("sequences"));
 }
 
@@ -136,7 +181,11 @@ fn kill_9_then_rerun_equals_an_uninterrupted_run() {
     let whole = tmp.path().join("whole");
     let killed = tmp.path().join("killed");
     let args = ["--sequences", "1"];
-    assert!(render(&fixture("tiny.toml"), &whole, &args).status.success());
+    assert!(
+        render(&fixture("tiny.toml"), &whole, &args)
+            .status
+            .success()
+    );
 
     let mut child = bin()
         .arg("render")
@@ -160,7 +209,11 @@ fn kill_9_then_rerun_equals_an_uninterrupted_run() {
     let _ = child.kill(); // SIGKILL on Unix
     let _ = child.wait();
 
-    assert!(render(&fixture("tiny.toml"), &killed, &args).status.success());
+    assert!(
+        render(&fixture("tiny.toml"), &killed, &args)
+            .status
+            .success()
+    );
     assert_sequences_equal(&whole.join("sequences"), &killed.join("sequences"));
     assert!(files(&killed.join(".partial")).is_empty());
 }
@@ -170,11 +223,31 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
     let tmp = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(fixture("tiny.toml")).unwrap();
     let cases = [
-        ("syntax.toml", good.replace("seed = 2022", "seed = = 2022"), vec!["syntax.toml", "TOML"]),
-        ("unknown.toml", good.replace("seed = 2022", "seed = 2022\ncolour = 3"), vec!["unknown.toml", "colour"]),
-        ("type.toml", good.replace("fps = 30.0", "fps = \"fast\""), vec!["type.toml", "motion.fps"]),
-        ("depth.toml", good.replace("depth_mm = 6.0", "depth_mm = 9.0"), vec!["depth.toml", "depth_mm"]),
-        ("fov.toml", good.replace("hfov_deg = { uniform = [60.0, 70.0] }", "hfov_deg = 180.0"), vec!["fov.toml", "hfov_deg"]),
+        (
+            "syntax.toml",
+            good.replace("seed = 2022", "seed = = 2022"),
+            vec!["syntax.toml", "TOML"],
+        ),
+        (
+            "unknown.toml",
+            good.replace("seed = 2022", "seed = 2022\ncolour = 3"),
+            vec!["unknown.toml", "colour"],
+        ),
+        (
+            "type.toml",
+            good.replace("fps = 30.0", "fps = \"fast\""),
+            vec!["type.toml", "motion.fps"],
+        ),
+        (
+            "depth.toml",
+            good.replace("depth_mm = 6.0", "depth_mm = 9.0"),
+            vec!["depth.toml", "depth_mm"],
+        ),
+        (
+            "fov.toml",
+            good.replace("hfov_deg = { uniform = [60.0, 70.0] }", "hfov_deg = 180.0"),
+            vec!["fov.toml", "hfov_deg"],
+        ),
     ];
     for (name, text, needles) in cases {
         assert_ne!(text, good, "{name}: the fixture edit did not apply");
@@ -188,7 +261,10 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
             assert!(msg.contains(n), "{name}: message lacks {n:?}: {msg}");
         }
         assert!(!msg.contains("panicked"), "{msg}");
-        assert!(!out.join("sequences").exists(), "{name}: nothing written for bad input");
+        assert!(
+            !out.join("sequences").exists(),
+            "{name}: nothing written for bad input"
+        );
     }
 }
 
@@ -207,10 +283,16 @@ fn export_mesh_writes_an_obj() {
     let tmp = tempfile::tempdir().unwrap();
     let obj = tmp.path().join("tire.obj");
     let mut c = bin();
-    c.arg("export-mesh").arg(fixture("tiny.toml")).arg("--out").arg(&obj);
+    c.arg("export-mesh")
+        .arg(fixture("tiny.toml"))
+        .arg("--out")
+        .arg(&obj);
     assert!(run(c).status.success());
     let text = std::fs::read_to_string(&obj).unwrap();
     let vertices = text.lines().filter(|l| l.starts_with("v ")).count();
     let faces = text.lines().filter(|l| l.starts_with("f ")).count();
-    assert!(vertices > 10_000 && faces > vertices, "{vertices} vertices, {faces} faces");
+    assert!(
+        vertices > 10_000 && faces > vertices,
+        "{vertices} vertices, {faces} faces"
+    );
 }

@@ -30,11 +30,11 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::assets::{self, ArchPlacement};
 use crate::error::SimError;
 use crate::fsio::{self, write_atomic};
 use crate::model::SceneModel;
 use crate::render::{AdapterSummary, RenderOptions, RenderedFrame, Renderer};
-use crate::assets::{self, ArchPlacement};
 use crate::road;
 use crate::scenario::{Scenario, SequenceParams};
 use crate::scene::SequenceScene;
@@ -129,12 +129,20 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
     fs::create_dir_all(req.out.join("sequences")).map_err(|e| out_err(&req.out, e))?;
     fs::create_dir_all(req.out.join(".partial")).map_err(|e| out_err(&req.out, e))?;
 
-    let params: Vec<SequenceParams> = indices.iter().map(|&i| scenario.sequence(i)).collect::<Result<_, _>>()?;
+    let params: Vec<SequenceParams> = indices
+        .iter()
+        .map(|&i| scenario.sequence(i))
+        .collect::<Result<_, _>>()?;
     let todo: Vec<(usize, SequenceParams)> = indices
         .iter()
         .copied()
         .zip(params)
-        .filter(|(i, _)| !req.out.join("sequences").join(sequence_dir_name(*i)).is_dir())
+        .filter(|(i, _)| {
+            !req.out
+                .join("sequences")
+                .join(sequence_dir_name(*i))
+                .is_dir()
+        })
         .collect();
     let mut summary = RenderSummary {
         skipped_sequences: indices.len() - todo.len(),
@@ -146,7 +154,10 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
         Some(opts) => Some(Renderer::new(&opts)?),
         None => None,
     };
-    summary.adapter = renderer.as_ref().map(|r| adapter_line(&r.adapter_summary())).unwrap_or_default();
+    summary.adapter = renderer
+        .as_ref()
+        .map(|r| adapter_line(&r.adapter_summary()))
+        .unwrap_or_default();
 
     write_manifest(req, &scenario, total, &summary.adapter)?;
 
@@ -176,7 +187,12 @@ fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
     bar
 }
 
-fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapter: &str) -> Result<(), SimError> {
+fn write_manifest(
+    req: &RenderRequest,
+    scenario: &Scenario,
+    total: usize,
+    adapter: &str,
+) -> Result<(), SimError> {
     let path = req.out.join("manifest.json");
     let manifest = Manifest {
         format: DATASET_FORMAT,
@@ -196,7 +212,10 @@ fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapte
             path: path.clone(),
             message: format!("cannot read the existing manifest: {e}"),
         })?;
-        if old.scenario != manifest.scenario || old.seed != manifest.seed || old.sequences != manifest.sequences {
+        if old.scenario != manifest.scenario
+            || old.seed != manifest.seed
+            || old.sequences != manifest.sequences
+        {
             return Err(SimError::Dataset {
                 path,
                 message: "holds a dataset of another scenario, seed or sequence count; \
@@ -220,7 +239,7 @@ fn write_manifest(req: &RenderRequest, scenario: &Scenario, total: usize, adapte
 
 /// A rendered frame on its way to the writer thread.
 struct WriteJob {
-    frame: RenderedFrame,
+    frame: Option<RenderedFrame>,
     image: PathBuf,
     mask: Option<PathBuf>,
     depth: Option<PathBuf>,
@@ -280,8 +299,12 @@ fn render_sequence(
             lines.push('\n');
             let stem = frame_stem(f);
             let image = partial.join("frames").join(format!("{stem}.{ext}"));
-            let mask = opts.write_mask.then(|| partial.join("mask").join(format!("{stem}.png")));
-            let depth = opts.write_depth.then(|| partial.join("depth").join(format!("{stem}.exr")));
+            let mask = opts
+                .write_mask
+                .then(|| partial.join("mask").join(format!("{stem}.png")));
+            let depth = opts
+                .write_depth
+                .then(|| partial.join("depth").join(format!("{stem}.exr")));
             let done = image.is_file()
                 && mask.as_ref().is_none_or(|p| p.is_file())
                 && depth.as_ref().is_none_or(|p| p.is_file());
@@ -290,7 +313,13 @@ fn render_sequence(
                 continue;
             }
             renderer.submit(&scene)?;
-            in_flight.push_back(WriteJob { frame: RenderedFrame::default(), image, mask, depth, jpeg_quality });
+            in_flight.push_back(WriteJob {
+                frame: None,
+                image,
+                mask,
+                depth,
+                jpeg_quality,
+            });
             if in_flight.len() >= FRAMES_IN_FLIGHT {
                 send_collected(renderer, &mut in_flight, &tx)?;
                 rendered += 1;
@@ -310,10 +339,11 @@ fn render_sequence(
     result?;
     written?;
 
-    let truth = serde_json::to_vec_pretty(&model.sequence_truth()).map_err(|e| SimError::Dataset {
-        path: partial.clone(),
-        message: e.to_string(),
-    })?;
+    let truth =
+        serde_json::to_vec_pretty(&model.sequence_truth()?).map_err(|e| SimError::Dataset {
+            path: partial.clone(),
+            message: e.to_string(),
+        })?;
     let p = partial.join("truth.json");
     write_atomic(&p, &truth).map_err(io_err(&p))?;
     let p = partial.join("frames.jsonl");
@@ -330,7 +360,7 @@ fn send_collected(
 ) -> Result<(), SimError> {
     let frame = renderer.collect()?;
     if let Some(mut job) = in_flight.pop_front() {
-        job.frame = frame;
+        job.frame = Some(frame);
         tx.send(job).map_err(|_| SimError::Dataset {
             path: PathBuf::new(),
             message: "the frame writer stopped early".to_string(),
@@ -340,7 +370,9 @@ fn send_collected(
 }
 
 fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
-    let f = &job.frame;
+    let Some(f) = &job.frame else {
+        return Ok(());
+    };
     let err = |path: &Path| {
         let path = path.to_path_buf();
         move |e: std::io::Error| write_error(&path, e)
@@ -383,11 +415,20 @@ pub fn encode_png(
 }
 
 /// Baseline JPEG at `quality` (1–100).
-pub fn encode_jpeg(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>, image::ImageError> {
+pub fn encode_jpeg(
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+    quality: u8,
+) -> Result<Vec<u8>, image::ImageError> {
     use image::ImageEncoder;
     let mut bytes = Vec::new();
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)?;
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality).write_image(
+        rgb,
+        width,
+        height,
+        image::ExtendedColorType::Rgb8,
+    )?;
     Ok(bytes)
 }
 
@@ -405,10 +446,11 @@ fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Resul
     let result = image
         .write()
         .to_file(&tmp)
-        .map_err(|e| SimError::Encode { path: path.to_path_buf(), message: e.to_string() })
-        .and_then(|()| {
-            fs::rename(&tmp, path).map_err(|e| write_error(path, e))
-        });
+        .map_err(|e| SimError::Encode {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+        .and_then(|()| fs::rename(&tmp, path).map_err(|e| write_error(path, e)));
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
@@ -416,11 +458,18 @@ fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Resul
 }
 
 fn write_error(path: &Path, source: std::io::Error) -> SimError {
-    SimError::Io { action: "cannot write", path: path.to_path_buf(), source }
+    SimError::Io {
+        action: "cannot write",
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn encode_error(path: &Path, e: image::ImageError) -> SimError {
-    SimError::Encode { path: path.to_path_buf(), message: e.to_string() }
+    SimError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 fn adapter_line(a: &AdapterSummary) -> String {
@@ -463,7 +512,10 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
             geom.spec.section_width_mm,
         )
         .enclosing_camera(model.camera().centre_world());
-        statics.push(assets::wheel_arch(&assets::assets_dir().join(assets::ARCH_FILE), &placement)?);
+        statics.push(assets::wheel_arch(
+            &assets::assets_dir().join(assets::ARCH_FILE),
+            &placement,
+        )?);
     }
     Ok(model.sequence_scene(road, statics))
 }

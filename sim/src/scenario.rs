@@ -850,21 +850,8 @@ pub enum MotionMode {
     Roll,
 }
 
-/// Road surface texture family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Surface {
-    /// Indoor floor (setup I).
-    Floor,
-    /// Asphalt.
-    Asphalt,
-    /// Concrete.
-    Concrete,
-    /// Paving stones.
-    Paving,
-    /// Gravel.
-    Gravel,
-}
+/// Road surface texture family (the renderer's road kinds).
+pub use crate::road::RoadKind as Surface;
 
 /// Mounting tilts, degrees (camera axes, see [`crate::camera::Tilt`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

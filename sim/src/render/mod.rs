@@ -87,7 +87,9 @@ const SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     /// No GPU adapter (hardware or software) could be opened.
-    #[error("no GPU adapter: {0} (install a Vulkan driver such as mesa-vulkan-drivers/lavapipe, or choose one with WGPU_BACKEND / WGPU_ADAPTER_NAME)")]
+    #[error(
+        "no GPU adapter: {0} (install a Vulkan driver such as mesa-vulkan-drivers/lavapipe, or choose one with WGPU_BACKEND / WGPU_ADAPTER_NAME)"
+    )]
     NoAdapter(String),
     /// The adapter refused to open a device.
     #[error("cannot open a GPU device on {adapter}: {reason}")]
@@ -104,7 +106,9 @@ pub enum RenderError {
     #[error("invalid scene: {0}")]
     InvalidScene(String),
     /// The frame's camera resolution differs from the renderer's.
-    #[error("camera resolution {camera_w}×{camera_h} differs from the renderer's {render_w}×{render_h}")]
+    #[error(
+        "camera resolution {camera_w}×{camera_h} differs from the renderer's {render_w}×{render_h}"
+    )]
     ResolutionMismatch {
         /// Camera width.
         camera_w: u32,
@@ -218,7 +222,9 @@ pub struct GpuContext {
 
 impl std::fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GpuContext").field("adapter", &self.adapter.get_info().name).finish()
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.adapter.get_info().name)
+            .finish()
     }
 }
 
@@ -266,7 +272,10 @@ impl GpuContext {
                 ..Default::default()
             })
             .await
-            .map_err(|e| RenderError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
+            .map_err(|e| RenderError::Device {
+                adapter: info.name.clone(),
+                reason: e.to_string(),
+            })?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -274,7 +283,12 @@ impl GpuContext {
                 v.push(e.to_string());
             }
         }));
-        Ok(Self { adapter, device, queue, errors })
+        Ok(Self {
+            adapter,
+            device,
+            queue,
+            errors,
+        })
     }
 
     /// Name, backend and driver of the adapter.
@@ -290,8 +304,15 @@ impl GpuContext {
     }
 
     fn take_error(&self) -> Result<(), RenderError> {
-        let mut v = self.errors.lock().map_err(|_| RenderError::Gpu("error log poisoned".into()))?;
-        if v.is_empty() { Ok(()) } else { Err(RenderError::Gpu(v.drain(..).collect::<Vec<_>>().join("; "))) }
+        let mut v = self
+            .errors
+            .lock()
+            .map_err(|_| RenderError::Gpu("error log poisoned".into()))?;
+        if v.is_empty() {
+            Ok(())
+        } else {
+            Err(RenderError::Gpu(v.drain(..).collect::<Vec<_>>().join("; ")))
+        }
     }
 }
 
@@ -384,7 +405,10 @@ impl InternalLayout {
         // Internal pixel coordinate of an output pixel without margins.
         let to_internal = |px: DVec2| {
             let n = k.undistort(k.from_pixel(px));
-            DVec2::new(sf * k.fx * n.x + sf * k.cx + 0.5 * (sf - 1.0), sf * k.fy * n.y + sf * k.cy + 0.5 * (sf - 1.0))
+            DVec2::new(
+                sf * k.fx * n.x + sf * k.cx + 0.5 * (sf - 1.0),
+                sf * k.fy * n.y + sf * k.cy + 0.5 * (sf - 1.0),
+            )
         };
         let (mut lo, mut hi) = (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN));
         let mut visit = |px: DVec2| {
@@ -403,7 +427,13 @@ impl InternalLayout {
         // Sub-pixel grid reach (s/2) plus one texel for the bilinear footprint.
         let reach = 0.5 * sf + 1.0;
         let (iw, ih) = (sf * w, sf * h);
-        let margin = |v: f64| -> f64 { if v.is_finite() { v.max(0.0).ceil() } else { f64::INFINITY } };
+        let margin = |v: f64| -> f64 {
+            if v.is_finite() {
+                v.max(0.0).ceil()
+            } else {
+                f64::INFINITY
+            }
+        };
         let left = margin(reach - lo.x);
         let right = margin(hi.x + reach - (iw - 1.0));
         let top = margin(reach - lo.y);
@@ -411,7 +441,11 @@ impl InternalLayout {
         let max_margin = MAX_MARGIN_FRACTION * iw.max(ih);
         let worst = left.max(right).max(top).max(bottom);
         if worst > max_margin {
-            return Err(RenderError::DistortionTooStrong(if worst.is_finite() { worst as u32 } else { u32::MAX }));
+            return Err(RenderError::DistortionTooStrong(if worst.is_finite() {
+                worst as u32
+            } else {
+                u32::MAX
+            }));
         }
         Ok(Self {
             width: (iw + left + right) as u32,
@@ -429,7 +463,12 @@ impl InternalLayout {
         let (w, h) = (f64::from(self.width), f64::from(self.height));
         let proj = DMat4::from_cols_array_2d(&[
             [2.0 * self.fx / w, 0.0, 2.0 * (self.cx + 0.5) / w - 1.0, 0.0],
-            [0.0, -2.0 * self.fy / h, 1.0 - 2.0 * (self.cy + 0.5) / h, 0.0],
+            [
+                0.0,
+                -2.0 * self.fy / h,
+                1.0 - 2.0 * (self.cy + 0.5) / h,
+                0.0,
+            ],
             [0.0, 0.0, 0.0, NEAR_MM],
             [0.0, 0.0, 1.0, 0.0],
         ])
@@ -465,10 +504,19 @@ fn light_view_proj(
     let centre = camera.centre_world();
     let mut receivers = vec![centre];
     let (w, h) = (f64::from(layout.width), f64::from(layout.height));
-    for (px, py) in [(-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)] {
+    for (px, py) in [
+        (-0.5, -0.5),
+        (w - 0.5, -0.5),
+        (-0.5, h - 0.5),
+        (w - 0.5, h - 0.5),
+    ] {
         let n = DVec2::new((px - layout.cx) / layout.fx, (py - layout.cy) / layout.fy);
         let d = camera.ray_world_normalised(n);
-        let t = if d.z < 0.0 { (-centre.z / d.z).min(SHADOW_FIT_MAX_RAY_MM) } else { SHADOW_FIT_MAX_RAY_MM };
+        let t = if d.z < 0.0 {
+            (-centre.z / d.z).min(SHADOW_FIT_MAX_RAY_MM)
+        } else {
+            SHADOW_FIT_MAX_RAY_MM
+        };
         receivers.push(centre + d * t.max(0.0));
     }
     let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -531,24 +579,37 @@ fn validate_mesh(name: &str, mesh: &Mesh) -> Result<(), RenderError> {
         )));
     }
     if mesh.indices.len() % 3 != 0 {
-        return Err(RenderError::InvalidScene(format!("{name}: index count {} is not a multiple of 3", mesh.indices.len())));
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: index count {} is not a multiple of 3",
+            mesh.indices.len()
+        )));
     }
     if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {
-        return Err(RenderError::InvalidScene(format!("{name}: index {bad} beyond {n} vertices")));
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: index {bad} beyond {n} vertices"
+        )));
     }
     if mesh.positions.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(RenderError::InvalidScene(format!("{name}: a vertex position is not finite")));
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: a vertex position is not finite"
+        )));
     }
     Ok(())
 }
 
 fn append_vertices(out: &mut Vec<Vertex>, indices: &mut Vec<u32>, mesh: &Mesh) {
     let base = out.len() as u32;
-    out.extend(mesh.positions.iter().zip(&mesh.normals).zip(&mesh.materials).map(|((p, n), m)| Vertex {
-        position: *p,
-        normal: *n,
-        material: u32::from(*m),
-    }));
+    out.extend(
+        mesh.positions
+            .iter()
+            .zip(&mesh.normals)
+            .zip(&mesh.materials)
+            .map(|((p, n), m)| Vertex {
+                position: *p,
+                normal: *n,
+                material: u32::from(*m),
+            }),
+    );
     indices.extend(mesh.indices.iter().map(|i| base + i));
 }
 
@@ -643,10 +704,25 @@ impl ReadbackLayout {
         let mask_row = padded_row(o.width);
         let depth_row = padded_row(o.width * 4);
         let mask_offset = align(u64::from(colour_row) * h);
-        let mask_size = if o.write_mask { u64::from(mask_row) * h } else { 0 };
+        let mask_size = if o.write_mask {
+            u64::from(mask_row) * h
+        } else {
+            0
+        };
         let depth_offset = align(mask_offset + mask_size);
-        let depth_size = if o.write_depth { u64::from(depth_row) * h } else { 0 };
-        Self { colour_row, mask_offset, mask_row, depth_offset, depth_row, total: depth_offset + depth_size }
+        let depth_size = if o.write_depth {
+            u64::from(depth_row) * h
+        } else {
+            0
+        };
+        Self {
+            colour_row,
+            mask_offset,
+            mask_row,
+            depth_offset,
+            depth_row,
+            total: depth_offset + depth_size,
+        }
     }
 }
 
@@ -693,7 +769,10 @@ pub struct Renderer {
 
 impl std::fmt::Debug for Renderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Renderer").field("ctx", &self.ctx).field("opts", &self.opts).finish()
+        f.debug_struct("Renderer")
+            .field("ctx", &self.ctx)
+            .field("opts", &self.opts)
+            .finish()
     }
 }
 
@@ -707,7 +786,11 @@ fn texture(
 ) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
         mip_level_count: 1,
         sample_count: samples,
         dimension: wgpu::TextureDimension::D2,
@@ -717,12 +800,25 @@ fn texture(
     })
 }
 
-fn bgl_entry(binding: u32, visibility: wgpu::ShaderStages, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry { binding, visibility, ty, count: None }
+fn bgl_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BindingType,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty,
+        count: None,
+    }
 }
 
 fn uniform_ty() -> wgpu::BindingType {
-    wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
 }
 
 impl Pipelines {
@@ -754,7 +850,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(2, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison)),
+                bgl_entry(
+                    2,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                ),
                 bgl_entry(
                     3,
                     S::FRAGMENT,
@@ -764,7 +864,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(4, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)),
+                bgl_entry(
+                    4,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                ),
             ],
         });
         let post_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -780,7 +884,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(2, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)),
+                bgl_entry(
+                    2,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                ),
                 bgl_entry(
                     3,
                     S::FRAGMENT,
@@ -847,7 +955,10 @@ impl Pipelines {
                     compilation_options: Default::default(),
                     buffers: &[Some(vertex_layout())],
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: SHADOW_FORMAT,
                     depth_write_enabled: Some(true),
@@ -878,10 +989,17 @@ impl Pipelines {
             blend: None,
             write_mask: wgpu::ColorWrites::ALL,
         });
-        let main_targets: Vec<Option<wgpu::ColorTargetState>> =
-            if opts.write_mask { vec![colour_target.clone(), mask_target.clone()] } else { vec![colour_target.clone()] };
+        let main_targets: Vec<Option<wgpu::ColorTargetState>> = if opts.write_mask {
+            vec![colour_target.clone(), mask_target.clone()]
+        } else {
+            vec![colour_target.clone()]
+        };
         let main = |vs: &str, fs: &str, cull: Option<wgpu::Face>| {
-            let fs_entry = if opts.write_mask { format!("{fs}_mask") } else { fs.to_owned() };
+            let fs_entry = if opts.write_mask {
+                format!("{fs}_mask")
+            } else {
+                fs.to_owned()
+            };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(vs),
                 layout: Some(&scene_pl),
@@ -903,7 +1021,11 @@ impl Pipelines {
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
-                multisample: wgpu::MultisampleState { count: MSAA_SAMPLES, mask: !0, alpha_to_coverage_enabled: false },
+                multisample: wgpu::MultisampleState {
+                    count: MSAA_SAMPLES,
+                    mask: !0,
+                    alpha_to_coverage_enabled: false,
+                },
                 fragment: Some(wgpu::FragmentState {
                     module: &scene_module,
                     entry_point: Some(&fs_entry),
@@ -997,7 +1119,10 @@ impl Renderer {
                 opts.width, opts.height
             )));
         }
-        if opts.supersample < 1 || u64::from(opts.supersample) * u64::from(opts.width.max(opts.height)) > u64::from(max_dim) {
+        if opts.supersample < 1
+            || u64::from(opts.supersample) * u64::from(opts.width.max(opts.height))
+                > u64::from(max_dim)
+        {
             return Err(RenderError::InvalidOptions(format!(
                 "supersample {} at {}×{} exceeds the adapter's {max_dim} px texture limit (or is 0)",
                 opts.supersample, opts.width, opts.height
@@ -1021,7 +1146,10 @@ impl Renderer {
         let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("shadow"),
             layout: &shadow_bgl,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_uniform.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_uniform.as_entire_binding(),
+            }],
         });
         let shadow_tex = texture(
             device,
@@ -1057,11 +1185,25 @@ impl Renderer {
         let e = ROAD_HALF_EXTENT_MM;
         let road_vertices: Vec<Vertex> = [[-e, -e], [e, -e], [e, e], [-e, e]]
             .iter()
-            .map(|[x, y]| Vertex { position: [*x, *y, 0.0], normal: [0.0, 0.0, 1.0], material: MaterialId::Road as u32 })
+            .map(|[x, y]| Vertex {
+                position: [*x, *y, 0.0],
+                normal: [0.0, 0.0, 1.0],
+                material: MaterialId::Road as u32,
+            })
             .collect();
         let road_quad = (
-            buffer_init(device, "road vertices", bytemuck::cast_slice(&road_vertices), wgpu::BufferUsages::VERTEX),
-            buffer_init(device, "road indices", bytemuck::cast_slice(&[0u32, 1, 2, 0, 2, 3]), wgpu::BufferUsages::INDEX),
+            buffer_init(
+                device,
+                "road vertices",
+                bytemuck::cast_slice(&road_vertices),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            buffer_init(
+                device,
+                "road indices",
+                bytemuck::cast_slice(&[0u32, 1, 2, 0, 2, 3]),
+                wgpu::BufferUsages::INDEX,
+            ),
         );
         let map_uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("map params"),
@@ -1084,8 +1226,12 @@ impl Renderer {
         let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let size = (opts.width, opts.height);
         let out_colour = texture(device, "out colour", size, 1, COLOUR_FORMAT, out_usage);
-        let out_mask = opts.write_mask.then(|| texture(device, "out mask", size, 1, MASK_FORMAT, out_usage));
-        let out_depth = opts.write_depth.then(|| texture(device, "out distance", size, 1, DISTANCE_FORMAT, out_usage));
+        let out_mask = opts
+            .write_mask
+            .then(|| texture(device, "out mask", size, 1, MASK_FORMAT, out_usage));
+        let out_depth = opts
+            .write_depth
+            .then(|| texture(device, "out distance", size, 1, DISTANCE_FORMAT, out_usage));
         let dummy_mask = (!opts.write_mask).then(|| {
             texture(
                 device,
@@ -1176,26 +1322,53 @@ impl Renderer {
         }
         let max_dim = self.ctx.device.limits().max_texture_dimension_2d;
         if road.width > max_dim || road.height > max_dim {
-            return Err(RenderError::InvalidScene(format!("road texture larger than {max_dim} texels")));
+            return Err(RenderError::InvalidScene(format!(
+                "road texture larger than {max_dim} texels"
+            )));
         }
         let device = &self.ctx.device;
         let (mut tv, mut ti) = (Vec::new(), Vec::new());
         append_vertices(&mut tv, &mut ti, &scene.tire);
-        let tire_vertices = buffer_init(device, "tire vertices", bytemuck::cast_slice(&tv), wgpu::BufferUsages::VERTEX);
-        let tire_indices = buffer_init(device, "tire indices", bytemuck::cast_slice(&ti), wgpu::BufferUsages::INDEX);
+        let tire_vertices = buffer_init(
+            device,
+            "tire vertices",
+            bytemuck::cast_slice(&tv),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let tire_indices = buffer_init(
+            device,
+            "tire indices",
+            bytemuck::cast_slice(&ti),
+            wgpu::BufferUsages::INDEX,
+        );
         let (mut sv, mut si) = (Vec::new(), Vec::new());
         for m in &scene.static_meshes {
             append_vertices(&mut sv, &mut si, m);
         }
         let static_vertices = (!si.is_empty()).then(|| {
             (
-                buffer_init(device, "static vertices", bytemuck::cast_slice(&sv), wgpu::BufferUsages::VERTEX),
-                buffer_init(device, "static indices", bytemuck::cast_slice(&si), wgpu::BufferUsages::INDEX),
+                buffer_init(
+                    device,
+                    "static vertices",
+                    bytemuck::cast_slice(&sv),
+                    wgpu::BufferUsages::VERTEX,
+                ),
+                buffer_init(
+                    device,
+                    "static indices",
+                    bytemuck::cast_slice(&si),
+                    wgpu::BufferUsages::INDEX,
+                ),
                 si.len() as u32,
             )
         });
         let to_d = |p: &[f32; 3]| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        let static_bounds = mesh_bounds(scene.static_meshes.iter().flat_map(|m| m.positions.iter().map(to_d)));
+        let static_bounds = mesh_bounds(
+            scene
+                .static_meshes
+                .iter()
+                .flat_map(|m| m.positions.iter().map(to_d)),
+        );
         let (mut r_xz, mut y0, mut y1) = (0.0f64, 0.0f64, 0.0f64);
         for p in &scene.tire.positions {
             let q = to_d(p);
@@ -1207,7 +1380,11 @@ impl Renderer {
         let levels = mip_chain(road);
         let road_tex = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("road"),
-            size: wgpu::Extent3d { width: road.width, height: road.height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: road.width,
+                height: road.height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: levels.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -1224,8 +1401,16 @@ impl Renderer {
                     aspect: wgpu::TextureAspect::All,
                 },
                 data,
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 4), rows_per_image: Some(*h) },
-                wgpu::Extent3d { width: *w, height: *h, depth_or_array_layers: 1 },
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(w * 4),
+                    rows_per_image: Some(*h),
+                },
+                wgpu::Extent3d {
+                    width: *w,
+                    height: *h,
+                    depth_or_array_layers: 1,
+                },
             );
         }
         let road_view = road_tex.create_view(&Default::default());
@@ -1233,11 +1418,26 @@ impl Renderer {
             label: Some("scene"),
             layout: &self.pipelines.scene_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.frame_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&self.shadow_view) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.shadow_sampler) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&road_view) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::Sampler(&self.road_sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.frame_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&self.shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.shadow_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&road_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&self.road_sampler),
+                },
             ],
         });
         let albedo = scene.albedo.map(|[r, g, b]| [r, g, b, 1.0]);
@@ -1263,20 +1463,51 @@ impl Renderer {
         let layout = InternalLayout::for_camera(k, self.opts.supersample)?;
         let max_dim = self.ctx.device.limits().max_texture_dimension_2d;
         if layout.width > max_dim || layout.height > max_dim {
-            return Err(RenderError::DistortionTooStrong(layout.width.max(layout.height) - max_dim));
+            return Err(RenderError::DistortionTooStrong(
+                layout.width.max(layout.height) - max_dim,
+            ));
         }
         let device = &self.ctx.device;
         let size = (layout.width, layout.height);
         let att = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        let msaa_colour = texture(device, "msaa colour", size, MSAA_SAMPLES, COLOUR_FORMAT, att).create_view(&Default::default());
-        let resolved = texture(device, "resolved", size, 1, COLOUR_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-            .create_view(&Default::default());
+        let msaa_colour = texture(
+            device,
+            "msaa colour",
+            size,
+            MSAA_SAMPLES,
+            COLOUR_FORMAT,
+            att,
+        )
+        .create_view(&Default::default());
+        let resolved = texture(
+            device,
+            "resolved",
+            size,
+            1,
+            COLOUR_FORMAT,
+            att | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&Default::default());
         let msaa_mask = self.opts.write_mask.then(|| {
-            texture(device, "msaa mask", size, MSAA_SAMPLES, MASK_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-                .create_view(&Default::default())
+            texture(
+                device,
+                "msaa mask",
+                size,
+                MSAA_SAMPLES,
+                MASK_FORMAT,
+                att | wgpu::TextureUsages::TEXTURE_BINDING,
+            )
+            .create_view(&Default::default())
         });
-        let msaa_depth = texture(device, "msaa depth", size, MSAA_SAMPLES, DEPTH_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-            .create_view(&Default::default());
+        let msaa_depth = texture(
+            device,
+            "msaa depth",
+            size,
+            MSAA_SAMPLES,
+            DEPTH_FORMAT,
+            att | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&Default::default());
         let mask_view = match (&msaa_mask, &self.dummy_mask) {
             (Some(v), _) | (None, Some(v)) => v,
             (None, None) => return Err(RenderError::Gpu("mask view missing".into())),
@@ -1285,33 +1516,69 @@ impl Renderer {
             label: Some("post"),
             layout: &self.pipelines.post_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.post_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&resolved) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.linear_sampler) },
-                wgpu::BindGroupEntry { binding: 3, resource: self.map_buffer.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(mask_view) },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&msaa_depth) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.post_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&resolved),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.linear_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: self.map_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(mask_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::TextureView(&msaa_depth),
+                },
             ],
         });
         let map_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("map"),
             layout: &self.pipelines.map_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.map_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: self.map_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.map_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.map_buffer.as_entire_binding(),
+                },
             ],
         });
-        let internal_k = [layout.fx as f32, layout.fy as f32, layout.cx as f32, layout.cy as f32];
+        let internal_k = [
+            layout.fx as f32,
+            layout.fy as f32,
+            layout.cx as f32,
+            layout.cy as f32,
+        ];
         let map = MapUniform {
             size: [k.width, k.height],
             iterations: UNDISTORT_ITERATIONS,
             _pad: 0,
             k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32],
-            dist: [k.dist[0] as f32, k.dist[1] as f32, k.dist[2] as f32, k.dist[3] as f32],
+            dist: [
+                k.dist[0] as f32,
+                k.dist[1] as f32,
+                k.dist[2] as f32,
+                k.dist[3] as f32,
+            ],
             dist_k3: [k.dist[4] as f32, 0.0, 0.0, 0.0],
             internal_k,
         };
-        self.ctx.queue.write_buffer(&self.map_uniform, 0, bytemuck::bytes_of(&map));
+        self.ctx
+            .queue
+            .write_buffer(&self.map_uniform, 0, bytemuck::bytes_of(&map));
         let post = PostUniform {
             size: [k.width, k.height],
             supersample: self.opts.supersample,
@@ -1321,7 +1588,9 @@ impl Renderer {
             _pad1: 0.0,
             internal_k,
         };
-        self.ctx.queue.write_buffer(&self.post_uniform, 0, bytemuck::bytes_of(&post));
+        self.ctx
+            .queue
+            .write_buffer(&self.post_uniform, 0, bytemuck::bytes_of(&post));
         self.targets = Some(Targets {
             intrinsics: *k,
             layout,
@@ -1371,12 +1640,17 @@ impl Renderer {
         // 1. Uniforms.
         let layout = targets.layout;
         let clip = layout.clip_from_world(&frame.camera);
-        let tire_model = DMat4::from_translation(frame.wheel_centre) * DMat4::from_rotation_y(frame.wheel_angle);
+        let tire_model =
+            DMat4::from_translation(frame.wheel_centre) * DMat4::from_rotation_y(frame.wheel_angle);
         let light = &frame.light;
-        let sun_on = light.sun_intensity > 0.0 && light.sun_dir.z > 0.0 && light.sun_dir.length() > 0.0;
+        let sun_on =
+            light.sun_intensity > 0.0 && light.sun_dir.z > 0.0 && light.sun_dir.length() > 0.0;
         let (r_xz, y0, y1) = seq.tire_extent;
         let c = frame.wheel_centre;
-        let mut casters = vec![(c + DVec3::new(-r_xz, y0, -r_xz), c + DVec3::new(r_xz, y1, r_xz))];
+        let mut casters = vec![(
+            c + DVec3::new(-r_xz, y0, -r_xz),
+            c + DVec3::new(r_xz, y1, r_xz),
+        )];
         casters.extend(seq.static_bounds);
         let (light_m, extent_mm) = if sun_on {
             light_view_proj(light.sun_dir, &frame.camera, &layout, &casters)
@@ -1392,7 +1666,16 @@ impl Renderer {
             view_proj: mat_f32(clip),
             light_view_proj: mat_f32(light_m),
             tire_model: mat_f32(tire_model),
-            sun: [sun.x as f32, sun.y as f32, sun.z as f32, if sun_on { light.sun_intensity as f32 } else { 0.0 }],
+            sun: [
+                sun.x as f32,
+                sun.y as f32,
+                sun.z as f32,
+                if sun_on {
+                    light.sun_intensity as f32
+                } else {
+                    0.0
+                },
+            ],
             params: [
                 light.ambient as f32,
                 light.exposure as f32,
@@ -1411,9 +1694,17 @@ impl Renderer {
         q.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&uniform));
 
         // 2. Commands.
-        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
         if targets.map_pending {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("distortion map"), timestamp_writes: None });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("distortion map"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(&self.pipelines.build_map);
             pass.set_bind_group(0, &targets.map_bind_group, &[]);
             pass.dispatch_workgroups(self.opts.width.div_ceil(8), self.opts.height.div_ceil(8), 1);
@@ -1426,7 +1717,10 @@ impl Renderer {
                 color_attachments: &[],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &self.shadow_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -1452,14 +1746,20 @@ impl Renderer {
                 view: &targets.msaa_colour,
                 depth_slice: None,
                 resolve_target: Some(&targets.resolved),
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Discard },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Discard,
+                },
             })];
             if let Some(mask) = &targets.msaa_mask {
                 colour_attachments.push(Some(wgpu::RenderPassColorAttachment {
                     view: mask,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 }));
             }
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -1467,7 +1767,10 @@ impl Renderer {
                 color_attachments: &colour_attachments,
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.msaa_depth,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -1493,14 +1796,23 @@ impl Renderer {
         }
         {
             let out_colour = self.out_colour.create_view(&Default::default());
-            let out_mask = self.out_mask.as_ref().map(|t| t.create_view(&Default::default()));
-            let out_depth = self.out_depth.as_ref().map(|t| t.create_view(&Default::default()));
+            let out_mask = self
+                .out_mask
+                .as_ref()
+                .map(|t| t.create_view(&Default::default()));
+            let out_depth = self
+                .out_depth
+                .as_ref()
+                .map(|t| t.create_view(&Default::default()));
             fn att(view: &wgpu::TextureView) -> Option<wgpu::RenderPassColorAttachment<'_>> {
                 Some(wgpu::RenderPassColorAttachment {
                     view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })
             }
             let mut colour_attachments = vec![att(&out_colour)];
@@ -1524,13 +1836,21 @@ impl Renderer {
         }
         let slot = &mut self.slots[slot_index];
         let rb = self.readback;
-        let extent = wgpu::Extent3d { width: self.opts.width, height: self.opts.height, depth_or_array_layers: 1 };
+        let extent = wgpu::Extent3d {
+            width: self.opts.width,
+            height: self.opts.height,
+            depth_or_array_layers: 1,
+        };
         let copy = |enc: &mut wgpu::CommandEncoder, tex: &wgpu::Texture, offset: u64, row: u32| {
             enc.copy_texture_to_buffer(
                 tex.as_image_copy(),
                 wgpu::TexelCopyBufferInfo {
                     buffer: &slot.buffer,
-                    layout: wgpu::TexelCopyBufferLayout { offset, bytes_per_row: Some(row), rows_per_image: None },
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset,
+                        bytes_per_row: Some(row),
+                        rows_per_image: None,
+                    },
                 },
                 extent,
             );
@@ -1566,23 +1886,40 @@ impl Renderer {
     }
 
     fn read_oldest(&mut self) -> Result<RenderedFrame, RenderError> {
-        let slot_index = self.in_flight.pop_front().ok_or(RenderError::NothingInFlight)?;
+        let slot_index = self
+            .in_flight
+            .pop_front()
+            .ok_or(RenderError::NothingInFlight)?;
         let slot = &mut self.slots[slot_index];
         let submission = slot.submission.take();
         self.ctx
             .device
-            .poll(wgpu::PollType::Wait { submission_index: submission, timeout: None })
+            .poll(wgpu::PollType::Wait {
+                submission_index: submission,
+                timeout: None,
+            })
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let state = slot.mapped.lock().map_err(|_| RenderError::Gpu("map flag poisoned".into()))?.take();
+        let state = slot
+            .mapped
+            .lock()
+            .map_err(|_| RenderError::Gpu("map flag poisoned".into()))?
+            .take();
         match state {
             Some(Ok(())) => {}
             Some(Err(e)) => return Err(RenderError::Gpu(format!("readback mapping failed: {e}"))),
-            None => return Err(RenderError::Gpu("readback buffer not mapped after the GPU finished".into())),
+            None => {
+                return Err(RenderError::Gpu(
+                    "readback buffer not mapped after the GPU finished".into(),
+                ));
+            }
         }
         let (w, h) = (self.opts.width as usize, self.opts.height as usize);
         let rb = self.readback;
         let frame = {
-            let view = slot.buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu(e.to_string()))?;
+            let view = slot
+                .buffer
+                .get_mapped_range(..)
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
             let data: &[u8] = &view;
             let mut rgb = Vec::with_capacity(w * h * 3);
             for row in data[..rb.colour_row as usize * h].chunks_exact(rb.colour_row as usize) {
@@ -1593,7 +1930,9 @@ impl Renderer {
             let mask = self.opts.write_mask.then(|| {
                 let start = rb.mask_offset as usize;
                 let mut m = Vec::with_capacity(w * h);
-                for row in data[start..start + rb.mask_row as usize * h].chunks_exact(rb.mask_row as usize) {
+                for row in
+                    data[start..start + rb.mask_row as usize * h].chunks_exact(rb.mask_row as usize)
+                {
                     m.extend_from_slice(&row[..w]);
                 }
                 m
@@ -1601,12 +1940,24 @@ impl Renderer {
             let depth = self.opts.write_depth.then(|| {
                 let start = rb.depth_offset as usize;
                 let mut d = Vec::with_capacity(w * h);
-                for row in data[start..start + rb.depth_row as usize * h].chunks_exact(rb.depth_row as usize) {
-                    d.extend(row[..w * 4].chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])));
+                for row in data[start..start + rb.depth_row as usize * h]
+                    .chunks_exact(rb.depth_row as usize)
+                {
+                    d.extend(
+                        row[..w * 4]
+                            .chunks_exact(4)
+                            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+                    );
                 }
                 d
             });
-            RenderedFrame { width: self.opts.width, height: self.opts.height, rgb, mask, depth }
+            RenderedFrame {
+                width: self.opts.width,
+                height: self.opts.height,
+                rgb,
+                mask,
+                depth,
+            }
         };
         slot.buffer.unmap();
         self.ctx.take_error()?;
@@ -1617,18 +1968,33 @@ impl Renderer {
     /// single images. Panics never; fails if frames are already in flight.
     pub fn render(&mut self, frame: &FrameScene) -> Result<RenderedFrame, RenderError> {
         if self.in_flight() > 0 {
-            return Err(RenderError::InvalidOptions("render() called with frames in flight; collect them first".into()));
+            return Err(RenderError::InvalidOptions(
+                "render() called with frames in flight; collect them first".into(),
+            ));
         }
         self.submit(frame)?;
         self.collect()
     }
 }
 
-fn buffer_init(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+fn buffer_init(
+    device: &wgpu::Device,
+    label: &str,
+    contents: &[u8],
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
     // wgpu refuses empty buffers; a 4-byte placeholder keeps the draw valid.
-    let contents: &[u8] = if contents.is_empty() { &[0; 4] } else { contents };
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    let contents: &[u8] = if contents.is_empty() {
+        &[0; 4]
+    } else {
+        contents
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage,
+    })
 }
 
 #[cfg(test)]
@@ -1639,7 +2005,15 @@ mod tests {
 
     fn cam(dist: [f64; 5], s: u32) -> (Camera, InternalLayout) {
         let k = Intrinsics::from_hfov(320, 180, 65.0, dist).unwrap();
-        let c = Camera::look_down(k, DVec3::new(316.0, 0.0, 450.0), Tilt { pitch: 0.02, yaw: -0.01, roll: 0.03 });
+        let c = Camera::look_down(
+            k,
+            DVec3::new(316.0, 0.0, 450.0),
+            Tilt {
+                pitch: 0.02,
+                yaw: -0.01,
+                roll: 0.03,
+            },
+        );
         (c, InternalLayout::for_camera(&k, s).unwrap())
     }
 
@@ -1650,10 +2024,17 @@ mod tests {
         for s in [1, 3] {
             let (c, l) = cam([0.0; 5], s);
             let m = l.clip_from_world(&c);
-            for p in [DVec3::new(300.0, 20.0, 0.0), DVec3::new(250.0, -90.0, 150.0), DVec3::new(400.0, 60.0, 30.0)] {
+            for p in [
+                DVec3::new(300.0, 20.0, 0.0),
+                DVec3::new(250.0, -90.0, 150.0),
+                DVec3::new(400.0, 60.0, 30.0),
+            ] {
                 let clip = m * p.extend(1.0);
                 let ndc = clip.truncate() / clip.w;
-                let fb = DVec2::new((ndc.x + 1.0) * 0.5 * f64::from(l.width), (1.0 - ndc.y) * 0.5 * f64::from(l.height));
+                let fb = DVec2::new(
+                    (ndc.x + 1.0) * 0.5 * f64::from(l.width),
+                    (1.0 - ndc.y) * 0.5 * f64::from(l.height),
+                );
                 let px = c.project(p).unwrap();
                 // Output pixel px ↔ internal s·(px − c) + c' (undistorted).
                 let k = c.intrinsics;
@@ -1672,11 +2053,18 @@ mod tests {
     fn internal_layout_covers_the_undistorted_border() {
         let (c, l) = cam([-0.12, 0.03, 0.0, 0.0, 0.0], 2);
         let k = c.intrinsics;
-        for px in [DVec2::new(0.0, 0.0), DVec2::new(319.0, 179.0), DVec2::new(0.0, 90.0)] {
+        for px in [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(319.0, 179.0),
+            DVec2::new(0.0, 90.0),
+        ] {
             let n = k.undistort(k.from_pixel(px));
             let q = DVec2::new(l.fx * n.x + l.cx, l.fy * n.y + l.cy);
             assert!(q.x >= 1.0 && q.y >= 1.0, "{q}");
-            assert!(q.x <= f64::from(l.width) - 2.0 && q.y <= f64::from(l.height) - 2.0, "{q}");
+            assert!(
+                q.x <= f64::from(l.width) - 2.0 && q.y <= f64::from(l.height) - 2.0,
+                "{q}"
+            );
         }
         // Barrel distortion needs margins; none gives exactly s·size + reach.
         assert!(l.width > 640);
@@ -1688,13 +2076,24 @@ mod tests {
     fn light_transform_keeps_the_view_inside_the_map() {
         let (c, l) = cam([0.0; 5], 1);
         let sun = DVec3::new(0.3, -0.5, 0.6).normalize();
-        let casters = [(DVec3::new(-316.0, -100.0, 0.0), DVec3::new(316.0, 100.0, 632.0))];
+        let casters = [(
+            DVec3::new(-316.0, -100.0, 0.0),
+            DVec3::new(316.0, 100.0, 632.0),
+        )];
         let (m, extent) = light_view_proj(sun, &c, &l, &casters);
         assert!(extent > 100.0);
         // The road and points below the camera land inside [-1, 1]² × [0, 1].
-        for p in [DVec3::new(316.0, 0.0, 0.0), DVec3::new(330.0, 40.0, 200.0), DVec3::new(400.0, -100.0, 0.0), c.centre_world()] {
+        for p in [
+            DVec3::new(316.0, 0.0, 0.0),
+            DVec3::new(330.0, 40.0, 200.0),
+            DVec3::new(400.0, -100.0, 0.0),
+            c.centre_world(),
+        ] {
             let q = m * DVec4::from((p, 1.0));
-            assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z), "{p} -> {q}");
+            assert!(
+                q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z),
+                "{p} -> {q}"
+            );
         }
         // Nearer the sun → smaller depth.
         let a = m * DVec4::from((DVec3::ZERO, 1.0));
@@ -1704,7 +2103,12 @@ mod tests {
 
     #[test]
     fn mip_chain_halves_to_one_texel() {
-        let tex = RoadTexture { width: 8, height: 4, texel_mm: 1.0, rgba: vec![100; 8 * 4 * 4] };
+        let tex = RoadTexture {
+            width: 8,
+            height: 4,
+            texel_mm: 1.0,
+            rgba: vec![100; 8 * 4 * 4],
+        };
         let levels = mip_chain(&tex);
         let sizes: Vec<(u32, u32)> = levels.iter().map(|(w, h, _)| (*w, *h)).collect();
         assert_eq!(sizes, vec![(8, 4), (4, 2), (2, 1), (1, 1)]);
