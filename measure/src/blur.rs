@@ -37,7 +37,26 @@ pub fn kernel(sigma: f64) -> Vec<u16> {
 }
 
 /// Gaussian blur with standard deviation `sigma` pixels (≤ 0: copy).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn gaussian_blur(image: &GrayImage, sigma: f64) -> GrayImage {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { gaussian_blur_avx2(image, sigma) };
+    }
+    gaussian_blur_portable(image, sigma)
+}
+
+/// [`gaussian_blur`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gaussian_blur_avx2(image: &GrayImage, sigma: f64) -> GrayImage {
+    gaussian_blur_portable(image, sigma)
+}
+
+/// [`gaussian_blur`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage {
     let k = kernel(sigma);
     if k.len() == 1 || image.width == 0 || image.height == 0 {
         return image.clone();
@@ -161,6 +180,10 @@ mod tests {
         #[test]
         fn blur_matches_naive_fixed_point(img in arb_image(), sigma in 0.3f64..3.0) {
             prop_assert_eq!(gaussian_blur(&img, sigma), naive_fixed(&img, sigma));
+        }
+        #[test]
+        fn portable_build_matches_naive(img in arb_image(), sigma in 0.3f64..3.0) {
+            prop_assert_eq!(gaussian_blur_portable(&img, sigma), naive_fixed(&img, sigma));
         }
         #[test]
         fn blur_is_close_to_float_gaussian(img in arb_image(), sigma in 0.8f64..2.5) {

@@ -47,7 +47,26 @@ impl Gradients {
 }
 
 /// Computes Sobel gradients into `g` (reusing its buffers).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn sobel_into(image: &GrayImage, g: &mut Gradients) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { sobel_into_avx2(image, g) };
+    }
+    sobel_into_portable(image, g)
+}
+
+/// [`sobel_into`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sobel_into_avx2(image: &GrayImage, g: &mut Gradients) {
+    sobel_into_portable(image, g)
+}
+
+/// [`sobel_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn sobel_into_portable(image: &GrayImage, g: &mut Gradients) {
     let (w, h) = (image.width, image.height);
     g.width = w;
     g.height = h;
@@ -94,23 +113,6 @@ pub fn sobel(image: &GrayImage) -> Gradients {
     g
 }
 
-/// Quantised gradient direction of a pixel, as the raster-index offset of
-/// its "after" neighbour along the gradient.
-#[inline(always)]
-fn direction_offset(gx: i32, gy: i32, w: isize) -> isize {
-    let (ax, ay) = (gx.abs(), gy.abs());
-    let s = ay + ax;
-    if s * s < 2 * ax * ax {
-        1 // 0°: compare left / right
-    } else if ay > ax && (ay - ax) * (ay - ax) > 2 * ax * ax {
-        w // 90°: compare above / below
-    } else if (gx ^ gy) >= 0 {
-        w + 1 // 45° (same signs): up-left / down-right
-    } else {
-        w - 1 // 135°: up-right / down-left
-    }
-}
-
 /// Result of non-maximum suppression: the surviving pixels.
 #[derive(Debug, Clone, Default)]
 pub struct Suppressed {
@@ -130,7 +132,26 @@ pub struct Suppressed {
 pub const HIST_BINS: usize = 1444;
 
 /// Non-maximum suppression of `g` into `s` (reusing its buffers).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn suppress_into(g: &Gradients, s: &mut Suppressed) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { suppress_into_avx2(g, s) };
+    }
+    suppress_into_portable(g, s)
+}
+
+/// [`suppress_into`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn suppress_into_avx2(g: &Gradients, s: &mut Suppressed) {
+    suppress_into_portable(g, s)
+}
+
+/// [`suppress_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     let (w, h) = (g.width, g.height);
     s.width = w;
     s.height = h;
@@ -142,25 +163,79 @@ pub fn suppress_into(g: &Gradients, s: &mut Suppressed) {
     if w < 3 || h < 3 {
         return;
     }
-    let wi = w as isize;
+    let mut row_buf = vec![0u32; w];
     for y in 1..h - 1 {
-        let row = y * w;
+        let (up, cur, down) = (
+            &g.mag2[(y - 1) * w..y * w],
+            &g.mag2[y * w..(y + 1) * w],
+            &g.mag2[(y + 1) * w..(y + 2) * w],
+        );
+        let (gxr, gyr) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
+        let keep = &mut s.keep[y * w..(y + 1) * w];
+        suppress_row(up, cur, down, gxr, gyr, keep);
+        // Collect survivors without branches (they are ~random at noise
+        // level, so a branch mispredicts): write always, advance by keep[x].
+        let row = (y * w) as u32;
+        let mut n = 0usize;
         for x in 1..w - 1 {
-            let i = row + x;
-            let m = g.mag2[i];
-            if m == 0 {
-                continue;
-            }
-            let off = direction_offset(i32::from(g.gx[i]), i32::from(g.gy[i]), wi);
-            let before = g.mag2[(i as isize - off) as usize];
-            let after = g.mag2[(i as isize + off) as usize];
-            if m > before && m >= after {
-                s.keep[i] = 1;
-                s.candidates.push(i as u32);
-                let bin = (f64::from(m).sqrt() as usize).min(HIST_BINS - 1);
-                s.hist[bin] += 1;
-            }
+            row_buf[n] = row + x as u32;
+            n += usize::from(keep[x]);
         }
+        s.candidates.extend_from_slice(&row_buf[..n]);
+    }
+    // Strength histogram in a separate pass: the square roots vectorise.
+    let mut bins = [0u32; 64];
+    for chunk in s.candidates.chunks(64) {
+        for (b, &c) in bins.iter_mut().zip(chunk) {
+            *b = strength_bin(g.mag2[c as usize]) as u32;
+        }
+        for &b in &bins[..chunk.len()] {
+            s.hist[b as usize] += 1;
+        }
+    }
+}
+
+/// `floor(sqrt(m2))`, clamped to the histogram.
+#[inline(always)]
+fn strength_bin(m2: u32) -> usize {
+    // m2 < 2^24 is exact in f32 and sqrt is correctly rounded; fix the rare
+    // round-up just below a perfect square.
+    let b = (m2 as f32).sqrt() as u32;
+    let b = b - u32::from(b * b > m2);
+    (b as usize).min(HIST_BINS - 1)
+}
+
+/// NMS of one row (interior columns), branch-free so that it vectorises:
+/// all eight neighbours are loaded and the pair along the quantised
+/// gradient direction is selected.
+#[inline(always)]
+fn suppress_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], keep: &mut [u8]) {
+    let w = cur.len();
+    let (up, down, gx, gy, keep) = (&up[..w], &down[..w], &gx[..w], &gy[..w], &mut keep[..w]);
+    for x in 1..w - 1 {
+        let m = cur[x];
+        let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
+        let (ax, ay) = (gxv.abs(), gyv.abs());
+        let sum = ay + ax;
+        let diff = ay - ax;
+        let two_ax2 = 2 * ax * ax;
+        let horizontal = sum * sum < two_ax2; // below 22.5°
+        let vertical = diff > 0 && diff * diff > two_ax2; // above 67.5°
+        let same_sign = (gxv ^ gyv) >= 0; // 45°, else 135°
+        let (l, r, u, d) = (cur[x - 1], cur[x + 1], up[x], down[x]);
+        let (ul, ur, dl, dr) = (up[x - 1], up[x + 1], down[x - 1], down[x + 1]);
+        // Bit masks instead of `if`, so that all neighbours are loaded and
+        // the loop vectorises (with `if` LLVM selects addresses, scalar).
+        let hmask = 0u32.wrapping_sub(u32::from(horizontal));
+        let vmask = 0u32.wrapping_sub(u32::from(vertical)) & !hmask;
+        let dmask = !(hmask | vmask);
+        let smask = 0u32.wrapping_sub(u32::from(same_sign));
+        // "before" = lower raster index, "after" = higher.
+        let diag_before = (ul & smask) | (ur & !smask);
+        let diag_after = (dr & smask) | (dl & !smask);
+        let before = (l & hmask) | (u & vmask) | (diag_before & dmask);
+        let after = (r & hmask) | (d & vmask) | (diag_after & dmask);
+        keep[x] = u8::from(m > before) & u8::from(m >= after) & u8::from(m > 0);
     }
 }
 
@@ -367,6 +442,19 @@ mod tests {
             let (gx, gy) = naive_sobel(&img);
             prop_assert_eq!(g.gx.iter().map(|&v| i32::from(v)).collect::<Vec<_>>(), gx);
             prop_assert_eq!(g.gy.iter().map(|&v| i32::from(v)).collect::<Vec<_>>(), gy);
+        }
+        #[test]
+        fn portable_builds_match_naive(img in arb_smooth_image(), t in 1.0f64..200.0) {
+            let mut g = Gradients::default();
+            sobel_into_portable(&img, &mut g);
+            let mut s = Suppressed::default();
+            suppress_into_portable(&g, &mut s);
+            let fast = suppress(&sobel(&img));
+            prop_assert_eq!(&s.candidates, &fast.candidates);
+            let mut hy = Hysteresis::default();
+            hy.run(&g, &s, t, t);
+            let e: Vec<u8> = hy.marks.clone();
+            prop_assert_eq!(e, naive_canny(&img, t, t));
         }
         #[test]
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {

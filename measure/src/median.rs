@@ -98,7 +98,26 @@ fn drop_extremes<const L: usize>(v: &mut [[u8; L]], lo: usize, hi: usize) {
 }
 
 /// 5×5 median.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn median5(image: &GrayImage) -> GrayImage {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { median5_avx2(image) };
+    }
+    median5_portable(image)
+}
+
+/// [`median5`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn median5_avx2(image: &GrayImage) -> GrayImage {
+    median5_portable(image)
+}
+
+/// [`median5`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn median5_portable(image: &GrayImage) -> GrayImage {
     let (w, h) = (image.width, image.height);
     if w == 0 || h == 0 {
         return image.clone();
@@ -136,6 +155,7 @@ pub fn median5(image: &GrayImage) -> GrayImage {
 }
 
 /// Sorts the 5 vertically stacked values at every x into `out[0..5]`.
+#[inline(always)]
 fn sort_columns5(rows: [&[u8]; 5], out: [&mut [u8]; 5]) {
     let n = out[0].len();
     let [o0, o1, o2, o3, o4] = out;
@@ -229,7 +249,26 @@ fn median5_lanes<const L: usize>(planes: &[&[u8]; 5], x0: usize, dst: &mut [u8])
 }
 
 /// 3×3 median.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn median3(image: &GrayImage) -> GrayImage {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { median3_avx2(image) };
+    }
+    median3_portable(image)
+}
+
+/// [`median3`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn median3_avx2(image: &GrayImage) -> GrayImage {
+    median3_portable(image)
+}
+
+/// [`median3`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn median3_portable(image: &GrayImage) -> GrayImage {
     let (w, h) = (image.width, image.height);
     if w == 0 || h == 0 {
         return image.clone();
@@ -325,6 +364,11 @@ mod tests {
         #[test]
         fn median5_matches_naive_with_ties(img in arb_image_ties()) {
             prop_assert_eq!(median5(&img), naive_median(&img, 5));
+        }
+        #[test]
+        fn portable_builds_match_naive(img in arb_image()) {
+            prop_assert_eq!(median5_portable(&img), naive_median(&img, 5));
+            prop_assert_eq!(median3_portable(&img), naive_median(&img, 3));
         }
         #[test]
         fn median3_matches_naive(img in arb_image()) {
