@@ -3,7 +3,10 @@
 //! `cargo bench -p tireeye-measure --bench pipeline`. The frame (dark tire
 //! below a lighter textured road, a 140 px notch, 1° rotation, blur, noise)
 //! is also written to `target/bench-frame-1080p.png` for
-//! `benches/opencv_ref.py`, which times OpenCV on the same image.
+//! `benches/opencv_ref.py`, which times OpenCV on the same image. With
+//! `--features kornia-bench` the group also times kornia-imgproc 0.2.
+
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -16,12 +19,17 @@ use tireeye_measure::median::{median3, median5};
 use tireeye_measure::{MeasureConfig, Measurer};
 
 #[path = "../tests/common/synth.rs"]
-#[allow(dead_code, unused_imports)]
+#[allow(unused_imports)]
 mod synth;
 
 fn bench(c: &mut Criterion) {
+    // Single-threaded, kornia included (it parallelises rows with rayon).
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global();
     let img = synth::Scene::full_hd().draw();
-    let png = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-frame-1080p.png");
+    let png =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-frame-1080p.png");
     synth::save_png(&img, &png);
     let cfg = MeasureConfig::default();
 
@@ -30,14 +38,24 @@ fn bench(c: &mut Criterion) {
     group.bench_function("median3", |b| b.iter(|| median3(black_box(&img))));
     group.bench_function("median5", |b| b.iter(|| median5(black_box(&img))));
     let med = median5(&img);
-    group.bench_function("gaussian_sigma1.4", |b| b.iter(|| gaussian_blur(black_box(&med), 1.4)));
+    group.bench_function("gaussian_sigma1.4", |b| {
+        b.iter(|| gaussian_blur(black_box(&med), 1.4))
+    });
     let smooth = gaussian_blur(&med, 1.4);
-    let (mut g, mut s, mut hy) = (Gradients::default(), Suppressed::default(), Hysteresis::default());
-    group.bench_function("sobel", |b| b.iter(|| sobel_into(black_box(&smooth), &mut g)));
+    let (mut g, mut s, mut hy) = (
+        Gradients::default(),
+        Suppressed::default(),
+        Hysteresis::default(),
+    );
+    group.bench_function("sobel", |b| {
+        b.iter(|| sobel_into(black_box(&smooth), &mut g))
+    });
     sobel_into(&smooth, &mut g);
     group.bench_function("nms", |b| b.iter(|| suppress_into(black_box(&g), &mut s)));
     suppress_into(&g, &mut s);
-    group.bench_function("hysteresis_50_100", |b| b.iter(|| hy.run(&g, &s, 50.0, 100.0)));
+    group.bench_function("hysteresis_50_100", |b| {
+        b.iter(|| hy.run(&g, &s, 50.0, 100.0))
+    });
     group.bench_function("canny_once_50_100", |b| {
         b.iter(|| {
             sobel_into(black_box(&smooth), &mut g);
@@ -51,11 +69,20 @@ fn bench(c: &mut Criterion) {
         ratio: cfg.low_high_ratio,
         max_tries: cfg.max_tries,
     };
-    group.bench_function("adaptive_search", |b| b.iter(|| search(&g, &s, params, &mut hy)));
+    group.bench_function("adaptive_search", |b| {
+        b.iter(|| search(&g, &s, params, &mut hy))
+    });
     let r = search(&g, &s, params, &mut hy);
     eprintln!("adaptive: {r:?}");
     group.bench_function("curves", |b| {
-        b.iter(|| link(black_box(&hy.edges), img.width, cfg.gap_px, cfg.min_curve_px))
+        b.iter(|| {
+            link(
+                black_box(&hy.edges),
+                img.width,
+                cfg.gap_px,
+                cfg.min_curve_px,
+            )
+        })
     });
     let curves = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
     let gp = GrooveParams {
@@ -67,9 +94,70 @@ fn bench(c: &mut Criterion) {
     group.bench_function("groove", |b| b.iter(|| locate(black_box(&curves), &g, gp)));
     let mut m = Measurer::new();
     let fm = m.measure(&img, &cfg);
-    eprintln!("whole pipeline result: dp_px {:?} (drawn 140), {} tries, intensity {:.4}", fm.dp_px, fm.tries, fm.edge_intensity);
-    group.bench_function("whole_pipeline", |b| b.iter(|| m.measure(black_box(&img), &cfg)));
+    eprintln!(
+        "whole pipeline result: dp_px {:?} (drawn 140), {} tries, intensity {:.4}",
+        fm.dp_px, fm.tries, fm.edge_intensity
+    );
+    group.bench_function("whole_pipeline", |b| {
+        b.iter(|| m.measure(black_box(&img), &cfg))
+    });
+
+    #[cfg(feature = "kornia-bench")]
+    kornia(&mut group, &img, &med, &smooth);
     group.finish();
+}
+
+/// kornia-imgproc 0.2 (the pure-Rust peer) on the same frame, in the same group.
+#[cfg(feature = "kornia-bench")]
+fn kornia(
+    group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    img: &tireeye_measure::GrayImage,
+    med: &tireeye_measure::GrayImage,
+    smooth: &tireeye_measure::GrayImage,
+) {
+    use kornia_image::{Image, ImageSize};
+    let size = ImageSize {
+        width: img.width,
+        height: img.height,
+    };
+    if let (Ok(k_src), Ok(mut k_dst)) = (
+        Image::<u8, 1>::new(size, img.data.clone()),
+        Image::<u8, 1>::new(size, vec![0; img.data.len()]),
+    ) {
+        group.bench_function("kornia_median5", |b| {
+            b.iter(|| kornia_imgproc::filter::median_blur(black_box(&k_src), &mut k_dst, 5))
+        });
+        let smooth_k = Image::<u8, 1>::new(size, smooth.data.clone());
+        if let Ok(smooth_k) = smooth_k {
+            group.bench_function("kornia_canny_50_100_l2", |b| {
+                b.iter(|| {
+                    kornia_imgproc::canny::canny(
+                        black_box(&smooth_k),
+                        &mut k_dst,
+                        50.0,
+                        100.0,
+                        true,
+                    )
+                })
+            });
+        }
+        let f: Vec<f32> = med.data.iter().map(|&v| f32::from(v)).collect();
+        if let (Ok(k_f), Ok(mut k_fd)) = (
+            Image::<f32, 1>::new(size, f),
+            Image::<f32, 1>::new(size, vec![0.0; img.data.len()]),
+        ) {
+            group.bench_function("kornia_gaussian_f32_9x9", |b| {
+                b.iter(|| {
+                    kornia_imgproc::filter::gaussian_blur(
+                        black_box(&k_f),
+                        &mut k_fd,
+                        (9, 9),
+                        (1.4, 1.4),
+                    )
+                })
+            });
+        }
+    }
 }
 
 criterion_group!(benches, bench);

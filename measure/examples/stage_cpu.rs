@@ -3,6 +3,8 @@
 //! `perf stat -e task-clock target/release/examples/stage_cpu STAGE N`
 //! (task-clock / N = CPU ms per call; subtract the `none` stage's setup).
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::blur::gaussian_blur;
@@ -12,7 +14,7 @@ use tireeye_measure::median::{median3, median5};
 use tireeye_measure::{MeasureConfig, Measurer};
 
 #[path = "../tests/common/synth.rs"]
-#[allow(dead_code, unused_imports)]
+#[allow(unused_imports)]
 mod synth;
 
 fn main() {
@@ -23,10 +25,19 @@ fn main() {
     let cfg = MeasureConfig::default();
     let med = median5(&img);
     let smooth = gaussian_blur(&med, cfg.gaussian_sigma);
-    let (mut g, mut s, mut hy) = (Gradients::default(), Suppressed::default(), Hysteresis::default());
+    let (mut g, mut s, mut hy) = (
+        Gradients::default(),
+        Suppressed::default(),
+        Hysteresis::default(),
+    );
     sobel_into(&smooth, &mut g);
     suppress_into(&g, &mut s);
-    let p = SearchParams { lo: cfg.intensity_lo, hi: cfg.intensity_hi, ratio: cfg.low_high_ratio, max_tries: cfg.max_tries };
+    let p = SearchParams {
+        lo: cfg.intensity_lo,
+        hi: cfg.intensity_hi,
+        ratio: cfg.low_high_ratio,
+        max_tries: cfg.max_tries,
+    };
     search(&g, &s, p, &mut hy);
     let mut m = Measurer::new();
     for _ in 0..n {
@@ -38,8 +49,18 @@ fn main() {
             "nms" => suppress_into(&g, &mut s),
             "hyst" => drop(black_box(hy.run(&g, &s, 50.0, 100.0))),
             "adaptive" => drop(black_box(search(&g, &s, p, &mut hy))),
-            "curves" => drop(black_box(link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px))),
+            "curves" => drop(black_box(link(
+                &hy.edges,
+                img.width,
+                cfg.gap_px,
+                cfg.min_curve_px,
+            ))),
             "whole" => drop(black_box(m.measure(&img, &cfg))),
+            "info" => println!(
+                "candidates {}, edges {}",
+                s.candidates.len(),
+                hy.edges.len()
+            ),
             _ => {}
         }
     }

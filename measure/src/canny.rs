@@ -124,6 +124,9 @@ pub struct Suppressed {
     pub keep: Vec<u8>,
     /// Raster indices of the surviving pixels, ascending.
     pub candidates: Vec<u32>,
+    /// `mag2` of each candidate, in the same order (a sequential scan for
+    /// hysteresis seeds instead of scattered reads).
+    pub candidate_mag2: Vec<u32>,
     /// `hist[t]` = number of candidates with `floor(strength) == t`.
     pub hist: Vec<u32>,
 }
@@ -158,12 +161,14 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     s.keep.clear();
     s.keep.resize(w * h, 0);
     s.candidates.clear();
+    s.candidate_mag2.clear();
     s.hist.clear();
     s.hist.resize(HIST_BINS, 0);
     if w < 3 || h < 3 {
         return;
     }
     let mut row_buf = vec![0u32; w];
+    let mut row_mag = vec![0u32; w];
     for y in 1..h - 1 {
         let (up, cur, down) = (
             &g.mag2[(y - 1) * w..y * w],
@@ -179,15 +184,17 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
         let mut n = 0usize;
         for x in 1..w - 1 {
             row_buf[n] = row + x as u32;
+            row_mag[n] = cur[x];
             n += usize::from(keep[x]);
         }
         s.candidates.extend_from_slice(&row_buf[..n]);
+        s.candidate_mag2.extend_from_slice(&row_mag[..n]);
     }
     // Strength histogram in a separate pass: the square roots vectorise.
     let mut bins = [0u32; 64];
-    for chunk in s.candidates.chunks(64) {
-        for (b, &c) in bins.iter_mut().zip(chunk) {
-            *b = strength_bin(g.mag2[c as usize]) as u32;
+    for chunk in s.candidate_mag2.chunks(64) {
+        for (b, &m) in bins.iter_mut().zip(chunk) {
+            *b = strength_bin(m) as u32;
         }
         for &b in &bins[..chunk.len()] {
             s.hist[b as usize] += 1;
@@ -294,9 +301,9 @@ impl Hysteresis {
             -(w as isize) + 1,
             -(w as isize) - 1,
         ];
-        for &c in &s.candidates {
+        for (&c, &m) in s.candidates.iter().zip(&s.candidate_mag2) {
             let ci = c as usize;
-            if g.mag2[ci] < hi2 || self.marks[ci] != 0 {
+            if m < hi2 || self.marks[ci] != 0 {
                 continue;
             }
             self.marks[ci] = 1;

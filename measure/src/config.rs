@@ -180,7 +180,7 @@ impl MeasureConfig {
                 "in [0, 0.5)",
             );
         }
-        if !(self.twi_height_mm > 0.0) {
+        if self.twi_height_mm.is_nan() || self.twi_height_mm <= 0.0 {
             return bad("twi_height_mm", self.twi_height_mm.to_string(), "positive");
         }
         Ok(())

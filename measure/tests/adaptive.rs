@@ -1,5 +1,7 @@
 //! The adaptive threshold search against a brute-force scan of all thresholds.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::Scene;
 use tireeye_measure::adaptive::{STEPS_PER_UNIT, SearchParams, search};

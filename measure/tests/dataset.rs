@@ -1,6 +1,8 @@
 //! `measure_dataset` on a temp dir of drawn PNGs, one corrupt and one empty
 //! file, a frame-number gap, and files that must be ignored; config loading.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::{Scene, save_png};
 use tireeye_measure::{MeasureConfig, MeasureError, Results, SequenceReason, measure_dataset};

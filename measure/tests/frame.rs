@@ -1,5 +1,7 @@
 //! Behavioural tests of the per-frame pipeline on drawn frames.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::Scene;
 use tireeye_measure::{FrameReason, GrayImage, MeasureConfig, RoadSide, measure_frame};

@@ -8,6 +8,8 @@
 //! up, up-right), ours all 8; (3) its f32 `hypot` against our exact integer
 //! `gx² + gy²` at a threshold.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::Scene;
 use imageproc::filter::gaussian_blur_f32;

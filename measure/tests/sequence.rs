@@ -1,5 +1,7 @@
 //! TWI calibration on drawn sequences.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::Scene;
 use tireeye_measure::{MeasureConfig, SequenceReason, measure_frame, measure_sequence};

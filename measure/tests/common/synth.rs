@@ -6,6 +6,7 @@
 //!
 //! Every random draw uses ChaCha8Rng seeded from `seed`.
 #![allow(dead_code)] // reason: each test binary uses a different part
+#![allow(clippy::unwrap_used)] // reason: test helper, a panic is a failed check
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
