@@ -33,6 +33,10 @@ pub struct MeasureConfig {
     /// classic Canny choice); the kernel radius is OpenCV's `round(3σ)`.
     pub gaussian_sigma: f64,
     /// Lower end of the edge-intensity target range (edge pixels / all pixels).
+    /// Default [0.002, 0.008]: measured with `examples/tune_range.rs` on 21
+    /// drawn frames (dark, bright, low-contrast, textured, rotated), the
+    /// only range tried that every frame reached, with 1 hysteresis run each
+    /// and the same dp accuracy as wider ranges (mean |error| 0.055 px).
     pub intensity_lo: f64,
     /// Upper end of the edge-intensity target range.
     pub intensity_hi: f64,
@@ -92,8 +96,8 @@ impl Default for MeasureConfig {
             method: Method::Paper,
             median_size: 5,
             gaussian_sigma: 1.4,
-            intensity_lo: 0.005,
-            intensity_hi: 0.02,
+            intensity_lo: 0.002,
+            intensity_hi: 0.008,
             low_high_ratio: 0.5,
             max_tries: 16,
             require_intensity_in_range: false,

@@ -128,7 +128,7 @@ fn config_loads_and_names_bad_keys() {
     );
 
     let p = dir.path().join("m.toml");
-    std::fs::write(&p, "median_size = 3\nintensity_lo = 0.01\n").unwrap();
+    std::fs::write(&p, "median_size = 3\nintensity_lo = 0.003\n").unwrap();
     let c = MeasureConfig::load(&p).unwrap();
     assert_eq!(c.median_size, 3);
     assert_eq!(c.intensity_hi, MeasureConfig::default().intensity_hi);
