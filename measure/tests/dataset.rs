@@ -1,6 +1,8 @@
 //! `measure_dataset` on a temp dir of drawn PNGs, one corrupt and one empty
 //! file, a frame-number gap, and files that must be ignored; config loading.
 
+#![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
+
 mod common;
 use common::synth::{Scene, save_png};
 use tireeye_measure::{MeasureConfig, MeasureError, Results, SequenceReason, measure_dataset};
@@ -126,7 +128,7 @@ fn config_loads_and_names_bad_keys() {
     );
 
     let p = dir.path().join("m.toml");
-    std::fs::write(&p, "median_size = 3\nintensity_lo = 0.01\n").unwrap();
+    std::fs::write(&p, "median_size = 3\nintensity_lo = 0.003\n").unwrap();
     let c = MeasureConfig::load(&p).unwrap();
     assert_eq!(c.median_size, 3);
     assert_eq!(c.intensity_hi, MeasureConfig::default().intensity_hi);
