@@ -57,7 +57,9 @@ pub enum AssetError {
 pub fn assets_dir() -> PathBuf {
     match std::env::var_os(ASSETS_DIR_ENV) {
         Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets"),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("assets"),
     }
 }
 
@@ -73,16 +75,23 @@ pub fn load_obj(path: &Path, material: MaterialId) -> Result<Mesh, AssetError> {
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
-    let invalid = |reason: String| AssetError::Invalid { path: path.to_owned(), reason };
+    let invalid = |reason: String| AssetError::Invalid {
+        path: path.to_owned(),
+        reason,
+    };
     let mut mesh = Mesh::default();
     for model in &models {
         let m = &model.mesh;
         let base = mesh.positions.len() as u32;
         let count = m.positions.len() / 3;
         if m.indices.iter().any(|&i| i as usize >= count) {
-            return Err(invalid(format!("model {:?} has an index out of range", model.name)));
+            return Err(invalid(format!(
+                "model {:?} has an index out of range",
+                model.name
+            )));
         }
-        mesh.positions.extend(m.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+        mesh.positions
+            .extend(m.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
         if m.normals.len() == m.positions.len() {
             mesh.normals.extend(m.normals.chunks_exact(3).map(|n| {
                 let v = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
@@ -116,7 +125,9 @@ fn vertex_normals(positions: &[f32], indices: &[u32]) -> Vec<[f32; 3]> {
             acc[i as usize] += n;
         }
     }
-    acc.into_iter().map(|n| n.normalize_or_zero().to_array()).collect()
+    acc.into_iter()
+        .map(|n| n.normalize_or_zero().to_array())
+        .collect()
 }
 
 /// Where and how large the wheel arch is.
@@ -205,6 +216,7 @@ pub fn wheel_arch(path: &Path, placement: &ArchPlacement) -> Result<Mesh, AssetE
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
 
@@ -224,7 +236,10 @@ mod tests {
             let radial = (rel.x * rel.x + rel.z * rel.z).sqrt();
             let inside_tire_width = rel.y.abs() < 102.5;
             // Nothing of the arch intersects the tire's volume.
-            assert!(!(inside_tire_width && radial < 316.0), "arch vertex {p:?} inside the tire");
+            assert!(
+                !(inside_tire_width && radial < 316.0),
+                "arch vertex {p:?} inside the tire"
+            );
             // Open below: the shell stays above the wheel centre.
             assert!(rel.z > 0.0, "arch vertex {p:?} below the wheel centre");
         }
@@ -238,14 +253,20 @@ mod tests {
         let radial = ((cam.x).powi(2) + (cam.z - 316.0).powi(2)).sqrt();
         assert!(place.inner_radius_mm() >= radial + CAMERA_ARCH_MARGIN_MM - 1e-9);
         // A low camera keeps the default clearance.
-        let low = ArchPlacement::new(centre, 316.0, 205.0)
-            .enclosing_camera(DVec3::new(316.0, 0.0, 316.0 + 20.0));
+        let low = ArchPlacement::new(centre, 316.0, 205.0).enclosing_camera(DVec3::new(
+            316.0,
+            0.0,
+            316.0 + 20.0,
+        ));
         assert_eq!(low.clearance_mm, DEFAULT_ARCH_CLEARANCE_MM);
     }
 
     #[test]
     fn normals_point_outward_from_the_faces() {
-        let place = ArchPlacement { mirror_y: true, ..ArchPlacement::new(DVec3::ZERO, 300.0, 200.0) };
+        let place = ArchPlacement {
+            mirror_y: true,
+            ..ArchPlacement::new(DVec3::ZERO, 300.0, 200.0)
+        };
         let mesh = wheel_arch(&arch_path(), &place).unwrap();
         let v = |i: u32| Vec3::from_array(mesh.positions[i as usize]);
         let mut agree = 0;

@@ -94,9 +94,14 @@ const MIN_SIZE_TEXELS: u32 = 16;
 /// `size_texels` is clamped to at least 16 and `texel_mm` to a positive value.
 pub fn road_texture(kind: RoadKind, seed: u64, size_texels: u32, texel_mm: f64) -> RoadTexture {
     let size = size_texels.max(MIN_SIZE_TEXELS) as usize;
-    let texel_mm = if texel_mm.is_finite() && texel_mm > 0.0 { texel_mm } else { DEFAULT_TEXEL_MM };
+    let texel_mm = if texel_mm.is_finite() && texel_mm > 0.0 {
+        texel_mm
+    } else {
+        DEFAULT_TEXEL_MM
+    };
     // Mix the kind into the seed so two kinds with one seed differ.
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15_u64.wrapping_mul(kind as u64 + 1));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15_u64.wrapping_mul(kind as u64 + 1));
     let mut img = Albedo::new(size);
     match kind {
         RoadKind::Floor => paint_floor(&mut img, &mut rng, texel_mm),
@@ -121,7 +126,10 @@ struct Albedo {
 
 impl Albedo {
     fn new(size: usize) -> Self {
-        Self { size, rgb: vec![[0.0; 3]; size * size] }
+        Self {
+            size,
+            rgb: vec![[0.0; 3]; size * size],
+        }
     }
 
     fn idx(&self, row: i64, col: i64) -> usize {
@@ -182,7 +190,9 @@ struct PeriodicNoise {
 impl PeriodicNoise {
     fn new(rng: &mut ChaCha8Rng, cells: usize) -> Self {
         let cells = cells.max(1);
-        let values = (0..cells * cells).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect();
+        let values = (0..cells * cells)
+            .map(|_| rng.random::<f32>() * 2.0 - 1.0)
+            .collect();
         Self { cells, values }
     }
 
@@ -217,7 +227,9 @@ struct Fbm {
 
 impl Fbm {
     fn new(rng: &mut ChaCha8Rng, base_cells: usize, octaves: usize, gain: f32) -> Self {
-        let octaves = (0..octaves).map(|o| PeriodicNoise::new(rng, base_cells << o)).collect();
+        let octaves = (0..octaves)
+            .map(|o| PeriodicNoise::new(rng, base_cells << o))
+            .collect();
         Self { octaves, gain }
     }
 
@@ -247,7 +259,9 @@ fn paint_floor(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     const BASE: f32 = 0.35;
     let size = img.size;
     let stains = Fbm::new(rng, cells_for(size, texel_mm, 150.0), 3, 0.5);
-    let speckle: Vec<f32> = (0..size * size).map(|_| rng.random::<f32>() - 0.5).collect();
+    let speckle: Vec<f32> = (0..size * size)
+        .map(|_| rng.random::<f32>() - 0.5)
+        .collect();
     img.fill(|r, c| {
         let (u, v) = (r as f64 / size as f64, c as f64 / size as f64);
         let v = BASE * (1.0 + 0.06 * stains.sample(u, v)) + 0.03 * speckle[r * size + c];
@@ -269,7 +283,10 @@ fn paint_asphalt(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     // About one chip per 6 mm², i.e. aggregate covers roughly half the surface.
     let chips = (area_mm2 / 6.0) as usize;
     for _ in 0..chips {
-        let (row, col) = (rng.random::<f64>() * size as f64, rng.random::<f64>() * size as f64);
+        let (row, col) = (
+            rng.random::<f64>() * size as f64,
+            rng.random::<f64>() * size as f64,
+        );
         let radius_mm = 0.5 + 2.0 * rng.random::<f64>().powi(3);
         let shade = if rng.random::<f32>() < 0.25 {
             0.15 + 0.15 * rng.random::<f32>()
@@ -277,7 +294,13 @@ fn paint_asphalt(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
             0.04 + 0.08 * rng.random::<f32>()
         };
         let tint = 1.0 + 0.08 * (rng.random::<f32>() - 0.5);
-        img.disc(row, col, radius_mm / texel_mm, [shade * tint, shade, shade / tint], 0.9);
+        img.disc(
+            row,
+            col,
+            radius_mm / texel_mm,
+            [shade * tint, shade, shade / tint],
+            0.9,
+        );
     }
 }
 
@@ -287,7 +310,9 @@ fn paint_concrete(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     const BASE: f32 = 0.4;
     let size = img.size;
     let mottle = Fbm::new(rng, cells_for(size, texel_mm, 60.0), 5, 0.5);
-    let grain: Vec<f32> = (0..size * size).map(|_| rng.random::<f32>() - 0.5).collect();
+    let grain: Vec<f32> = (0..size * size)
+        .map(|_| rng.random::<f32>() - 0.5)
+        .collect();
     img.fill(|r, c| {
         let m = mottle.sample(r as f64 / size as f64, c as f64 / size as f64);
         let v = BASE * (1.0 + 0.12 * m) + 0.02 * grain[r * size + c];
@@ -296,7 +321,10 @@ fn paint_concrete(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     let area_mm2 = (size as f64 * texel_mm).powi(2);
     // One pore per ≈ 40 mm².
     for _ in 0..(area_mm2 / 40.0) as usize {
-        let (row, col) = (rng.random::<f64>() * size as f64, rng.random::<f64>() * size as f64);
+        let (row, col) = (
+            rng.random::<f64>() * size as f64,
+            rng.random::<f64>() * size as f64,
+        );
         let radius_mm = 0.1 + 0.5 * rng.random::<f64>().powi(2);
         img.disc(row, col, radius_mm / texel_mm, grey(0.12), 0.8);
     }
@@ -315,7 +343,9 @@ fn paint_paving(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     let n_rows = (cells_for(size, texel_mm, PAVER_SHORT_MM) / 2 * 2).max(2);
     let (pw, ph) = (size as f64 / n_cols as f64, size as f64 / n_rows as f64);
     let joint = JOINT_MM / texel_mm;
-    let tints: Vec<f32> = (0..n_cols * n_rows).map(|_| 0.8 + 0.4 * rng.random::<f32>()).collect();
+    let tints: Vec<f32> = (0..n_cols * n_rows)
+        .map(|_| 0.8 + 0.4 * rng.random::<f32>())
+        .collect();
     let grain = Fbm::new(rng, cells_for(size, texel_mm, 8.0), 3, 0.6);
     img.fill(|r, c| {
         let row_f = r as f64 + 0.5;
@@ -350,7 +380,12 @@ fn paint_gravel(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
     let cells = cells_for(size, texel_mm, STONE_MM);
     let cell = size as f64 / cells as f64;
     let points: Vec<(f64, f64)> = (0..cells * cells)
-        .map(|_| (0.1 + 0.8 * rng.random::<f64>(), 0.1 + 0.8 * rng.random::<f64>()))
+        .map(|_| {
+            (
+                0.1 + 0.8 * rng.random::<f64>(),
+                0.1 + 0.8 * rng.random::<f64>(),
+            )
+        })
         .collect();
     let colours: Vec<[f32; 3]> = (0..cells * cells)
         .map(|_| {
@@ -409,6 +444,7 @@ fn paint_gravel(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
 
@@ -436,7 +472,10 @@ mod tests {
         let concrete = mean_albedo(&road_texture(RoadKind::Concrete, 1, 128, 0.5));
         let floor = mean_albedo(&road_texture(RoadKind::Floor, 1, 128, 0.5));
         assert!(asphalt < 0.15, "asphalt {asphalt}");
-        assert!(concrete > 2.0 * asphalt && floor > 2.0 * asphalt, "{concrete} {floor}");
+        assert!(
+            concrete > 2.0 * asphalt && floor > 2.0 * asphalt,
+            "{concrete} {floor}"
+        );
     }
 
     #[test]
@@ -445,7 +484,8 @@ mod tests {
             let t = road_texture(kind, 3, 128, 0.5);
             let vals: Vec<f64> = t.rgba.chunks_exact(4).map(|p| f64::from(p[1])).collect();
             let mean = vals.iter().sum::<f64>() / vals.len() as f64;
-            let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / vals.len() as f64).sqrt();
+            let sd =
+                (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / vals.len() as f64).sqrt();
             assert!(sd > 1.0, "{kind}: sd {sd}");
         }
     }
@@ -456,10 +496,16 @@ mod tests {
         let t = road_texture(RoadKind::Concrete, 5, 256, 0.5);
         let n = t.width as usize;
         let row = |r: usize| -> Vec<i32> {
-            (0..n).map(|c| i32::from(t.rgba[(r * n + c) * 4 + 1])).collect()
+            (0..n)
+                .map(|c| i32::from(t.rgba[(r * n + c) * 4 + 1]))
+                .collect()
         };
         let diff = |a: &[i32], b: &[i32]| -> f64 {
-            a.iter().zip(b).map(|(x, y)| f64::from((x - y).abs())).sum::<f64>() / n as f64
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| f64::from((x - y).abs()))
+                .sum::<f64>()
+                / n as f64
         };
         let wrap = diff(&row(n - 1), &row(0));
         let inside = diff(&row(n / 2), &row(n / 2 + 1));

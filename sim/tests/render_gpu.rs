@@ -23,32 +23,63 @@ fn renderer(opts: RenderOptions) -> Renderer {
 }
 
 fn opts(supersample: u32) -> RenderOptions {
-    RenderOptions { width: W, height: H, supersample, write_mask: true, write_depth: true, shadow_map_size: 1024 }
+    RenderOptions {
+        width: W,
+        height: H,
+        supersample,
+        write_mask: true,
+        write_depth: true,
+        shadow_map_size: 1024,
+    }
 }
 
 fn sunny(elevation_deg: f64, azimuth_deg: f64) -> Light {
-    Light { sun_dir: sun_dir(elevation_deg, azimuth_deg), sun_intensity: 1.0, ambient: 0.35, exposure: 2.5 }
+    Light {
+        sun_dir: sun_dir(elevation_deg, azimuth_deg),
+        sun_intensity: 1.0,
+        ambient: 0.35,
+        exposure: 2.5,
+    }
 }
 
 #[test]
 fn golden_tire_like_scene_with_arch() {
     let tire = TireLike::default();
-    let cam = wheel_well_camera(&tire, W, H, 150.0, DIST, Tilt { pitch: 0.01, yaw: 0.0, roll: 0.0 });
+    let cam = wheel_well_camera(
+        &tire,
+        W,
+        H,
+        150.0,
+        DIST,
+        Tilt {
+            pitch: 0.01,
+            yaw: 0.0,
+            roll: 0.0,
+        },
+    );
     let centre = DVec3::new(0.0, 0.0, tire.radius_mm);
-    let place = ArchPlacement::new(centre, tire.radius_mm, tire.width_mm).enclosing_camera(cam.centre_world());
+    let place = ArchPlacement::new(centre, tire.radius_mm, tire.width_mm)
+        .enclosing_camera(cam.centre_world());
     let arch = wheel_arch(&assets_dir().join(ARCH_FILE), &place).unwrap();
     let road = road_texture(RoadKind::Asphalt, 42, 256, 1.0);
-    let mut r = renderer(RenderOptions { write_depth: false, ..opts(1) });
-    r.load_sequence(&sequence(tire.mesh(720, 8), vec![arch], road)).unwrap();
+    let mut r = renderer(RenderOptions {
+        write_depth: false,
+        ..opts(1)
+    });
+    r.load_sequence(&sequence(tire.mesh(720, 8), vec![arch], road))
+        .unwrap();
     // Low sun from behind-left: the arch's edge shadows part of the view.
     let f = r.render(&frame(cam, &tire, sunny(30.0, 150.0))).unwrap();
-    check_golden("tire_like_arch_320x180", &f, 4, 0.99);
+    check_golden("tire_like_arch_320x180", &f, 4, 0.995);
 }
 
 /// Sub-pixel edge position of a step along a line of linear intensities:
 /// `inside` is the index of a pixel fully inside, the others run outwards.
 fn edge_from_coverage(values: &[f64], fg: f64, bg: f64) -> f64 {
-    values.iter().map(|v| ((v - bg) / (fg - bg)).clamp(0.0, 1.0)).sum()
+    values
+        .iter()
+        .map(|v| ((v - bg) / (fg - bg)).clamp(0.0, 1.0))
+        .sum()
 }
 
 /// Image x of the projected world segment p0→p1 at image row v (bisection
@@ -62,7 +93,11 @@ fn crossing(cam: &Camera, p0: DVec3, p1: DVec3, v: f64, along_x: bool) -> f64 {
     let increasing = coord(1.0).0 > coord(0.0).0;
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        if (coord(mid).0 < v) == increasing { lo = mid } else { hi = mid }
+        if (coord(mid).0 < v) == increasing {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     coord(0.5 * (lo + hi)).1
 }
@@ -76,27 +111,55 @@ fn square_edge_errors(supersample: u32, dist: [f64; 5], tilt: Tilt) -> Vec<f64> 
     let c = cam.centre_world();
     let (x0, x1, y0, y1, z) = (c.x - 60.0, c.x + 45.0, c.y - 80.0, c.y + 70.0, 0.5);
     let square = Mesh {
-        positions: vec![[x0 as f32, y0 as f32, z], [x1 as f32, y0 as f32, z], [x1 as f32, y1 as f32, z], [x0 as f32, y1 as f32, z]],
+        positions: vec![
+            [x0 as f32, y0 as f32, z],
+            [x1 as f32, y0 as f32, z],
+            [x1 as f32, y1 as f32, z],
+            [x0 as f32, y1 as f32, z],
+        ],
         normals: vec![[0.0, 0.0, 1.0]; 4],
         materials: vec![MaterialId::Debris as u8; 4],
         indices: vec![0, 1, 2, 0, 2, 3],
     };
     let mut seq = sequence(Mesh::default(), vec![square], flat_road(26));
     seq.albedo[MaterialId::Debris as usize] = [0.7, 0.7, 0.7];
-    let mut r = renderer(RenderOptions { write_mask: false, write_depth: false, ..opts(supersample) });
+    let mut r = renderer(RenderOptions {
+        write_mask: false,
+        write_depth: false,
+        ..opts(supersample)
+    });
     r.load_sequence(&seq).unwrap();
-    let light = Light { sun_dir: DVec3::Z, sun_intensity: 0.0, ambient: 1.0, exposure: 1.0 };
+    let light = Light {
+        sun_dir: DVec3::Z,
+        sun_intensity: 0.0,
+        ambient: 1.0,
+        exposure: 1.0,
+    };
     let f = r.render(&frame(cam, &tire, light)).unwrap();
     let lin = |x: usize, y: usize| srgb_to_linear(f.rgb[(y * W as usize + x) * 3 + 1]);
     let (fg, bg) = (0.7, 26.0 / 255.0);
-    let centre_px = cam.project(DVec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), z as f64)).unwrap();
+    let centre_px = cam
+        .project(DVec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), z as f64))
+        .unwrap();
     let (mx, my) = (centre_px.x.round() as usize, centre_px.y.round() as usize);
     let mut errors = Vec::new();
     // Rows: the left edge is world y1 (image x = −y), the right edge y0.
     for v in (my - 20)..=(my + 20) {
         let vf = v as f64;
-        let left = crossing(&cam, DVec3::new(x0, y1, z as f64), DVec3::new(x1, y1, z as f64), vf, true);
-        let right = crossing(&cam, DVec3::new(x0, y0, z as f64), DVec3::new(x1, y0, z as f64), vf, true);
+        let left = crossing(
+            &cam,
+            DVec3::new(x0, y1, z as f64),
+            DVec3::new(x1, y1, z as f64),
+            vf,
+            true,
+        );
+        let right = crossing(
+            &cam,
+            DVec3::new(x0, y0, z as f64),
+            DVec3::new(x1, y0, z as f64),
+            vf,
+            true,
+        );
         let a = left.floor() as usize - 4;
         let b = right.ceil() as usize + 4;
         let left_vals: Vec<f64> = (a..=mx).map(|x| lin(x, v)).collect();
@@ -109,8 +172,20 @@ fn square_edge_errors(supersample: u32, dist: [f64; 5], tilt: Tilt) -> Vec<f64> 
     // Columns: the top edge is world x1 (image y = −x), the bottom x0.
     for u in (mx - 30)..=(mx + 30) {
         let uf = u as f64;
-        let top = crossing(&cam, DVec3::new(x1, y0, z as f64), DVec3::new(x1, y1, z as f64), uf, false);
-        let bottom = crossing(&cam, DVec3::new(x0, y0, z as f64), DVec3::new(x0, y1, z as f64), uf, false);
+        let top = crossing(
+            &cam,
+            DVec3::new(x1, y0, z as f64),
+            DVec3::new(x1, y1, z as f64),
+            uf,
+            false,
+        );
+        let bottom = crossing(
+            &cam,
+            DVec3::new(x0, y0, z as f64),
+            DVec3::new(x0, y1, z as f64),
+            uf,
+            false,
+        );
         let a = top.floor() as usize - 4;
         let b = bottom.ceil() as usize + 4;
         let top_vals: Vec<f64> = (a..=my).map(|y| lin(u, y)).collect();
@@ -131,13 +206,27 @@ fn summarise(errors: &[f64]) -> (f64, f64, f64) {
 
 #[test]
 fn square_edges_match_camera_project_subpixel() {
-    let tilt = Tilt { pitch: 0.03, yaw: -0.02, roll: 0.05 };
+    let tilt = Tilt {
+        pitch: 0.03,
+        yaw: -0.02,
+        roll: 0.05,
+    };
     let (mean, mean_abs, max) = summarise(&square_edge_errors(4, DIST, tilt));
-    eprintln!("supersample 4, distorted: bias {mean:+.4} px, mean |e| {mean_abs:.4} px, max {max:.4} px");
-    assert!(mean.abs() < 0.02 && mean_abs < 0.04 && max < 0.1, "edge errors {mean} {mean_abs} {max}");
+    eprintln!(
+        "supersample 4, distorted: bias {mean:+.4} px, mean |e| {mean_abs:.4} px, max {max:.4} px"
+    );
+    assert!(
+        mean.abs() < 0.02 && mean_abs < 0.04 && max < 0.1,
+        "edge errors {mean} {mean_abs} {max}"
+    );
     let (mean, mean_abs, max) = summarise(&square_edge_errors(1, [0.0; 5], tilt));
-    eprintln!("4x MSAA only, undistorted: bias {mean:+.4} px, mean |e| {mean_abs:.4} px, max {max:.4} px");
-    assert!(mean.abs() < 0.03 && mean_abs < 0.08 && max < 0.2, "edge errors {mean} {mean_abs} {max}");
+    eprintln!(
+        "4x MSAA only, undistorted: bias {mean:+.4} px, mean |e| {mean_abs:.4} px, max {max:.4} px"
+    );
+    assert!(
+        mean.abs() < 0.03 && mean_abs < 0.08 && max < 0.2,
+        "edge errors {mean} {mean_abs} {max}"
+    );
 }
 
 /// Mean linear luminance of road pixels in image columns [x0, x1).
@@ -162,14 +251,24 @@ fn tire_shadow_follows_the_sun_azimuth() {
     let tire = TireLike::default();
     // High enough that the road beside the tire shows in the image's lower half.
     let cam = wheel_well_camera(&tire, W, H, 300.0, [0.0; 5], Tilt::default());
-    let mut r = renderer(RenderOptions { write_depth: false, ..opts(1) });
-    r.load_sequence(&sequence(tire.mesh(360, 4), vec![], flat_road(90))).unwrap();
+    let mut r = renderer(RenderOptions {
+        write_depth: false,
+        ..opts(1)
+    });
+    r.load_sequence(&sequence(tire.mesh(360, 4), vec![], flat_road(90)))
+        .unwrap();
     // Sun from the left (+y, image left) casts the tire's shadow to the
     // image right, and vice versa.
     let from_left = r.render(&frame(cam, &tire, sunny(35.0, 90.0))).unwrap();
     let from_right = r.render(&frame(cam, &tire, sunny(35.0, -90.0))).unwrap();
-    let (l1, r1) = (road_luminance(&from_left, 0, W / 6), road_luminance(&from_left, 5 * W / 6, W));
-    let (l2, r2) = (road_luminance(&from_right, 0, W / 6), road_luminance(&from_right, 5 * W / 6, W));
+    let (l1, r1) = (
+        road_luminance(&from_left, 0, W / 6),
+        road_luminance(&from_left, 5 * W / 6, W),
+    );
+    let (l2, r2) = (
+        road_luminance(&from_right, 0, W / 6),
+        road_luminance(&from_right, 5 * W / 6, W),
+    );
     eprintln!("sun from +y: left {l1:.3} right {r1:.3}; from -y: left {l2:.3} right {r2:.3}");
     assert!(r1 < 0.6 * l1, "sun from +y: right side should be shadowed");
     assert!(l2 < 0.6 * r2, "sun from -y: left side should be shadowed");
@@ -180,10 +279,15 @@ fn tire_shadow_follows_the_sun_azimuth() {
 #[test]
 fn mask_and_depth_match_the_analytic_ray_cast() {
     let tire = TireLike::default();
-    let tilt = Tilt { pitch: 0.02, yaw: 0.015, roll: -0.02 };
+    let tilt = Tilt {
+        pitch: 0.02,
+        yaw: 0.015,
+        roll: -0.02,
+    };
     let cam = wheel_well_camera(&tire, W, H, 120.0, DIST, tilt);
     let mut r = renderer(opts(1));
-    r.load_sequence(&sequence(tire.mesh(2048, 4), vec![], flat_road(90))).unwrap();
+    r.load_sequence(&sequence(tire.mesh(2048, 4), vec![], flat_road(90)))
+        .unwrap();
     let f = r.render(&frame(cam, &tire, sunny(50.0, 30.0))).unwrap();
     let (mask, depth) = (f.mask.as_ref().unwrap(), f.depth.as_ref().unwrap());
     let centre = DVec3::new(0.0, 0.0, tire.radius_mm);
@@ -204,20 +308,41 @@ fn mask_and_depth_match_the_analytic_ray_cast() {
         }
     }
     let n = (W * H) as f64;
-    eprintln!("mask agreement {:.4}, depth within 0.05 mm {:.4}, counts {counts:?}", agree as f64 / n, depth_ok as f64 / n);
+    eprintln!(
+        "mask agreement {:.4}, depth within 0.05 mm {:.4}, counts {counts:?}",
+        agree as f64 / n,
+        depth_ok as f64 / n
+    );
     for m in [MaterialId::Tread, MaterialId::Groove, MaterialId::Road] {
         assert!(counts[m as usize] > 200, "{m:?} barely visible: {counts:?}");
     }
-    assert!(agree as f64 / n > 0.99, "mask agreement {}", agree as f64 / n);
-    assert!(depth_ok as f64 / n > 0.98, "depth agreement {}", depth_ok as f64 / n);
+    assert!(
+        agree as f64 / n > 0.99,
+        "mask agreement {}",
+        agree as f64 / n
+    );
+    assert!(
+        depth_ok as f64 / n > 0.98,
+        "depth agreement {}",
+        depth_ok as f64 / n
+    );
 }
 
 #[test]
 fn pipelined_frames_come_back_in_order() {
     let tire = TireLike::default();
     let cam = wheel_well_camera(&tire, W, H, 150.0, [0.0; 5], Tilt::default());
-    let mut r = renderer(RenderOptions { write_mask: false, write_depth: false, ..opts(1) });
-    r.load_sequence(&sequence(tire.mesh(360, 4), vec![], road_texture(RoadKind::Paving, 1, 256, 1.0))).unwrap();
+    let mut r = renderer(RenderOptions {
+        write_mask: false,
+        write_depth: false,
+        ..opts(1)
+    });
+    r.load_sequence(&sequence(
+        tire.mesh(360, 4),
+        vec![],
+        road_texture(RoadKind::Paving, 1, 256, 1.0),
+    ))
+    .unwrap();
     // The road moves by a paver per frame: each frame differs, and
     // submitting five before collecting (more than the readback slots)
     // still returns them in order.
@@ -246,12 +371,21 @@ fn wrong_resolution_and_missing_sequence_are_errors() {
     let tire = TireLike::default();
     let mut r = renderer(opts(1));
     let cam = wheel_well_camera(&tire, W, H, 150.0, [0.0; 5], Tilt::default());
-    assert!(r.submit(&frame(cam, &tire, sunny(40.0, 0.0))).is_err(), "no sequence loaded");
-    r.load_sequence(&sequence(tire.mesh(64, 1), vec![], flat_road(90))).unwrap();
+    assert!(
+        r.submit(&frame(cam, &tire, sunny(40.0, 0.0))).is_err(),
+        "no sequence loaded"
+    );
+    r.load_sequence(&sequence(tire.mesh(64, 1), vec![], flat_road(90)))
+        .unwrap();
     let other = wheel_well_camera(&tire, 2 * W, H, 150.0, [0.0; 5], Tilt::default());
-    let err = r.submit(&frame(other, &tire, sunny(40.0, 0.0))).unwrap_err();
+    let err = r
+        .submit(&frame(other, &tire, sunny(40.0, 0.0)))
+        .unwrap_err();
     assert!(err.to_string().contains("640"), "{err}");
     let mut bad = tire.mesh(64, 1);
     bad.indices.push(1_000_000);
-    assert!(r.load_sequence(&sequence(bad, vec![], flat_road(90))).is_err());
+    assert!(
+        r.load_sequence(&sequence(bad, vec![], flat_road(90)))
+            .is_err()
+    );
 }

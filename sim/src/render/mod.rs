@@ -76,6 +76,11 @@ const SHADOW_NORMAL_OFFSET_TEXELS: f64 = 1.5;
 const SHADOW_DEPTH_BIAS: i32 = 2;
 const SHADOW_SLOPE_BIAS: f32 = 2.0;
 
+/// Angular sectors of the tire mesh (about its y axis) for view and shadow
+/// culling: a wheel-well camera sees only a quarter of the tire or less, and
+/// llvmpipe's vertex stage is its least parallel part.
+const TIRE_SECTORS: usize = 64;
+
 /// Colour formats of the main and output targets.
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const MASK_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Uint;
@@ -87,7 +92,9 @@ const SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     /// No GPU adapter (hardware or software) could be opened.
-    #[error("no GPU adapter: {0} (install a Vulkan driver such as mesa-vulkan-drivers/lavapipe, or choose one with WGPU_BACKEND / WGPU_ADAPTER_NAME)")]
+    #[error(
+        "no GPU adapter: {0} (install a Vulkan driver such as mesa-vulkan-drivers/lavapipe, or choose one with WGPU_BACKEND / WGPU_ADAPTER_NAME)"
+    )]
     NoAdapter(String),
     /// The adapter refused to open a device.
     #[error("cannot open a GPU device on {adapter}: {reason}")]
@@ -104,7 +111,9 @@ pub enum RenderError {
     #[error("invalid scene: {0}")]
     InvalidScene(String),
     /// The frame's camera resolution differs from the renderer's.
-    #[error("camera resolution {camera_w}×{camera_h} differs from the renderer's {render_w}×{render_h}")]
+    #[error(
+        "camera resolution {camera_w}×{camera_h} differs from the renderer's {render_w}×{render_h}"
+    )]
     ResolutionMismatch {
         /// Camera width.
         camera_w: u32,
@@ -218,7 +227,9 @@ pub struct GpuContext {
 
 impl std::fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GpuContext").field("adapter", &self.adapter.get_info().name).finish()
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.adapter.get_info().name)
+            .finish()
     }
 }
 
@@ -266,7 +277,10 @@ impl GpuContext {
                 ..Default::default()
             })
             .await
-            .map_err(|e| RenderError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
+            .map_err(|e| RenderError::Device {
+                adapter: info.name.clone(),
+                reason: e.to_string(),
+            })?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -274,7 +288,12 @@ impl GpuContext {
                 v.push(e.to_string());
             }
         }));
-        Ok(Self { adapter, device, queue, errors })
+        Ok(Self {
+            adapter,
+            device,
+            queue,
+            errors,
+        })
     }
 
     /// Name, backend and driver of the adapter.
@@ -290,8 +309,15 @@ impl GpuContext {
     }
 
     fn take_error(&self) -> Result<(), RenderError> {
-        let mut v = self.errors.lock().map_err(|_| RenderError::Gpu("error log poisoned".into()))?;
-        if v.is_empty() { Ok(()) } else { Err(RenderError::Gpu(v.drain(..).collect::<Vec<_>>().join("; "))) }
+        let mut v = self
+            .errors
+            .lock()
+            .map_err(|_| RenderError::Gpu("error log poisoned".into()))?;
+        if v.is_empty() {
+            Ok(())
+        } else {
+            Err(RenderError::Gpu(v.drain(..).collect::<Vec<_>>().join("; ")))
+        }
     }
 }
 
@@ -384,7 +410,10 @@ impl InternalLayout {
         // Internal pixel coordinate of an output pixel without margins.
         let to_internal = |px: DVec2| {
             let n = k.undistort(k.from_pixel(px));
-            DVec2::new(sf * k.fx * n.x + sf * k.cx + 0.5 * (sf - 1.0), sf * k.fy * n.y + sf * k.cy + 0.5 * (sf - 1.0))
+            DVec2::new(
+                sf * k.fx * n.x + sf * k.cx + 0.5 * (sf - 1.0),
+                sf * k.fy * n.y + sf * k.cy + 0.5 * (sf - 1.0),
+            )
         };
         let (mut lo, mut hi) = (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN));
         let mut visit = |px: DVec2| {
@@ -403,7 +432,13 @@ impl InternalLayout {
         // Sub-pixel grid reach (s/2) plus one texel for the bilinear footprint.
         let reach = 0.5 * sf + 1.0;
         let (iw, ih) = (sf * w, sf * h);
-        let margin = |v: f64| -> f64 { if v.is_finite() { v.max(0.0).ceil() } else { f64::INFINITY } };
+        let margin = |v: f64| -> f64 {
+            if v.is_finite() {
+                v.max(0.0).ceil()
+            } else {
+                f64::INFINITY
+            }
+        };
         let left = margin(reach - lo.x);
         let right = margin(hi.x + reach - (iw - 1.0));
         let top = margin(reach - lo.y);
@@ -411,7 +446,11 @@ impl InternalLayout {
         let max_margin = MAX_MARGIN_FRACTION * iw.max(ih);
         let worst = left.max(right).max(top).max(bottom);
         if worst > max_margin {
-            return Err(RenderError::DistortionTooStrong(if worst.is_finite() { worst as u32 } else { u32::MAX }));
+            return Err(RenderError::DistortionTooStrong(if worst.is_finite() {
+                worst as u32
+            } else {
+                u32::MAX
+            }));
         }
         Ok(Self {
             width: (iw + left + right) as u32,
@@ -429,7 +468,12 @@ impl InternalLayout {
         let (w, h) = (f64::from(self.width), f64::from(self.height));
         let proj = DMat4::from_cols_array_2d(&[
             [2.0 * self.fx / w, 0.0, 2.0 * (self.cx + 0.5) / w - 1.0, 0.0],
-            [0.0, -2.0 * self.fy / h, 1.0 - 2.0 * (self.cy + 0.5) / h, 0.0],
+            [
+                0.0,
+                -2.0 * self.fy / h,
+                1.0 - 2.0 * (self.cy + 0.5) / h,
+                0.0,
+            ],
             [0.0, 0.0, 0.0, NEAR_MM],
             [0.0, 0.0, 1.0, 0.0],
         ])
@@ -465,10 +509,19 @@ fn light_view_proj(
     let centre = camera.centre_world();
     let mut receivers = vec![centre];
     let (w, h) = (f64::from(layout.width), f64::from(layout.height));
-    for (px, py) in [(-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)] {
+    for (px, py) in [
+        (-0.5, -0.5),
+        (w - 0.5, -0.5),
+        (-0.5, h - 0.5),
+        (w - 0.5, h - 0.5),
+    ] {
         let n = DVec2::new((px - layout.cx) / layout.fx, (py - layout.cy) / layout.fy);
         let d = camera.ray_world_normalised(n);
-        let t = if d.z < 0.0 { (-centre.z / d.z).min(SHADOW_FIT_MAX_RAY_MM) } else { SHADOW_FIT_MAX_RAY_MM };
+        let t = if d.z < 0.0 {
+            (-centre.z / d.z).min(SHADOW_FIT_MAX_RAY_MM)
+        } else {
+            SHADOW_FIT_MAX_RAY_MM
+        };
         receivers.push(centre + d * t.max(0.0));
     }
     let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -530,36 +583,45 @@ fn validate_mesh(name: &str, mesh: &Mesh) -> Result<(), RenderError> {
             mesh.materials.len()
         )));
     }
-    if mesh.indices.len() % 3 != 0 {
-        return Err(RenderError::InvalidScene(format!("{name}: index count {} is not a multiple of 3", mesh.indices.len())));
+    if !mesh.indices.len().is_multiple_of(3) {
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: index count {} is not a multiple of 3",
+            mesh.indices.len()
+        )));
     }
     if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {
-        return Err(RenderError::InvalidScene(format!("{name}: index {bad} beyond {n} vertices")));
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: index {bad} beyond {n} vertices"
+        )));
     }
     if mesh.positions.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(RenderError::InvalidScene(format!("{name}: a vertex position is not finite")));
+        return Err(RenderError::InvalidScene(format!(
+            "{name}: a vertex position is not finite"
+        )));
     }
     Ok(())
 }
 
 fn append_vertices(out: &mut Vec<Vertex>, indices: &mut Vec<u32>, mesh: &Mesh) {
     let base = out.len() as u32;
-    out.extend(mesh.positions.iter().zip(&mesh.normals).zip(&mesh.materials).map(|((p, n), m)| Vertex {
-        position: *p,
-        normal: *n,
-        material: u32::from(*m),
-    }));
+    out.extend(
+        mesh.positions
+            .iter()
+            .zip(&mesh.normals)
+            .zip(&mesh.materials)
+            .map(|((p, n), m)| Vertex {
+                position: *p,
+                normal: *n,
+                material: u32::from(*m),
+            }),
+    );
     indices.extend(mesh.indices.iter().map(|i| base + i));
 }
 
 /// Box-filtered mip chain of an RGBA8 texture (linear values), level 0 first.
 fn mip_chain(tex: &RoadTexture) -> Vec<(u32, u32, Vec<u8>)> {
     let mut levels = vec![(tex.width, tex.height, tex.rgba.clone())];
-    loop {
-        let (w, h, data) = match levels.last() {
-            Some(l) => l,
-            None => break,
-        };
+    while let Some((w, h, data)) = levels.last() {
         if *w == 1 && *h == 1 {
             break;
         }
@@ -587,7 +649,8 @@ fn mip_chain(tex: &RoadTexture) -> Vec<(u32, u32, Vec<u8>)> {
 struct SequenceGpu {
     tire_vertices: wgpu::Buffer,
     tire_indices: wgpu::Buffer,
-    tire_index_count: u32,
+    /// Contiguous index ranges per angular sector with their tire-frame bounds.
+    tire_sectors: Vec<Sector>,
     static_vertices: Option<(wgpu::Buffer, wgpu::Buffer, u32)>,
     scene_bind_group: wgpu::BindGroup,
     road_size: (u32, u32),
@@ -597,6 +660,82 @@ struct SequenceGpu {
     /// bounds do not depend on the wheel angle).
     tire_extent: (f64, f64, f64),
     static_bounds: Option<(DVec3, DVec3)>,
+}
+
+/// A run of the tire's index buffer and the tire-frame bounds of its triangles.
+#[derive(Debug, Clone, Copy)]
+struct Sector {
+    first: u32,
+    count: u32,
+    lo: DVec3,
+    hi: DVec3,
+}
+
+/// Reorders the tire's triangles by the angle of their centroid about the
+/// y axis into [`TIRE_SECTORS`] runs, with each run's bounding box.
+fn sector_indices(mesh: &Mesh) -> (Vec<u32>, Vec<Sector>) {
+    let p = |i: u32| {
+        let q = mesh.positions[i as usize];
+        DVec3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]))
+    };
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); TIRE_SECTORS];
+    for tri in mesh.indices.chunks_exact(3) {
+        let c = p(tri[0]) + p(tri[1]) + p(tri[2]);
+        let turn = (c.z.atan2(c.x) + std::f64::consts::PI) / std::f64::consts::TAU;
+        let bin = ((turn * TIRE_SECTORS as f64) as usize).min(TIRE_SECTORS - 1);
+        bins[bin].extend_from_slice(tri);
+    }
+    let mut indices = Vec::with_capacity(mesh.indices.len());
+    let mut sectors = Vec::new();
+    for bin in bins {
+        if let Some((lo, hi)) = mesh_bounds(bin.iter().map(|&i| p(i))) {
+            sectors.push(Sector {
+                first: indices.len() as u32,
+                count: bin.len() as u32,
+                lo,
+                hi,
+            });
+            indices.extend_from_slice(&bin);
+        }
+    }
+    (indices, sectors)
+}
+
+/// True when the box `lo..hi` (mapped by `m` to homogeneous clip space)
+/// lies entirely outside one of the planes |x| ≤ w, |y| ≤ w, and, for
+/// `check_near`, w ≥ NEAR_MM.
+fn box_outside(m: &DMat4, lo: DVec3, hi: DVec3, check_near: bool) -> bool {
+    let corners: Vec<glam::DVec4> = (0..8)
+        .map(|i| {
+            let p = DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            *m * p.extend(1.0)
+        })
+        .collect();
+    let all = |f: &dyn Fn(&glam::DVec4) -> bool| corners.iter().all(f);
+    all(&|c| c.x > c.w)
+        || all(&|c| c.x < -c.w)
+        || all(&|c| c.y > c.w)
+        || all(&|c| c.y < -c.w)
+        || (check_near && all(&|c| c.w < NEAR_MM))
+}
+
+/// Index ranges of the sectors not culled, consecutive ones merged.
+fn visible_ranges(sectors: &[Sector], m: &DMat4, check_near: bool) -> Vec<std::ops::Range<u32>> {
+    let mut out: Vec<std::ops::Range<u32>> = Vec::new();
+    for s in sectors {
+        if box_outside(m, s.lo, s.hi, check_near) {
+            continue;
+        }
+        match out.last_mut() {
+            Some(r) if r.end == s.first => r.end = s.first + s.count,
+            _ => out.push(s.first..s.first + s.count),
+        }
+    }
+    out
 }
 
 /// Render targets that depend on the camera intrinsics.
@@ -643,10 +782,25 @@ impl ReadbackLayout {
         let mask_row = padded_row(o.width);
         let depth_row = padded_row(o.width * 4);
         let mask_offset = align(u64::from(colour_row) * h);
-        let mask_size = if o.write_mask { u64::from(mask_row) * h } else { 0 };
+        let mask_size = if o.write_mask {
+            u64::from(mask_row) * h
+        } else {
+            0
+        };
         let depth_offset = align(mask_offset + mask_size);
-        let depth_size = if o.write_depth { u64::from(depth_row) * h } else { 0 };
-        Self { colour_row, mask_offset, mask_row, depth_offset, depth_row, total: depth_offset + depth_size }
+        let depth_size = if o.write_depth {
+            u64::from(depth_row) * h
+        } else {
+            0
+        };
+        Self {
+            colour_row,
+            mask_offset,
+            mask_row,
+            depth_offset,
+            depth_row,
+            total: depth_offset + depth_size,
+        }
     }
 }
 
@@ -693,7 +847,10 @@ pub struct Renderer {
 
 impl std::fmt::Debug for Renderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Renderer").field("ctx", &self.ctx).field("opts", &self.opts).finish()
+        f.debug_struct("Renderer")
+            .field("ctx", &self.ctx)
+            .field("opts", &self.opts)
+            .finish()
     }
 }
 
@@ -707,7 +864,11 @@ fn texture(
 ) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
         mip_level_count: 1,
         sample_count: samples,
         dimension: wgpu::TextureDimension::D2,
@@ -717,12 +878,25 @@ fn texture(
     })
 }
 
-fn bgl_entry(binding: u32, visibility: wgpu::ShaderStages, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry { binding, visibility, ty, count: None }
+fn bgl_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BindingType,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty,
+        count: None,
+    }
 }
 
 fn uniform_ty() -> wgpu::BindingType {
-    wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
 }
 
 impl Pipelines {
@@ -754,7 +928,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(2, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison)),
+                bgl_entry(
+                    2,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                ),
                 bgl_entry(
                     3,
                     S::FRAGMENT,
@@ -764,7 +942,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(4, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)),
+                bgl_entry(
+                    4,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                ),
             ],
         });
         let post_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -780,7 +962,11 @@ impl Pipelines {
                         multisampled: false,
                     },
                 ),
-                bgl_entry(2, S::FRAGMENT, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)),
+                bgl_entry(
+                    2,
+                    S::FRAGMENT,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                ),
                 bgl_entry(
                     3,
                     S::FRAGMENT,
@@ -847,7 +1033,10 @@ impl Pipelines {
                     compilation_options: Default::default(),
                     buffers: &[Some(vertex_layout())],
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: SHADOW_FORMAT,
                     depth_write_enabled: Some(true),
@@ -878,10 +1067,17 @@ impl Pipelines {
             blend: None,
             write_mask: wgpu::ColorWrites::ALL,
         });
-        let main_targets: Vec<Option<wgpu::ColorTargetState>> =
-            if opts.write_mask { vec![colour_target.clone(), mask_target.clone()] } else { vec![colour_target.clone()] };
+        let main_targets: Vec<Option<wgpu::ColorTargetState>> = if opts.write_mask {
+            vec![colour_target.clone(), mask_target.clone()]
+        } else {
+            vec![colour_target.clone()]
+        };
         let main = |vs: &str, fs: &str, cull: Option<wgpu::Face>| {
-            let fs_entry = if opts.write_mask { format!("{fs}_mask") } else { fs.to_owned() };
+            let fs_entry = if opts.write_mask {
+                format!("{fs}_mask")
+            } else {
+                fs.to_owned()
+            };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(vs),
                 layout: Some(&scene_pl),
@@ -903,7 +1099,11 @@ impl Pipelines {
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
-                multisample: wgpu::MultisampleState { count: MSAA_SAMPLES, mask: !0, alpha_to_coverage_enabled: false },
+                multisample: wgpu::MultisampleState {
+                    count: MSAA_SAMPLES,
+                    mask: !0,
+                    alpha_to_coverage_enabled: false,
+                },
                 fragment: Some(wgpu::FragmentState {
                     module: &scene_module,
                     entry_point: Some(&fs_entry),
@@ -997,7 +1197,10 @@ impl Renderer {
                 opts.width, opts.height
             )));
         }
-        if opts.supersample < 1 || u64::from(opts.supersample) * u64::from(opts.width.max(opts.height)) > u64::from(max_dim) {
+        if opts.supersample < 1
+            || u64::from(opts.supersample) * u64::from(opts.width.max(opts.height))
+                > u64::from(max_dim)
+        {
             return Err(RenderError::InvalidOptions(format!(
                 "supersample {} at {}×{} exceeds the adapter's {max_dim} px texture limit (or is 0)",
                 opts.supersample, opts.width, opts.height
@@ -1021,7 +1224,10 @@ impl Renderer {
         let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("shadow"),
             layout: &shadow_bgl,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_uniform.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_uniform.as_entire_binding(),
+            }],
         });
         let shadow_tex = texture(
             device,
@@ -1057,11 +1263,25 @@ impl Renderer {
         let e = ROAD_HALF_EXTENT_MM;
         let road_vertices: Vec<Vertex> = [[-e, -e], [e, -e], [e, e], [-e, e]]
             .iter()
-            .map(|[x, y]| Vertex { position: [*x, *y, 0.0], normal: [0.0, 0.0, 1.0], material: MaterialId::Road as u32 })
+            .map(|[x, y]| Vertex {
+                position: [*x, *y, 0.0],
+                normal: [0.0, 0.0, 1.0],
+                material: MaterialId::Road as u32,
+            })
             .collect();
         let road_quad = (
-            buffer_init(device, "road vertices", bytemuck::cast_slice(&road_vertices), wgpu::BufferUsages::VERTEX),
-            buffer_init(device, "road indices", bytemuck::cast_slice(&[0u32, 1, 2, 0, 2, 3]), wgpu::BufferUsages::INDEX),
+            buffer_init(
+                device,
+                "road vertices",
+                bytemuck::cast_slice(&road_vertices),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            buffer_init(
+                device,
+                "road indices",
+                bytemuck::cast_slice(&[0u32, 1, 2, 0, 2, 3]),
+                wgpu::BufferUsages::INDEX,
+            ),
         );
         let map_uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("map params"),
@@ -1084,8 +1304,12 @@ impl Renderer {
         let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let size = (opts.width, opts.height);
         let out_colour = texture(device, "out colour", size, 1, COLOUR_FORMAT, out_usage);
-        let out_mask = opts.write_mask.then(|| texture(device, "out mask", size, 1, MASK_FORMAT, out_usage));
-        let out_depth = opts.write_depth.then(|| texture(device, "out distance", size, 1, DISTANCE_FORMAT, out_usage));
+        let out_mask = opts
+            .write_mask
+            .then(|| texture(device, "out mask", size, 1, MASK_FORMAT, out_usage));
+        let out_depth = opts
+            .write_depth
+            .then(|| texture(device, "out distance", size, 1, DISTANCE_FORMAT, out_usage));
         let dummy_mask = (!opts.write_mask).then(|| {
             texture(
                 device,
@@ -1176,26 +1400,55 @@ impl Renderer {
         }
         let max_dim = self.ctx.device.limits().max_texture_dimension_2d;
         if road.width > max_dim || road.height > max_dim {
-            return Err(RenderError::InvalidScene(format!("road texture larger than {max_dim} texels")));
+            return Err(RenderError::InvalidScene(format!(
+                "road texture larger than {max_dim} texels"
+            )));
         }
         let device = &self.ctx.device;
-        let (mut tv, mut ti) = (Vec::new(), Vec::new());
-        append_vertices(&mut tv, &mut ti, &scene.tire);
-        let tire_vertices = buffer_init(device, "tire vertices", bytemuck::cast_slice(&tv), wgpu::BufferUsages::VERTEX);
-        let tire_indices = buffer_init(device, "tire indices", bytemuck::cast_slice(&ti), wgpu::BufferUsages::INDEX);
+        // Vertices as they are; indices regrouped by sector below.
+        let (mut tv, mut _unsorted) = (Vec::new(), Vec::new());
+        append_vertices(&mut tv, &mut _unsorted, &scene.tire);
+        let (ti, tire_sectors) = sector_indices(&scene.tire);
+        let tire_vertices = buffer_init(
+            device,
+            "tire vertices",
+            bytemuck::cast_slice(&tv),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let tire_indices = buffer_init(
+            device,
+            "tire indices",
+            bytemuck::cast_slice(&ti),
+            wgpu::BufferUsages::INDEX,
+        );
         let (mut sv, mut si) = (Vec::new(), Vec::new());
         for m in &scene.static_meshes {
             append_vertices(&mut sv, &mut si, m);
         }
         let static_vertices = (!si.is_empty()).then(|| {
             (
-                buffer_init(device, "static vertices", bytemuck::cast_slice(&sv), wgpu::BufferUsages::VERTEX),
-                buffer_init(device, "static indices", bytemuck::cast_slice(&si), wgpu::BufferUsages::INDEX),
+                buffer_init(
+                    device,
+                    "static vertices",
+                    bytemuck::cast_slice(&sv),
+                    wgpu::BufferUsages::VERTEX,
+                ),
+                buffer_init(
+                    device,
+                    "static indices",
+                    bytemuck::cast_slice(&si),
+                    wgpu::BufferUsages::INDEX,
+                ),
                 si.len() as u32,
             )
         });
         let to_d = |p: &[f32; 3]| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        let static_bounds = mesh_bounds(scene.static_meshes.iter().flat_map(|m| m.positions.iter().map(to_d)));
+        let static_bounds = mesh_bounds(
+            scene
+                .static_meshes
+                .iter()
+                .flat_map(|m| m.positions.iter().map(to_d)),
+        );
         let (mut r_xz, mut y0, mut y1) = (0.0f64, 0.0f64, 0.0f64);
         for p in &scene.tire.positions {
             let q = to_d(p);
@@ -1207,7 +1460,11 @@ impl Renderer {
         let levels = mip_chain(road);
         let road_tex = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("road"),
-            size: wgpu::Extent3d { width: road.width, height: road.height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: road.width,
+                height: road.height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: levels.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -1224,8 +1481,16 @@ impl Renderer {
                     aspect: wgpu::TextureAspect::All,
                 },
                 data,
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 4), rows_per_image: Some(*h) },
-                wgpu::Extent3d { width: *w, height: *h, depth_or_array_layers: 1 },
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(w * 4),
+                    rows_per_image: Some(*h),
+                },
+                wgpu::Extent3d {
+                    width: *w,
+                    height: *h,
+                    depth_or_array_layers: 1,
+                },
             );
         }
         let road_view = road_tex.create_view(&Default::default());
@@ -1233,18 +1498,33 @@ impl Renderer {
             label: Some("scene"),
             layout: &self.pipelines.scene_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.frame_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&self.shadow_view) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.shadow_sampler) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&road_view) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::Sampler(&self.road_sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.frame_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&self.shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.shadow_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&road_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&self.road_sampler),
+                },
             ],
         });
         let albedo = scene.albedo.map(|[r, g, b]| [r, g, b, 1.0]);
         self.sequence = Some(SequenceGpu {
             tire_vertices,
             tire_indices,
-            tire_index_count: ti.len() as u32,
+            tire_sectors,
             static_vertices,
             scene_bind_group,
             road_size: (road.width, road.height),
@@ -1263,20 +1543,51 @@ impl Renderer {
         let layout = InternalLayout::for_camera(k, self.opts.supersample)?;
         let max_dim = self.ctx.device.limits().max_texture_dimension_2d;
         if layout.width > max_dim || layout.height > max_dim {
-            return Err(RenderError::DistortionTooStrong(layout.width.max(layout.height) - max_dim));
+            return Err(RenderError::DistortionTooStrong(
+                layout.width.max(layout.height) - max_dim,
+            ));
         }
         let device = &self.ctx.device;
         let size = (layout.width, layout.height);
         let att = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        let msaa_colour = texture(device, "msaa colour", size, MSAA_SAMPLES, COLOUR_FORMAT, att).create_view(&Default::default());
-        let resolved = texture(device, "resolved", size, 1, COLOUR_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-            .create_view(&Default::default());
+        let msaa_colour = texture(
+            device,
+            "msaa colour",
+            size,
+            MSAA_SAMPLES,
+            COLOUR_FORMAT,
+            att,
+        )
+        .create_view(&Default::default());
+        let resolved = texture(
+            device,
+            "resolved",
+            size,
+            1,
+            COLOUR_FORMAT,
+            att | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&Default::default());
         let msaa_mask = self.opts.write_mask.then(|| {
-            texture(device, "msaa mask", size, MSAA_SAMPLES, MASK_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-                .create_view(&Default::default())
+            texture(
+                device,
+                "msaa mask",
+                size,
+                MSAA_SAMPLES,
+                MASK_FORMAT,
+                att | wgpu::TextureUsages::TEXTURE_BINDING,
+            )
+            .create_view(&Default::default())
         });
-        let msaa_depth = texture(device, "msaa depth", size, MSAA_SAMPLES, DEPTH_FORMAT, att | wgpu::TextureUsages::TEXTURE_BINDING)
-            .create_view(&Default::default());
+        let msaa_depth = texture(
+            device,
+            "msaa depth",
+            size,
+            MSAA_SAMPLES,
+            DEPTH_FORMAT,
+            att | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&Default::default());
         let mask_view = match (&msaa_mask, &self.dummy_mask) {
             (Some(v), _) | (None, Some(v)) => v,
             (None, None) => return Err(RenderError::Gpu("mask view missing".into())),
@@ -1285,33 +1596,69 @@ impl Renderer {
             label: Some("post"),
             layout: &self.pipelines.post_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.post_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&resolved) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.linear_sampler) },
-                wgpu::BindGroupEntry { binding: 3, resource: self.map_buffer.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(mask_view) },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&msaa_depth) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.post_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&resolved),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.linear_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: self.map_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(mask_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::TextureView(&msaa_depth),
+                },
             ],
         });
         let map_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("map"),
             layout: &self.pipelines.map_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: self.map_uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: self.map_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.map_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.map_buffer.as_entire_binding(),
+                },
             ],
         });
-        let internal_k = [layout.fx as f32, layout.fy as f32, layout.cx as f32, layout.cy as f32];
+        let internal_k = [
+            layout.fx as f32,
+            layout.fy as f32,
+            layout.cx as f32,
+            layout.cy as f32,
+        ];
         let map = MapUniform {
             size: [k.width, k.height],
             iterations: UNDISTORT_ITERATIONS,
             _pad: 0,
             k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32],
-            dist: [k.dist[0] as f32, k.dist[1] as f32, k.dist[2] as f32, k.dist[3] as f32],
+            dist: [
+                k.dist[0] as f32,
+                k.dist[1] as f32,
+                k.dist[2] as f32,
+                k.dist[3] as f32,
+            ],
             dist_k3: [k.dist[4] as f32, 0.0, 0.0, 0.0],
             internal_k,
         };
-        self.ctx.queue.write_buffer(&self.map_uniform, 0, bytemuck::bytes_of(&map));
+        self.ctx
+            .queue
+            .write_buffer(&self.map_uniform, 0, bytemuck::bytes_of(&map));
         let post = PostUniform {
             size: [k.width, k.height],
             supersample: self.opts.supersample,
@@ -1321,7 +1668,9 @@ impl Renderer {
             _pad1: 0.0,
             internal_k,
         };
-        self.ctx.queue.write_buffer(&self.post_uniform, 0, bytemuck::bytes_of(&post));
+        self.ctx
+            .queue
+            .write_buffer(&self.post_uniform, 0, bytemuck::bytes_of(&post));
         self.targets = Some(Targets {
             intrinsics: *k,
             layout,
@@ -1371,12 +1720,17 @@ impl Renderer {
         // 1. Uniforms.
         let layout = targets.layout;
         let clip = layout.clip_from_world(&frame.camera);
-        let tire_model = DMat4::from_translation(frame.wheel_centre) * DMat4::from_rotation_y(frame.wheel_angle);
+        let tire_model =
+            DMat4::from_translation(frame.wheel_centre) * DMat4::from_rotation_y(frame.wheel_angle);
         let light = &frame.light;
-        let sun_on = light.sun_intensity > 0.0 && light.sun_dir.z > 0.0 && light.sun_dir.length() > 0.0;
+        let sun_on =
+            light.sun_intensity > 0.0 && light.sun_dir.z > 0.0 && light.sun_dir.length() > 0.0;
         let (r_xz, y0, y1) = seq.tire_extent;
         let c = frame.wheel_centre;
-        let mut casters = vec![(c + DVec3::new(-r_xz, y0, -r_xz), c + DVec3::new(r_xz, y1, r_xz))];
+        let mut casters = vec![(
+            c + DVec3::new(-r_xz, y0, -r_xz),
+            c + DVec3::new(r_xz, y1, r_xz),
+        )];
         casters.extend(seq.static_bounds);
         let (light_m, extent_mm) = if sun_on {
             light_view_proj(light.sun_dir, &frame.camera, &layout, &casters)
@@ -1392,7 +1746,16 @@ impl Renderer {
             view_proj: mat_f32(clip),
             light_view_proj: mat_f32(light_m),
             tire_model: mat_f32(tire_model),
-            sun: [sun.x as f32, sun.y as f32, sun.z as f32, if sun_on { light.sun_intensity as f32 } else { 0.0 }],
+            sun: [
+                sun.x as f32,
+                sun.y as f32,
+                sun.z as f32,
+                if sun_on {
+                    light.sun_intensity as f32
+                } else {
+                    0.0
+                },
+            ],
             params: [
                 light.ambient as f32,
                 light.exposure as f32,
@@ -1411,9 +1774,17 @@ impl Renderer {
         q.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&uniform));
 
         // 2. Commands.
-        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
         if targets.map_pending {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("distortion map"), timestamp_writes: None });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("distortion map"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(&self.pipelines.build_map);
             pass.set_bind_group(0, &targets.map_bind_group, &[]);
             pass.dispatch_workgroups(self.opts.width.div_ceil(8), self.opts.height.div_ceil(8), 1);
@@ -1426,7 +1797,10 @@ impl Renderer {
                 color_attachments: &[],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &self.shadow_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -1438,7 +1812,9 @@ impl Renderer {
                 pass.set_pipeline(&self.pipelines.shadow_tire);
                 pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
                 pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..seq.tire_index_count, 0, 0..1);
+                for range in visible_ranges(&seq.tire_sectors, &(light_m * tire_model), false) {
+                    pass.draw_indexed(range, 0, 0..1);
+                }
                 if let Some((vb, ib, n)) = &seq.static_vertices {
                     pass.set_pipeline(&self.pipelines.shadow_world);
                     pass.set_vertex_buffer(0, vb.slice(..));
@@ -1452,14 +1828,20 @@ impl Renderer {
                 view: &targets.msaa_colour,
                 depth_slice: None,
                 resolve_target: Some(&targets.resolved),
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Discard },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Discard,
+                },
             })];
             if let Some(mask) = &targets.msaa_mask {
                 colour_attachments.push(Some(wgpu::RenderPassColorAttachment {
                     view: mask,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 }));
             }
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -1467,7 +1849,14 @@ impl Renderer {
                 color_attachments: &colour_attachments,
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.msaa_depth,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: if self.opts.write_depth {
+                            wgpu::StoreOp::Store
+                        } else {
+                            wgpu::StoreOp::Discard
+                        },
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -1479,7 +1868,9 @@ impl Renderer {
             pass.set_pipeline(&self.pipelines.main_tire);
             pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
             pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..seq.tire_index_count, 0, 0..1);
+            for range in visible_ranges(&seq.tire_sectors, &(clip * tire_model), true) {
+                pass.draw_indexed(range, 0, 0..1);
+            }
             if let Some((vb, ib, n)) = &seq.static_vertices {
                 pass.set_pipeline(&self.pipelines.main_world);
                 pass.set_vertex_buffer(0, vb.slice(..));
@@ -1493,14 +1884,23 @@ impl Renderer {
         }
         {
             let out_colour = self.out_colour.create_view(&Default::default());
-            let out_mask = self.out_mask.as_ref().map(|t| t.create_view(&Default::default()));
-            let out_depth = self.out_depth.as_ref().map(|t| t.create_view(&Default::default()));
+            let out_mask = self
+                .out_mask
+                .as_ref()
+                .map(|t| t.create_view(&Default::default()));
+            let out_depth = self
+                .out_depth
+                .as_ref()
+                .map(|t| t.create_view(&Default::default()));
             fn att(view: &wgpu::TextureView) -> Option<wgpu::RenderPassColorAttachment<'_>> {
                 Some(wgpu::RenderPassColorAttachment {
                     view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })
             }
             let mut colour_attachments = vec![att(&out_colour)];
@@ -1524,13 +1924,21 @@ impl Renderer {
         }
         let slot = &mut self.slots[slot_index];
         let rb = self.readback;
-        let extent = wgpu::Extent3d { width: self.opts.width, height: self.opts.height, depth_or_array_layers: 1 };
+        let extent = wgpu::Extent3d {
+            width: self.opts.width,
+            height: self.opts.height,
+            depth_or_array_layers: 1,
+        };
         let copy = |enc: &mut wgpu::CommandEncoder, tex: &wgpu::Texture, offset: u64, row: u32| {
             enc.copy_texture_to_buffer(
                 tex.as_image_copy(),
                 wgpu::TexelCopyBufferInfo {
                     buffer: &slot.buffer,
-                    layout: wgpu::TexelCopyBufferLayout { offset, bytes_per_row: Some(row), rows_per_image: None },
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset,
+                        bytes_per_row: Some(row),
+                        rows_per_image: None,
+                    },
                 },
                 extent,
             );
@@ -1566,23 +1974,40 @@ impl Renderer {
     }
 
     fn read_oldest(&mut self) -> Result<RenderedFrame, RenderError> {
-        let slot_index = self.in_flight.pop_front().ok_or(RenderError::NothingInFlight)?;
+        let slot_index = self
+            .in_flight
+            .pop_front()
+            .ok_or(RenderError::NothingInFlight)?;
         let slot = &mut self.slots[slot_index];
         let submission = slot.submission.take();
         self.ctx
             .device
-            .poll(wgpu::PollType::Wait { submission_index: submission, timeout: None })
+            .poll(wgpu::PollType::Wait {
+                submission_index: submission,
+                timeout: None,
+            })
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let state = slot.mapped.lock().map_err(|_| RenderError::Gpu("map flag poisoned".into()))?.take();
+        let state = slot
+            .mapped
+            .lock()
+            .map_err(|_| RenderError::Gpu("map flag poisoned".into()))?
+            .take();
         match state {
             Some(Ok(())) => {}
             Some(Err(e)) => return Err(RenderError::Gpu(format!("readback mapping failed: {e}"))),
-            None => return Err(RenderError::Gpu("readback buffer not mapped after the GPU finished".into())),
+            None => {
+                return Err(RenderError::Gpu(
+                    "readback buffer not mapped after the GPU finished".into(),
+                ));
+            }
         }
         let (w, h) = (self.opts.width as usize, self.opts.height as usize);
         let rb = self.readback;
         let frame = {
-            let view = slot.buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu(e.to_string()))?;
+            let view = slot
+                .buffer
+                .get_mapped_range(..)
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
             let data: &[u8] = &view;
             let mut rgb = Vec::with_capacity(w * h * 3);
             for row in data[..rb.colour_row as usize * h].chunks_exact(rb.colour_row as usize) {
@@ -1593,7 +2018,9 @@ impl Renderer {
             let mask = self.opts.write_mask.then(|| {
                 let start = rb.mask_offset as usize;
                 let mut m = Vec::with_capacity(w * h);
-                for row in data[start..start + rb.mask_row as usize * h].chunks_exact(rb.mask_row as usize) {
+                for row in
+                    data[start..start + rb.mask_row as usize * h].chunks_exact(rb.mask_row as usize)
+                {
                     m.extend_from_slice(&row[..w]);
                 }
                 m
@@ -1601,12 +2028,24 @@ impl Renderer {
             let depth = self.opts.write_depth.then(|| {
                 let start = rb.depth_offset as usize;
                 let mut d = Vec::with_capacity(w * h);
-                for row in data[start..start + rb.depth_row as usize * h].chunks_exact(rb.depth_row as usize) {
-                    d.extend(row[..w * 4].chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])));
+                for row in data[start..start + rb.depth_row as usize * h]
+                    .chunks_exact(rb.depth_row as usize)
+                {
+                    d.extend(
+                        row[..w * 4]
+                            .chunks_exact(4)
+                            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+                    );
                 }
                 d
             });
-            RenderedFrame { width: self.opts.width, height: self.opts.height, rgb, mask, depth }
+            RenderedFrame {
+                width: self.opts.width,
+                height: self.opts.height,
+                rgb,
+                mask,
+                depth,
+            }
         };
         slot.buffer.unmap();
         self.ctx.take_error()?;
@@ -1617,21 +2056,37 @@ impl Renderer {
     /// single images. Panics never; fails if frames are already in flight.
     pub fn render(&mut self, frame: &FrameScene) -> Result<RenderedFrame, RenderError> {
         if self.in_flight() > 0 {
-            return Err(RenderError::InvalidOptions("render() called with frames in flight; collect them first".into()));
+            return Err(RenderError::InvalidOptions(
+                "render() called with frames in flight; collect them first".into(),
+            ));
         }
         self.submit(frame)?;
         self.collect()
     }
 }
 
-fn buffer_init(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+fn buffer_init(
+    device: &wgpu::Device,
+    label: &str,
+    contents: &[u8],
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
     // wgpu refuses empty buffers; a 4-byte placeholder keeps the draw valid.
-    let contents: &[u8] = if contents.is_empty() { &[0; 4] } else { contents };
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    let contents: &[u8] = if contents.is_empty() {
+        &[0; 4]
+    } else {
+        contents
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage,
+    })
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
     use crate::camera::Tilt;
@@ -1639,7 +2094,15 @@ mod tests {
 
     fn cam(dist: [f64; 5], s: u32) -> (Camera, InternalLayout) {
         let k = Intrinsics::from_hfov(320, 180, 65.0, dist).unwrap();
-        let c = Camera::look_down(k, DVec3::new(316.0, 0.0, 450.0), Tilt { pitch: 0.02, yaw: -0.01, roll: 0.03 });
+        let c = Camera::look_down(
+            k,
+            DVec3::new(316.0, 0.0, 450.0),
+            Tilt {
+                pitch: 0.02,
+                yaw: -0.01,
+                roll: 0.03,
+            },
+        );
         (c, InternalLayout::for_camera(&k, s).unwrap())
     }
 
@@ -1650,10 +2113,17 @@ mod tests {
         for s in [1, 3] {
             let (c, l) = cam([0.0; 5], s);
             let m = l.clip_from_world(&c);
-            for p in [DVec3::new(300.0, 20.0, 0.0), DVec3::new(250.0, -90.0, 150.0), DVec3::new(400.0, 60.0, 30.0)] {
+            for p in [
+                DVec3::new(300.0, 20.0, 0.0),
+                DVec3::new(250.0, -90.0, 150.0),
+                DVec3::new(400.0, 60.0, 30.0),
+            ] {
                 let clip = m * p.extend(1.0);
                 let ndc = clip.truncate() / clip.w;
-                let fb = DVec2::new((ndc.x + 1.0) * 0.5 * f64::from(l.width), (1.0 - ndc.y) * 0.5 * f64::from(l.height));
+                let fb = DVec2::new(
+                    (ndc.x + 1.0) * 0.5 * f64::from(l.width),
+                    (1.0 - ndc.y) * 0.5 * f64::from(l.height),
+                );
                 let px = c.project(p).unwrap();
                 // Output pixel px ↔ internal s·(px − c) + c' (undistorted).
                 let k = c.intrinsics;
@@ -1672,11 +2142,18 @@ mod tests {
     fn internal_layout_covers_the_undistorted_border() {
         let (c, l) = cam([-0.12, 0.03, 0.0, 0.0, 0.0], 2);
         let k = c.intrinsics;
-        for px in [DVec2::new(0.0, 0.0), DVec2::new(319.0, 179.0), DVec2::new(0.0, 90.0)] {
+        for px in [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(319.0, 179.0),
+            DVec2::new(0.0, 90.0),
+        ] {
             let n = k.undistort(k.from_pixel(px));
             let q = DVec2::new(l.fx * n.x + l.cx, l.fy * n.y + l.cy);
             assert!(q.x >= 1.0 && q.y >= 1.0, "{q}");
-            assert!(q.x <= f64::from(l.width) - 2.0 && q.y <= f64::from(l.height) - 2.0, "{q}");
+            assert!(
+                q.x <= f64::from(l.width) - 2.0 && q.y <= f64::from(l.height) - 2.0,
+                "{q}"
+            );
         }
         // Barrel distortion needs margins; none gives exactly s·size + reach.
         assert!(l.width > 640);
@@ -1688,13 +2165,24 @@ mod tests {
     fn light_transform_keeps_the_view_inside_the_map() {
         let (c, l) = cam([0.0; 5], 1);
         let sun = DVec3::new(0.3, -0.5, 0.6).normalize();
-        let casters = [(DVec3::new(-316.0, -100.0, 0.0), DVec3::new(316.0, 100.0, 632.0))];
+        let casters = [(
+            DVec3::new(-316.0, -100.0, 0.0),
+            DVec3::new(316.0, 100.0, 632.0),
+        )];
         let (m, extent) = light_view_proj(sun, &c, &l, &casters);
         assert!(extent > 100.0);
         // The road and points below the camera land inside [-1, 1]² × [0, 1].
-        for p in [DVec3::new(316.0, 0.0, 0.0), DVec3::new(330.0, 40.0, 200.0), DVec3::new(400.0, -100.0, 0.0), c.centre_world()] {
+        for p in [
+            DVec3::new(316.0, 0.0, 0.0),
+            DVec3::new(330.0, 40.0, 200.0),
+            DVec3::new(400.0, -100.0, 0.0),
+            c.centre_world(),
+        ] {
             let q = m * DVec4::from((p, 1.0));
-            assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z), "{p} -> {q}");
+            assert!(
+                q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z),
+                "{p} -> {q}"
+            );
         }
         // Nearer the sun → smaller depth.
         let a = m * DVec4::from((DVec3::ZERO, 1.0));
@@ -1703,8 +2191,54 @@ mod tests {
     }
 
     #[test]
+    fn sectors_cover_every_triangle_and_cull_the_back() {
+        // A ring of radius 300 about y, one triangle per degree.
+        let mut mesh = Mesh::default();
+        for i in 0..360 {
+            let a = (i as f32).to_radians();
+            let b = ((i + 1) as f32).to_radians();
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend([
+                [300.0 * a.cos(), -10.0, 300.0 * a.sin()],
+                [300.0 * b.cos(), -10.0, 300.0 * b.sin()],
+                [300.0 * a.cos(), 10.0, 300.0 * a.sin()],
+            ]);
+            mesh.indices.extend([base, base + 1, base + 2]);
+        }
+        mesh.normals = vec![[1.0, 0.0, 0.0]; mesh.positions.len()];
+        mesh.materials = vec![1; mesh.positions.len()];
+        let (idx, sectors) = sector_indices(&mesh);
+        let mut sorted = idx.clone();
+        sorted.sort_unstable();
+        let mut orig = mesh.indices.clone();
+        orig.sort_unstable();
+        assert_eq!(sorted, orig);
+        assert_eq!(
+            sectors.iter().map(|s| s.count).sum::<u32>() as usize,
+            idx.len()
+        );
+        // The camera looking down at the ring's front (+x) sees part of it only.
+        let (c, l) = cam([0.0; 5], 1);
+        let m = l.clip_from_world(&c) * DMat4::from_translation(DVec3::new(0.0, 0.0, 316.0));
+        let drawn: u32 = visible_ranges(&sectors, &m, true)
+            .iter()
+            .map(|r| r.end - r.start)
+            .sum();
+        assert!(
+            drawn > 0 && (drawn as usize) < idx.len() / 2,
+            "{drawn} of {}",
+            idx.len()
+        );
+    }
+
+    #[test]
     fn mip_chain_halves_to_one_texel() {
-        let tex = RoadTexture { width: 8, height: 4, texel_mm: 1.0, rgba: vec![100; 8 * 4 * 4] };
+        let tex = RoadTexture {
+            width: 8,
+            height: 4,
+            texel_mm: 1.0,
+            rgba: vec![100; 8 * 4 * 4],
+        };
         let levels = mip_chain(&tex);
         let sizes: Vec<(u32, u32)> = levels.iter().map(|(w, h, _)| (*w, *h)).collect();
         assert_eq!(sizes, vec![(8, 4), (4, 2), (2, 1), (1, 1)]);

@@ -71,21 +71,21 @@ fn vs_shadow_world(v: VertexIn) -> @builtin(position) vec4<f32> {
     return frame.light_view_proj * vec4<f32>(v.position, 1.0);
 }
 
-// 3×3 taps of the hardware 2×2 comparison filter: a smooth PCF footprint of
-// about four shadow texels.
+// 2×2 taps, half a texel apart, of the hardware 2×2 comparison filter: a
+// smooth PCF footprint of 3×3 shadow texels at four lookups.
 fn sun_visibility(s: vec3<f32>) -> f32 {
     if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z <= 0.0) {
         return 1.0;
     }
     let texel = frame.params.w;
     var sum = 0.0;
-    for (var j = -1; j <= 1; j += 1) {
-        for (var i = -1; i <= 1; i += 1) {
-            let uv = s.xy + vec2<f32>(f32(i), f32(j)) * texel;
+    for (var j = 0; j < 2; j += 1) {
+        for (var i = 0; i < 2; i += 1) {
+            let uv = s.xy + (vec2<f32>(f32(i), f32(j)) - vec2<f32>(0.5)) * texel;
             sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv, s.z);
         }
     }
-    return sum / 9.0;
+    return 0.25 * sum;
 }
 
 // Linear up to the knee, then an exponential shoulder that reaches 1 only

@@ -16,7 +16,8 @@ use tireeye_sim::scene::{FrameScene, Light, MaterialId, Mesh, RoadTexture, Seque
 pub fn gpu() -> &'static GpuContext {
     static CTX: OnceLock<GpuContext> = OnceLock::new();
     CTX.get_or_init(|| {
-        let ctx = GpuContext::new().unwrap_or_else(|e| panic!("GPU tests need an adapter (lavapipe in CI): {e}"));
+        let ctx = GpuContext::new()
+            .unwrap_or_else(|e| panic!("GPU tests need an adapter (lavapipe in CI): {e}"));
         eprintln!("GPU tests run on {:?}", ctx.adapter_summary());
         ctx
     })
@@ -34,7 +35,12 @@ pub struct TireLike {
 
 impl Default for TireLike {
     fn default() -> Self {
-        Self { radius_mm: 316.0, width_mm: 205.0, groove_width_mm: 10.0, groove_depth_mm: 6.0 }
+        Self {
+            radius_mm: 316.0,
+            width_mm: 205.0,
+            groove_width_mm: 10.0,
+            groove_depth_mm: 6.0,
+        }
     }
 }
 
@@ -50,29 +56,61 @@ impl TireLike {
             self.groove_depth_mm as f32,
         );
         let mut mesh = Mesh::default();
-        let lin = |a: f32, b: f32, n: usize| -> Vec<f32> { (0..=n).map(|i| a + (b - a) * i as f32 / n as f32).collect() };
+        let lin = |a: f32, b: f32, n: usize| -> Vec<f32> {
+            (0..=n).map(|i| a + (b - a) * i as f32 / n as f32).collect()
+        };
         let tread = MaterialId::Tread as u8;
         let groove = MaterialId::Groove as u8;
         let side = MaterialId::Sidewall as u8;
         // Profiles as (y, r) points with a normal kind: 0 radial out, ±y.
-        let ribs: [(Vec<f32>, u8); 2] = [(lin(-hw, -gw, across), tread), (lin(gw, hw, across), tread)];
+        let ribs: [(Vec<f32>, u8); 2] =
+            [(lin(-hw, -gw, across), tread), (lin(gw, hw, across), tread)];
         for (ys, m) in &ribs {
             let pts: Vec<(f32, f32)> = ys.iter().map(|&y| (y, r)).collect();
             ring_strip(&mut mesh, &pts, segments, *m, Normal::Radial);
         }
         let floor: Vec<(f32, f32)> = lin(-gw, gw, 2).into_iter().map(|y| (y, r - gd)).collect();
         ring_strip(&mut mesh, &floor, segments, groove, Normal::Radial);
-        ring_strip(&mut mesh, &[(-gw, r - gd), (-gw, r)], segments, groove, Normal::PlusY);
-        ring_strip(&mut mesh, &[(gw, r - gd), (gw, r)], segments, groove, Normal::MinusY);
-        ring_strip(&mut mesh, &[(-hw, r), (-hw, 0.0)], segments, side, Normal::MinusY);
-        ring_strip(&mut mesh, &[(hw, r), (hw, 0.0)], segments, side, Normal::PlusY);
+        ring_strip(
+            &mut mesh,
+            &[(-gw, r - gd), (-gw, r)],
+            segments,
+            groove,
+            Normal::PlusY,
+        );
+        ring_strip(
+            &mut mesh,
+            &[(gw, r - gd), (gw, r)],
+            segments,
+            groove,
+            Normal::MinusY,
+        );
+        ring_strip(
+            &mut mesh,
+            &[(-hw, r), (-hw, 0.0)],
+            segments,
+            side,
+            Normal::MinusY,
+        );
+        ring_strip(
+            &mut mesh,
+            &[(hw, r), (hw, 0.0)],
+            segments,
+            side,
+            Normal::PlusY,
+        );
         mesh
     }
 
     /// Analytic first hit of a world ray with the tire (wheel centre `c`,
     /// wheel angle 0) or the road: (distance, material).
     pub fn ray_cast(&self, c: DVec3, origin: DVec3, dir: DVec3) -> (f64, MaterialId) {
-        let (r, hw, gw, gd) = (self.radius_mm, 0.5 * self.width_mm, 0.5 * self.groove_width_mm, self.groove_depth_mm);
+        let (r, hw, gw, gd) = (
+            self.radius_mm,
+            0.5 * self.width_mm,
+            0.5 * self.groove_width_mm,
+            self.groove_depth_mm,
+        );
         let o = origin - c;
         let mut best = (f64::INFINITY, MaterialId::Background);
         let mut consider = |t: f64, m: MaterialId| {
@@ -82,15 +120,26 @@ impl TireLike {
         };
         // Cylinders about y: (o.x + t d.x)² + (o.z + t d.z)² = ρ².
         for (rho, m, in_range) in [
-            (r, MaterialId::Tread, &(|y: f64| y.abs() <= hw && y.abs() >= gw) as &dyn Fn(f64) -> bool),
-            (r - gd, MaterialId::Groove, &(|y: f64| y.abs() < gw) as &dyn Fn(f64) -> bool),
+            (
+                r,
+                MaterialId::Tread,
+                &(|y: f64| y.abs() <= hw && y.abs() >= gw) as &dyn Fn(f64) -> bool,
+            ),
+            (
+                r - gd,
+                MaterialId::Groove,
+                &(|y: f64| y.abs() < gw) as &dyn Fn(f64) -> bool,
+            ),
         ] {
             let a = dir.x * dir.x + dir.z * dir.z;
             let b = 2.0 * (o.x * dir.x + o.z * dir.z);
             let cc = o.x * o.x + o.z * o.z - rho * rho;
             let disc = b * b - 4.0 * a * cc;
             if a > 0.0 && disc >= 0.0 {
-                for t in [(-b - disc.sqrt()) / (2.0 * a), (-b + disc.sqrt()) / (2.0 * a)] {
+                for t in [
+                    (-b - disc.sqrt()) / (2.0 * a),
+                    (-b + disc.sqrt()) / (2.0 * a),
+                ] {
                     if in_range(o.y + t * dir.y) {
                         consider(t, m);
                     }
@@ -129,7 +178,13 @@ enum Normal {
 
 /// A surface of revolution through profile points (y, ρ), outward-facing
 /// triangles (checked against the normals).
-fn ring_strip(mesh: &mut Mesh, profile: &[(f32, f32)], segments: usize, material: u8, normal: Normal) {
+fn ring_strip(
+    mesh: &mut Mesh,
+    profile: &[(f32, f32)],
+    segments: usize,
+    material: u8,
+    normal: Normal,
+) {
     let base = mesh.positions.len() as u32;
     let per_ring = profile.len() as u32;
     for i in 0..=segments {
@@ -172,12 +227,24 @@ fn ring_strip(mesh: &mut Mesh, profile: &[(f32, f32)], segments: usize, material
 
 /// A uniform road texture of linear albedo `value` (0..255).
 pub fn flat_road(value: u8) -> RoadTexture {
-    RoadTexture { width: 16, height: 16, texel_mm: 1.0, rgba: [value, value, value, 255].repeat(16 * 16) }
+    RoadTexture {
+        width: 16,
+        height: 16,
+        texel_mm: 1.0,
+        rgba: [value, value, value, 255].repeat(16 * 16),
+    }
 }
 
 /// The wheel-well camera: `height_mm` above the grazing point at the
 /// tire's front, looking down.
-pub fn wheel_well_camera(tire: &TireLike, width: u32, height: u32, height_mm: f64, dist: [f64; 5], tilt: Tilt) -> Camera {
+pub fn wheel_well_camera(
+    tire: &TireLike,
+    width: u32,
+    height: u32,
+    height_mm: f64,
+    dist: [f64; 5],
+    tilt: Tilt,
+) -> Camera {
     let k = Intrinsics::from_hfov(width, height, 65.0, dist).unwrap();
     let r = tire.radius_mm;
     Camera::look_down(k, DVec3::new(r, 0.0, r + height_mm), tilt)
@@ -201,17 +268,28 @@ pub fn frame(camera: Camera, tire: &TireLike, light: Light) -> FrameScene {
 }
 
 pub fn sequence(tire: Mesh, static_meshes: Vec<Mesh>, road: RoadTexture) -> SequenceScene {
-    SequenceScene { tire, static_meshes, road, albedo: default_albedo() }
+    SequenceScene {
+        tire,
+        static_meshes,
+        road,
+        albedo: default_albedo(),
+    }
 }
 
 /// sRGB 8-bit → linear.
 pub fn srgb_to_linear(v: u8) -> f64 {
     let c = f64::from(v) / 255.0;
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 pub fn golden_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("golden")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join("golden")
 }
 
 /// Compares a frame with `golden/<name>.png`: at least `min_fraction` of the
@@ -228,9 +306,19 @@ pub fn check_golden(name: &str, frame: &RenderedFrame, tolerance: u8, min_fracti
         return;
     }
     let golden = image::open(&golden_path)
-        .unwrap_or_else(|e| panic!("cannot read golden {} ({e}); run with REGENERATE=1", golden_path.display()))
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot read golden {} ({e}); run with REGENERATE=1",
+                golden_path.display()
+            )
+        })
         .to_rgb8();
-    assert_eq!(golden.dimensions(), actual.dimensions(), "golden {} has another size", golden_path.display());
+    assert_eq!(
+        golden.dimensions(),
+        actual.dimensions(),
+        "golden {} has another size",
+        golden_path.display()
+    );
     let mut diff = image::RgbImage::new(frame.width, frame.height);
     let mut within = 0usize;
     let mut worst = 0u8;
@@ -257,5 +345,8 @@ pub fn check_golden(name: &str, frame: &RenderedFrame, tolerance: u8, min_fracti
             diff_path.display()
         );
     }
-    eprintln!("{name}: {:.3}% of pixels within {tolerance} levels, worst {worst}", 100.0 * fraction);
+    eprintln!(
+        "{name}: {:.3}% of pixels within {tolerance} levels, worst {worst}",
+        100.0 * fraction
+    );
 }
