@@ -216,6 +216,7 @@ pub fn wheel_arch(path: &Path, placement: &ArchPlacement) -> Result<Mesh, AssetE
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
 

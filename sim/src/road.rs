@@ -444,6 +444,7 @@ fn paint_gravel(img: &mut Albedo, rng: &mut ChaCha8Rng, texel_mm: f64) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
 

@@ -70,7 +70,7 @@ fn golden_tire_like_scene_with_arch() {
         .unwrap();
     // Low sun from behind-left: the arch's edge shadows part of the view.
     let f = r.render(&frame(cam, &tire, sunny(30.0, 150.0))).unwrap();
-    check_golden("tire_like_arch_320x180", &f, 4, 0.99);
+    check_golden("tire_like_arch_320x180", &f, 4, 0.995);
 }
 
 /// Sub-pixel edge position of a step along a line of linear intensities:

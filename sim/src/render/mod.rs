@@ -76,6 +76,11 @@ const SHADOW_NORMAL_OFFSET_TEXELS: f64 = 1.5;
 const SHADOW_DEPTH_BIAS: i32 = 2;
 const SHADOW_SLOPE_BIAS: f32 = 2.0;
 
+/// Angular sectors of the tire mesh (about its y axis) for view and shadow
+/// culling: a wheel-well camera sees only a quarter of the tire or less, and
+/// llvmpipe's vertex stage is its least parallel part.
+const TIRE_SECTORS: usize = 64;
+
 /// Colour formats of the main and output targets.
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const MASK_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Uint;
@@ -578,7 +583,7 @@ fn validate_mesh(name: &str, mesh: &Mesh) -> Result<(), RenderError> {
             mesh.materials.len()
         )));
     }
-    if mesh.indices.len() % 3 != 0 {
+    if !mesh.indices.len().is_multiple_of(3) {
         return Err(RenderError::InvalidScene(format!(
             "{name}: index count {} is not a multiple of 3",
             mesh.indices.len()
@@ -616,11 +621,7 @@ fn append_vertices(out: &mut Vec<Vertex>, indices: &mut Vec<u32>, mesh: &Mesh) {
 /// Box-filtered mip chain of an RGBA8 texture (linear values), level 0 first.
 fn mip_chain(tex: &RoadTexture) -> Vec<(u32, u32, Vec<u8>)> {
     let mut levels = vec![(tex.width, tex.height, tex.rgba.clone())];
-    loop {
-        let (w, h, data) = match levels.last() {
-            Some(l) => l,
-            None => break,
-        };
+    while let Some((w, h, data)) = levels.last() {
         if *w == 1 && *h == 1 {
             break;
         }
@@ -648,7 +649,8 @@ fn mip_chain(tex: &RoadTexture) -> Vec<(u32, u32, Vec<u8>)> {
 struct SequenceGpu {
     tire_vertices: wgpu::Buffer,
     tire_indices: wgpu::Buffer,
-    tire_index_count: u32,
+    /// Contiguous index ranges per angular sector with their tire-frame bounds.
+    tire_sectors: Vec<Sector>,
     static_vertices: Option<(wgpu::Buffer, wgpu::Buffer, u32)>,
     scene_bind_group: wgpu::BindGroup,
     road_size: (u32, u32),
@@ -658,6 +660,82 @@ struct SequenceGpu {
     /// bounds do not depend on the wheel angle).
     tire_extent: (f64, f64, f64),
     static_bounds: Option<(DVec3, DVec3)>,
+}
+
+/// A run of the tire's index buffer and the tire-frame bounds of its triangles.
+#[derive(Debug, Clone, Copy)]
+struct Sector {
+    first: u32,
+    count: u32,
+    lo: DVec3,
+    hi: DVec3,
+}
+
+/// Reorders the tire's triangles by the angle of their centroid about the
+/// y axis into [`TIRE_SECTORS`] runs, with each run's bounding box.
+fn sector_indices(mesh: &Mesh) -> (Vec<u32>, Vec<Sector>) {
+    let p = |i: u32| {
+        let q = mesh.positions[i as usize];
+        DVec3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]))
+    };
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); TIRE_SECTORS];
+    for tri in mesh.indices.chunks_exact(3) {
+        let c = p(tri[0]) + p(tri[1]) + p(tri[2]);
+        let turn = (c.z.atan2(c.x) + std::f64::consts::PI) / std::f64::consts::TAU;
+        let bin = ((turn * TIRE_SECTORS as f64) as usize).min(TIRE_SECTORS - 1);
+        bins[bin].extend_from_slice(tri);
+    }
+    let mut indices = Vec::with_capacity(mesh.indices.len());
+    let mut sectors = Vec::new();
+    for bin in bins {
+        if let Some((lo, hi)) = mesh_bounds(bin.iter().map(|&i| p(i))) {
+            sectors.push(Sector {
+                first: indices.len() as u32,
+                count: bin.len() as u32,
+                lo,
+                hi,
+            });
+            indices.extend_from_slice(&bin);
+        }
+    }
+    (indices, sectors)
+}
+
+/// True when the box `lo..hi` (mapped by `m` to homogeneous clip space)
+/// lies entirely outside one of the planes |x| ≤ w, |y| ≤ w, and, for
+/// `check_near`, w ≥ NEAR_MM.
+fn box_outside(m: &DMat4, lo: DVec3, hi: DVec3, check_near: bool) -> bool {
+    let corners: Vec<glam::DVec4> = (0..8)
+        .map(|i| {
+            let p = DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            *m * p.extend(1.0)
+        })
+        .collect();
+    let all = |f: &dyn Fn(&glam::DVec4) -> bool| corners.iter().all(f);
+    all(&|c| c.x > c.w)
+        || all(&|c| c.x < -c.w)
+        || all(&|c| c.y > c.w)
+        || all(&|c| c.y < -c.w)
+        || (check_near && all(&|c| c.w < NEAR_MM))
+}
+
+/// Index ranges of the sectors not culled, consecutive ones merged.
+fn visible_ranges(sectors: &[Sector], m: &DMat4, check_near: bool) -> Vec<std::ops::Range<u32>> {
+    let mut out: Vec<std::ops::Range<u32>> = Vec::new();
+    for s in sectors {
+        if box_outside(m, s.lo, s.hi, check_near) {
+            continue;
+        }
+        match out.last_mut() {
+            Some(r) if r.end == s.first => r.end = s.first + s.count,
+            _ => out.push(s.first..s.first + s.count),
+        }
+    }
+    out
 }
 
 /// Render targets that depend on the camera intrinsics.
@@ -1327,8 +1405,10 @@ impl Renderer {
             )));
         }
         let device = &self.ctx.device;
-        let (mut tv, mut ti) = (Vec::new(), Vec::new());
-        append_vertices(&mut tv, &mut ti, &scene.tire);
+        // Vertices as they are; indices regrouped by sector below.
+        let (mut tv, mut _unsorted) = (Vec::new(), Vec::new());
+        append_vertices(&mut tv, &mut _unsorted, &scene.tire);
+        let (ti, tire_sectors) = sector_indices(&scene.tire);
         let tire_vertices = buffer_init(
             device,
             "tire vertices",
@@ -1444,7 +1524,7 @@ impl Renderer {
         self.sequence = Some(SequenceGpu {
             tire_vertices,
             tire_indices,
-            tire_index_count: ti.len() as u32,
+            tire_sectors,
             static_vertices,
             scene_bind_group,
             road_size: (road.width, road.height),
@@ -1732,7 +1812,9 @@ impl Renderer {
                 pass.set_pipeline(&self.pipelines.shadow_tire);
                 pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
                 pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..seq.tire_index_count, 0, 0..1);
+                for range in visible_ranges(&seq.tire_sectors, &(light_m * tire_model), false) {
+                    pass.draw_indexed(range, 0, 0..1);
+                }
                 if let Some((vb, ib, n)) = &seq.static_vertices {
                     pass.set_pipeline(&self.pipelines.shadow_world);
                     pass.set_vertex_buffer(0, vb.slice(..));
@@ -1769,7 +1851,11 @@ impl Renderer {
                     view: &targets.msaa_depth,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Store,
+                        store: if self.opts.write_depth {
+                            wgpu::StoreOp::Store
+                        } else {
+                            wgpu::StoreOp::Discard
+                        },
                     }),
                     stencil_ops: None,
                 }),
@@ -1782,7 +1868,9 @@ impl Renderer {
             pass.set_pipeline(&self.pipelines.main_tire);
             pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
             pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..seq.tire_index_count, 0, 0..1);
+            for range in visible_ranges(&seq.tire_sectors, &(clip * tire_model), true) {
+                pass.draw_indexed(range, 0, 0..1);
+            }
             if let Some((vb, ib, n)) = &seq.static_vertices {
                 pass.set_pipeline(&self.pipelines.main_world);
                 pass.set_vertex_buffer(0, vb.slice(..));
@@ -1998,6 +2086,7 @@ fn buffer_init(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
 mod tests {
     use super::*;
     use crate::camera::Tilt;
@@ -2099,6 +2188,47 @@ mod tests {
         let a = m * DVec4::from((DVec3::ZERO, 1.0));
         let b = m * DVec4::from((sun * 100.0, 1.0));
         assert!(b.z < a.z);
+    }
+
+    #[test]
+    fn sectors_cover_every_triangle_and_cull_the_back() {
+        // A ring of radius 300 about y, one triangle per degree.
+        let mut mesh = Mesh::default();
+        for i in 0..360 {
+            let a = (i as f32).to_radians();
+            let b = ((i + 1) as f32).to_radians();
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend([
+                [300.0 * a.cos(), -10.0, 300.0 * a.sin()],
+                [300.0 * b.cos(), -10.0, 300.0 * b.sin()],
+                [300.0 * a.cos(), 10.0, 300.0 * a.sin()],
+            ]);
+            mesh.indices.extend([base, base + 1, base + 2]);
+        }
+        mesh.normals = vec![[1.0, 0.0, 0.0]; mesh.positions.len()];
+        mesh.materials = vec![1; mesh.positions.len()];
+        let (idx, sectors) = sector_indices(&mesh);
+        let mut sorted = idx.clone();
+        sorted.sort_unstable();
+        let mut orig = mesh.indices.clone();
+        orig.sort_unstable();
+        assert_eq!(sorted, orig);
+        assert_eq!(
+            sectors.iter().map(|s| s.count).sum::<u32>() as usize,
+            idx.len()
+        );
+        // The camera looking down at the ring's front (+x) sees part of it only.
+        let (c, l) = cam([0.0; 5], 1);
+        let m = l.clip_from_world(&c) * DMat4::from_translation(DVec3::new(0.0, 0.0, 316.0));
+        let drawn: u32 = visible_ranges(&sectors, &m, true)
+            .iter()
+            .map(|r| r.end - r.start)
+            .sum();
+        assert!(
+            drawn > 0 && (drawn as usize) < idx.len() / 2,
+            "{drawn} of {}",
+            idx.len()
+        );
     }
 
     #[test]
