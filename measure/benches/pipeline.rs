@@ -90,6 +90,9 @@ fn bench(c: &mut Criterion) {
         min_width_px: cfg.min_groove_width_px,
         wall_margin_frac: cfg.wall_margin_frac,
         outlier_px: cfg.fit_outlier_px,
+        max_width_px: cfg.max_groove_width_px,
+        flank_widths: cfg.tread_flank_widths,
+        tread_model: cfg.tread_model,
     };
     group.bench_function("groove", |b| b.iter(|| locate(black_box(&curves), &g, gp)));
     let mut m = Measurer::new();

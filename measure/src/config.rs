@@ -20,6 +20,22 @@ pub enum Method {
     Paper,
 }
 
+/// The shape fitted to the outline points of the ribs adjoining the groove.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TreadModel {
+    /// A straight line through both ribs (the paper's tread line): biased
+    /// into the tire by the outline's curvature × the mean squared distance
+    /// of the rib points from the groove centre.
+    Line,
+    /// A parabola through both ribs, used as its tangent at the groove
+    /// centre: removes the curvature bias of the chord. Default: on the
+    /// rendered setup-i sequence 0 (1080p) mean dp error −0.16 px, max
+    /// |error| 0.28 px, against −0.46 / 0.55 px for the line (flank 1.0).
+    #[default]
+    Parabola,
+}
+
 /// All parameters of the TireEye method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -60,6 +76,20 @@ pub struct MeasureConfig {
     pub min_groove_depth_px: f64,
     /// Smallest groove width in pixels.
     pub min_groove_width_px: usize,
+    /// Widest groove in pixels at the tread surface: the window of the
+    /// local tread envelope (a morphological opening of the outline) that
+    /// finds notches on a curved outline. Default 400: above the widest
+    /// groove of the drawn frames (180 px) and of setup-i at 1080p (~85 px),
+    /// below a rib-plus-groove span.
+    pub max_groove_width_px: usize,
+    /// The tread line is fitted over the ribs adjoining the groove, at most
+    /// this many groove widths outward from each wall (less where the next
+    /// groove or lateral feature comes first). Default 1.0: the outline is
+    /// curved (crown drop, perspective), so a short chord evaluated at the
+    /// groove centre stays close to it; see the crate README.
+    pub tread_flank_widths: f64,
+    /// Shape fitted to the adjoining ribs: `"line"` or `"parabola"`.
+    pub tread_model: TreadModel,
     /// Columns within this fraction of the groove width next to each wall
     /// are left out of the floor fit (wall fillets, corner blur).
     pub wall_margin_frac: f64,
@@ -106,6 +136,9 @@ impl Default for MeasureConfig {
             min_p99_luma: 12,
             min_groove_depth_px: 4.0,
             min_groove_width_px: 8,
+            max_groove_width_px: 400,
+            tread_flank_widths: 1.0,
+            tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
             fit_outlier_px: 1.5,
             twi_drop_frac: 0.1,
@@ -176,6 +209,20 @@ impl MeasureConfig {
         }
         if self.twi_adjacent_frames == 0 {
             return bad("twi_adjacent_frames", "0".into(), "at least 1");
+        }
+        if self.max_groove_width_px <= self.min_groove_width_px {
+            return bad(
+                "max_groove_width_px",
+                self.max_groove_width_px.to_string(),
+                "greater than min_groove_width_px",
+            );
+        }
+        if !(self.tread_flank_widths > 0.0 && self.tread_flank_widths <= 10.0) {
+            return bad(
+                "tread_flank_widths",
+                self.tread_flank_widths.to_string(),
+                "in (0, 10]",
+            );
         }
         if !(self.wall_margin_frac >= 0.0 && self.wall_margin_frac < 0.5) {
             return bad(

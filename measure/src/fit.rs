@@ -139,6 +139,82 @@ pub fn robust_intercept(pts: &[(f64, f64)], b: f64, tol: f64, min_points: usize)
     Some(finish(&inliers, a, b))
 }
 
+/// Robust parabola `y = a + b·t + c·t²`, `t = x − x_ref`, through `pts`
+/// (outliers dropped beyond `tol`, starting from the robust line), returned
+/// as its tangent line at `x_ref`; `None` with fewer than `min_points`
+/// inliers or a degenerate spread of columns.
+pub fn robust_parabola_tangent(
+    pts: &[(f64, f64)],
+    x_ref: f64,
+    tol: f64,
+    min_points: usize,
+) -> Option<Line> {
+    let start = robust_line(pts, tol, min_points.max(3))?;
+    let (mut a, mut b, mut c) = (start.y_at(x_ref), start.b, 0.0);
+    let mut inliers: Vec<(f64, f64)> = Vec::with_capacity(pts.len());
+    for _ in 0..4 {
+        inliers.clear();
+        inliers.extend(pts.iter().copied().filter(|&(x, y)| {
+            let t = x - x_ref;
+            (y - a - b * t - c * t * t).abs() <= tol
+        }));
+        if inliers.len() < min_points.max(3) {
+            return None;
+        }
+        (a, b, c) = quadratic_least_squares(&inliers, x_ref)?;
+    }
+    let mut line = finish(&inliers, a - b * x_ref, b);
+    let ss: f64 = inliers
+        .iter()
+        .map(|&(x, y)| {
+            let t = x - x_ref;
+            (y - a - b * t - c * t * t).powi(2)
+        })
+        .sum();
+    line.rms_px = (ss / inliers.len() as f64).sqrt();
+    Some(line)
+}
+
+/// Least-squares `(a, b, c)` of `y = a + b·t + c·t²`, `t = x − x_ref`
+/// (normal equations, solved by Cramer's rule in scaled coordinates).
+fn quadratic_least_squares(pts: &[(f64, f64)], x_ref: f64) -> Option<(f64, f64, f64)> {
+    let scale = pts
+        .iter()
+        .map(|&(x, _)| (x - x_ref).abs())
+        .fold(0.0, f64::max)
+        .max(1.0);
+    let mut m = [[0.0f64; 3]; 3];
+    let mut r = [0.0f64; 3];
+    for &(x, y) in pts {
+        let t = (x - x_ref) / scale;
+        let p = [1.0, t, t * t];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += p[i] * p[j];
+            }
+            r[i] += p[i] * y;
+        }
+    }
+    let det3 = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det3(&m);
+    if d.abs() <= 1e-9 * (pts.len() as f64).powi(3) {
+        return None;
+    }
+    let mut sol = [0.0; 3];
+    for (k, s) in sol.iter_mut().enumerate() {
+        let mut mk = m;
+        for i in 0..3 {
+            mk[i][k] = r[i];
+        }
+        *s = det3(&mk) / d;
+    }
+    Some((sol[0], sol[1] / scale, sol[2] / (scale * scale)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,5 +242,23 @@ mod tests {
             .collect();
         let l = robust_intercept(&pts, -0.1, 1.0, 3).unwrap();
         assert!((l.a - 7.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn parabola_tangent_is_exact_on_a_parabola_with_gap_and_outliers() {
+        let f = |x: f64| 100.0 + 0.02 * (x - 300.0) + 3e-4 * (x - 330.0).powi(2);
+        let mut pts: Vec<(f64, f64)> = (200..280)
+            .chain(380..460)
+            .map(|x| (f64::from(x), f(f64::from(x))))
+            .collect();
+        pts[10].1 -= 30.0;
+        pts[100].1 += 25.0;
+        let l = robust_parabola_tangent(&pts, 330.0, 1.0, 6).unwrap();
+        assert!((l.y_at(330.0) - f(330.0)).abs() < 1e-6, "{l:?}");
+        assert!((l.b - 0.02).abs() < 1e-9, "{l:?}");
+        assert_eq!(l.points, 158);
+        // A chord of the same points is off by the curvature.
+        let chord = robust_line(&pts, 100.0, 6).unwrap();
+        assert!((chord.y_at(330.0) - f(330.0)).abs() > 1.0, "{chord:?}");
     }
 }

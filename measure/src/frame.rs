@@ -146,6 +146,9 @@ impl Measurer {
             min_width_px: config.min_groove_width_px,
             wall_margin_frac: config.wall_margin_frac,
             outlier_px: config.fit_outlier_px,
+            max_width_px: config.max_groove_width_px,
+            flank_widths: config.tread_flank_widths,
+            tread_model: config.tread_model,
         };
         match locate(&curves, &self.gradients, params) {
             Ok(g) => {

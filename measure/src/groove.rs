@@ -13,29 +13,38 @@
 //!    a parabola through the strengths of the rows above and below. The
 //!    tire side is the dark side of the majority of such pixels (weighted
 //!    by strength); when no groove is found that way the other side is tried.
-//! 2. Tread line: robust line through all outline points (the tread bars
-//!    hold most columns).
+//! 2. Tread envelope: a morphological opening of the outline's depth
+//!    profile (into the tire positive) with a flat window of
+//!    `max_groove_width_px` columns. It removes notches narrower than the
+//!    window and follows the outline's curvature (crown drop, perspective
+//!    droop toward the shoulders), where one straight line over the whole
+//!    width does not.
 //! 3. Columns whose outline lies at least `min_groove_depth_px` deeper into
-//!    the tire than the tread line are "deep"; a run of non-tread columns
-//!    bounded by tread columns and holding deep columns is a U-notch
-//!    candidate (high vertical extent adjoined by horizontal lines on both
-//!    sides). Walls are midway between the last tread and the first deep
-//!    column (left) and the last deep and the first tread column (right).
-//!    The candidate of highest vertical extent (median depth) is chosen;
-//!    one that touches the image's left or right side is cut off.
-//! 4. Fits: the tread line again over the tread columns beside the groove
-//!    (up to twice its width each side; both sides together), the floor
-//!    with the tread line's slope (the floor is parallel to the tread) over
-//!    the deep columns, leaving out `wall_margin_frac` of the width beside
-//!    each wall.
+//!    the tire than the envelope are "deep", those within half that are
+//!    "tread"; a run of non-tread columns bounded by tread columns and
+//!    holding deep columns is a U-notch candidate. Walls are midway between
+//!    the last tread and the first deep column (left) and the last deep and
+//!    the first tread column (right): with drafted walls and rounded rib
+//!    edges the width is that of the notch at about mid-depth. Candidates
+//!    are tried deepest (median depth) first; one that touches the image's
+//!    left or right side is cut off.
+//! 4. Fits: the tread over the ribs adjoining the groove — tread columns
+//!    outward from each wall, up to `tread_flank_widths` × the width or the
+//!    next run of `min_groove_width_px` non-tread columns (next groove,
+//!    lateral groove) — both sides together, as a line (the paper's chord)
+//!    or as a parabola taken as its tangent at the groove centre
+//!    (`tread_model`); the floor with the tread line's slope over the deep
+//!    columns, leaving out `wall_margin_frac` of the width beside each wall.
 //! 5. `dp_px` = distance between the two lines at the groove's centre column,
 //!    measured perpendicular to them (vertical distance × cos(angle)).
 
 use serde::{Deserialize, Serialize};
 
 use crate::canny::Gradients;
+use crate::config::TreadModel;
 use crate::curves::Curves;
-use crate::fit::{Line, robust_intercept, robust_line};
+use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
+use std::collections::VecDeque;
 
 /// Where the road is in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -84,12 +93,16 @@ pub struct GrooveParams {
     pub wall_margin_frac: f64,
     /// Outlier distance of the line fits, pixels.
     pub outlier_px: f64,
+    /// Widest groove in pixels: the window of the tread envelope.
+    pub max_width_px: usize,
+    /// Tread columns taken on each side of the groove, as a multiple of its width.
+    pub flank_widths: f64,
+    /// Shape fitted to the adjoining ribs.
+    pub tread_model: TreadModel,
 }
 
 /// Fewest points per side of the tread fit, and in the floor fit.
 const MIN_FIT_POINTS: usize = 3;
-/// Tread columns taken on each side of the groove, as a multiple of its width.
-const FLANK_WIDTHS: f64 = 2.0;
 /// At least this many flank columns each side, for narrow grooves.
 const MIN_FLANK_PX: f64 = 20.0;
 
@@ -170,16 +183,17 @@ fn locate_side(
     p: GrooveParams,
 ) -> Result<Groove, GrooveFailure> {
     let w = col.len();
-    // Positive residuals point into the tire.
+    // Positive depths point into the tire.
     let into_tire = if road == RoadSide::Top { 1.0 } else { -1.0 };
-    let pts: Vec<(f64, f64)> = col
-        .iter()
-        .enumerate()
-        .filter_map(|(x, o)| o.map(|o| (x as f64, o.y)))
-        .collect();
-    let base =
-        robust_line(&pts, p.outlier_px, 2 * MIN_FIT_POINTS).ok_or(GrooveFailure::NotFound)?;
-    let depth_of = |x: usize| col[x].map(|o| (o.y - base.y_at(x as f64)) * into_tire);
+    let depth: Vec<Option<f64>> = col.iter().map(|o| o.map(|o| o.y * into_tire)).collect();
+    // Local tread envelope: morphological opening of the depth profile with a
+    // flat window wider than any groove removes the notches (narrow runs
+    // reaching into the tire) and follows the curved, drooping outline.
+    let envelope = opening(&depth, p.max_width_px.max(p.min_width_px + 1));
+    let depth_of = |x: usize| match (depth[x], envelope[x]) {
+        (Some(d), Some(e)) => Some(d - e),
+        _ => None,
+    };
     let class: Vec<Class> = (0..w)
         .map(|x| match depth_of(x) {
             Some(r) if r.abs() < 0.5 * p.min_depth_px => Class::Tread,
@@ -189,6 +203,9 @@ fn locate_side(
         .collect();
     // Candidates: maximal runs of non-tread columns.
     struct Cand {
+        /// First and last column of the run.
+        s: usize,
+        e: usize,
         left: f64,
         right: f64,
         depth: f64,
@@ -231,60 +248,190 @@ fn locate_side(
         let mut depths: Vec<f64> = deep.iter().filter_map(|&c| depth_of(c)).collect();
         depths.sort_by(f64::total_cmp);
         cands.push(Cand {
+            s,
+            e,
             left,
             right,
             depth: depths[depths.len() / 2],
             cut: s == 0 || e + 1 >= w,
         });
     }
-    let best_uncut = cands
-        .iter()
-        .filter(|c| !c.cut)
-        .max_by(|a, b| a.depth.total_cmp(&b.depth));
-    let Some(c) = best_uncut else {
-        return Err(if cands.is_empty() {
-            GrooveFailure::NotFound
-        } else {
-            GrooveFailure::CutOff
-        });
-    };
-    let width = c.right - c.left;
-    let flank = (FLANK_WIDTHS * width).max(MIN_FLANK_PX);
-    let in_range = |x: usize, lo: f64, hi: f64| (x as f64) >= lo && (x as f64) <= hi;
-    let tread_pts = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-        (0..w)
-            .filter(|&x| class[x] == Class::Tread && in_range(x, lo, hi))
+    // The deepest uncut candidate whose ribs and floor can be fitted.
+    let mut order: Vec<&Cand> = cands.iter().filter(|c| !c.cut).collect();
+    order.sort_by(|a, b| b.depth.total_cmp(&a.depth));
+    let measure = |c: &Cand| -> Option<Groove> {
+        let width = c.right - c.left;
+        let flank = (p.flank_widths * width).max(MIN_FLANK_PX);
+        let stop_run = p.min_width_px.max(1);
+        // The ribs adjoining the groove: tread columns outward from each wall,
+        // up to `flank` pixels or the next non-tread run of `stop_run` columns
+        // (the next groove, a lateral groove, the shoulder).
+        let flank_pts = |cols: &mut dyn Iterator<Item = usize>, wall: usize| -> Vec<(f64, f64)> {
+            let mut pts = Vec::new();
+            let mut gap = 0;
+            for x in cols {
+                if (x as f64 - wall as f64).abs() > flank {
+                    break;
+                }
+                if class[x] == Class::Tread {
+                    gap = 0;
+                    if let Some(o) = col[x] {
+                        pts.push((x as f64, o.y));
+                    }
+                } else {
+                    gap += 1;
+                    if gap >= stop_run {
+                        break;
+                    }
+                }
+            }
+            pts
+        };
+        // c.s - 1 and c.e + 1 exist and are tread columns: the candidate is not cut.
+        let left_pts = flank_pts(&mut (0..c.s).rev(), c.s - 1);
+        let right_pts = flank_pts(&mut (c.e + 1..w), c.e + 1);
+        if left_pts.len() < MIN_FIT_POINTS || right_pts.len() < MIN_FIT_POINTS {
+            return None;
+        }
+        let mut both = left_pts;
+        both.extend(right_pts);
+        let center = 0.5 * (c.left + c.right);
+        let tread = match p.tread_model {
+            TreadModel::Line => robust_line(&both, p.outlier_px, 2 * MIN_FIT_POINTS)?,
+            TreadModel::Parabola => {
+                robust_parabola_tangent(&both, center, p.outlier_px, 2 * MIN_FIT_POINTS)?
+            }
+        };
+        let in_range = |x: usize, lo: f64, hi: f64| (x as f64) >= lo && (x as f64) <= hi;
+        let margin = p.wall_margin_frac * width;
+        let floor_pts: Vec<(f64, f64)> = (0..w)
+            .filter(|&x| class[x] == Class::Deep && in_range(x, c.left + margin, c.right - margin))
             .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
-            .collect()
+            .collect();
+        let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)?;
+        let vertical = (floor.y_at(center) - tread.y_at(center)) * into_tire;
+        if vertical < p.min_depth_px {
+            return None;
+        }
+        let dp_px = vertical * tread.b.atan().cos();
+        Some(Groove {
+            tread_line: tread,
+            floor_line: floor,
+            center_x_px: center,
+            width_px: width,
+            dp_px,
+            road_side: road,
+        })
     };
-    let left_pts = tread_pts(c.left - flank, c.left - 1.0);
-    let right_pts = tread_pts(c.right + 1.0, c.right + flank);
-    if left_pts.len() < MIN_FIT_POINTS || right_pts.len() < MIN_FIT_POINTS {
-        return Err(GrooveFailure::NotFound);
+    if let Some(g) = order.into_iter().find_map(measure) {
+        return Ok(g);
     }
-    let mut both = left_pts;
-    both.extend(right_pts);
-    let tread =
-        robust_line(&both, p.outlier_px, 2 * MIN_FIT_POINTS).ok_or(GrooveFailure::NotFound)?;
-    let margin = p.wall_margin_frac * width;
-    let floor_pts: Vec<(f64, f64)> = (0..w)
-        .filter(|&x| class[x] == Class::Deep && in_range(x, c.left + margin, c.right - margin))
-        .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
-        .collect();
-    let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)
-        .ok_or(GrooveFailure::NotFound)?;
-    let center = 0.5 * (c.left + c.right);
-    let vertical = (floor.y_at(center) - tread.y_at(center)) * into_tire;
-    if vertical < p.min_depth_px {
-        return Err(GrooveFailure::NotFound);
-    }
-    let dp_px = vertical * tread.b.atan().cos();
-    Ok(Groove {
-        tread_line: tread,
-        floor_line: floor,
-        center_x_px: center,
-        width_px: width,
-        dp_px,
-        road_side: road,
+    Err(if cands.iter().any(|c| c.cut) {
+        GrooveFailure::CutOff
+    } else {
+        GrooveFailure::NotFound
     })
+}
+
+/// Sliding-window extremum over the present values: for each x, the
+/// minimum (`max = false`) or maximum of `v[x − r ..= x + r]` (clipped to
+/// the profile), `None` where the window holds no value. Monotone deque,
+/// O(n).
+fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
+    let n = v.len();
+    let better = |a: f64, b: f64| if max { a >= b } else { a <= b };
+    let mut out = vec![None; n];
+    let mut dq: VecDeque<(usize, f64)> = VecDeque::new();
+    let mut next = 0;
+    for (x, o) in out.iter_mut().enumerate() {
+        while next < n && next <= x + r {
+            if let Some(val) = v[next] {
+                while dq.back().is_some_and(|&(_, b)| better(val, b)) {
+                    dq.pop_back();
+                }
+                dq.push_back((next, val));
+            }
+            next += 1;
+        }
+        while dq.front().is_some_and(|&(i, _)| i + r < x) {
+            dq.pop_front();
+        }
+        *o = dq.front().map(|&(_, val)| val);
+    }
+    out
+}
+
+/// Morphological opening (erosion, then dilation) of the depth profile with
+/// a flat window of `width` columns: removes runs narrower than the window
+/// that reach into the tire (positive depth), keeps everything else,
+/// including monotone or convex stretches of any curvature. Windows are
+/// clipped at the ends, so within `width / 2` of an end an outline sloping
+/// into the tire toward that end reads deeper than its envelope (at worst a
+/// cut-off candidate, which is never measured).
+fn opening(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
+    let r = width / 2;
+    sliding_extremum(&sliding_extremum(depth, r, false), r, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn naive(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
+        (0..v.len())
+            .map(|x| {
+                let w = &v[x.saturating_sub(r)..(x + r + 1).min(v.len())];
+                w.iter()
+                    .flatten()
+                    .copied()
+                    .reduce(if max { f64::max } else { f64::min })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sliding_extremum_matches_naive() {
+        let v: Vec<Option<f64>> = (0..200u32)
+            .map(|i| (i % 7 != 3).then(|| f64::from((i * 37 + 11) % 23)))
+            .collect();
+        for r in [0, 1, 4, 30, 300] {
+            assert_eq!(sliding_extremum(&v, r, false), naive(&v, r, false), "r {r}");
+            assert_eq!(sliding_extremum(&v, r, true), naive(&v, r, true), "r {r}");
+        }
+    }
+
+    #[test]
+    fn opening_removes_a_narrow_notch_and_keeps_a_curved_outline() {
+        // Parabolic outline (convex toward the tire), a 40-column notch 30 deep.
+        let base = |x: f64| 2e-3 * (x - 150.0) * (x - 150.0);
+        let v: Vec<Option<f64>> = (0..400)
+            .map(|x| {
+                let x = f64::from(x);
+                Some(
+                    base(x)
+                        + if (200.0..240.0).contains(&x) {
+                            30.0
+                        } else {
+                            0.0
+                        },
+                )
+            })
+            .collect();
+        let e = opening(&v, 101);
+        for (x, (e, v)) in e.iter().zip(&v).enumerate() {
+            let top_hat = v.unwrap() - e.unwrap();
+            if (200..240).contains(&x) {
+                // On a slope the envelope under the notch is biased by at
+                // most slope × notch width toward the deeper side.
+                assert!(top_hat > 15.0, "x {x}: {top_hat}");
+            } else if (50..350).contains(&x) {
+                assert!(top_hat.abs() < 1e-9, "x {x}: {top_hat}");
+            } else {
+                // Within half a window of the ends, the clipped windows make
+                // an outline that slopes into the tire toward the end look
+                // deeper (a cut-off notch at worst), never shallower.
+                assert!(top_hat >= 0.0, "x {x}: {top_hat}");
+            }
+        }
+    }
 }

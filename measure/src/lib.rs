@@ -29,7 +29,7 @@ pub mod image;
 pub mod median;
 pub mod sequence;
 
-pub use config::{MeasureConfig, Method};
+pub use config::{MeasureConfig, Method, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
 pub use fit::Line;

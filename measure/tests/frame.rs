@@ -88,6 +88,51 @@ fn notch_with_road_texture_behind_it() {
 }
 
 #[test]
+fn curved_outline_tread_line_from_the_adjoining_ribs() {
+    // A 640 px wide frame whose outline droops 24 px toward each side: a
+    // straight tread line over the whole width lies ~10 px into the tire at
+    // the groove; the ribs next to the groove give a chord within ~0.4 px.
+    let s = Scene {
+        width: 640,
+        groove_x: 320.0,
+        groove_w: 40.0,
+        droop_px: 24.0,
+        ..Scene::basic()
+    };
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert!(m.valid, "{m:?}");
+    let dp = m.dp_px.unwrap();
+    assert!((dp - 60.0).abs() < 0.5, "dp {dp}: {m:?}");
+    assert!((m.groove_width_px.unwrap() - 40.0).abs() < 3.0, "{m:?}");
+    assert!((m.groove_center_x_px.unwrap() - 320.0).abs() < 1.5, "{m:?}");
+    let t = m.tread_line.unwrap();
+    assert!(
+        t.x0 >= 240.0 && t.x1 <= 400.0,
+        "fit beyond the adjoining ribs: {t:?}"
+    );
+}
+
+#[test]
+fn groove_off_centre_of_a_curved_outline_rotated() {
+    // The outline is sloped at the groove (0.1 px/px from the droop) and the
+    // scene is rotated by 2°: the chord through both ribs follows the slope.
+    for (x, angle) in [(250.0, 2.0), (390.0, -2.0)] {
+        let s = Scene {
+            width: 640,
+            groove_x: x,
+            groove_w: 40.0,
+            droop_px: 24.0,
+            angle_deg: angle,
+            ..Scene::basic()
+        };
+        let m = measure_frame(&s.draw(), &MeasureConfig::default());
+        assert!(m.valid, "{m:?}");
+        let dp = m.dp_px.unwrap();
+        assert!((dp - 60.0).abs() < 0.7, "x {x} angle {angle}: dp {dp}");
+    }
+}
+
+#[test]
 fn groove_touching_the_side_is_cut_off() {
     let s = Scene {
         groove_x: 10.0,

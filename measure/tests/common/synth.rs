@@ -38,6 +38,10 @@ pub struct Scene {
     pub blur_sigma: f64,
     pub noise_sigma: f64,
     pub seed: u64,
+    /// Parabolic droop of the outline toward the sides (crown curvature and
+    /// perspective of a real tire): the outline, notch included, moves into
+    /// the tire by `droop_px · ((u − width / 2) / (width / 2))²`.
+    pub droop_px: f64,
 }
 
 impl Scene {
@@ -59,6 +63,7 @@ impl Scene {
             blur_sigma: 1.0,
             noise_sigma: 3.0,
             seed: 1,
+            droop_px: 0.0,
         }
     }
 
@@ -80,12 +85,14 @@ impl Scene {
             blur_sigma: 1.2,
             noise_sigma: 4.0,
             seed: 7,
+            droop_px: 0.0,
         }
     }
 
     fn is_tire(&self, u: f64, v: f64) -> bool {
         let in_groove = (u - self.groove_x).abs() < 0.5 * self.groove_w;
-        let d = if in_groove { self.depth_px } else { 0.0 };
+        let q = (u - 0.5 * self.width as f64) / (0.5 * self.width as f64);
+        let d = if in_groove { self.depth_px } else { 0.0 } + self.droop_px * q * q;
         if self.road_top {
             v >= self.tread_y + d
         } else {
