@@ -6,6 +6,19 @@
 //!
 //! `cargo bench -p tireeye-sim --bench render`; each iteration is one frame,
 //! so criterion's throughput (elements/s) is frames per second.
+//!
+//! On a shared machine wall time is noisy; CPU time is not. With
+//! `RENDER_BENCH_FRAMES=N` (and optionally `RENDER_BENCH_SUN=0` for the
+//! indoor case, `RENDER_BENCH_DIST=0` for a distortion-free lens) the bench
+//! skips criterion, renders N frames of the pipelined RGB loop and exits, so
+//! that `perf stat -e task-clock` of runs with N and with 0 frames gives the
+//! CPU time per frame as the difference over N:
+//!
+//! ```text
+//! cargo bench -p tireeye-sim --bench render --no-run
+//! for n in 0 30; do RENDER_BENCH_FRAMES=$n perf stat -e task-clock \
+//!     target/release/deps/render-<hash> --bench; done
+//! ```
 #![allow(clippy::unwrap_used, clippy::expect_used)] // reason: benchmark
 
 #[path = "../tests/render_support/mod.rs"]
@@ -14,7 +27,7 @@ mod render_support;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use glam::DVec3;
 use render_support::*;
 use tireeye_sim::assets::{ARCH_FILE, ArchPlacement, assets_dir, wheel_arch};
@@ -30,16 +43,18 @@ const ACROSS: usize = 79;
 /// Frames per wheel turn in the frame cycle (wheel angle varies per frame).
 const CYCLE: usize = 30;
 
+fn env_flag(name: &str) -> bool {
+    std::env::var(name).map_or(true, |v| v != "0")
+}
+
 fn setup(write_mask: bool, write_depth: bool) -> (Renderer, Vec<FrameScene>) {
     let tire = TireLike::default();
-    let cam = wheel_well_camera(
-        &tire,
-        1920,
-        1080,
-        150.0,
-        [-0.08, 0.02, 0.0015, -0.001, 0.0],
-        Tilt::default(),
-    );
+    let dist = if env_flag("RENDER_BENCH_DIST") {
+        [-0.08, 0.02, 0.0015, -0.001, 0.0]
+    } else {
+        [0.0; 5]
+    };
+    let cam = wheel_well_camera(&tire, 1920, 1080, 150.0, dist, Tilt::default());
     let centre = DVec3::new(0.0, 0.0, tire.radius_mm);
     let place = ArchPlacement::new(centre, tire.radius_mm, tire.width_mm)
         .enclosing_camera(cam.centre_world());
@@ -63,7 +78,11 @@ fn setup(write_mask: bool, write_depth: bool) -> (Renderer, Vec<FrameScene>) {
     r.load_sequence(&sequence(mesh, vec![arch], road)).unwrap();
     let light = Light {
         sun_dir: sun_dir(30.0, 150.0),
-        sun_intensity: 1.0,
+        sun_intensity: if env_flag("RENDER_BENCH_SUN") {
+            1.0
+        } else {
+            0.0
+        },
         ambient: 0.35,
         exposure: 2.5,
     };
@@ -124,4 +143,15 @@ fn bench_render(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_render);
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(n) = std::env::var("RENDER_BENCH_FRAMES") {
+        let n: u64 = n.parse().expect("RENDER_BENCH_FRAMES: a frame count");
+        let (mut r, frames) = setup(false, false);
+        let took = pipelined(&mut r, &frames, n);
+        eprintln!("{n} frames in {took:?} (wall)");
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
