@@ -25,8 +25,8 @@ use tireeye_sim::model::SceneModel;
 use tireeye_sim::render::{RenderOptions, RenderedFrame, Renderer};
 use tireeye_sim::scenario::Scenario;
 use tireeye_sim::scene::{FrameScene, MaterialId};
-use tireeye_sim::truth::{OutlineSolver, OutlineSurface, Pose, outlines};
 use tireeye_sim::tire::TwiMode;
+use tireeye_sim::truth::{OutlineSolver, OutlineSurface, Pose, outlines};
 
 /// Linear scale of the fine camera.
 const SCALE: u32 = 4;
@@ -213,9 +213,7 @@ fn real_tire_mask_matches_the_truth_lines_subpixel() {
         );
         let got = mask_transition(&f, col as u32, v4 - SEARCH_FINE_PX);
         let err_px = (got - floor) / f64::from(SCALE);
-        eprintln!(
-            "{i}: floor line mask {got:.2} vs truth {floor:.3} fine px: {err_px:+.3} px"
-        );
+        eprintln!("{i}: floor line mask {got:.2} vs truth {floor:.3} fine px: {err_px:+.3} px");
         assert!(
             err_px.abs() <= TOLERANCE_PX,
             "{i}: floor line off by {err_px:.3} px"

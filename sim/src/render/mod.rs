@@ -16,7 +16,7 @@
 //! reversed and infinite (`z_ndc = near / z_cam`, cleared to 0, compare
 //! greater) for uniform precision from 10 mm outwards.
 //!
-//! Pipeline per frame: (1) shadow pass; (2) main pass into a 4× multisampled
+//! Pipeline per frame: (1) shadow pass (skipped without sun); (2) main pass into a 4× multisampled
 //! target of `supersample ×` the output resolution plus a margin, rendered
 //! *undistorted* (the margin covers the undistorted corners of a barrel
 //! lens); hardware resolve (in linear light: the target is sRGB); (3) post
@@ -27,6 +27,17 @@
 //! and, on request, takes the material id and the camera distance from the
 //! multisample nearest to its centre. With `supersample = s` the outline is
 //! integrated with `4 s²` samples per pixel.
+//! Shortcut: with no lens distortion, `s = 1` and neither mask nor distance
+//! requested, the post pass would be a texel-for-texel copy, so the main
+//! pass renders at the output size (no margins) and resolves straight into
+//! the output target (same pixel-centre convention; the colour may differ
+//! from the post-pass path by one sRGB level from rounding).
+//!
+//! GL backend: not supported (the distance target, R32Float, is not
+//! renderable there and frames came out black); [`Renderer::with_context`]
+//! refuses GL adapters with [`RenderError::NoAdapter`]. [`GpuContext::new`]
+//! opens Vulkan only, and the other backends only if Vulkan has no adapter,
+//! unless `WGPU_BACKEND` chooses.
 //!
 //! Frames are pipelined: [`Renderer::submit`] queues a frame, and
 //! [`Renderer::collect`] returns the oldest one (FIFO) once its readback
@@ -241,32 +252,20 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, RenderError> {
-        let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        let backends = desc.backends;
-        let instance = wgpu::Instance::new(desc);
-        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
-            Ok(wanted) if !wanted.is_empty() => {
-                let adapters = instance.enumerate_adapters(backends).await;
-                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-                let wanted_lc = wanted.to_lowercase();
-                adapters
-                    .into_iter()
-                    .find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc))
-                    .ok_or_else(|| {
-                        RenderError::NoAdapter(format!(
-                            "no adapter name contains WGPU_ADAPTER_NAME={wanted:?}; available: {names:?}"
-                        ))
-                    })?
+        let from_env = wgpu::InstanceDescriptor::new_without_display_handle_from_env;
+        // Vulkan first: creating the GL backend initialises EGL, which is slow
+        // and noisy ("XDG_RUNTIME_DIR is invalid") on headless machines. The
+        // other backends are tried only when Vulkan offers no adapter, unless
+        // WGPU_BACKEND chooses.
+        let adapter = if wgpu::Backends::from_env().is_some() {
+            Self::open_adapter(from_env()).await?
+        } else {
+            let mut vulkan = from_env();
+            vulkan.backends = wgpu::Backends::VULKAN;
+            match Self::open_adapter(vulkan).await {
+                Ok(a) => a,
+                Err(_) => Self::open_adapter(from_env()).await?,
             }
-            _ => instance
-                .request_adapter(&wgpu::RequestAdapterOptions {
-                    power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
-                    force_fallback_adapter: false,
-                    compatible_surface: None,
-                    ..Default::default()
-                })
-                .await
-                .map_err(|e| RenderError::NoAdapter(e.to_string()))?,
         };
         let info = adapter.get_info();
         let (device, queue) = adapter
@@ -294,6 +293,37 @@ impl GpuContext {
             queue,
             errors,
         })
+    }
+
+    /// The adapter named by `WGPU_ADAPTER_NAME`, or wgpu's choice by
+    /// `WGPU_POWER_PREF`, among `desc.backends`.
+    async fn open_adapter(desc: wgpu::InstanceDescriptor) -> Result<wgpu::Adapter, RenderError> {
+        let backends = desc.backends;
+        let instance = wgpu::Instance::new(desc);
+        match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(wanted) if !wanted.is_empty() => {
+                let adapters = instance.enumerate_adapters(backends).await;
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                let wanted_lc = wanted.to_lowercase();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc))
+                    .ok_or_else(|| {
+                        RenderError::NoAdapter(format!(
+                            "no adapter name contains WGPU_ADAPTER_NAME={wanted:?}; available: {names:?}"
+                        ))
+                    })
+            }
+            _ => instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
+                    force_fallback_adapter: false,
+                    compatible_surface: None,
+                    ..Default::default()
+                })
+                .await
+                .map_err(|e| RenderError::NoAdapter(e.to_string())),
+        }
     }
 
     /// Name, backend and driver of the adapter.
@@ -749,6 +779,9 @@ struct Targets {
     post_bind_group: wgpu::BindGroup,
     map_bind_group: wgpu::BindGroup,
     map_pending: bool,
+    /// The main pass resolves straight into the output colour target and the
+    /// post pass is skipped (see [`Renderer::direct_output`]).
+    direct: bool,
 }
 
 /// A readback buffer and the frame whose results it will hold.
@@ -1023,7 +1056,7 @@ impl Pipelines {
         let post_pl = layout(&post_layout, "post");
         let map_pl = layout(&map_layout, "map");
 
-        let shadow = |entry: &str| {
+        let shadow = |entry: &str, cull: Option<wgpu::Face>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(entry),
                 layout: Some(&shadow_pl),
@@ -1034,7 +1067,8 @@ impl Pipelines {
                     buffers: &[Some(vertex_layout())],
                 },
                 primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: cull,
                     ..Default::default()
                 },
                 depth_stencil: Some(wgpu::DepthStencilState {
@@ -1054,8 +1088,11 @@ impl Pipelines {
                 cache: None,
             })
         };
-        let shadow_tire = shadow("vs_shadow_tire");
-        let shadow_world = shadow("vs_shadow_world");
+        // No face culling: the tire mesh is an open sheet from rim to rim
+        // (no wheel), so sun rays entering the bore would leak through
+        // culled inner faces; the arch liner is an open shell too.
+        let shadow_tire = shadow("vs_shadow_tire", None);
+        let shadow_world = shadow("vs_shadow_world", None);
 
         let colour_target = Some(wgpu::ColorTargetState {
             format: COLOUR_FORMAT,
@@ -1189,6 +1226,13 @@ impl Renderer {
     /// A renderer on an already opened device.
     pub fn with_context(ctx: GpuContext, opts: &RenderOptions) -> Result<Self, RenderError> {
         let opts = *opts;
+        let info = ctx.adapter.get_info();
+        if info.backend == wgpu::Backend::Gl {
+            return Err(RenderError::NoAdapter(format!(
+                "adapter {:?} is on the GL backend, which this renderer does not support (its R32Float distance target is not renderable there and frames come out black); use Vulkan, e.g. lavapipe, and unset WGPU_BACKEND=gl",
+                info.name
+            )));
+        }
         let limits = ctx.device.limits();
         let max_dim = limits.max_texture_dimension_2d;
         if opts.width < 1 || opts.height < 1 || opts.width > max_dim || opts.height > max_dim {
@@ -1540,7 +1584,19 @@ impl Renderer {
         if self.targets.as_ref().is_some_and(|t| t.intrinsics == *k) {
             return Ok(());
         }
-        let layout = InternalLayout::for_camera(k, self.opts.supersample)?;
+        let direct = self.direct_output(k);
+        let layout = if direct {
+            InternalLayout {
+                width: k.width,
+                height: k.height,
+                fx: k.fx,
+                fy: k.fy,
+                cx: k.cx,
+                cy: k.cy,
+            }
+        } else {
+            InternalLayout::for_camera(k, self.opts.supersample)?
+        };
         let max_dim = self.ctx.device.limits().max_texture_dimension_2d;
         if layout.width > max_dim || layout.height > max_dim {
             return Err(RenderError::DistortionTooStrong(
@@ -1680,9 +1736,22 @@ impl Renderer {
             msaa_depth,
             post_bind_group,
             map_bind_group,
-            map_pending: true,
+            map_pending: !direct,
+            direct,
         });
         Ok(())
+    }
+
+    /// Whether frames of intrinsics `k` skip the post pass: with no lens
+    /// distortion, no supersampling and neither mask nor distance requested,
+    /// the post pass would copy the resolved image texel for texel (its
+    /// lookups land on texel centres), so the main pass renders at the
+    /// output size without margins and resolves into the output target.
+    fn direct_output(&self, k: &Intrinsics) -> bool {
+        self.opts.supersample == 1
+            && !self.opts.write_mask
+            && !self.opts.write_depth
+            && k.dist.iter().all(|&d| d == 0.0)
     }
 
     /// The undistorted internal image layout used for the current camera.
@@ -1791,7 +1860,8 @@ impl Renderer {
             drop(pass);
             targets.map_pending = false;
         }
-        {
+        // Without sun the shading never samples the shadow map: no pass.
+        if sun_on {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("shadow"),
                 color_attachments: &[],
@@ -1807,27 +1877,31 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            if sun_on {
-                pass.set_bind_group(0, &self.shadow_bind_group, &[]);
-                pass.set_pipeline(&self.pipelines.shadow_tire);
-                pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
-                pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
-                for range in visible_ranges(&seq.tire_sectors, &(light_m * tire_model), false) {
-                    pass.draw_indexed(range, 0, 0..1);
-                }
-                if let Some((vb, ib, n)) = &seq.static_vertices {
-                    pass.set_pipeline(&self.pipelines.shadow_world);
-                    pass.set_vertex_buffer(0, vb.slice(..));
-                    pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..*n, 0, 0..1);
-                }
+            pass.set_bind_group(0, &self.shadow_bind_group, &[]);
+            pass.set_pipeline(&self.pipelines.shadow_tire);
+            pass.set_vertex_buffer(0, seq.tire_vertices.slice(..));
+            pass.set_index_buffer(seq.tire_indices.slice(..), wgpu::IndexFormat::Uint32);
+            for range in visible_ranges(&seq.tire_sectors, &(light_m * tire_model), false) {
+                pass.draw_indexed(range, 0, 0..1);
+            }
+            if let Some((vb, ib, n)) = &seq.static_vertices {
+                pass.set_pipeline(&self.pipelines.shadow_world);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..*n, 0, 0..1);
             }
         }
+        let out_colour = self.out_colour.create_view(&Default::default());
         {
+            let resolve_target = if targets.direct {
+                &out_colour
+            } else {
+                &targets.resolved
+            };
             let mut colour_attachments = vec![Some(wgpu::RenderPassColorAttachment {
                 view: &targets.msaa_colour,
                 depth_slice: None,
-                resolve_target: Some(&targets.resolved),
+                resolve_target: Some(resolve_target),
                 ops: wgpu::Operations {
                     load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                     store: wgpu::StoreOp::Discard,
@@ -1882,8 +1956,7 @@ impl Renderer {
             pass.set_index_buffer(self.road_quad.1.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..6, 0, 0..1);
         }
-        {
-            let out_colour = self.out_colour.create_view(&Default::default());
+        if !targets.direct {
             let out_mask = self
                 .out_mask
                 .as_ref()

@@ -295,11 +295,18 @@ pub fn golden_dir() -> PathBuf {
 /// Compares a frame with `golden/<name>.png`: at least `min_fraction` of the
 /// pixels must be within `tolerance` levels in every channel. On failure
 /// writes `<name>-actual.png` and `<name>-difference.png` (×8) next to the
-/// golden; `REGENERATE=1` rewrites the golden instead.
+/// golden; `REGENERATE=1` rewrites the golden instead, and
+/// `GOLDEN_ACTUAL_DIR=<dir>` also saves every actual image there (to compare
+/// two renderer versions exactly).
 pub fn check_golden(name: &str, frame: &RenderedFrame, tolerance: u8, min_fraction: f64) {
     let dir = golden_dir();
     let golden_path = dir.join(format!("{name}.png"));
     let actual = image::RgbImage::from_raw(frame.width, frame.height, frame.rgb.clone()).unwrap();
+    if let Some(d) = std::env::var_os("GOLDEN_ACTUAL_DIR") {
+        actual
+            .save(Path::new(&d).join(format!("{name}.png")))
+            .unwrap();
+    }
     if std::env::var_os("REGENERATE").is_some_and(|v| v == "1") {
         actual.save(&golden_path).unwrap();
         eprintln!("regenerated {}", golden_path.display());
