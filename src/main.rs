@@ -51,6 +51,53 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Render, measure and score scenarios; write the report (report.json/md/html, plots, samples.csv).
+    Eval {
+        /// Scenario TOML files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Output folder (datasets are rendered into OUT/datasets/<name>).
+        #[arg(long)]
+        out: PathBuf,
+        /// Reuse this dataset instead of rendering (one scenario only).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// Measurement configuration (measure.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Sequences per scenario (default: the scenario's).
+        #[arg(long)]
+        sequences: Option<usize>,
+        /// Baseline report.json for the regression gate.
+        #[arg(long, requires = "max_regression_mm")]
+        baseline: Option<PathBuf>,
+        /// Largest allowed rise of a scenario's MAE over the baseline, mm.
+        #[arg(long, requires = "baseline")]
+        max_regression_mm: Option<f64>,
+    },
+    /// Grid-search the edge-intensity range and median size on one dataset.
+    Tune {
+        /// Scenario TOML file (rendered once into OUT/dataset) or a dataset folder.
+        input: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Base measurement configuration (measure.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Lower edge-intensity bounds, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.002, 0.005, 0.01])]
+        intensity_lo: Vec<f64>,
+        /// Upper edge-intensity bounds, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.015, 0.02, 0.04])]
+        intensity_hi: Vec<f64>,
+        /// Median filter sizes, comma-separated (0, 1, 3 or 5).
+        #[arg(long, value_delimiter = ',', default_values_t = [3, 5])]
+        median: Vec<usize>,
+        /// Sequences to render (scenario input only; default: the scenario's).
+        #[arg(long)]
+        sequences: Option<usize>,
+    },
     /// Write the scenario's tire as a mesh (.obj or .glb).
     ExportMesh {
         /// Scenario TOML file.
@@ -111,6 +158,20 @@ fn sim_failure(e: tireeye_sim::error::SimError) -> Failure {
     }
 }
 
+fn eval_failure(e: tireeye_eval::EvalError) -> Failure {
+    Failure {
+        code: if e.is_bad_input() { 2 } else { 1 },
+        error: e.into(),
+    }
+}
+
+fn load_config(path: Option<&std::path::Path>) -> Result<tireeye_measure::MeasureConfig, Failure> {
+    match path {
+        Some(p) => tireeye_measure::MeasureConfig::load(p).map_err(bad_input),
+        None => Ok(tireeye_measure::MeasureConfig::default()),
+    }
+}
+
 fn run(cli: Cli) -> Result<(), Failure> {
     let progress = !cli.quiet;
     match cli.command {
@@ -159,6 +220,75 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 results.sequences.len(),
                 out.display()
             );
+        }
+        Command::Eval {
+            scenarios,
+            out,
+            dataset,
+            config,
+            sequences,
+            baseline,
+            max_regression_mm,
+        } => {
+            let req = tireeye_eval::run::EvalRequest {
+                scenarios,
+                out: out.clone(),
+                dataset,
+                config: load_config(config.as_deref())?,
+                sequences,
+                progress,
+            };
+            let output = tireeye_eval::run::run_eval(&req).map_err(eval_failure)?;
+            println!("{}", output.table);
+            eprintln!("report: {}", out.join("report.html").display());
+            if let (Some(baseline), Some(max)) = (baseline, max_regression_mm) {
+                if !(max.is_finite() && max >= 0.0) {
+                    return Err(bad_input(anyhow::anyhow!(
+                        "--max-regression-mm {max}: expected a finite number >= 0"
+                    )));
+                }
+                let options = tireeye_eval::gate::GateOptions {
+                    max_regression_mm: max,
+                    fail_on_missing: false,
+                };
+                let result =
+                    tireeye_eval::gate::check_files(&baseline, &out.join("report.json"), options)
+                        .map_err(eval_failure)?;
+                print!("{}", result.summary());
+                if !result.passed() {
+                    return Err(anyhow::anyhow!(
+                        "regression gate failed against {}",
+                        baseline.display()
+                    )
+                    .into());
+                }
+            }
+        }
+        Command::Tune {
+            input,
+            out,
+            config,
+            intensity_lo,
+            intensity_hi,
+            median,
+            sequences,
+        } => {
+            let req = tireeye_eval::run::TuneRequest {
+                input,
+                out: out.clone(),
+                config: load_config(config.as_deref())?,
+                intensity_lo,
+                intensity_hi,
+                median_sizes: median,
+                sequences,
+                progress,
+            };
+            let output = tireeye_eval::run::run_tune(&req).map_err(eval_failure)?;
+            println!("{}", output.report.markdown());
+            match output.best_config {
+                Some(_) => eprintln!("best setting: {}", out.join("measure.toml").display()),
+                None => eprintln!("no cell gave an estimate: no measure.toml written"),
+            }
         }
         Command::ExportMesh {
             scenario,

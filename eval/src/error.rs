@@ -71,6 +71,23 @@ pub enum EvalError {
         /// What plotters reported.
         message: String,
     },
+    /// A dataset (truth, frames or results) is inconsistent or incomplete.
+    #[error("{path}: {message}")]
+    Dataset {
+        /// The file or folder at fault.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Loading a scenario or rendering failed.
+    #[error(transparent)]
+    Sim(#[from] tireeye_sim::error::SimError),
+    /// Measuring failed.
+    #[error(transparent)]
+    Measure(#[from] tireeye_measure::MeasureError),
+    /// A command-line argument is unusable.
+    #[error("{0}")]
+    BadArgument(String),
     /// Encoding a PNG failed.
     #[error("PNG {path}: {source}")]
     Image {
@@ -79,4 +96,27 @@ pub enum EvalError {
         /// The underlying error.
         source: image::ImageError,
     },
+}
+
+impl EvalError {
+    /// Whether the error is the user's input (exit code 2) rather than a
+    /// failure of the run (exit code 1).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::InvalidOutcome { .. }
+            | Self::Duplicate { .. }
+            | Self::Empty(_)
+            | Self::Dataset { .. }
+            | Self::Json { .. }
+            | Self::BadArgument(_) => true,
+            Self::Sim(e) => e.is_bad_input(),
+            Self::Measure(e) => e.is_bad_input(),
+            // Reading a dataset file that is not there is bad input; a
+            // failed write is the run's failure, but both surface as Io.
+            Self::Io { source, .. } => source.kind() == std::io::ErrorKind::NotFound,
+            Self::FrameSize { .. } | Self::Toml(_) | Self::Plot { .. } | Self::Image { .. } => {
+                false
+            }
+        }
+    }
 }

@@ -7,11 +7,13 @@ pub mod decompose;
 pub mod error;
 pub mod fonts;
 pub mod gate;
+pub mod join;
 pub mod metrics;
 pub mod outcome;
 pub mod overlay;
 pub mod plots;
 pub mod report;
+pub mod run;
 pub mod tune;
 
 pub use error::EvalError;

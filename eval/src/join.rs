@@ -1,0 +1,386 @@
+//! Joins a rendered dataset's truth (`truth.json`, `frames.jsonl`) with
+//! measure's results into [`SequenceOutcome`]s.
+//!
+//! Conventions:
+//! - A sequence is matched by its folder id (`sequences/NNNN`); the results
+//!   must hold exactly the dataset's sequences, each frame of `frames.jsonl`
+//!   must have a measured image and vice versa, and `truth.json` must
+//!   describe the same sequence as its folder and frames (index, frame
+//!   count). Any mismatch is a [`EvalError::Dataset`] (bad input): no
+//!   outcome is returned for a partly matching dataset.
+//! - A pass of measure ([`PassEstimate`]) becomes a [`TwiPass`] when it was
+//!   accepted and has both `dp_px` and `h_twi_px`. Its `twi_frame` is the pass
+//!   frame with the lowest measured `dp_px`; its analytic `dp_px_true` is the
+//!   mean analytic `dp_px` of the same adjacent frames the method used (up
+//!   to `twi_adjacent_frames` frames without a TWI on each side), `dp_frame`
+//!   the nearest of them; `twi_raise_px_true` is the analytic raise at
+//!   `twi_frame`; the TWI's true height is that of the centred groove's TWI
+//!   closest to the grazing point (world angle 0) at `twi_frame`.
+//! - A pass whose `twi_frame` has no analytic raise (the detector took a dip
+//!   without a TWI for one) cannot be decomposed; it is left out of
+//!   `passes` and noted in `reason`; the estimate itself is kept.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use tireeye_measure::dataset::{Results, SequenceResult};
+use tireeye_measure::sequence::PassEstimate;
+use tireeye_sim::truth::{FrameTruth, SequenceTruth};
+
+use crate::{EvalError, FrameOutcome, SequenceOutcome, TwiPass};
+
+/// One sequence's truth as read from the dataset.
+#[derive(Debug, Clone)]
+pub struct SequenceTruthFiles {
+    /// Folder id, e.g. `0003`.
+    pub id: String,
+    /// `truth.json`.
+    pub truth: SequenceTruth,
+    /// `frames.jsonl`, in index order.
+    pub frames: Vec<FrameTruth>,
+}
+
+fn dataset_error(path: &Path, message: impl Into<String>) -> EvalError {
+    EvalError::Dataset {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// Reads and checks `DIR/sequences/ID/{truth.json,frames.jsonl}`.
+pub fn read_sequence_truth(seq_dir: &Path) -> Result<SequenceTruthFiles, EvalError> {
+    let id = seq_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let truth_path = seq_dir.join("truth.json");
+    let text = std::fs::read_to_string(&truth_path).map_err(|source| EvalError::Io {
+        path: truth_path.clone(),
+        source,
+    })?;
+    let truth: SequenceTruth = serde_json::from_str(&text).map_err(|source| EvalError::Json {
+        path: truth_path.clone(),
+        source,
+    })?;
+    if id.parse::<usize>().ok() != Some(truth.sequence) {
+        return Err(dataset_error(
+            &truth_path,
+            format!(
+                "truth is of sequence {} but lies in folder {id:?}",
+                truth.sequence
+            ),
+        ));
+    }
+    let frames_path = seq_dir.join("frames.jsonl");
+    let text = std::fs::read_to_string(&frames_path).map_err(|source| EvalError::Io {
+        path: frames_path.clone(),
+        source,
+    })?;
+    let mut frames = Vec::new();
+    for (line_no, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: FrameTruth = serde_json::from_str(line)
+            .map_err(|e| dataset_error(&frames_path, format!("line {}: {e}", line_no + 1)))?;
+        if f.index != frames.len() {
+            return Err(dataset_error(
+                &frames_path,
+                format!(
+                    "line {}: frame index {} where {} was expected",
+                    line_no + 1,
+                    f.index,
+                    frames.len()
+                ),
+            ));
+        }
+        frames.push(f);
+    }
+    let expected = truth.params.motion.frames;
+    if frames.len() != expected {
+        return Err(dataset_error(
+            &frames_path,
+            format!(
+                "{} frames, truth.json says the sequence has {expected}: the truth does not match its frames",
+                frames.len()
+            ),
+        ));
+    }
+    Ok(SequenceTruthFiles { id, truth, frames })
+}
+
+/// Reads every sequence's truth under `dataset/sequences`, in folder order.
+pub fn read_dataset_truth(dataset: &Path) -> Result<Vec<SequenceTruthFiles>, EvalError> {
+    let root = dataset.join("sequences");
+    let rd = std::fs::read_dir(&root).map_err(|source| EvalError::Io {
+        path: root.clone(),
+        source,
+    })?;
+    let mut dirs: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(dataset_error(&root, "no sequences"));
+    }
+    dirs.iter().map(|d| read_sequence_truth(d)).collect()
+}
+
+/// Sweep variables of a cell label `key=value, key=value` (numeric values
+/// only), in label order.
+pub fn parse_cell_label(label: &str) -> Vec<(String, f64)> {
+    label
+        .split(", ")
+        .filter_map(|kv| {
+            let (k, v) = kv.split_once('=')?;
+            Some((k.trim().to_owned(), v.trim().parse::<f64>().ok()?))
+        })
+        .collect()
+}
+
+/// The scalar parameters of a sequence worth plotting against: drawn
+/// conditions and the sweep variables (under their dotted keys).
+pub fn sequence_params(truth: &SequenceTruth) -> BTreeMap<String, f64> {
+    let p = &truth.params;
+    let mut m = BTreeMap::from([
+        ("depth_mm".to_owned(), truth.depth_mm),
+        ("camera_height_mm".to_owned(), p.camera.height_mm),
+        ("hfov_deg".to_owned(), p.camera.hfov_deg),
+        ("speed_kmh".to_owned(), p.motion.speed_kmh),
+        ("twi_pass_at".to_owned(), p.motion.twi_pass_at),
+        ("sun_elevation_deg".to_owned(), p.light.sun_elevation_deg),
+        ("sun_intensity".to_owned(), p.light.sun_intensity),
+        ("ambient".to_owned(), p.light.ambient),
+    ]);
+    for (k, v) in parse_cell_label(&p.cell_label) {
+        m.insert(k, v);
+    }
+    m
+}
+
+/// Median-free mean of finite values.
+fn mean(v: &[f64]) -> Option<f64> {
+    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// True height of the centred groove's TWI nearest the grazing point in `frame`.
+fn passing_twi_height(truth: &SequenceTruth, frame: &FrameTruth) -> Option<f64> {
+    let groove = truth.grooves.get(truth.centred_groove)?;
+    let nearest = frame
+        .twi_world_deg
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?
+        .0;
+    groove.twis.get(nearest).map(|t| t.height_mm)
+}
+
+/// Converts one accepted pass; `Err(note)` when it cannot be decomposed.
+fn join_pass(
+    pass: &PassEstimate,
+    result: &SequenceResult,
+    truth: &SequenceTruthFiles,
+    adjacent_frames: usize,
+) -> Result<Option<TwiPass>, String> {
+    let (Some(dp_px_est), Some(h_twi_px_est)) = (pass.dp_px, pass.h_twi_px) else {
+        return Ok(None);
+    };
+    let measured_dp = |i: usize| {
+        result
+            .frames
+            .iter()
+            .find(|f| f.index == i as u64)
+            .and_then(|f| f.measurement.dp_px)
+    };
+    let twi_frame = pass
+        .frames
+        .iter()
+        .copied()
+        .filter_map(|i| measured_dp(i).map(|d| (i, d)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+        .ok_or("pass without measured frames")?;
+    let first = *pass.frames.iter().min().ok_or("empty pass")?;
+    let last = *pass.frames.iter().max().ok_or("empty pass")?;
+    let usable = |i: usize| {
+        truth.frames.get(i).is_some_and(|f| !f.flags.twi_in_view) && measured_dp(i).is_some()
+    };
+    let before: Vec<usize> = (0..first)
+        .rev()
+        .filter(|&i| usable(i))
+        .take(adjacent_frames)
+        .collect();
+    let after: Vec<usize> = (last + 1..truth.frames.len())
+        .filter(|&i| usable(i))
+        .take(adjacent_frames)
+        .collect();
+    let neighbours: Vec<usize> = before.iter().chain(after.iter()).copied().collect();
+    let dp_frame = before
+        .first()
+        .or(after.first())
+        .copied()
+        .ok_or("no frame without a TWI next to the pass")?;
+    let dp_px_true = mean(
+        &neighbours
+            .iter()
+            .map(|&i| truth.frames[i].dp_px)
+            .collect::<Vec<_>>(),
+    )
+    .ok_or("no analytic dp next to the pass")?;
+    let tf = truth
+        .frames
+        .get(twi_frame)
+        .ok_or_else(|| format!("TWI frame {twi_frame} not in frames.jsonl"))?;
+    if tf.twi_raise_px <= 0.0 {
+        return Err(format!(
+            "pass at frame {twi_frame} has no TWI in the truth (false TWI detection)"
+        ));
+    }
+    let twi_height_true_mm =
+        passing_twi_height(&truth.truth, tf).ok_or("no TWI on the centred groove")?;
+    Ok(Some(TwiPass {
+        dp_frame: dp_frame as u32,
+        twi_frame: twi_frame as u32,
+        dp_px_est,
+        h_twi_px_est,
+        dp_px_true,
+        twi_raise_px_true: tf.twi_raise_px,
+        twi_height_true_mm,
+    }))
+}
+
+/// Joins one sequence's truth and result (already matched by id).
+pub fn join_sequence(
+    scenario: &str,
+    truth: &SequenceTruthFiles,
+    result: &SequenceResult,
+    adjacent_frames: usize,
+) -> Result<SequenceOutcome, EvalError> {
+    let seq_path = PathBuf::from("sequences").join(&truth.id);
+    let by_index: BTreeMap<u64, &tireeye_measure::dataset::FrameResult> =
+        result.frames.iter().map(|f| (f.index, f)).collect();
+    if let Some(extra) = by_index.keys().find(|&&i| i as usize >= truth.frames.len()) {
+        return Err(dataset_error(
+            &seq_path,
+            format!(
+                "frame {extra} was measured but frames.jsonl has only {} frames",
+                truth.frames.len()
+            ),
+        ));
+    }
+    let mut frames = Vec::with_capacity(truth.frames.len());
+    for f in &truth.frames {
+        let r = by_index.get(&(f.index as u64)).ok_or_else(|| {
+            dataset_error(
+                &seq_path,
+                format!(
+                    "frame {} is in frames.jsonl but has no measured image",
+                    f.index
+                ),
+            )
+        })?;
+        frames.push(FrameOutcome {
+            index: f.index as u32,
+            dp_px_est: r.measurement.dp_px,
+            dp_px_true: f.dp_px,
+            valid: r.measurement.valid,
+            twi_in_view: f.flags.twi_in_view,
+            mm_per_px: None,
+        });
+    }
+    let mut notes: Vec<String> = Vec::new();
+    if let Some(reason) = &result.reason {
+        notes.push(format!("{reason:?}"));
+    }
+    let mut passes = Vec::new();
+    if result.depth_mm.is_some() {
+        for p in result.passes.iter().filter(|p| p.accepted) {
+            match join_pass(p, result, truth, adjacent_frames) {
+                Ok(Some(tp)) => passes.push(tp),
+                Ok(None) => {}
+                Err(note) => notes.push(note),
+            }
+        }
+    }
+    let groove = truth.truth.grooves.get(truth.truth.centred_groove);
+    let outcome = SequenceOutcome {
+        scenario: scenario.to_owned(),
+        cell: (!truth.truth.params.cell_label.is_empty())
+            .then(|| truth.truth.params.cell_label.clone()),
+        sequence: truth.truth.sequence as u32,
+        seed: truth.truth.seed,
+        params: sequence_params(&truth.truth),
+        true_depth_mm: truth.truth.depth_mm,
+        estimate_mm: result.depth_mm,
+        reason: (!notes.is_empty()).then(|| notes.join("; ")),
+        twi_heights_true_mm: groove
+            .map(|g| g.twis.iter().map(|t| t.height_mm).collect())
+            .unwrap_or_default(),
+        passes,
+        frames,
+    };
+    outcome.validate()?;
+    Ok(outcome)
+}
+
+/// Joins a whole dataset: the results must hold exactly its sequences and
+/// have no skipped files.
+pub fn join_dataset(
+    scenario: &str,
+    dataset: &Path,
+    truth: &[SequenceTruthFiles],
+    results: &Results,
+) -> Result<Vec<SequenceOutcome>, EvalError> {
+    if let Some(issue) = results.file_issues.first() {
+        return Err(dataset_error(
+            &issue.path,
+            format!(
+                "{} ({} file problem(s) in the dataset; a report needs every frame)",
+                issue.reason,
+                results.file_issues.len()
+            ),
+        ));
+    }
+    let truth_ids: Vec<&str> = truth.iter().map(|t| t.id.as_str()).collect();
+    let result_ids: Vec<&str> = results.sequences.iter().map(|s| s.id.as_str()).collect();
+    if truth_ids != result_ids {
+        return Err(dataset_error(
+            dataset,
+            format!(
+                "the results are of another dataset: sequences {result_ids:?}, the dataset has {truth_ids:?}"
+            ),
+        ));
+    }
+    truth
+        .iter()
+        .zip(&results.sequences)
+        .map(|(t, r)| join_sequence(scenario, t, r, results.config.twi_adjacent_frames))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_label_numeric_values_in_order() {
+        let v =
+            parse_cell_label("tire.depth_mm=3.2, camera.height_mm=120, scene.surface=\"gravel\"");
+        assert_eq!(
+            v,
+            vec![
+                ("tire.depth_mm".to_owned(), 3.2),
+                ("camera.height_mm".to_owned(), 120.0)
+            ]
+        );
+        assert!(parse_cell_label("").is_empty());
+    }
+
+    #[test]
+    fn mean_skips_non_finite() {
+        assert_eq!(mean(&[1.0, f64::NAN, 3.0]), Some(2.0));
+        assert_eq!(mean(&[]), None);
+    }
+}
