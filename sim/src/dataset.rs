@@ -517,5 +517,5 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
             &placement,
         )?);
     }
-    Ok(model.sequence_scene(road, statics))
+    model.sequence_scene(road, statics)
 }

@@ -88,6 +88,9 @@ pub enum SimError {
         /// What is wrong, including the value.
         message: String,
     },
+    /// An effect of issue 5 rejected its parameters or inputs.
+    #[error("effect: {0}")]
+    Effect(#[from] crate::effects::EffectError),
     /// A sequence or frame index beyond the scenario's count.
     #[error("{what} index {index} out of range (count {count})")]
     IndexOutOfRange {
@@ -151,7 +154,7 @@ impl SimError {
             | Self::UnknownFormat { .. } => true,
             Self::Render(e) => matches!(e, crate::render::RenderError::NoAdapter(_)),
             Self::Asset(_) | Self::Dataset { .. } | Self::BadArgument(_) => true,
-            Self::NoOutline(_) | Self::Encode { .. } => false,
+            Self::NoOutline(_) | Self::Encode { .. } | Self::Effect(_) => false,
         }
     }
 }

@@ -19,13 +19,34 @@
 //! the chosen TWI of the centred groove at the grazing point of the floor
 //! raised by its height (the 2-D tangent point, slightly below the front)
 //! at `t = twi_pass_at · (frames − 1) / fps`, so every sequence contains a
-//! TWI pass.
+//! TWI pass. With a speed profile (`set_off`, `stop`) `d` is the integral
+//! of the speed ([`crate::scenario::MotionParams::travelled_mm`]), so the
+//! wheel angle follows the speed changes; sub-frame times (motion blur) use
+//! the same continuous `α(t)`.
+//!
+//! # Effects (issue 5)
+//! * Vibration: the sequence's signal ([`effects::vibration::Vibration`],
+//!   sequence seed) is sampled at each frame's (or sub-frame's) time and
+//!   moves the camera in its own axes
+//!   ([`effects::vibration::VibrationOffset::apply_to_camera`]); the truth
+//!   is solved for the moved camera and records the offset.
+//! * Stones ([`effects::dirt::place_stones`], sequence seed) lie on the
+//!   centred groove's floor as meshes of `assets/stones.obj` in the tire
+//!   frame, so they turn with the tire; `debris_in_view` is set while one
+//!   is within [`DEBRIS_NEAR_GRAZING_MM`] of the grazing line.
+//! * Dust blends the tread albedo towards the dust albedo by its mean
+//!   coverage (one albedo per material: the renderer has no per-vertex
+//!   tint).
+//! * `soiling` is set on every frame when the lens has spots or a film;
+//!   `steer_deg` is copied into every frame's flags.
 
 use std::f64::consts::TAU;
 
 use glam::{DVec2, DVec3};
 
+use crate::assets;
 use crate::camera::{Camera, Intrinsics, Tilt};
+use crate::effects::{self, dirt::StonePlacement, vibration::Vibration as VibrationSignal};
 use crate::error::SimError;
 use crate::scenario::{MotionMode, SequenceParams, Surface};
 use crate::scene::{
@@ -38,6 +59,7 @@ use crate::truth::{
 };
 
 /// km/h → mm/s.
+#[cfg(test)]
 const KMH_TO_MM_PER_S: f64 = 1e6 / 3600.0;
 /// Linear albedo of tread rubber (carbon-black tires reflect 3–5 %).
 const RUBBER_ALBEDO: f32 = 0.045;
@@ -50,6 +72,15 @@ const SIDEWALL_ALBEDO: f32 = 0.05;
 const ARCH_ALBEDO: f32 = 0.06;
 /// Stones and debris.
 const DEBRIS_ALBEDO: f32 = 0.3;
+/// A stone whose edge is within this arc length of the grazing line counts
+/// as debris in view (it can occlude or imitate the floor outline).
+pub const DEBRIS_NEAR_GRAZING_MM: f64 = 5.0;
+/// Tread arc beyond the grazing arc on either side that is still in the
+/// image (stones placed there show up without touching the grazing line).
+const VISIBLE_MARGIN_MM: f64 = 40.0;
+/// File name of the stone mesh inside the assets folder (unit size: the
+/// mesh is scaled by each stone's size).
+pub const STONES_FILE: &str = "stones.obj";
 
 /// Linear road albedo per surface (multiplies the road texture): all lighter
 /// than rubber, as DESIGN.md asks.
@@ -82,10 +113,11 @@ pub struct SceneModel {
     params: SequenceParams,
     geom: TireGeometry,
     camera: Camera,
-    tilt: Tilt,
     wheel_centre: DVec3,
     start_angle: f64,
-    speed_mm_s: f64,
+    theta_graze: f64,
+    vibration: VibrationSignal,
+    stones: Vec<StonePlacement>,
 }
 
 impl SceneModel {
@@ -124,7 +156,6 @@ impl SceneModel {
         };
         let camera = Camera::look_down(intr, gp + DVec3::new(0.0, 0.0, c.height_mm), tilt);
         let m = &params.motion;
-        let speed_mm_s = m.speed_kmh * KMH_TO_MM_PER_S;
         let twi = geom
             .groove_twis(c.groove)
             .nth(m.passing_twi)
@@ -141,15 +172,64 @@ impl SceneModel {
         let rho = geom.grooves()[c.groove].floor_radius_mm + twi.height_mm;
         let theta_graze = cz.atan2(cx) - (rho / cx.hypot(cz)).min(1.0).acos();
         let t_pass = m.twi_pass_at * m.frames.saturating_sub(1) as f64 / m.fps;
-        let start_angle = twi.angle_rad - theta_graze - speed_mm_s * t_pass / r;
-        Ok(Self {
+        let start_angle = twi.angle_rad - theta_graze - m.travelled_mm(t_pass) / r;
+        let fx = &params.effects;
+        let vibration = VibrationSignal::new(&fx.vibration, params.seed)?;
+        let mut model = Self {
             params: params.clone(),
             geom,
             camera,
-            tilt,
             wheel_centre,
             start_angle,
-            speed_mm_s,
+            theta_graze,
+            vibration,
+            stones: Vec::new(),
+        };
+        if fx.stones.count > 0 {
+            let g = &model.geom.grooves()[c.groove];
+            let spec = effects::dirt::GrooveSpec {
+                centre_y_mm: g.centre_mm,
+                width_mm: 2.0 * g.floor_half_mm,
+                floor_radius_mm: g.floor_radius_mm,
+            };
+            // Tire angles ψ = α + θ at the grazing line; dirt's angle is −ψ.
+            let psi0 = model.angle_at(0.0) + theta_graze;
+            let psi1 = model.angle_at(m.duration_s()) + theta_graze;
+            let margin = VISIBLE_MARGIN_MM / r;
+            model.stones = effects::dirt::place_stones(
+                &fx.stones,
+                &spec,
+                (-psi1 - margin, -psi0 + margin),
+                (-psi1, -psi0),
+                params.seed,
+            )?;
+        }
+        Ok(model)
+    }
+
+    /// The stones in the centred groove (tire frame).
+    pub fn stones(&self) -> &[StonePlacement] {
+        &self.stones
+    }
+
+    /// Wheel angle α at time `t_s` (continuous; sub-frames), radians.
+    pub fn angle_at(&self, t_s: f64) -> f64 {
+        self.start_angle + self.params.motion.travelled_mm(t_s) / self.geom.max_radius_mm()
+    }
+
+    /// The vibration offset at time `t_s`.
+    pub fn vibration_at(&self, t_s: f64) -> Vibration {
+        self.vibration.offset(t_s)
+    }
+
+    /// A stone within [`DEBRIS_NEAR_GRAZING_MM`] of the grazing line at
+    /// wheel angle `alpha`.
+    fn debris_near_grazing(&self, alpha: f64) -> bool {
+        let psi_graze = alpha + self.theta_graze;
+        self.stones.iter().any(|s| {
+            let d = (-s.angle_rad - psi_graze).rem_euclid(TAU);
+            let d = d.min(TAU - d);
+            d * s.radius_mm <= 0.5 * s.size_mm + DEBRIS_NEAR_GRAZING_MM
         })
     }
 
@@ -173,20 +253,68 @@ impl SceneModel {
         self.params.motion.frames
     }
 
-    /// The tire mesh (tire frame).
+    /// The tire mesh (tire frame), without stones.
     pub fn tire_mesh(&self) -> Mesh {
         self.geom.mesh()
     }
 
+    /// The tire mesh with the stones in its groove (tire frame): copies of
+    /// `stone` (unit size, centred at the origin) scaled to each stone's
+    /// size and placed at its centre.
+    pub fn tire_mesh_with_stones(&self, stone: &Mesh) -> Mesh {
+        let mut mesh = self.tire_mesh();
+        for s in &self.stones {
+            let c = s.centre_tire_mm();
+            let base = mesh.positions.len() as u32;
+            for (p, n) in stone.positions.iter().zip(&stone.normals) {
+                let q =
+                    DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) * s.size_mm + c;
+                mesh.positions.push(q.as_vec3().to_array());
+                mesh.normals.push(*n);
+                mesh.materials.push(MaterialId::Debris as u8);
+            }
+            mesh.indices.extend(stone.indices.iter().map(|i| base + i));
+        }
+        mesh
+    }
+
+    /// The stone mesh from the assets folder, when the sequence has stones.
+    pub fn stone_asset(&self) -> Result<Option<Mesh>, SimError> {
+        if self.stones.is_empty() {
+            return Ok(None);
+        }
+        let path = assets::assets_dir().join(STONES_FILE);
+        Ok(Some(assets::load_obj(&path, MaterialId::Debris)?))
+    }
+
     /// Everything fixed over the sequence; the renderer supplies the road
     /// texture and the static meshes (wheel arch, …).
-    pub fn sequence_scene(&self, road: RoadTexture, static_meshes: Vec<Mesh>) -> SequenceScene {
-        SequenceScene {
-            tire: self.tire_mesh(),
+    pub fn sequence_scene(
+        &self,
+        road: RoadTexture,
+        static_meshes: Vec<Mesh>,
+    ) -> Result<SequenceScene, SimError> {
+        let tire = match self.stone_asset()? {
+            Some(stone) => self.tire_mesh_with_stones(&stone),
+            None => self.tire_mesh(),
+        };
+        let mut albedo = albedo_table(self.params.surface);
+        let dust = &self.params.effects.dust;
+        if dust.coverage > 0.0 {
+            let c = dust.coverage as f32;
+            for m in [MaterialId::Tread, MaterialId::Groove, MaterialId::Twi] {
+                let a = &mut albedo[m as usize];
+                for (v, d) in a.iter_mut().zip(dust.dust_albedo_linear) {
+                    *v = (1.0 - c) * *v + c * d;
+                }
+            }
+        }
+        Ok(SequenceScene {
+            tire,
             static_meshes,
             road,
-            albedo: albedo_table(self.params.surface),
-        }
+            albedo,
+        })
     }
 
     /// Time of frame `i`, s.
@@ -196,7 +324,7 @@ impl SceneModel {
 
     /// Wheel angle α of frame `i`, radians.
     pub fn wheel_angle(&self, i: usize) -> f64 {
-        self.start_angle + self.speed_mm_s * self.time_s(i) / self.geom.max_radius_mm()
+        self.angle_at(self.time_s(i))
     }
 
     fn light(&self) -> Light {
@@ -223,35 +351,45 @@ impl SceneModel {
                 count,
             });
         }
-        let travelled = self.speed_mm_s * self.time_s(i);
+        Ok(self.scene_at(self.time_s(i), &Vibration::default()))
+    }
+
+    /// The renderer's view at any time `t_s` (sub-frames) with the camera
+    /// moved by `vib`.
+    pub fn scene_at(&self, t_s: f64, vib: &Vibration) -> FrameScene {
+        let travelled = self.params.motion.travelled_mm(t_s);
         let road_offset = match self.params.motion.mode {
             MotionMode::TurnInPlace => DVec2::ZERO,
             MotionMode::Roll => DVec2::new(-travelled, 0.0),
         };
-        Ok(FrameScene {
-            camera: self.camera,
+        let camera = if *vib == Vibration::default() {
+            self.camera
+        } else {
+            self.vibrated_camera(vib)
+        };
+        FrameScene {
+            camera,
             wheel_centre: self.wheel_centre,
-            wheel_angle: self.wheel_angle(i),
+            wheel_angle: self.angle_at(t_s),
             road_offset,
             light: self.light(),
-        })
+        }
+    }
+
+    /// The renderer's view of a sub-frame at `t_s` with the vibration
+    /// sampled at the same time.
+    pub fn subframe_scene(&self, t_s: f64) -> FrameScene {
+        self.scene_at(t_s, &self.vibration_at(t_s))
     }
 
     /// Frame `i`: the renderer's scene and the analytic truth.
     pub fn frame(&self, i: usize) -> Result<(FrameScene, FrameTruth), SimError> {
-        self.frame_with_vibration(i, Vibration::default())
+        self.frame_with_vibration(i, self.vibration_at(self.time_s(i)))
     }
 
-    /// The camera moved by a vibration offset: its centre shifted in the
-    /// world frame, its tilts increased about its own axes.
+    /// The camera moved by a vibration offset (in the camera's own axes).
     pub fn vibrated_camera(&self, vib: &Vibration) -> Camera {
-        let tilt = Tilt {
-            pitch: self.tilt.pitch + vib.pitch_deg.to_radians(),
-            yaw: self.tilt.yaw + vib.yaw_deg.to_radians(),
-            roll: self.tilt.roll + vib.roll_deg.to_radians(),
-        };
-        let centre = self.camera.centre_world() + DVec3::new(vib.dx_mm, vib.dy_mm, vib.dz_mm);
-        Camera::look_down(self.camera.intrinsics, centre, tilt)
+        vib.apply_to_camera(&self.camera)
     }
 
     /// Frame `i` with the camera displaced by `vib` (issue 5's vibration
@@ -291,8 +429,10 @@ impl SceneModel {
             twi_world_deg: truth::twi_world_deg(&self.geom, groove, fs.wheel_angle),
             flags: FrameFlags {
                 twi_in_view: raise > TWI_IN_VIEW_PX,
-                debris_in_view: false,
-                soiling: false,
+                debris_in_view: self.debris_near_grazing(fs.wheel_angle),
+                soiling: self.params.effects.soiling.spots > 0
+                    || self.params.effects.soiling.film_fraction > 0.0,
+                steer_deg: self.params.motion.steer_deg,
             },
         };
         Ok((fs, t))
@@ -564,10 +704,17 @@ mod tests {
 
     #[test]
     fn vibration_moves_the_truth_like_a_moved_camera() {
-        let p = setup_i_seq(4);
+        let mut p = setup_i_seq(4);
+        // Untilted: the optical axis is world −z.
+        p.camera.tilt_deg = crate::scenario::TiltDeg {
+            pitch: 0.0,
+            yaw: 0.0,
+            roll: 0.0,
+        };
         let m = SceneModel::new(&p).unwrap();
+        // Along the optical axis away from the road: 10 mm up.
         let vib = Vibration {
-            dz_mm: 10.0,
+            dz_mm: -10.0,
             ..Vibration::default()
         };
         let (fs, t) = m.frame_with_vibration(3, vib).unwrap();
@@ -591,5 +738,130 @@ mod tests {
         );
         // Farther away, the groove looks shallower.
         assert!(t.dp_px < m.frame(3).unwrap().1.dp_px);
+    }
+
+    #[test]
+    fn vibration_rotation_moves_the_truth_lines_by_the_projected_amount() {
+        let p = setup_i_seq(5);
+        let m = SceneModel::new(&p).unwrap();
+        let (_, t0) = m.frame(7).unwrap();
+        let vib = Vibration {
+            pitch_deg: 0.08,
+            roll_deg: -0.05,
+            ..Vibration::default()
+        };
+        let (fs, t1) = m.frame_with_vibration(7, vib).unwrap();
+        // A rotation about the camera centre keeps the tangent points: each
+        // truth point moves to where the rotated camera projects its ray.
+        let c = m.camera().centre_world();
+        for (a, b) in [
+            (t0.tread_line_px, t1.tread_line_px),
+            (t0.floor_line_px, t1.floor_line_px),
+        ] {
+            let ray = m.camera().ray_world(DVec2::new(a[0], a[1]));
+            let q = fs.camera.project(c + 200.0 * ray).unwrap();
+            // The truth column is fixed in the image; compare the row there.
+            let shift_v = q.y - a[1];
+            assert!(shift_v.abs() > 1.0, "pitch moves the rows: {shift_v}");
+            let dv = (b[1] - a[1]) - shift_v;
+            let slope_err = (q.x - b[0]).abs() * 0.05; // lines are near-horizontal
+            assert!(
+                dv.abs() < 0.05 + slope_err,
+                "row {} vs {}",
+                b[1] - a[1],
+                shift_v
+            );
+        }
+        assert!(
+            (t1.dp_px - t0.dp_px).abs() < 0.05,
+            "{} vs {}",
+            t1.dp_px,
+            t0.dp_px
+        );
+    }
+
+    #[test]
+    fn sequence_vibration_is_seeded_and_recorded() {
+        let mut p = setup_i_seq(0);
+        p.effects.vibration = crate::effects::vibration::VibrationConfig::setup_iii();
+        let a = SceneModel::new(&p).unwrap();
+        let b = SceneModel::new(&p).unwrap();
+        let (ta, tb) = (a.frame(4).unwrap().1, b.frame(4).unwrap().1);
+        assert_eq!(ta, tb);
+        assert!(ta.vibration.dz_mm.abs() > 1e-6);
+        assert!(ta.vibration != a.frame(5).unwrap().1.vibration);
+        let plain = SceneModel::new(&setup_i_seq(0))
+            .unwrap()
+            .frame(4)
+            .unwrap()
+            .1;
+        assert_eq!(plain.vibration, Vibration::default());
+        assert!((ta.dp_px - plain.dp_px).abs() > 1e-6);
+    }
+
+    #[test]
+    fn speed_profile_integrates_into_the_wheel_angle() {
+        let mut p = setup_i_seq(0);
+        p.motion.profile = crate::scenario::SpeedProfile::Stop;
+        p.motion.profile_at = 0.25;
+        p.motion.accel_mps2 = 0.5;
+        let m = SceneModel::new(&p).unwrap();
+        let n = m.frame_count();
+        let r = m.geometry().max_radius_mm();
+        let step = |i: usize| (m.wheel_angle(i + 1) - m.wheel_angle(i)) * r;
+        let v0 = p.motion.speed_kmh * KMH_TO_MM_PER_S / p.motion.fps;
+        assert!((step(0) - v0).abs() < 1e-9);
+        assert!(step(n - 2) < step(0), "braking slows the wheel");
+        assert!(step(n - 2) >= 0.0);
+        // Travelled = ∫ v dt, trapezoid check over the sequence.
+        let dt = 1e-4;
+        let steps = (p.motion.duration_s() / dt) as usize;
+        let integral: f64 = (0..steps)
+            .map(|k| p.motion.speed_mm_s((k as f64 + 0.5) * dt) * dt)
+            .sum();
+        let travelled = (m.wheel_angle(n - 1) - m.wheel_angle(0)) * r;
+        assert!(
+            (integral - travelled).abs() < 0.05,
+            "{integral} vs {travelled}"
+        );
+    }
+
+    #[test]
+    fn stones_turn_with_the_tire_and_flag_debris() {
+        let mut p = setup_i_seq(2);
+        p.effects.stones = crate::effects::dirt::StoneConfig {
+            count: 3,
+            grazing_fraction: 1.0,
+            ..crate::effects::dirt::StoneConfig::default()
+        };
+        let m = SceneModel::new(&p).unwrap();
+        assert_eq!(m.stones().len(), 3);
+        let flagged = (0..m.frame_count())
+            .filter(|&i| m.frame(i).unwrap().1.flags.debris_in_view)
+            .count();
+        assert!(flagged > 0 && flagged < m.frame_count(), "{flagged}");
+        let plain = SceneModel::new(&setup_i_seq(2)).unwrap();
+        assert!((0..plain.frame_count()).all(|i| !plain.frame(i).unwrap().1.flags.debris_in_view));
+        let stone = crate::assets::load_obj(
+            &crate::assets::assets_dir().join(STONES_FILE),
+            MaterialId::Debris,
+        )
+        .unwrap();
+        let mesh = m.tire_mesh_with_stones(&stone);
+        let base = m.tire_mesh();
+        assert_eq!(
+            mesh.positions.len(),
+            base.positions.len() + 3 * stone.positions.len()
+        );
+        // Each stone's vertices lie around its centre, above the groove floor.
+        let g = &m.geometry().grooves()[p.camera.groove];
+        let extra = &mesh.positions[base.positions.len()..];
+        for q in extra {
+            let r = f64::from(q[0]).hypot(f64::from(q[2]));
+            assert!(
+                r > g.floor_radius_mm - 0.5 && r < g.floor_radius_mm + 7.0,
+                "{r}"
+            );
+        }
     }
 }

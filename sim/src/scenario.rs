@@ -45,6 +45,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 use toml::de::{DeTable, DeValue};
 
+use crate::effects::{self, EffectError, EffectsParams};
 use crate::error::SimError;
 use crate::tire::{
     GrooveParams, LateralParams, LateralRibs, NEW_TREAD_DEPTH_MM, SipeParams, TWI_HEIGHT_MM,
@@ -61,6 +62,8 @@ const DEFAULT_SEQUENCES: i64 = 20;
 /// DESIGN.md's "≤ 1 km/h at 30 fps" = 9.26 mm per frame; faster gets a
 /// warning, not an error (the paper's positive outliers are worth studying).
 const MAX_TWI_CAPTURE_MM_PER_FRAME: f64 = 1e6 / 3600.0 / 30.0 + 1e-9;
+/// Largest accepted steering angle, degrees (a passenger car's lock).
+const MAX_STEER_DEG: f64 = 45.0;
 /// Largest accepted mounting tilt, degrees (beyond it the view no longer
 /// grazes the tire).
 const MAX_TILT_DEG: f64 = 10.0;
@@ -567,6 +570,53 @@ impl<'a> Tab<'a> {
         }
     }
 
+    /// Line of key `k` in this table (None when absent).
+    fn line(&self, k: &str) -> Option<usize> {
+        self.entries
+            .iter()
+            .find(|(key, _)| key == k)
+            .and_then(|(_, n)| n.line)
+    }
+
+    /// Maps an effect's range check to an error naming this table's key.
+    fn effect_check(&self, r: Result<(), EffectError>) -> Result<(), SimError> {
+        r.map_err(|e| match e {
+            EffectError::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => self.invalid(name, self.line(name), format!("{value} is not {expected}")),
+            other => self.invalid("", None, other.to_string()),
+        })
+    }
+
+    /// A number or distribution drawn at once.
+    fn draw(
+        &mut self,
+        k: &'static str,
+        default: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<f64, SimError> {
+        Ok(self.num(k, default)?.draw(rng))
+    }
+
+    /// A number or distribution drawn at once and rounded to an integer in
+    /// `[min, max]`.
+    fn draw_count(
+        &mut self,
+        k: &'static str,
+        default: usize,
+        max: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<usize, SimError> {
+        let p = self.num(k, default as f64)?;
+        let v = p.draw(rng).round();
+        if v < 0.0 || v > max as f64 {
+            return Err(self.invalid(k, p.line, format!("must be in 0..={max}, got {v}")));
+        }
+        Ok(v as usize)
+    }
+
     /// Errors on the first key nobody read.
     fn finish(self) -> Result<(), SimError> {
         for (i, (k, node)) in self.entries.iter().enumerate() {
@@ -611,6 +661,7 @@ struct TireSection {
     twi_height_mm: Param,
     twi_deviation_mean_mm: Param,
     twi_deviation_sd_mm: Param,
+    twi_limit: StrParam,
     twi_phase_deg: Param,
 }
 
@@ -635,6 +686,10 @@ struct MotionSection {
     frames: i64,
     twi_pass_at: Param,
     passing_twi: i64,
+    steer_deg: Param,
+    profile: StrParam,
+    profile_at: Param,
+    accel_mps2: Param,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -667,11 +722,18 @@ struct Spec {
     light: LightSection,
     scene: SceneSection,
     render: RenderSection,
+    /// `[effects]` as written (drawn per sequence by [`read_effects`]).
+    effects: serde_json::Value,
+    #[serde(skip)]
+    effects_nodes: Vec<(String, Node)>,
 }
 
 const SURFACES: &[&str] = &["floor", "asphalt", "concrete", "paving", "gravel"];
 const MOTION_MODES: &[&str] = &["turn_in_place", "roll"];
 const LATERAL_RIBS: &[&str] = &["shoulders", "all", "none"];
+const TWI_LIMITS: &[&str] = &["none", "fold", "clamp"];
+const SPEED_PROFILES: &[&str] = &["constant", "set_off", "stop"];
+const TONE_CURVES: &[&str] = &["srgb", "gamma", "reinhard"];
 
 fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let (size, size_line) = t.plain_str("size", "205/50 R17")?;
@@ -705,6 +767,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let twi_height_mm = w.num("height_mm", TWI_HEIGHT_MM)?;
     let twi_deviation_mean_mm = w.num("deviation_mean_mm", 0.0)?;
     let twi_deviation_sd_mm = w.num("deviation_sd_mm", 0.025)?;
+    let twi_limit = w.str_param("limit", "none", TWI_LIMITS)?;
     let twi_phase_deg = w.num("phase_deg", 0.0)?;
     w.finish()?;
     Ok(TireSection {
@@ -731,6 +794,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
         twi_height_mm,
         twi_deviation_mean_mm,
         twi_deviation_sd_mm,
+        twi_limit,
         twi_phase_deg,
     })
 }
@@ -771,6 +835,272 @@ fn read_camera(t: &mut Tab<'_>) -> Result<CameraSection, SimError> {
     })
 }
 
+/// Reads `[effects]` (DESIGN.md's figures per setup in
+/// `scenarios/effects-presets.md`) and draws its distributions from the
+/// sequence's seed, one stream per sub-table. Sub-tables: `vibration`
+/// (`[[effects.vibration.components]]`), `exposure`, `motion_blur`,
+/// `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`;
+/// keys are the fields of the [`crate::effects`] configs. Every sub-table
+/// missing = that effect off.
+fn read_effects(
+    file: &Path,
+    nodes: &[(String, Node)],
+    seed: u64,
+) -> Result<EffectsParams, SimError> {
+    use effects::{defocus, dirt, motion_blur, sensor, soiling, vibration};
+    let mut e = EffectsParams::default();
+    // A switchable effect is on when its sub-table is present, unless it
+    // says `enabled = false`.
+    let present = |k: &str| nodes.iter().any(|(name, _)| name == k);
+    let mut top = Tab::new(file, "effects".into(), nodes);
+
+    let mut t = top.table("vibration")?;
+    let mut rng = section_rng(seed, "effects.vibration");
+    if let Some(node) = t.get("components") {
+        const EXPECTED: &str = "an array of tables ([[effects.vibration.components]])";
+        let V::Array(list) = &node.v else {
+            return Err(t.wrong("components", node, EXPECTED));
+        };
+        for (i, c) in list.iter().enumerate() {
+            let V::Table(entries) = &c.v else {
+                return Err(t.wrong("components", c, EXPECTED));
+            };
+            let mut ct = Tab::new(file, format!("effects.vibration.components[{i}]"), entries);
+            let d = vibration::Component::default();
+            let comp = vibration::Component {
+                name: ct.plain_str("name", "")?.0,
+                band_lo_hz: ct.draw("band_lo_hz", d.band_lo_hz, &mut rng)?,
+                band_hi_hz: ct.draw("band_hi_hz", d.band_hi_hz, &mut rng)?,
+                dx_rms_mm: ct.draw("dx_rms_mm", 0.0, &mut rng)?,
+                dy_rms_mm: ct.draw("dy_rms_mm", 0.0, &mut rng)?,
+                dz_rms_mm: ct.draw("dz_rms_mm", 0.0, &mut rng)?,
+                pitch_rms_deg: ct.draw("pitch_rms_deg", 0.0, &mut rng)?,
+                roll_rms_deg: ct.draw("roll_rms_deg", 0.0, &mut rng)?,
+                yaw_rms_deg: ct.draw("yaw_rms_deg", 0.0, &mut rng)?,
+                sinusoids: ct.int("sinusoids", d.sinusoids as i64, 1, 1024)? as usize,
+            };
+            let check = VibCheck(&comp);
+            ct.effect_check(check.validate())?;
+            ct.finish()?;
+            e.vibration.components.push(comp);
+        }
+    }
+    t.finish()?;
+
+    let mut t = top.table("exposure")?;
+    let mut rng = section_rng(seed, "effects.exposure");
+    let d = sensor::AutoExposureConfig::default();
+    e.exposure = sensor::AutoExposureConfig {
+        base_iso: t.draw("base_iso", d.base_iso, &mut rng)?,
+        max_iso: t.draw("max_iso", d.max_iso, &mut rng)?,
+        target_mean_linear: t.draw("target_mean_linear", d.target_mean_linear, &mut rng)?,
+        min_exposure_s: t.draw("min_exposure_s", d.min_exposure_s, &mut rng)?,
+        max_exposure_s: t.draw("max_exposure_s", d.max_exposure_s, &mut rng)?,
+    };
+    t.effect_check(e.exposure.validate())?;
+    e.exposure_s = match t.num_opt("exposure_s")? {
+        None => None,
+        Some(p) => {
+            let v = p.draw(&mut rng);
+            if !(v > 0.0 && v <= 10.0) {
+                return Err(t.invalid("exposure_s", p.line, format!("{v} is not in (0, 10] s")));
+            }
+            Some(v)
+        }
+    };
+    let p = t.num("signal_per_s_per_light", e.signal_per_s_per_light)?;
+    e.signal_per_s_per_light = p.draw(&mut rng);
+    if e.signal_per_s_per_light <= 0.0 {
+        return Err(t.invalid(
+            "signal_per_s_per_light",
+            p.line,
+            format!("must be positive, got {}", e.signal_per_s_per_light),
+        ));
+    }
+    t.finish()?;
+
+    let mut t = top.table("motion_blur")?;
+    let mut rng = section_rng(seed, "effects.motion_blur");
+    let d = motion_blur::MotionBlurConfig::default();
+    e.motion_blur = motion_blur::MotionBlurConfig {
+        enabled: t.boolean("enabled", present("motion_blur"))?,
+        max_step_px: t.draw("max_step_px", d.max_step_px, &mut rng)?,
+        max_subframes: t.int("max_subframes", d.max_subframes as i64, 1, 256)? as usize,
+    };
+    if e.motion_blur.max_step_px <= 0.0 {
+        return Err(t.invalid(
+            "max_step_px",
+            t.line("max_step_px"),
+            "must be positive".into(),
+        ));
+    }
+    t.finish()?;
+
+    let mut t = top.table("defocus")?;
+    let mut rng = section_rng(seed, "effects.defocus");
+    let d = defocus::DefocusConfig::default();
+    e.defocus = defocus::DefocusConfig {
+        enabled: t.boolean("enabled", present("defocus"))?,
+        focal_length_mm: t.draw("focal_length_mm", d.focal_length_mm, &mut rng)?,
+        f_number: t.draw("f_number", d.f_number, &mut rng)?,
+        focus_distance_mm: t.draw("focus_distance_mm", d.focus_distance_mm, &mut rng)?,
+        max_radius_px: t.draw("max_radius_px", d.max_radius_px, &mut rng)?,
+    };
+    t.effect_check(e.defocus.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("soiling")?;
+    let mut rng = section_rng(seed, "effects.soiling");
+    let d = soiling::SoilingConfig::default();
+    let haze = t.num_opt("film_haze_linear")?.map(|p| p.draw(&mut rng));
+    e.soiling = soiling::SoilingConfig {
+        spots: t.draw_count("spots", d.spots, 64, &mut rng)?,
+        spot_radius_min_frac: t.draw("spot_radius_min_frac", d.spot_radius_min_frac, &mut rng)?,
+        spot_radius_max_frac: t.draw("spot_radius_max_frac", d.spot_radius_max_frac, &mut rng)?,
+        spot_opacity_min: t.draw("spot_opacity_min", d.spot_opacity_min, &mut rng)?,
+        spot_opacity_max: t.draw("spot_opacity_max", d.spot_opacity_max, &mut rng)?,
+        bright_probability: t.draw("bright_probability", d.bright_probability, &mut rng)?,
+        dark_level_linear: t.draw("dark_level_linear", d.dark_level_linear, &mut rng)?,
+        bright_level_linear: t.draw("bright_level_linear", d.bright_level_linear, &mut rng)?,
+        spot_softness_frac: t.draw("spot_softness_frac", d.spot_softness_frac, &mut rng)?,
+        film_fraction: t.draw("film_fraction", d.film_fraction, &mut rng)?,
+        film_haze_linear: haze,
+    };
+    t.effect_check(e.soiling.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("noise")?;
+    let mut rng = section_rng(seed, "effects.noise");
+    let d = sensor::NoiseConfig::default();
+    e.develop.noise = sensor::NoiseConfig {
+        enabled: t.boolean("enabled", present("noise"))?,
+        full_well_e: t.draw("full_well_e", d.full_well_e, &mut rng)?,
+        read_noise_e: t.draw("read_noise_e", d.read_noise_e, &mut rng)?,
+    };
+    t.effect_check(e.develop.noise.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("tone")?;
+    let mut rng = section_rng(seed, "effects.tone");
+    let d = sensor::ToneConfig::default();
+    let curve = match t
+        .str_param("curve", "srgb", TONE_CURVES)?
+        .draw(&mut rng)
+        .as_str()
+    {
+        "gamma" => sensor::ToneCurve::Gamma,
+        "reinhard" => sensor::ToneCurve::Reinhard,
+        _ => sensor::ToneCurve::Srgb,
+    };
+    let gamma = t.num("gamma", d.gamma)?;
+    e.develop.tone = sensor::ToneConfig {
+        curve,
+        gamma: gamma.draw(&mut rng),
+    };
+    if !(0.1..=10.0).contains(&e.develop.tone.gamma) {
+        return Err(t.invalid(
+            "gamma",
+            gamma.line,
+            format!("{} is not in [0.1, 10]", e.develop.tone.gamma),
+        ));
+    }
+    t.finish()?;
+
+    let mut t = top.table("jpeg")?;
+    let mut rng = section_rng(seed, "effects.jpeg");
+    let enabled = t.boolean("enabled", present("jpeg"))?;
+    let q = t.num("quality", f64::from(sensor::JpegConfig::default().quality))?;
+    let quality = q.draw(&mut rng).round();
+    if !(1.0..=100.0).contains(&quality) {
+        return Err(t.invalid("quality", q.line, format!("{quality} is not in [1, 100]")));
+    }
+    e.develop.jpeg = sensor::JpegConfig {
+        enabled,
+        quality: quality as u8,
+    };
+    t.finish()?;
+
+    let mut t = top.table("dust")?;
+    let mut rng = section_rng(seed, "effects.dust");
+    let d = dirt::DustConfig::default();
+    let albedo = match t.num_array("albedo_linear")? {
+        None => d.dust_albedo_linear,
+        Some(v) if v.len() == 3 => {
+            let a: Vec<f32> = v.iter().map(|p| p.draw(&mut rng) as f32).collect();
+            [a[0], a[1], a[2]]
+        }
+        Some(v) => {
+            return Err(t.invalid(
+                "albedo_linear",
+                v.first().and_then(|p| p.line),
+                format!("needs 3 values [r, g, b], got {}", v.len()),
+            ));
+        }
+    };
+    e.dust = dirt::DustConfig {
+        coverage: t.draw("coverage", d.coverage, &mut rng)?,
+        variation: t.draw("variation", d.variation, &mut rng)?,
+        patch_mm: t.draw("patch_mm", d.patch_mm, &mut rng)?,
+        dust_albedo_linear: albedo,
+    };
+    t.effect_check(e.dust.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("wet")?;
+    let mut rng = section_rng(seed, "effects.wet");
+    let d = dirt::WetConfig::default();
+    e.wet = dirt::WetConfig {
+        patches: t.draw_count("patches", d.patches, 64, &mut rng)?,
+        radius_min_mm: t.draw("radius_min_mm", d.radius_min_mm, &mut rng)?,
+        radius_max_mm: t.draw("radius_max_mm", d.radius_max_mm, &mut rng)?,
+        edge_mm: t.draw("edge_mm", d.edge_mm, &mut rng)?,
+        wet_albedo_factor: t.draw("albedo_factor", d.wet_albedo_factor, &mut rng)?,
+        wet_specular: t.draw("specular", d.wet_specular, &mut rng)?,
+    };
+    t.effect_check(e.wet.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("stones")?;
+    let mut rng = section_rng(seed, "effects.stones");
+    let d = dirt::StoneConfig::default();
+    e.stones = dirt::StoneConfig {
+        count: t.draw_count("count", d.count, 64, &mut rng)?,
+        size_min_mm: t.draw("size_min_mm", d.size_min_mm, &mut rng)?,
+        size_max_mm: t.draw("size_max_mm", d.size_max_mm, &mut rng)?,
+        grazing_fraction: t.draw("grazing_fraction", d.grazing_fraction, &mut rng)?,
+    };
+    for (k, lo, hi) in [
+        ("size_min_mm", 0.0, 1e3),
+        ("size_max_mm", e.stones.size_min_mm, 1e3),
+        ("grazing_fraction", 0.0, 1.0),
+    ] {
+        let v = match k {
+            "size_min_mm" => e.stones.size_min_mm,
+            "size_max_mm" => e.stones.size_max_mm,
+            _ => e.stones.grazing_fraction,
+        };
+        if !(lo..=hi).contains(&v) {
+            return Err(t.invalid(k, t.line(k), format!("{v} is not in [{lo}, {hi}]")));
+        }
+    }
+    t.finish()?;
+    top.finish()?;
+    Ok(e)
+}
+
+/// Range check of one vibration component through the config's own
+/// validation.
+struct VibCheck<'a>(&'a effects::vibration::Component);
+
+impl VibCheck<'_> {
+    fn validate(&self) -> Result<(), EffectError> {
+        effects::vibration::VibrationConfig {
+            components: vec![self.0.clone()],
+        }
+        .validate()
+    }
+}
+
 fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64, i64), SimError> {
     let mut top = Tab::new(file, String::new(), root);
     let (name, _) = top.plain_str(
@@ -797,6 +1127,10 @@ fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64,
         frames: m.int("frames", 48, 1, 1_000_000)?,
         twi_pass_at: m.num("twi_pass_at", 0.5)?,
         passing_twi: m.int("passing_twi", 0, 0, 11)?,
+        steer_deg: m.num("steer_deg", 0.0)?,
+        profile: m.str_param("profile", "constant", SPEED_PROFILES)?,
+        profile_at: m.num("profile_at", 0.3)?,
+        accel_mps2: m.num("accel_mps2", 1.0)?,
     };
     m.finish()?;
     let mut l = top.table("light")?;
@@ -821,6 +1155,19 @@ fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64,
         write_mask: r.boolean("write_mask", false)?,
     };
     r.finish()?;
+    let effects_nodes = match top.get("effects") {
+        None => Vec::new(),
+        Some(n) => match &n.v {
+            V::Table(t) => t.clone(),
+            _ => return Err(top.wrong("effects", n, "a table")),
+        },
+    };
+    // Type and key errors surface here, with lines; ranges per sequence.
+    read_effects(file, &effects_nodes, 0)?;
+    let effects = node_to_json(&Node {
+        v: V::Table(effects_nodes.clone()),
+        line: None,
+    });
     top.finish()?;
     Ok((
         Spec {
@@ -830,6 +1177,8 @@ fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64,
             light,
             scene,
             render,
+            effects,
+            effects_nodes,
         },
         name,
         seed,
@@ -899,6 +1248,95 @@ pub struct MotionParams {
     pub twi_pass_at: f64,
     /// Which TWI (index in the centred groove) passes.
     pub passing_twi: usize,
+    /// Steering angle, degrees (recorded and flagged per frame: the paper's
+    /// measurement is only valid at zero steer; the rendered wheel is not
+    /// turned).
+    #[serde(default)]
+    pub steer_deg: f64,
+    /// Speed over time.
+    #[serde(default)]
+    pub profile: SpeedProfile,
+    /// Fraction of the sequence's duration at which a `set_off` or `stop`
+    /// profile starts changing speed.
+    #[serde(default)]
+    pub profile_at: f64,
+    /// Acceleration (set off) or deceleration (stop), m/s².
+    #[serde(default)]
+    pub accel_mps2: f64,
+}
+
+/// Speed over a sequence (issue 5: setting off, stopping).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeedProfile {
+    /// `speed_kmh` throughout.
+    #[default]
+    Constant,
+    /// At rest until `profile_at`, then accelerating at `accel_mps2` up to
+    /// `speed_kmh`.
+    SetOff,
+    /// At `speed_kmh` until `profile_at`, then braking at `accel_mps2` to a
+    /// stop.
+    Stop,
+}
+
+impl MotionParams {
+    /// Duration from the first to the last frame, s.
+    pub fn duration_s(&self) -> f64 {
+        self.frames.saturating_sub(1) as f64 / self.fps
+    }
+
+    fn profile_terms(&self) -> Option<(f64, f64, f64)> {
+        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let a = self.accel_mps2 * 1000.0;
+        if self.profile == SpeedProfile::Constant || a <= 0.0 {
+            return None;
+        }
+        Some((v0, a, self.profile_at * self.duration_s()))
+    }
+
+    /// Wheel surface speed at `t_s`, mm/s.
+    pub fn speed_mm_s(&self, t_s: f64) -> f64 {
+        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let Some((v0, a, t0)) = self.profile_terms() else {
+            return v0;
+        };
+        let tau = (t_s - t0).max(0.0);
+        match self.profile {
+            SpeedProfile::SetOff => (a * tau).min(v0),
+            SpeedProfile::Stop => (v0 - a * tau).max(0.0),
+            SpeedProfile::Constant => v0,
+        }
+    }
+
+    /// Tread travelled from `t = 0` to `t_s` (the integral of
+    /// [`Self::speed_mm_s`]), mm.
+    pub fn travelled_mm(&self, t_s: f64) -> f64 {
+        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let Some((v0, a, t0)) = self.profile_terms() else {
+            return v0 * t_s;
+        };
+        let ramp_s = v0 / a;
+        match self.profile {
+            SpeedProfile::SetOff => {
+                let tau = (t_s - t0).max(0.0);
+                if tau <= ramp_s {
+                    0.5 * a * tau * tau
+                } else {
+                    0.5 * a * ramp_s * ramp_s + v0 * (tau - ramp_s)
+                }
+            }
+            SpeedProfile::Stop => {
+                if t_s <= t0 {
+                    v0 * t_s
+                } else {
+                    let tau = (t_s - t0).min(ramp_s);
+                    v0 * t0 + v0 * tau - 0.5 * a * tau * tau
+                }
+            }
+            SpeedProfile::Constant => v0 * t_s,
+        }
+    }
 }
 
 /// Resolved light parameters.
@@ -957,6 +1395,10 @@ pub struct SequenceParams {
     pub arch: bool,
     /// Render options.
     pub render: RenderParams,
+    /// The effects of issue 5 (all off without an `[effects]` section,
+    /// except that `tire.twi` always draws the TWI heights).
+    #[serde(default)]
+    pub effects: EffectsParams,
 }
 
 /// One cell of the sweep grid.
@@ -1252,7 +1694,7 @@ impl Scenario {
             key: key.to_string(),
             message: format!("{message} (sequence {index})"),
         };
-        let p = resolve(&cell.spec, &self.name, index, cell, seed, &err)?;
+        let p = resolve(&cell.spec, &self.file, &self.name, index, cell, seed, &err)?;
         let spec = TireSpec::parse(&p.tire_size).map_err(|e| err("tire.size", e.to_string()))?;
         TireGeometry::new(spec, p.tread.clone()).map_err(|e| match e {
             SimError::Geometry { key, message } => err(&key, message),
@@ -1264,6 +1706,7 @@ impl Scenario {
 
 fn resolve(
     spec: &Spec,
+    file: &Path,
     name: &str,
     index: usize,
     cell: &Cell,
@@ -1317,26 +1760,44 @@ fn resolve(
     let nominal = t.twi_height_mm.draw(&mut rng);
     let dev_mean = t.twi_deviation_mean_mm.draw(&mut rng);
     let dev_sd = t.twi_deviation_sd_mm.draw(&mut rng);
-    if dev_sd < 0.0 {
-        return Err(err(
-            "tire.twi.deviation_sd_mm",
-            format!("must not be negative, got {dev_sd}"),
-        ));
-    }
+    let limit = match t.twi_limit.draw(&mut rng).as_str() {
+        "fold" => effects::tolerance::TwiLimit::Fold,
+        "clamp" => effects::tolerance::TwiLimit::Clamp,
+        _ => effects::tolerance::TwiLimit::None,
+    };
     let length_mm = t.twi_length_mm.draw(&mut rng);
     let ramp_mm = t.twi_ramp_mm.draw(&mut rng);
     let phase_deg = t.twi_phase_deg.draw(&mut rng);
-    // Production deviation: one draw per TWI, from its own stream.
-    let mut twi_rng = section_rng(seed, "tire.twi.deviation");
-    let deviation = Normal::new(dev_mean, dev_sd)
-        .map_err(|e| err("tire.twi.deviation_sd_mm", e.to_string()))?;
-    let heights_mm = (0..grooves.centres_mm.len())
-        .map(|_| {
-            (0..t.twi_count)
-                .map(|_| nominal + deviation.sample(&mut twi_rng))
-                .collect()
-        })
-        .collect();
+    // Production tolerance (effects::tolerance): one draw per TWI, groove
+    // by groove, from the sequence seed's tolerance sub-seed.
+    let twi_tolerance = effects::tolerance::TwiToleranceConfig {
+        nominal_mm: nominal,
+        sd_mm: dev_sd,
+        mean_offset_mm: dev_mean,
+        limit,
+    };
+    let per_groove = t.twi_count as usize;
+    let all = effects::tolerance::twi_heights(
+        &twi_tolerance,
+        grooves.centres_mm.len() * per_groove,
+        seed,
+    )
+    .map_err(|e| match e {
+        EffectError::InvalidParameter {
+            name,
+            value,
+            expected,
+        } => {
+            let key = match name {
+                "nominal_mm" => "tire.twi.height_mm",
+                "sd_mm" => "tire.twi.deviation_sd_mm",
+                _ => "tire.twi.deviation_mean_mm",
+            };
+            err(key, format!("{value} is not {expected}"))
+        }
+        other => err("tire.twi", other.to_string()),
+    })?;
+    let heights_mm = all.chunks(per_groove.max(1)).map(<[f64]>::to_vec).collect();
     let twi = TwiParams {
         count: t.twi_count as u32,
         length_mm,
@@ -1446,14 +1907,30 @@ fn resolve(
         ));
     }
     let frames = m.frames as usize;
-    let covered_mm = speed_kmh / 3.6 * 1000.0 * (frames.saturating_sub(1)) as f64 / fps;
-    if covered_mm < tread.twi.length_mm {
+    let profile = match m.profile.draw(&mut rng).as_str() {
+        "set_off" => SpeedProfile::SetOff,
+        "stop" => SpeedProfile::Stop,
+        _ => SpeedProfile::Constant,
+    };
+    let profile_at = m.profile_at.draw(&mut rng);
+    if !(0.0..=1.0).contains(&profile_at) {
         return Err(err(
-            "motion.frames",
-            format!(
-                "{frames} frames at {speed_kmh:.2} km/h and {fps} fps cover {covered_mm:.1} mm of tread, less than one TWI ({} mm): no TWI pass",
-                tread.twi.length_mm
-            ),
+            "motion.profile_at",
+            format!("must be in [0, 1], got {profile_at}"),
+        ));
+    }
+    let accel_mps2 = m.accel_mps2.draw(&mut rng);
+    if accel_mps2 <= 0.0 {
+        return Err(err(
+            "motion.accel_mps2",
+            format!("must be positive, got {accel_mps2}"),
+        ));
+    }
+    let steer_deg = m.steer_deg.draw(&mut rng);
+    if steer_deg.abs() > MAX_STEER_DEG {
+        return Err(err(
+            "motion.steer_deg",
+            format!("{steer_deg} degrees exceeds ±{MAX_STEER_DEG}"),
         ));
     }
     let motion = MotionParams {
@@ -1463,7 +1940,21 @@ fn resolve(
         frames,
         twi_pass_at,
         passing_twi,
+        steer_deg,
+        profile,
+        profile_at,
+        accel_mps2,
     };
+    let covered_mm = motion.travelled_mm(motion.duration_s()) - motion.travelled_mm(0.0);
+    if covered_mm < tread.twi.length_mm {
+        return Err(err(
+            "motion.frames",
+            format!(
+                "{frames} frames at {speed_kmh:.2} km/h and {fps} fps cover {covered_mm:.1} mm of tread, less than one TWI ({} mm): no TWI pass",
+                tread.twi.length_mm
+            ),
+        ));
+    }
 
     let l = &spec.light;
     let mut rng = section_rng(seed, "light");
@@ -1499,6 +1990,8 @@ fn resolve(
         _ => Surface::Floor,
     };
     let r = &spec.render;
+    let mut effects = read_effects(file, &spec.effects_nodes, seed)?;
+    effects.twi_tolerance = twi_tolerance;
     Ok(SequenceParams {
         scenario: name.to_string(),
         index,
@@ -1517,6 +2010,7 @@ fn resolve(
             write_depth: r.write_depth,
             write_mask: r.write_mask,
         },
+        effects,
     })
 }
 
@@ -1707,6 +2201,137 @@ mod tests {
                 .concat()
                 .iter()
                 .all(|&x| x == 1.6)
+        );
+    }
+
+    const EFFECTS: &str = r#"
+[motion]
+steer_deg = 2.0
+profile = "set_off"
+profile_at = 0.1
+accel_mps2 = 2.0
+speed_kmh = 0.8
+[effects.vibration]
+[[effects.vibration.components]]
+name = "engine"
+band_lo_hz = 20.0
+band_hi_hz = 50.0
+dz_rms_mm = { uniform = [0.1, 0.3] }
+[effects.noise]
+[effects.jpeg]
+quality = { uniform = [80, 90] }
+[effects.soiling]
+spots = 2
+film_fraction = 0.05
+[effects.stones]
+count = { choice = [0, 2] }
+"#;
+
+    #[test]
+    fn effects_section_resolves_with_draws_per_sequence() {
+        let s = parse(EFFECTS).unwrap();
+        let a = s.sequence(0).unwrap();
+        assert_eq!(a, s.sequence(0).unwrap());
+        let e = &a.effects;
+        assert_eq!(e.vibration.components.len(), 1);
+        let dz = e.vibration.components[0].dz_rms_mm;
+        assert!((0.1..=0.3).contains(&dz), "{dz}");
+        assert!(e.develop.noise.enabled && e.develop.jpeg.enabled);
+        assert!((80..=90).contains(&e.develop.jpeg.quality));
+        assert!(!e.motion_blur.enabled && !e.defocus.enabled);
+        assert_eq!(e.soiling.spots, 2);
+        assert_eq!(a.motion.steer_deg, 2.0);
+        assert_eq!(a.motion.profile, SpeedProfile::SetOff);
+        let dzs: Vec<f64> = (0..8)
+            .map(|i| s.sequence(i).unwrap().effects.vibration.components[0].dz_rms_mm)
+            .collect();
+        assert!(dzs.windows(2).any(|w| w[0] != w[1]), "drawn per sequence");
+        // Serialisable round trip (truth.json).
+        let json = serde_json::to_string(&a).unwrap();
+        let back: SequenceParams = serde_json::from_str(&json).unwrap();
+        assert_eq!((&back.effects, &back.motion), (&a.effects, &a.motion));
+        // No [effects]: everything off.
+        let plain = parse("").unwrap().sequence(0).unwrap();
+        assert!(plain.effects.sensor_is_identity());
+        assert!(plain.effects.vibration.components.is_empty());
+    }
+
+    #[test]
+    fn effects_errors_name_key_line_and_expectation() {
+        let e = parse(
+            "[effects.noise]
+full_well = 6000
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("test.toml:2") && e.contains("effects.noise.full_well"),
+            "{e}"
+        );
+        let e = parse(
+            "[effects.jpeg]
+quality = \"high\"
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("test.toml:2") && e.contains("effects.jpeg.quality"),
+            "{e}"
+        );
+        assert!(e.contains("a number or a distribution"), "{e}");
+        let e = parse(
+            "[effects.soiling]
+film_fraction = 1.5
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("effects.soiling.film_fraction") && e.contains(":2"),
+            "{e}"
+        );
+        let e = parse(
+            "[effects]
+smoke = 1
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("effects.smoke"), "{e}");
+        let e = parse(
+            "[[effects.vibration.components]]
+dz_rms = 1
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("effects.vibration.components[0].dz_rms"), "{e}");
+        let e = parse(
+            "[effects.noise]
+enabled = 1
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("a boolean"), "{e}");
+    }
+
+    #[test]
+    fn twi_tolerance_is_the_effects_mechanism() {
+        let s = parse("[tire.twi]\ndeviation_mean_mm = 0.6\ndeviation_sd_mm = 0.025\n").unwrap();
+        let p = s.sequence(3).unwrap();
+        let want = effects::tolerance::twi_heights(&p.effects.twi_tolerance, 24, p.seed).unwrap();
+        assert_eq!(p.tread.twi.heights_mm.concat(), want);
+        let mean = want.iter().sum::<f64>() / 24.0;
+        assert!((mean - 2.2).abs() < 0.03, "{mean}");
+        let e = parse("[tire.twi]\ndeviation_sd_mm = 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("tire.twi.deviation_sd_mm") && e.contains(":2"),
+            "{e}"
         );
     }
 }

@@ -327,23 +327,10 @@ impl CameraLabel {
     }
 }
 
-/// Camera–tire relative motion applied in this frame (zeros until issue 5's
-/// vibration).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Vibration {
-    /// Camera offset along world x, mm.
-    pub dx_mm: f64,
-    /// Camera offset along world y, mm.
-    pub dy_mm: f64,
-    /// Camera offset along world z, mm.
-    pub dz_mm: f64,
-    /// Extra pitch, degrees.
-    pub pitch_deg: f64,
-    /// Extra yaw, degrees.
-    pub yaw_deg: f64,
-    /// Extra roll, degrees.
-    pub roll_deg: f64,
-}
+/// Camera–tire relative motion applied in this frame (issue 5's
+/// vibration): the offset of the camera in its own (untilted) axes, see
+/// [`crate::effects::vibration::VibrationOffset`]; zeros without vibration.
+pub type Vibration = crate::effects::vibration::VibrationOffset;
 
 /// Per-frame flags.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -351,10 +338,14 @@ pub struct FrameFlags {
     /// A TWI of the centred groove raises the floor outline at the truth
     /// column (`twi_raise_px` > [`TWI_IN_VIEW_PX`]).
     pub twi_in_view: bool,
-    /// Debris in view (issue 5; false for now).
+    /// A stone lies near the grazing line of the centred groove (issue 5).
     pub debris_in_view: bool,
-    /// Lens soiling (issue 5; false for now).
+    /// The lens is soiled (spots or a veiling film, issue 5).
     pub soiling: bool,
+    /// Steering angle of the frame, degrees; non-zero means the paper's
+    /// measurement does not apply.
+    #[serde(default)]
+    pub steer_deg: f64,
 }
 
 /// One line of `frames.jsonl`.

@@ -11,7 +11,7 @@ use crate::camera::Intrinsics;
 
 /// Thin-lens defocus; `Default` is off. The defaults are a phone main
 /// camera (f = 4.25 mm, f/1.8) focused at 100 mm, as issue 5 asks.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DefocusConfig {
     /// Switch.

@@ -39,7 +39,7 @@ use crate::scene::RoadTexture;
 // ---------------------------------------------------------------------------
 
 /// Dust on the tread; `Default` is off (coverage 0).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DustConfig {
     /// Mean fraction of the tread covered, 0..1.
@@ -140,7 +140,7 @@ impl DustField {
 const DISCS_PER_PATCH: usize = 4;
 
 /// Wet road patches; `Default` is off (no patches).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WetConfig {
     /// Number of patches in the road texture.
@@ -324,7 +324,7 @@ pub fn darken_road(
 // ---------------------------------------------------------------------------
 
 /// Stones in the main groove; `Default` is off (none).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StoneConfig {
     /// Number of stones.

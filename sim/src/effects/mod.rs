@@ -284,6 +284,131 @@ impl LinearImage {
     }
 }
 
+/// Default mean linear signal per second of exposure at base ISO for a
+/// light level of 1 (ambient + sun · sin elevation in the render's units):
+/// full light then exposes mid-grey in 1.8 ms at ISO 100, a phone's daylight
+/// exposure; dusk (light 0.006) needs the longest exposure and ISO ≈ 900.
+pub const DEFAULT_SIGNAL_PER_S_PER_LIGHT: f64 = 100.0;
+
+/// Every effect of one sequence, resolved (no distributions left); goes
+/// into `truth.json` with the sequence's parameters. `Default` is all off
+/// (except nothing: TWIs exactly nominal, one sample per frame, no noise,
+/// sRGB tone, PNG), which renders exactly like a scenario without
+/// `[effects]`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EffectsParams {
+    /// Camera–wheel vibration.
+    pub vibration: vibration::VibrationConfig,
+    /// Auto-exposure (exposure time → motion blur, ISO → noise).
+    pub exposure: sensor::AutoExposureConfig,
+    /// A fixed exposure time, s, instead of auto-exposure's (ISO still
+    /// follows the light level).
+    pub exposure_s: Option<f64>,
+    /// Mean linear signal per second at base ISO per unit light level.
+    pub signal_per_s_per_light: f64,
+    /// Motion blur from sub-frame renders.
+    pub motion_blur: motion_blur::MotionBlurConfig,
+    /// Depth of field.
+    pub defocus: defocus::DefocusConfig,
+    /// Lens soiling.
+    pub soiling: soiling::SoilingConfig,
+    /// Noise, tone curve, JPEG.
+    pub develop: sensor::DevelopConfig,
+    /// Dusty tread.
+    pub dust: dirt::DustConfig,
+    /// Wet road patches.
+    pub wet: dirt::WetConfig,
+    /// Stones in the centred groove.
+    pub stones: dirt::StoneConfig,
+    /// TWI production tolerance the heights in the tread were drawn with.
+    pub twi_tolerance: tolerance::TwiToleranceConfig,
+}
+
+impl Default for EffectsParams {
+    fn default() -> Self {
+        Self {
+            vibration: vibration::VibrationConfig::default(),
+            exposure: sensor::AutoExposureConfig::default(),
+            exposure_s: None,
+            signal_per_s_per_light: DEFAULT_SIGNAL_PER_S_PER_LIGHT,
+            motion_blur: motion_blur::MotionBlurConfig::default(),
+            defocus: defocus::DefocusConfig::default(),
+            soiling: soiling::SoilingConfig::default(),
+            develop: sensor::DevelopConfig::default(),
+            dust: dirt::DustConfig::default(),
+            wet: dirt::WetConfig::default(),
+            stones: dirt::StoneConfig::default(),
+            twi_tolerance: tolerance::TwiToleranceConfig::default(),
+        }
+    }
+}
+
+impl EffectsParams {
+    /// Setup I (stationary rig): TWI tolerance and low sensor noise.
+    pub fn setup_i() -> Self {
+        Self {
+            twi_tolerance: tolerance::TwiToleranceConfig::paper(),
+            develop: sensor::DevelopConfig {
+                noise: sensor::NoiseConfig {
+                    enabled: true,
+                    ..sensor::NoiseConfig::default()
+                },
+                ..sensor::DevelopConfig::default()
+            },
+            ..Self::default()
+        }
+    }
+
+    /// Setup II (pushed axle): setup I plus surface vibration and JPEG q 90.
+    pub fn setup_ii() -> Self {
+        let mut e = Self::setup_i();
+        e.vibration = vibration::VibrationConfig::setup_ii();
+        e.develop.jpeg = sensor::JpegConfig {
+            enabled: true,
+            quality: 90,
+        };
+        e
+    }
+
+    /// Setup III (full vehicle): engine + suspension vibration, motion blur,
+    /// defocus, JPEG q 85, light lens soiling, dusty tread, wet patches,
+    /// stones.
+    pub fn setup_iii() -> Self {
+        let mut e = Self::setup_ii();
+        e.vibration = vibration::VibrationConfig::setup_iii();
+        e.develop.jpeg.quality = 85;
+        e.motion_blur.enabled = true;
+        e.defocus.enabled = true;
+        e.soiling = soiling::SoilingConfig::light();
+        e.dust = dirt::DustConfig {
+            coverage: 0.3,
+            ..dirt::DustConfig::default()
+        };
+        e.wet = dirt::WetConfig {
+            patches: 3,
+            ..dirt::WetConfig::default()
+        };
+        e.stones = dirt::StoneConfig {
+            count: 2,
+            ..dirt::StoneConfig::default()
+        };
+        e
+    }
+
+    /// True when the frame pipeline is the identity on the render (one
+    /// sample, no defocus, soiling or noise, sRGB tone, no JPEG).
+    pub fn sensor_is_identity(&self) -> bool {
+        !self.motion_blur.enabled
+            && !self.defocus.enabled
+            && self.soiling.spots == 0
+            && self.soiling.film_fraction == 0.0
+            && !self.develop.noise.enabled
+            && self.develop.tone.curve == sensor::ToneCurve::Srgb
+            && !self.develop.jpeg.enabled
+    }
+}
+
 /// Images shared by the effects' tests.
 #[cfg(test)]
 #[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]

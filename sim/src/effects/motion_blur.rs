@@ -19,7 +19,7 @@ use super::{EffectError, LinearImage};
 const MM_PER_S_PER_KMH: f64 = 1e6 / 3600.0;
 
 /// Motion blur from sub-frame renders; `Default` is off (one sample).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MotionBlurConfig {
     /// Switch.

@@ -37,7 +37,7 @@ use super::{EffectError, LinearImage, SALT_NOISE, check_range, linear_to_srgb, s
 /// Auto-exposure of a phone camera: exposure time first, up to its limit,
 /// then analogue gain (ISO). `Default` is a fixed base-ISO exposure at the
 /// frame period's limit.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AutoExposureConfig {
     /// ISO at unity analogue gain.
@@ -160,7 +160,7 @@ const POISSON_EXACT_BELOW_E: f64 = 50.0;
 /// `Var = v·g/FW + (σr·g/FW)²` ([`noise_variance`]). The default figures
 /// are a 1.4 µm phone pixel: FW ≈ 6000 e⁻, σr ≈ 2.5 e⁻. Channels are
 /// independent (demosaicking's correlation is not modelled).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseConfig {
     /// Switch.
@@ -263,7 +263,7 @@ pub fn add_noise(
 const TONE_LUT_SIZE: usize = 1 << 16;
 
 /// The tone curve from linear light to the 8-bit encoded value.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ToneCurve {
     /// The sRGB transfer function (what the renderer's plain output uses).
@@ -278,7 +278,7 @@ pub enum ToneCurve {
 }
 
 /// Tone mapping; `Default` is sRGB, i.e. the render's own encoding.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ToneConfig {
     /// The curve.
@@ -336,7 +336,7 @@ pub fn tone_map(img: &LinearImage, cfg: &ToneConfig) -> Result<RgbImage, EffectE
 // ---------------------------------------------------------------------------
 
 /// JPEG compression; `Default` is off (PNG, lossless).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JpegConfig {
     /// Switch.
@@ -381,7 +381,7 @@ pub fn jpeg_round_trip(img: &RgbImage, quality: u8) -> Result<RgbImage, EffectEr
 // ---------------------------------------------------------------------------
 
 /// The sensor's processing of one frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DevelopConfig {
     /// Noise.

@@ -35,7 +35,7 @@ pub const COVERAGE_ALPHA: f64 = 0.1;
 const MAX_SPOTS: usize = 64;
 
 /// Lens soiling; `Default` is off (no spots, no film).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SoilingConfig {
     /// Number of spots.

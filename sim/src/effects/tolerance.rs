@@ -47,7 +47,7 @@ pub const REGULATION_MAX_MM: f64 = 2.2;
 pub const PAPER_SD_MM: f64 = 0.025;
 
 /// What to do with draws outside the regulation's allowance.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TwiLimit {
     /// Keep every draw (symmetric error, as the paper's figure).
@@ -60,7 +60,7 @@ pub enum TwiLimit {
 }
 
 /// TWI height tolerance; `Default` is off: every TWI exactly 1.6 mm.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TwiToleranceConfig {
     /// Nominal height, mm.

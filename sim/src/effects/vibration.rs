@@ -50,7 +50,7 @@ const MAX_SINUSOIDS: usize = 1024;
 const MAX_FREQUENCY_HZ: f64 = 10_000.0;
 
 /// One vibration component: a frequency band and RMS amplitudes per axis.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Component {
     /// Label for logs and docs ("engine", "suspension").
@@ -143,7 +143,7 @@ impl Component {
 }
 
 /// Vibration of one scenario; `Default` (no components) is off.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VibrationConfig {
     /// Components, summed.
