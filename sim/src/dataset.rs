@@ -24,16 +24,18 @@
 use std::collections::VecDeque;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 use std::thread;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
 use crate::assets::{self, ArchPlacement};
+use crate::effects::dirt;
 use crate::error::SimError;
 use crate::fsio::{self, write_atomic};
 use crate::model::SceneModel;
+use crate::pipeline::{SensorPipeline, frame_seed};
 use crate::render::{AdapterSummary, RenderOptions, RenderedFrame, Renderer};
 use crate::road;
 use crate::scenario::{Scenario, SequenceParams};
@@ -239,11 +241,14 @@ fn write_manifest(
 
 /// A rendered frame on its way to the writer thread.
 struct WriteJob {
-    frame: Option<RenderedFrame>,
+    /// Sub-frame renders collected so far.
+    frames: Vec<RenderedFrame>,
+    /// Sub-frames this frame needs.
+    need: usize,
+    seed: u64,
     image: PathBuf,
     mask: Option<PathBuf>,
     depth: Option<PathBuf>,
-    jpeg_quality: Option<u8>,
 }
 
 fn render_sequence(
@@ -263,7 +268,7 @@ fn render_sequence(
     for sub in ["frames", "mask", "depth"] {
         let wanted = match sub {
             "mask" => opts.write_mask,
-            "depth" => opts.write_depth,
+            "depth" => params.render.write_depth,
             _ => true,
         };
         if wanted {
@@ -274,19 +279,25 @@ fn render_sequence(
 
     let model = SceneModel::new(params)?;
     renderer.load_sequence(&sequence_scene(&model)?)?;
-    let jpeg_quality = jpeg_quality(params);
-    let ext = if jpeg_quality.is_some() { "jpg" } else { "png" };
+    let pipeline = Arc::new(SensorPipeline::new(&model)?);
+    let ext = if jpeg_quality(params).is_some() {
+        "jpg"
+    } else {
+        "png"
+    };
 
     let (tx, rx) = mpsc::sync_channel::<WriteJob>(WRITE_QUEUE);
+    let writer_pipeline = Arc::clone(&pipeline);
     let writer = thread::spawn(move || -> Result<(), SimError> {
         for job in rx {
-            write_frame_files(&job)?;
+            write_frame_files(&job, &writer_pipeline)?;
         }
         Ok(())
     });
 
     let mut lines = String::new();
     let mut in_flight: VecDeque<WriteJob> = VecDeque::new();
+    let mut outstanding = 0;
     let mut rendered = 0;
     let result = (|| -> Result<(), SimError> {
         for f in 0..model.frame_count() {
@@ -302,7 +313,8 @@ fn render_sequence(
             let mask = opts
                 .write_mask
                 .then(|| partial.join("mask").join(format!("{stem}.png")));
-            let depth = opts
+            let depth = params
+                .render
                 .write_depth
                 .then(|| partial.join("depth").join(format!("{stem}.exr")));
             let done = image.is_file()
@@ -312,22 +324,31 @@ fn render_sequence(
             if done {
                 continue;
             }
-            renderer.submit(&scene)?;
+            let times = pipeline.subframe_times(&model, f);
             in_flight.push_back(WriteJob {
-                frame: None,
+                frames: Vec::with_capacity(times.len()),
+                need: times.len(),
+                seed: frame_seed(params.seed, f),
                 image,
                 mask,
                 depth,
-                jpeg_quality,
             });
-            if in_flight.len() >= FRAMES_IN_FLIGHT {
-                send_collected(renderer, &mut in_flight, &tx)?;
-                rendered += 1;
+            for &t in &times {
+                if times.len() == 1 {
+                    renderer.submit(&scene)?;
+                } else {
+                    renderer.submit(&model.subframe_scene(t))?;
+                }
+                outstanding += 1;
+                if outstanding >= FRAMES_IN_FLIGHT {
+                    rendered += collect_one(renderer, &mut in_flight, &tx)?;
+                    outstanding -= 1;
+                }
             }
         }
-        while !in_flight.is_empty() {
-            send_collected(renderer, &mut in_flight, &tx)?;
-            rendered += 1;
+        while outstanding > 0 {
+            rendered += collect_one(renderer, &mut in_flight, &tx)?;
+            outstanding -= 1;
         }
         Ok(())
     })();
@@ -353,24 +374,32 @@ fn render_sequence(
     Ok(rendered)
 }
 
-fn send_collected(
+/// Collects one render into the oldest unfinished frame; sends the frame
+/// to the writer when it has all its sub-frames (returns 1 then).
+fn collect_one(
     renderer: &mut Renderer,
     in_flight: &mut VecDeque<WriteJob>,
     tx: &mpsc::SyncSender<WriteJob>,
-) -> Result<(), SimError> {
+) -> Result<usize, SimError> {
     let frame = renderer.collect()?;
-    if let Some(mut job) = in_flight.pop_front() {
-        job.frame = Some(frame);
+    let Some(job) = in_flight.front_mut() else {
+        return Ok(0);
+    };
+    job.frames.push(frame);
+    if job.frames.len() < job.need {
+        return Ok(0);
+    }
+    if let Some(job) = in_flight.pop_front() {
         tx.send(job).map_err(|_| SimError::Dataset {
             path: PathBuf::new(),
             message: "the frame writer stopped early".to_string(),
         })?;
     }
-    Ok(())
+    Ok(1)
 }
 
-fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
-    let Some(f) = &job.frame else {
+fn write_frame_files(job: &WriteJob, pipeline: &SensorPipeline) -> Result<(), SimError> {
+    let Some(f) = job.frames.get(job.frames.len() / 2) else {
         return Ok(());
     };
     let err = |path: &Path| {
@@ -390,11 +419,17 @@ fn write_frame_files(job: &WriteJob) -> Result<(), SimError> {
         }
     }
     // The camera image last: its presence marks the frame complete.
-    let bytes = match job.jpeg_quality {
-        Some(q) => encode_jpeg(f.width, f.height, &f.rgb, q),
-        None => encode_png(f.width, f.height, &f.rgb, image::ExtendedColorType::Rgb8),
-    }
-    .map_err(|e| encode_error(&job.image, e))?;
+    let developed = pipeline.develop(&job.frames, job.seed)?;
+    let bytes = match developed.jpeg {
+        Some(bytes) => bytes,
+        None => encode_png(
+            f.width,
+            f.height,
+            developed.image.as_raw(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| encode_error(&job.image, e))?,
+    };
     write_atomic(&job.image, &bytes).map_err(err(&job.image))
 }
 
@@ -483,26 +518,41 @@ pub fn render_options(params: &SequenceParams) -> RenderOptions {
         height: params.camera.height,
         supersample: params.render.supersample,
         write_mask: params.render.write_mask,
-        write_depth: params.render.write_depth,
+        // Defocus needs the depth map even when it is not written.
+        write_depth: params.render.write_depth || params.effects.defocus.enabled,
         ..RenderOptions::default()
     }
 }
 
 /// JPEG quality where the scenario's sensor compresses, else `None` (PNG).
-fn jpeg_quality(_params: &SequenceParams) -> Option<u8> {
-    None
+pub fn jpeg_quality(params: &SequenceParams) -> Option<u8> {
+    let j = params.effects.develop.jpeg;
+    j.enabled.then_some(j.quality)
 }
 
 /// Everything fixed over a sequence: the model's tire, the road texture of
 /// its surface (seeded by the sequence) and the wheel arch where asked for.
 pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
     let params = model.params();
-    let road = road::road_texture(
+    let mut road = road::road_texture(
         params.surface,
         params.seed,
         road::DEFAULT_SIZE_TEXELS,
         road::DEFAULT_TEXEL_MM,
     );
+    let wet = &params.effects.wet;
+    if wet.patches > 0 {
+        // Wet patches darken the texture (no specular: the renderer has
+        // no per-texel specular channel yet).
+        let mask = dirt::wet_mask(
+            wet,
+            road.width,
+            road.height,
+            road::DEFAULT_TEXEL_MM,
+            params.seed,
+        )?;
+        dirt::darken_road(&mut road, &mask, wet)?;
+    }
     let mut statics = Vec::new();
     if params.arch {
         let geom = model.geometry();

@@ -9,6 +9,7 @@ pub mod error;
 pub mod export;
 pub mod fsio;
 pub mod model;
+pub mod pipeline;
 pub mod render;
 pub mod road;
 pub mod scenario;

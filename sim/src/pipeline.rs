@@ -1,0 +1,192 @@
+//! The camera's sensor pipeline of the dataset writer (issue 5, item 4):
+//! from the renderer's sub-frame renders of one frame to the image written.
+//!
+//! Order (see [`crate::effects::sensor`]): the sub-frames at
+//! [`SensorPipeline::subframe_times`] (vibration sampled at the same times
+//! by [`SceneModel::subframe_scene`]) are averaged in linear light (motion
+//! blur) → defocus from the depth map of the middle sub-frame (axial depth,
+//! `fx`) → lens soiling → [`effects::sensor::develop`]: noise with the
+//! frame's seed at the gain auto-exposure picks for the light level, tone
+//! curve, JPEG.
+//!
+//! Exposure: the light level is `ambient + sun_intensity · max(sin el, 0)`
+//! (render units); the mean linear signal per second at base ISO is that
+//! times `effects.signal_per_s_per_light`, and
+//! [`effects::sensor::auto_exposure`] turns it into exposure time and ISO
+//! (or [`effects::sensor::iso_for_exposure`] at a fixed `exposure_s`). The
+//! render stays the correctly exposed image: exposure sets the blur length,
+//! ISO the noise.
+//!
+//! With every effect off ([`SensorPipeline::is_identity`]) the writer keeps
+//! the renderer's sRGB bytes untouched, so a scenario without `[effects]`
+//! renders exactly as before.
+
+use image::RgbImage;
+
+use crate::camera::Intrinsics;
+use crate::effects::motion_blur::{self, SubframeAccumulator};
+use crate::effects::sensor::{self, Developed, Exposure};
+use crate::effects::soiling::Soiling;
+use crate::effects::{self, EffectsParams, defocus};
+use crate::error::SimError;
+use crate::model::SceneModel;
+use crate::render::RenderedFrame;
+use crate::scenario::{LightParams, sequence_seed};
+
+/// The light level of a sequence's light, render units.
+pub fn light_level(light: &LightParams) -> f64 {
+    light.ambient + light.sun_intensity * light.sun_elevation_deg.to_radians().sin().max(0.0)
+}
+
+/// The seed of frame `frame` of a sequence (sensor noise): the
+/// `(frame+1)`-th SplitMix64 output from the sequence seed.
+pub fn frame_seed(sequence_seed_value: u64, frame: usize) -> u64 {
+    sequence_seed(sequence_seed_value, frame)
+}
+
+/// The per-sequence state of the sensor pipeline.
+#[derive(Debug, Clone)]
+pub struct SensorPipeline {
+    effects: EffectsParams,
+    exposure: Exposure,
+    subframes: usize,
+    soiling: Option<Soiling>,
+    intrinsics: Intrinsics,
+    blur_px: f64,
+}
+
+impl SensorPipeline {
+    /// Exposure, sub-frame count and soiling spots of a sequence.
+    pub fn new(model: &SceneModel) -> Result<Self, SimError> {
+        let p = model.params();
+        let fx = &p.effects;
+        let signal = light_level(&p.light) * fx.signal_per_s_per_light;
+        let exposure = match fx.exposure_s {
+            Some(exposure_s) => {
+                let iso = sensor::iso_for_exposure(signal, exposure_s, &fx.exposure)?;
+                Exposure {
+                    exposure_s,
+                    iso,
+                    gain: iso / fx.exposure.base_iso,
+                }
+            }
+            None => sensor::auto_exposure(signal, &fx.exposure)?,
+        };
+        let intrinsics = model.camera().intrinsics;
+        let footprint = motion_blur::pixel_footprint_mm(p.camera.height_mm, intrinsics.fx);
+        let blur_px =
+            motion_blur::motion_blur_px(p.motion.speed_kmh, exposure.exposure_s, footprint);
+        let subframes = motion_blur::subframes_needed(blur_px, &fx.motion_blur);
+        let soiled = fx.soiling.spots > 0 || fx.soiling.film_fraction > 0.0;
+        let soiling = if soiled {
+            Some(Soiling::new(
+                &fx.soiling,
+                intrinsics.width,
+                intrinsics.height,
+                p.seed,
+            )?)
+        } else {
+            None
+        };
+        Ok(Self {
+            effects: fx.clone(),
+            exposure,
+            subframes,
+            soiling,
+            intrinsics,
+            blur_px,
+        })
+    }
+
+    /// The exposure of every frame of the sequence.
+    pub fn exposure(&self) -> Exposure {
+        self.exposure
+    }
+
+    /// Image motion of the tread during the exposure at the top speed, px.
+    pub fn blur_px(&self) -> f64 {
+        self.blur_px
+    }
+
+    /// Sub-frames rendered per frame (1 without motion blur).
+    pub fn subframes(&self) -> usize {
+        self.subframes
+    }
+
+    /// True when the written image is the render's bytes unchanged.
+    pub fn is_identity(&self) -> bool {
+        self.effects.sensor_is_identity() && self.subframes == 1
+    }
+
+    /// Whether the pipeline needs the renderer's depth map.
+    pub fn needs_depth(&self) -> bool {
+        self.effects.defocus.enabled
+    }
+
+    /// JPEG quality where the sensor compresses.
+    pub fn jpeg_quality(&self) -> Option<u8> {
+        let j = self.effects.develop.jpeg;
+        j.enabled.then_some(j.quality)
+    }
+
+    /// Sub-frame times of frame `frame`, s: the exposure centred on the
+    /// frame time.
+    pub fn subframe_times(&self, model: &SceneModel, frame: usize) -> Vec<f64> {
+        if self.subframes == 1 {
+            return vec![model.time_s(frame)];
+        }
+        motion_blur::subframe_times(
+            model.time_s(frame),
+            self.exposure.exposure_s,
+            self.subframes,
+        )
+    }
+
+    /// Develops one frame from its sub-frame renders.
+    pub fn develop(
+        &self,
+        subframes: &[RenderedFrame],
+        frame_seed: u64,
+    ) -> Result<Developed, SimError> {
+        let mid = subframes
+            .get(subframes.len() / 2)
+            .ok_or(effects::EffectError::NoFrames)?;
+        if self.is_identity() {
+            let image = RgbImage::from_raw(mid.width, mid.height, mid.rgb.clone()).ok_or(
+                effects::EffectError::BufferLength {
+                    what: "rendered frame",
+                    got: mid.rgb.len(),
+                    want: mid.width as usize * mid.height as usize * 3,
+                },
+            )?;
+            return Ok(Developed { image, jpeg: None });
+        }
+        let mut acc = SubframeAccumulator::new();
+        for f in subframes {
+            let img = RgbImage::from_raw(f.width, f.height, f.rgb.clone()).ok_or(
+                effects::EffectError::BufferLength {
+                    what: "rendered frame",
+                    got: f.rgb.len(),
+                    want: f.width as usize * f.height as usize * 3,
+                },
+            )?;
+            acc.add_srgb8(&img)?;
+        }
+        let mut img = acc.finish()?;
+        if self.effects.defocus.enabled {
+            if let Some(distance) = &mid.depth {
+                let axial = defocus::axial_depth_from_distance(&self.intrinsics, distance)?;
+                img = defocus::defocus(&img, &axial, self.intrinsics.fx, &self.effects.defocus)?;
+            }
+        }
+        if let Some(s) = &self.soiling {
+            s.apply(&mut img)?;
+        }
+        Ok(sensor::develop(
+            img,
+            self.exposure.gain,
+            &self.effects.develop,
+            frame_seed,
+        )?)
+    }
+}
