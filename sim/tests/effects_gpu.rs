@@ -1,0 +1,225 @@
+//! Issue 5's effects through the whole pipeline (scenario → model →
+//! renderer → sensor pipeline → dataset files) on small images (lavapipe in
+//! CI): effects off leave the render unchanged, noise adds the model's
+//! variance, motion blur grows with speed × exposure, soiling lowers the
+//! contrast, JPEG is written as `.jpg`, and the same seed gives the same
+//! bytes.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // reason: tests
+
+mod render_support;
+
+use std::path::Path;
+
+use render_support::gpu;
+use tireeye_sim::dataset::{RenderRequest, render_dataset, render_options, sequence_scene};
+use tireeye_sim::effects::LinearImage;
+use tireeye_sim::effects::sensor::{Developed, noise_variance};
+use tireeye_sim::model::SceneModel;
+use tireeye_sim::pipeline::{SensorPipeline, frame_seed};
+use tireeye_sim::render::{RenderedFrame, Renderer};
+use tireeye_sim::scenario::Scenario;
+
+/// Setup I at 160×90, one sequence of four frames, fixed draws.
+const BASE: &str = r#"
+seed = 7
+sequences = 1
+[camera]
+width = 160
+height = 90
+hfov_deg = 65.0
+height_mm = 150.0
+[motion]
+speed_kmh = 0.6
+frames = 4
+twi_pass_at = 0.5
+[render]
+supersample = 1
+"#;
+
+fn scenario(extra: &str) -> Scenario {
+    Scenario::parse(&format!("{BASE}\n{extra}"), Path::new("fx.toml")).unwrap()
+}
+
+/// Renders frame `frame` of sequence 0 and develops it.
+fn develop(text: &str, frame: usize) -> (Developed, RenderedFrame, SensorPipeline) {
+    develop_with(BASE, text, frame)
+}
+
+fn develop_with(
+    base: &str,
+    text: &str,
+    frame: usize,
+) -> (Developed, RenderedFrame, SensorPipeline) {
+    let p = Scenario::parse(&format!("{base}\n{text}"), Path::new("fx.toml"))
+        .unwrap()
+        .sequence(0)
+        .unwrap();
+    let model = SceneModel::new(&p).unwrap();
+    let mut r = Renderer::with_context(gpu().clone(), &render_options(&p)).unwrap();
+    r.load_sequence(&sequence_scene(&model).unwrap()).unwrap();
+    let pipe = SensorPipeline::new(&model).unwrap();
+    let subs: Vec<RenderedFrame> = pipe
+        .subframe_times(&model, frame)
+        .iter()
+        .map(|&t| r.render(&model.subframe_scene(t)).unwrap())
+        .collect();
+    let plain = r.render(&model.frame(frame).unwrap().0).unwrap();
+    let d = pipe.develop(&subs, frame_seed(p.seed, frame)).unwrap();
+    (d, plain, pipe)
+}
+
+fn linear(rgb: &[u8]) -> Vec<f64> {
+    let img = LinearImage::from_srgb8(&image::RgbImage::from_raw(160, 90, rgb.to_vec()).unwrap());
+    img.data.iter().map(|&v| f64::from(v)).collect()
+}
+
+fn gradient_energy(rgb: &[u8]) -> f64 {
+    let (w, h) = (160usize, 90usize);
+    let mut e = 0.0;
+    for y in 0..h - 1 {
+        for x in 0..w - 1 {
+            let i = (y * w + x) * 3 + 1;
+            let g = f64::from(rgb[i]);
+            e += (g - f64::from(rgb[i + 3])).powi(2) + (g - f64::from(rgb[i + w * 3])).powi(2);
+        }
+    }
+    e
+}
+
+#[test]
+fn effects_off_leave_the_setup_i_render_unchanged() {
+    let (d, plain, pipe) = develop("", 1);
+    assert!(pipe.is_identity());
+    assert_eq!(d.image.as_raw(), &plain.rgb);
+    assert!(d.jpeg.is_none());
+    // Switched-off sections are off too.
+    let (d2, _, _) = develop(
+        "[effects.noise]\nenabled = false\n[effects.jpeg]\nenabled = false\n",
+        1,
+    );
+    assert_eq!(d2.image.as_raw(), &plain.rgb);
+}
+
+#[test]
+fn noise_adds_the_model_variance_and_is_seeded() {
+    // Dim light (high ISO), the render brightened back by its exposure.
+    let text = "[effects.noise]\nfull_well_e = 400.0\n[light]\nambient = 0.02\nexposure = 50.0\n";
+    let (d, plain, pipe) = develop(text, 2);
+    let gain = pipe.exposure().gain;
+    assert!(gain > 1.0, "dim light raises the ISO: {gain}");
+    let clean = linear(&plain.rgb);
+    let noisy = linear(d.image.as_raw());
+    // Pixels far from black, where clipping at 0 does not cut the noise.
+    let keep: Vec<usize> = (0..clean.len())
+        .filter(|&i| clean[i] > 0.03 && clean[i] < 0.9)
+        .collect();
+    assert!(keep.len() > 1000, "{} bright pixels", keep.len());
+    let n = keep.len() as f64;
+    let diff: Vec<f64> = keep.iter().map(|&i| noisy[i] - clean[i]).collect();
+    let mean = diff.iter().sum::<f64>() / n;
+    let measured = diff.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+    let cfg = tireeye_sim::effects::sensor::NoiseConfig {
+        enabled: true,
+        full_well_e: 400.0,
+        ..Default::default()
+    };
+    let expected = keep
+        .iter()
+        .map(|&i| noise_variance(clean[i], gain, &cfg))
+        .sum::<f64>()
+        / n;
+    let ratio = measured / expected;
+    assert!(
+        (0.75..1.35).contains(&ratio),
+        "measured {measured} vs model {expected}"
+    );
+    // Same seed, same frame: same bytes; another frame: other noise.
+    let (again, _, _) = develop(text, 2);
+    assert_eq!(again.image, d.image);
+    let (other, plain3, _) = develop(text, 3);
+    let (o_img, o_clean) = (linear(other.image.as_raw()), linear(&plain3.rgb));
+    let o: Vec<f64> = keep.iter().map(|&i| o_img[i] - o_clean[i]).collect();
+    assert!(o.iter().zip(&diff).any(|(a, b)| (a - b).abs() > 1e-3));
+}
+
+#[test]
+fn motion_blur_grows_with_speed_times_exposure() {
+    // Rolling: the road moves across the image (the tread at the grazing
+    // point moves mostly along the line of sight).
+    let roll = BASE.replace("frames = 4", "frames = 4\nmode = \"roll\"");
+    let fx = "[effects.exposure]\nexposure_s = 0.0333\n[effects.motion_blur]\nmax_subframes = 8\n";
+    let slow = develop_with(&roll, fx, 1);
+    let again = develop_with(&roll, fx, 1);
+    // Same scenario, speed from the base: compare against a faster copy.
+    let base_fast = roll.replace("speed_kmh = 0.6", "speed_kmh = 1.8");
+    let p = Scenario::parse(&format!("{base_fast}\n{fx}"), Path::new("fx.toml"))
+        .unwrap()
+        .sequence(0)
+        .unwrap();
+    let model = SceneModel::new(&p).unwrap();
+    let pipe = SensorPipeline::new(&model).unwrap();
+    let ratio = pipe.blur_px() / slow.2.blur_px();
+    assert!((ratio - 3.0).abs() < 1e-9, "{ratio}");
+    assert!(slow.2.subframes() > 1 && pipe.subframes() >= slow.2.subframes());
+    let mut r = Renderer::with_context(gpu().clone(), &render_options(&p)).unwrap();
+    r.load_sequence(&sequence_scene(&model).unwrap()).unwrap();
+    let subs: Vec<RenderedFrame> = pipe
+        .subframe_times(&model, 1)
+        .iter()
+        .map(|&t| r.render(&model.subframe_scene(t)).unwrap())
+        .collect();
+    let fast_img = pipe.develop(&subs, 0).unwrap().image;
+    let (e_sharp, e_slow, e_fast) = (
+        gradient_energy(&slow.1.rgb),
+        gradient_energy(slow.0.image.as_raw()),
+        gradient_energy(fast_img.as_raw()),
+    );
+    assert_eq!(again.0.image, slow.0.image, "deterministic");
+    assert!(
+        e_slow < e_sharp && e_fast < e_slow,
+        "{e_sharp} {e_slow} {e_fast}"
+    );
+}
+
+#[test]
+fn soiling_veils_the_image_and_is_flagged() {
+    let text = "[effects.soiling]\nfilm_fraction = 0.4\nspots = 2\n";
+    let (d, plain, _) = develop(text, 0);
+    let sd = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let (s0, s1) = (sd(&linear(&plain.rgb)), sd(&linear(d.image.as_raw())));
+    assert!(s1 < 0.8 * s0, "contrast {s0} → {s1}");
+    let p = scenario(text).sequence(0).unwrap();
+    let t = SceneModel::new(&p).unwrap().frame(0).unwrap().1;
+    assert!(t.flags.soiling);
+}
+
+#[test]
+fn dataset_writes_jpeg_where_the_sensor_compresses() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("jpeg.toml");
+    std::fs::write(&file, format!("{BASE}\n[effects.jpeg]\nquality = 80\n")).unwrap();
+    let out = dir.path().join("out");
+    render_dataset(&RenderRequest {
+        scenario: file,
+        out: out.clone(),
+        sequences: None,
+        shard: None,
+        seed: None,
+        progress: false,
+    })
+    .unwrap();
+    let frames = out.join("sequences/0000/frames");
+    let names: Vec<String> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 4);
+    assert!(names.iter().all(|n| n.ends_with(".jpg")), "{names:?}");
+    let bytes = std::fs::read(frames.join("000000.jpg")).unwrap();
+    assert_eq!(&bytes[..2], &[0xFF, 0xD8]);
+    let img = image::load_from_memory(&bytes).unwrap();
+    assert_eq!((img.width(), img.height()), (160, 90));
+}
