@@ -40,7 +40,11 @@ fn text(out: &Output) -> String {
 
 fn eval(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut c = bin();
-    c.arg("eval").arg(scenario).arg("--out").arg(out).args(extra);
+    c.arg("eval")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(extra);
     run(c)
 }
 
@@ -75,7 +79,10 @@ fn eval_writes_the_report_with_coverage_beside_errors() {
         .collect();
     assert!(!plots.is_empty(), "no plots");
     // The dataset was rendered under OUT/datasets/<name>.
-    assert!(out.join("datasets/tiny/sequences/0001/truth.json").is_file());
+    assert!(
+        out.join("datasets/tiny/sequences/0001/truth.json")
+            .is_file()
+    );
     let report = json(&out.join("report.json"));
     let s = &report["scenarios"][0];
     assert_eq!(s["name"], "tiny");

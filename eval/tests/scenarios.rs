@@ -94,7 +94,12 @@ fn setup_ii_draws_every_surface_and_setup_iii_the_sun_range() {
 /// (file, swept key, lowest, highest value).
 const SWEEPS: [(&str, &str, f64, f64); 5] = [
     ("scenarios/sweeps/depth.toml", "tire.depth_mm", 1.6, 8.0),
-    ("scenarios/sweeps/sun.toml", "light.sun_elevation_deg", 5.0, 70.0),
+    (
+        "scenarios/sweeps/sun.toml",
+        "light.sun_elevation_deg",
+        5.0,
+        70.0,
+    ),
     ("scenarios/sweeps/sun.toml", "light.sun_intensity", 0.0, 1.0),
     ("scenarios/sweeps/speed.toml", "motion.speed_kmh", 0.3, 5.0),
     (
