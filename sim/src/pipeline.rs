@@ -173,11 +173,9 @@ impl SensorPipeline {
             acc.add_srgb8(&img)?;
         }
         let mut img = acc.finish()?;
-        if self.effects.defocus.enabled {
-            if let Some(distance) = &mid.depth {
-                let axial = defocus::axial_depth_from_distance(&self.intrinsics, distance)?;
-                img = defocus::defocus(&img, &axial, self.intrinsics.fx, &self.effects.defocus)?;
-            }
+        if let (true, Some(distance)) = (self.effects.defocus.enabled, &mid.depth) {
+            let axial = defocus::axial_depth_from_distance(&self.intrinsics, distance)?;
+            img = defocus::defocus(&img, &axial, self.intrinsics.fx, &self.effects.defocus)?;
         }
         if let Some(s) = &self.soiling {
             s.apply(&mut img)?;

@@ -2334,4 +2334,31 @@ enabled = 1
             "{e}"
         );
     }
+
+    #[test]
+    fn effect_presets_and_sweeps_load() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let md = std::fs::read_to_string(root.join("effects-presets.md")).unwrap();
+        let blocks: Vec<&str> = md
+            .split("```toml")
+            .skip(1)
+            .map(|b| b.split("```").next().unwrap())
+            .collect();
+        assert_eq!(blocks.len(), 3);
+        let fx: Vec<EffectsParams> = blocks
+            .iter()
+            .map(|b| parse(b).unwrap().sequence(0).unwrap().effects)
+            .collect();
+        assert!(fx[0].develop.noise.enabled && fx[0].vibration.components.is_empty());
+        assert_eq!(fx[1].develop.jpeg.quality, 90);
+        assert_eq!(fx[1].vibration, effects::vibration::VibrationConfig::setup_ii());
+        assert!(fx[2].motion_blur.enabled && fx[2].defocus.enabled && fx[2].soiling.spots == 3);
+        for name in ["vibration", "noise", "jpeg", "twi", "soiling"] {
+            let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
+            assert!(s.cells().len() >= 4, "{name}");
+        }
+        let s = Scenario::load(&root.join("sweeps/effects-twi.toml")).unwrap();
+        let last = s.sequence(s.sequence_count() - 1).unwrap();
+        assert_eq!(last.effects.twi_tolerance.mean_offset_mm, 0.6);
+    }
 }
