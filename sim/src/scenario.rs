@@ -2351,7 +2351,10 @@ enabled = 1
             .collect();
         assert!(fx[0].develop.noise.enabled && fx[0].vibration.components.is_empty());
         assert_eq!(fx[1].develop.jpeg.quality, 90);
-        assert_eq!(fx[1].vibration, effects::vibration::VibrationConfig::setup_ii());
+        assert_eq!(
+            fx[1].vibration,
+            effects::vibration::VibrationConfig::setup_ii()
+        );
         assert!(fx[2].motion_blur.enabled && fx[2].defocus.enabled && fx[2].soiling.spots == 3);
         for name in ["vibration", "noise", "jpeg", "twi", "soiling"] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
