@@ -1,6 +1,11 @@
 //! Integration tests of the `tireeye` binary on tiny scenarios: each test
 //! gets its own temp dir; failures print the command, its exit code and its
 //! output.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "tests, benches and examples fail loudly"
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

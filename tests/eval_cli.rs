@@ -2,6 +2,11 @@
 //! the report files, bad input (exit 2, no report.json), the regression gate
 //! against the committed baseline (and a doctored one: exit 1), and the
 //! tuned measure.toml read back by `tireeye measure --config`.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "tests, benches and examples fail loudly"
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -2,6 +2,11 @@
 //! tires and depths, at least 20 sequences per setup, each with a TWI pass
 //! inside the sequence and enough frames around it for the method's
 //! adjacent-frame reference; sweeps cover the ranges issue 4 names.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "tests, benches and examples fail loudly"
+)]
 
 use std::path::PathBuf;
 

@@ -3,6 +3,11 @@
 //! the paper's formula from perfect pixels.
 //!
 //! `cargo run -p tireeye-sim --release --example tire_figures [SCENARIO]`
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "tests, benches and examples fail loudly"
+)]
 
 use std::path::PathBuf;
 use std::time::Instant;

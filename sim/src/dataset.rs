@@ -406,17 +406,13 @@ fn write_frame_files(job: &WriteJob, pipeline: &SensorPipeline) -> Result<(), Si
         let path = path.to_path_buf();
         move |e: std::io::Error| write_error(&path, e)
     };
-    if let Some(path) = &job.mask {
-        if let Some(mask) = &f.mask {
-            let bytes = encode_png(f.width, f.height, mask, image::ExtendedColorType::L8)
-                .map_err(|e| encode_error(path, e))?;
-            write_atomic(path, &bytes).map_err(err(path))?;
-        }
+    if let (Some(path), Some(mask)) = (&job.mask, &f.mask) {
+        let bytes = encode_png(f.width, f.height, mask, image::ExtendedColorType::L8)
+            .map_err(|e| encode_error(path, e))?;
+        write_atomic(path, &bytes).map_err(err(path))?;
     }
-    if let Some(path) = &job.depth {
-        if let Some(depth) = &f.depth {
-            write_depth_exr(path, f.width, f.height, depth)?;
-        }
+    if let (Some(path), Some(depth)) = (&job.depth, &f.depth) {
+        write_depth_exr(path, f.width, f.height, depth)?;
     }
     // The camera image last: its presence marks the frame complete.
     let developed = pipeline.develop(&job.frames, job.seed)?;
