@@ -48,7 +48,7 @@ use crate::assets;
 use crate::camera::{Camera, Intrinsics, Tilt};
 use crate::effects::{self, dirt::StonePlacement, vibration::Vibration as VibrationSignal};
 use crate::error::SimError;
-use crate::scenario::{MotionMode, SequenceParams, Surface};
+use crate::scenario::{MotionMode, SequenceParams};
 use crate::scene::{
     FrameScene, Light, MATERIAL_COUNT, MaterialId, Mesh, RoadTexture, SequenceScene,
 };
@@ -82,26 +82,20 @@ const VISIBLE_MARGIN_MM: f64 = 40.0;
 /// mesh is scaled by each stone's size).
 pub const STONES_FILE: &str = "stones.obj";
 
-/// Linear road albedo per surface (multiplies the road texture): all lighter
-/// than rubber, as DESIGN.md asks.
-pub fn road_albedo(surface: Surface) -> [f32; 3] {
-    match surface {
-        Surface::Floor => [0.45, 0.44, 0.42],
-        Surface::Asphalt => [0.12, 0.12, 0.12],
-        Surface::Concrete => [0.35, 0.34, 0.32],
-        Surface::Paving => [0.3, 0.27, 0.25],
-        Surface::Gravel => [0.25, 0.24, 0.22],
-    }
-}
+/// Tint of the road texture: the texture itself holds each surface's linear
+/// albedo (`road.rs`: floor ≈ 0.35, asphalt ≈ 0.1, all lighter than rubber), so
+/// the tint is neutral. (Multiplying by a second per-surface albedo made
+/// asphalt ≈ 0.012, darker than the tire.)
+const ROAD_TINT: [f32; 3] = [1.0; 3];
 
 /// The per-material albedo table of a sequence.
-pub fn albedo_table(surface: Surface) -> [[f32; 3]; MATERIAL_COUNT] {
+pub fn albedo_table() -> [[f32; 3]; MATERIAL_COUNT] {
     let mut a = [[0.0_f32; 3]; MATERIAL_COUNT];
     a[MaterialId::Tread as usize] = [RUBBER_ALBEDO; 3];
     a[MaterialId::Groove as usize] = [GROOVE_ALBEDO; 3];
     a[MaterialId::Twi as usize] = [RUBBER_ALBEDO; 3];
     a[MaterialId::Sidewall as usize] = [SIDEWALL_ALBEDO; 3];
-    a[MaterialId::Road as usize] = road_albedo(surface);
+    a[MaterialId::Road as usize] = ROAD_TINT;
     a[MaterialId::Arch as usize] = [ARCH_ALBEDO; 3];
     a[MaterialId::Debris as usize] = [DEBRIS_ALBEDO; 3];
     a
@@ -298,7 +292,7 @@ impl SceneModel {
             Some(stone) => self.tire_mesh_with_stones(&stone),
             None => self.tire_mesh(),
         };
-        let mut albedo = albedo_table(self.params.surface);
+        let mut albedo = albedo_table();
         let dust = &self.params.effects.dust;
         if dust.coverage > 0.0 {
             let c = dust.coverage as f32;
