@@ -2,23 +2,15 @@
 //! folder and is renamed into place, so a reader (or a crashed run) never sees
 //! a half-written report presented as complete.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::EvalError;
 
 /// Temp name beside `path`: same folder (rename must not cross file systems),
 /// hidden, and unique per process so parallel runs do not clobber each other.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_owned());
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
-}
-
-/// Writes `bytes` to `path` atomically (temp file, fsync, rename). Creates
-/// the parent folder if needed.
+/// Writes `bytes` to `path` through a temporary file in the same folder and
+/// a rename (the simulator's [`tireeye_sim::fsio::write_atomic`]), creating
+/// the folder first.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     let io = |source| EvalError::Io {
         path: path.to_path_buf(),
@@ -27,18 +19,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(io)?;
     }
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: do not leave the temp file behind; the original error is the one to report.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+    tireeye_sim::fsio::write_atomic(path, bytes).map_err(io)
 }
 
 #[cfg(test)]

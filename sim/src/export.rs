@@ -9,8 +9,7 @@
 //! at its true size. Files are written to a temporary name in the same
 //! folder and renamed, so a crash never leaves a half-written file.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::error::SimError;
 use crate::scene::{MATERIAL_COUNT, Mesh};
@@ -77,28 +76,11 @@ pub fn export_scenario_tire(scenario: &Path, out: &Path) -> Result<(), SimError>
 
 /// Writes `bytes` to a temporary file beside `path` and renames it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let io = |action: &'static str, p: &Path| {
-        let p: PathBuf = p.to_path_buf();
-        move |source| SimError::Io {
-            action,
-            path: p,
-            source,
-        }
-    };
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        })
-        .map_err(io("cannot write", &tmp))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(io("cannot rename into", path)));
-    if result.is_err() {
-        // Best effort: the temp file is ours and useless now.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::fsio::write_atomic(path, bytes).map_err(|source| SimError::Io {
+        action: "cannot write",
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Triangles grouped by the material of their first vertex.
