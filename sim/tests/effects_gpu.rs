@@ -73,14 +73,18 @@ fn linear(rgb: &[u8]) -> Vec<f64> {
     img.data.iter().map(|&v| f64::from(v)).collect()
 }
 
+/// Energy of vertical green-channel differences over the road band at the top
+/// of the 160x90 frame: rolling moves the road along the image's vertical
+/// axis, so motion blur lowers exactly these differences, while the tire's
+/// outline (which barely moves) would swamp a whole-frame measure.
 fn gradient_energy(rgb: &[u8]) -> f64 {
-    let (w, h) = (160usize, 90usize);
+    const W: usize = 160;
+    const ROAD_ROWS: usize = 30;
     let mut e = 0.0;
-    for y in 0..h - 1 {
-        for x in 0..w - 1 {
-            let i = (y * w + x) * 3 + 1;
-            let g = f64::from(rgb[i]);
-            e += (g - f64::from(rgb[i + 3])).powi(2) + (g - f64::from(rgb[i + w * 3])).powi(2);
+    for y in 0..ROAD_ROWS {
+        for x in 0..W {
+            let i = (y * W + x) * 3 + 1;
+            e += (f64::from(rgb[i]) - f64::from(rgb[i + W * 3])).powi(2);
         }
     }
     e
