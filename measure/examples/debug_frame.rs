@@ -1,0 +1,49 @@
+//! Draws what the measurement saw on one image, for diagnosis:
+//! `cargo run -p tireeye-measure --example debug_frame -- IN.jpg OUT.png [measure.toml]`.
+//! Kept curve pixels are green, the fitted tread line red, the floor line blue.
+
+#![allow(clippy::unwrap_used)] // reason: a diagnostic tool, a panic is a failed run
+
+use tireeye_measure::curves::link;
+use tireeye_measure::image::GrayImage;
+use tireeye_measure::{MeasureConfig, Measurer};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let gray = GrayImage::load(std::path::Path::new(&args[1])).unwrap();
+    let (w, h) = (gray.width as u32, gray.height as u32);
+    let cfg = match args.get(3) {
+        Some(p) => MeasureConfig::load(std::path::Path::new(p)).unwrap(),
+        None => MeasureConfig::default(),
+    };
+    let mut m = Measurer::new();
+    let r = m.measure(&gray, &cfg);
+    println!("{}", serde_json::to_string_pretty(&r).unwrap());
+    let curves = link(
+        &m.hysteresis.edges,
+        gray.width,
+        cfg.gap_px,
+        cfg.min_curve_px,
+    );
+    let mut rgb: Vec<u8> = gray
+        .data
+        .iter()
+        .flat_map(|&v| [v / 2, v / 2, v / 2])
+        .collect();
+    for &p in &curves.pixels {
+        let i = p as usize * 3;
+        rgb[i..i + 3].copy_from_slice(&[0, 255, 0]);
+    }
+    for (line, colour) in [(r.tread_line, [255, 0, 0]), (r.floor_line, [0, 128, 255])] {
+        if let Some(l) = line {
+            for x in 0..gray.width {
+                let y = l.y_at(x as f64).round();
+                if y >= 0.0 && (y as usize) < gray.height {
+                    let i = (y as usize * gray.width + x) * 3;
+                    rgb[i..i + 3].copy_from_slice(&colour);
+                }
+            }
+        }
+    }
+    image::save_buffer(&args[2], &rgb, w, h, image::ExtendedColorType::Rgb8).unwrap();
+}
