@@ -6,6 +6,7 @@
 
 use tireeye_measure::curves::link;
 use tireeye_measure::image::GrayImage;
+use tireeye_measure::outline::{OutlineParams, Polarity, boundary_map, trace};
 use tireeye_measure::{MeasureConfig, Measurer};
 
 fn main() {
@@ -33,6 +34,40 @@ fn main() {
     for &p in &curves.pixels {
         let i = p as usize * 3;
         rgb[i..i + 3].copy_from_slice(&[0, 255, 0]);
+    }
+    // The traced outlines (road above: yellow, road below: magenta), on
+    // the same smoothed image the measurement traces.
+    let smoothed = tireeye_measure::blur::gaussian_blur(
+        &tireeye_measure::median::median_filter(&gray, cfg.median_size),
+        cfg.gaussian_sigma,
+    );
+    let c = boundary_map(
+        &smoothed,
+        cfg.outline_half_width_px,
+        cfg.outline_box_height_px,
+        cfg.outline_noise_floor as f32,
+    );
+    let op = OutlineParams {
+        half_width_px: cfg.outline_half_width_px,
+        box_height_px: cfg.outline_box_height_px,
+        jump_cost: cfg.outline_jump_cost as f32,
+        jump_cost_per_px: cfg.outline_jump_cost_per_px as f32,
+        noise_floor: cfg.outline_noise_floor as f32,
+        min_gain: cfg.outline_min_gain as f32,
+    };
+    for (pol, colour) in [
+        (Polarity::RoadAbove, [255, 255, 0]),
+        (Polarity::RoadBelow, [255, 0, 255]),
+    ] {
+        if let Some(t) = trace(&c, gray.width, gray.height, pol, op) {
+            println!("{pol:?} score {}", t.score);
+            for (x, r) in t.rows.iter().enumerate() {
+                if let Some(y) = r {
+                    let i = (*y as usize * gray.width + x) * 3;
+                    rgb[i..i + 3].copy_from_slice(&colour);
+                }
+            }
+        }
     }
     for (line, colour) in [(r.tread_line, [255, 0, 0]), (r.floor_line, [0, 128, 255])] {
         if let Some(l) = line {

@@ -36,6 +36,23 @@ pub enum TreadModel {
     Parabola,
 }
 
+/// How the outline points per column are chosen for the groove search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum OutlineMode {
+    /// The paper's reading: per column the strongest near-horizontal pixel
+    /// of the kept edge curves (adaptive Canny, linking, short-curve
+    /// removal). Fails on textured roads, whose stones are stronger edges
+    /// than the outline and fill the edge-intensity budget.
+    Curves,
+    /// One traced tire/road boundary across the image ([`crate::outline`]),
+    /// refined to the Sobel maximum beside it. Default: on the rendered
+    /// setup II frames (asphalt, gravel, noise, JPEG) it finds the outline
+    /// where `curves` finds stones.
+    #[default]
+    Path,
+}
+
 /// All parameters of the TireEye method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -70,6 +87,28 @@ pub struct MeasureConfig {
     pub gap_px: usize,
     /// Curves with fewer pixels are removed (dirt, road texture).
     pub min_curve_px: usize,
+    /// Outline selection: `"path"` (traced boundary) or `"curves"` (paper).
+    pub outline: OutlineMode,
+    /// Half-width in columns of the two boxes of the outline boundary map
+    /// ([`crate::outline`]). Default 8: 17 columns hold a few stones of a
+    /// 1080p road texture, and a 30° outline stays within ±5 rows of the centre.
+    pub outline_half_width_px: usize,
+    /// Height in rows of each box of the boundary map. Default 12: enough
+    /// pixels (204 per box) for a variance, short enough for a shallow notch.
+    pub outline_box_height_px: usize,
+    /// Variance floor (luma²) of the boundary map: two flat regions whose
+    /// greys differ by much less than its square root do not count. Default 16.
+    pub outline_noise_floor: f64,
+    /// Cost of a step of more than one row in the traced outline (nats per
+    /// pixel × columns; an outline column earns ~1). Default 10: on the
+    /// rendered setup II sequences (`examples/measure_dir`) 6 let the path
+    /// stray onto stones near the groove (17 of 120 frames off by > 2 px),
+    /// 10 gave 10 of 120 and all three sequences an estimate.
+    pub outline_jump_cost: f64,
+    /// Additional cost per row of such a step. Default 0.02.
+    pub outline_jump_cost_per_px: f64,
+    /// Gain (nats per pixel) below which a path point earns nothing. Default 0.3.
+    pub outline_min_gain: f64,
     /// A frame whose 99th-percentile luma is below this is "too dark".
     pub min_p99_luma: u8,
     /// Smallest groove depth (vertical extent) in pixels considered a groove.
@@ -105,6 +144,12 @@ pub struct MeasureConfig {
     /// Number of non-TWI frames on each side of a pass whose dp is the
     /// paper's "dp from the adjacent frames".
     pub twi_adjacent_frames: usize,
+    /// The adjacent frames begin where dp is back within this fraction of
+    /// (plateau − dp_min) of the plateau (the TWI's ramps are left out).
+    /// Default 0.1: on the rendered setup-i sequence 1 (a slow wheel, the
+    /// TWI and its ramps in view for 25 frames) the frames just outside the
+    /// detected dip read 44.5 px against a plateau of 59.
+    pub twi_plateau_tol_frac: f64,
     /// TWI frames separated by at most this many other frames form one pass.
     pub twi_merge_gap_frames: usize,
     /// A pass is rejected when dp before and after it differ by more than
@@ -133,6 +178,13 @@ impl Default for MeasureConfig {
             require_intensity_in_range: false,
             gap_px: 2,
             min_curve_px: 40,
+            outline: OutlineMode::Path,
+            outline_half_width_px: 8,
+            outline_box_height_px: 12,
+            outline_noise_floor: 16.0,
+            outline_jump_cost: 10.0,
+            outline_jump_cost_per_px: 0.02,
+            outline_min_gain: 0.3,
             min_p99_luma: 12,
             min_groove_depth_px: 4.0,
             min_groove_width_px: 8,
@@ -144,6 +196,7 @@ impl Default for MeasureConfig {
             twi_drop_frac: 0.1,
             twi_baseline_half_window: 15,
             twi_adjacent_frames: 3,
+            twi_plateau_tol_frac: 0.1,
             twi_merge_gap_frames: 1,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
@@ -207,6 +260,13 @@ impl MeasureConfig {
         if !(self.twi_drop_frac > 0.0 && self.twi_drop_frac < 1.0) {
             return bad("twi_drop_frac", self.twi_drop_frac.to_string(), "in (0, 1)");
         }
+        if !(self.twi_plateau_tol_frac >= 0.0 && self.twi_plateau_tol_frac < 1.0) {
+            return bad(
+                "twi_plateau_tol_frac",
+                self.twi_plateau_tol_frac.to_string(),
+                "in [0, 1)",
+            );
+        }
         if self.twi_adjacent_frames == 0 {
             return bad("twi_adjacent_frames", "0".into(), "at least 1");
         }
@@ -229,6 +289,26 @@ impl MeasureConfig {
                 "wall_margin_frac",
                 self.wall_margin_frac.to_string(),
                 "in [0, 0.5)",
+            );
+        }
+        if self.outline_box_height_px == 0 || self.outline_half_width_px > 256 {
+            return bad(
+                "outline_box_height_px/outline_half_width_px",
+                format!(
+                    "{}/{}",
+                    self.outline_box_height_px, self.outline_half_width_px
+                ),
+                "box height at least 1, half-width at most 256",
+            );
+        }
+        if !(self.outline_jump_cost >= 0.0 && self.outline_jump_cost_per_px >= 0.0) {
+            return bad(
+                "outline_jump_cost",
+                format!(
+                    "{}/{}",
+                    self.outline_jump_cost, self.outline_jump_cost_per_px
+                ),
+                "non-negative costs",
             );
         }
         if self.twi_height_mm.is_nan() || self.twi_height_mm <= 0.0 {

@@ -6,12 +6,13 @@ use serde::{Deserialize, Serialize};
 use crate::adaptive::{self, SearchParams};
 use crate::blur::gaussian_blur;
 use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_into, suppress_into};
-use crate::config::MeasureConfig;
+use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{GrooveFailure, GrooveParams, RoadSide, locate};
+use crate::groove::{GrooveFailure, GrooveParams, RoadSide, locate, locate_traced};
 use crate::image::GrayImage;
 use crate::median::median_filter;
+use crate::outline::OutlineParams;
 
 /// Why a frame produced no measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -150,7 +151,23 @@ impl Measurer {
             flank_widths: config.tread_flank_widths,
             tread_model: config.tread_model,
         };
-        match locate(&curves, &self.gradients, params) {
+        let located = match config.outline {
+            OutlineMode::Curves => locate(&curves, &self.gradients, params),
+            OutlineMode::Path => locate_traced(
+                &smoothed,
+                &self.gradients,
+                params,
+                OutlineParams {
+                    half_width_px: config.outline_half_width_px,
+                    box_height_px: config.outline_box_height_px,
+                    jump_cost: config.outline_jump_cost as f32,
+                    jump_cost_per_px: config.outline_jump_cost_per_px as f32,
+                    noise_floor: config.outline_noise_floor as f32,
+                    min_gain: config.outline_min_gain as f32,
+                },
+            ),
+        };
+        match located {
             Ok(g) => {
                 m.valid = true;
                 m.reason = None;

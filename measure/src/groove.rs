@@ -44,6 +44,8 @@ use crate::canny::Gradients;
 use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
+use crate::image::GrayImage;
+use crate::outline::{OutlineParams, Polarity, boundary_map, trace};
 use std::collections::VecDeque;
 
 /// Where the road is in the image.
@@ -103,6 +105,8 @@ pub struct GrooveParams {
 
 /// Fewest points per side of the tread fit, and in the floor fit.
 const MIN_FIT_POINTS: usize = 3;
+/// Fewest floor points on the floor line, as a fraction of the floor columns.
+const MIN_FLOOR_INLIER_FRAC: f64 = 0.6;
 /// At least this many flank columns each side, for narrow grooves.
 const MIN_FLANK_PX: f64 = 20.0;
 
@@ -155,6 +159,103 @@ pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove,
     Err(best_err)
 }
 
+/// Locates the groove on the traced outline ([`crate::outline`]) of the
+/// smoothed image: for each polarity (road above, road below) the best
+/// path, refined per column to the strongest near-horizontal Sobel response
+/// of the right sign within two rows of the path, sub-pixel; the polarity
+/// whose path scores higher is tried first.
+pub fn locate_traced(
+    smoothed: &GrayImage,
+    g: &Gradients,
+    p: GrooveParams,
+    op: OutlineParams,
+) -> Result<Groove, GrooveFailure> {
+    let (w, h) = (g.width, g.height);
+    if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
+        return Err(GrooveFailure::NotFound);
+    }
+    let c = boundary_map(smoothed, op.half_width_px, op.box_height_px, op.noise_floor);
+    let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
+    for polarity in [Polarity::RoadAbove, Polarity::RoadBelow] {
+        if let Some(t) = trace(&c, w, h, polarity, op) {
+            let cols =
+                refine_on_gradients(&t.rows, g, polarity, op.box_height_px.div_ceil(2).max(2));
+            traced.push((polarity, t.score, cols));
+        }
+    }
+    traced.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut best_err = GrooveFailure::NotFound;
+    for (polarity, _, cols) in &traced {
+        let road = match polarity {
+            Polarity::RoadAbove => RoadSide::Top,
+            Polarity::RoadBelow => RoadSide::Bottom,
+        };
+        match locate_side(cols, road, p) {
+            Ok(groove) => return Ok(groove),
+            Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
+            Err(GrooveFailure::NotFound) => {}
+        }
+    }
+    Err(best_err)
+}
+
+/// Per column, the Sobel ridge of the traced boundary: within `reach` rows
+/// of the path row, the local maxima along the column of the
+/// near-horizontal Sobel response with the polarity's sign (tire side
+/// darker); of those at least half as strong as the strongest, the one
+/// nearest the path, sub-pixel. `None` where there is none (groove walls,
+/// no path). Nearest rather than strongest: a stone touching the outline
+/// is a stronger edge than the outline next to it.
+fn refine_on_gradients(
+    rows: &[Option<u32>],
+    g: &Gradients,
+    polarity: Polarity,
+    reach: usize,
+) -> Vec<Option<OutlinePoint>> {
+    let (w, h) = (g.width, g.height);
+    // gy = below − above: negative where the tire (darker) is below.
+    let sign = match polarity {
+        Polarity::RoadAbove => -1,
+        Polarity::RoadBelow => 1,
+    };
+    let response = |y: usize, x: usize| {
+        let i = y * w + x;
+        let (gx, gy) = (i32::from(g.gx[i]).abs(), i32::from(g.gy[i]));
+        if gy.abs() >= 2 * gx {
+            (sign * gy).max(0)
+        } else {
+            0
+        }
+    };
+    rows.iter()
+        .enumerate()
+        .map(|(x, r)| {
+            let yb = (*r)? as usize;
+            let lo = yb.saturating_sub(reach).max(1);
+            let hi = (yb + reach).min(h - 2);
+            if lo > hi {
+                return None;
+            }
+            let peaks: Vec<(usize, i32)> = (lo..=hi)
+                .map(|y| (y, response(y, x)))
+                .filter(|&(y, v)| v > 0 && v >= response(y - 1, x) && v > response(y + 1, x))
+                .collect();
+            let strongest = peaks.iter().map(|p| p.1).max()?;
+            // The boundary at the top of row yb lies at yb − 0.5.
+            let dist = |y: usize| (y as f64 - (yb as f64 - 0.5)).abs();
+            let (y, _) = peaks
+                .into_iter()
+                .filter(|&(_, v)| 2 * v >= strongest)
+                .min_by(|a, b| dist(a.0).total_cmp(&dist(b.0)))?;
+            let i = y * w + x;
+            Some(OutlinePoint {
+                y: subpixel_y(g, i),
+                strength: g.mag2[i],
+            })
+        })
+        .collect()
+}
+
 /// Sub-pixel row of the strength maximum at pixel `i` along the column.
 fn subpixel_y(g: &Gradients, i: usize) -> f64 {
     let w = g.width;
@@ -189,8 +290,14 @@ fn locate_side(
     // Local tread envelope: morphological opening of the depth profile with a
     // flat window wider than any groove removes the notches (narrow runs
     // reaching into the tire) and follows the curved, drooping outline.
-    let envelope = opening(&depth, p.max_width_px.max(p.min_width_px + 1));
-    let depth_of = |x: usize| match (depth[x], envelope[x]) {
+    // Spikes toward the road (a stone on the tread bar, a stretch of the
+    // traced path that strayed onto the road) would pull the opening's
+    // erosion toward the road over a whole window; a closing with a window
+    // of a quarter of the widest groove removes them first. Notches (into
+    // the tire) pass a closing unchanged.
+    let closed = closing(&depth, (p.max_width_px / 4).max(1));
+    let envelope = opening(&closed, p.max_width_px.max(p.min_width_px + 1));
+    let depth_of = |x: usize| match (closed[x], envelope[x]) {
         (Some(d), Some(e)) => Some(d - e),
         _ => None,
     };
@@ -309,6 +416,12 @@ fn locate_side(
             .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
             .collect();
         let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)?;
+        // A groove floor runs parallel to the tread: most of its points lie
+        // on the fitted line. A slope mistaken for a notch (the shoulder's
+        // droop, a step of the outline) leaves most of them off it.
+        if (floor.points as f64) < MIN_FLOOR_INLIER_FRAC * floor_pts.len() as f64 {
+            return None;
+        }
         let vertical = (floor.y_at(center) - tread.y_at(center)) * into_tire;
         if vertical < p.min_depth_px {
             return None;
@@ -371,6 +484,14 @@ fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> 
 fn opening(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
     let r = width / 2;
     sliding_extremum(&sliding_extremum(depth, r, false), r, true)
+}
+
+/// Morphological closing (dilation, then erosion) with a flat window of
+/// `width` columns: fills dips of the depth profile (toward the road)
+/// narrower than the window, keeps notches into the tire.
+fn closing(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
+    let r = width / 2;
+    sliding_extremum(&sliding_extremum(depth, r, true), r, false)
 }
 
 #[cfg(test)]

@@ -27,9 +27,10 @@ pub mod frame;
 pub mod groove;
 pub mod image;
 pub mod median;
+pub mod outline;
 pub mod sequence;
 
-pub use config::{MeasureConfig, Method, TreadModel};
+pub use config::{MeasureConfig, Method, OutlineMode, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
 pub use fit::Line;

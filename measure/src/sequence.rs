@@ -6,7 +6,9 @@
 //! frames at most `twi_merge_gap_frames` apart form one *pass*. Per pass:
 //! `dp_min` = the pass's lowest dp; `dp` = the median dp of the
 //! `twi_adjacent_frames` valid non-TWI frames just before and just after
-//! the pass; `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
+//! the pass — past the TWI's ramps, which a slowly turning wheel shows over
+//! many frames: from the first frame on each side whose dp is back at the
+//! plateau (see [`plateau_bounds`]); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
 //! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
 //!
 //! A pass is rejected (with its reason) when it lacks the adjacent frames
@@ -160,6 +162,51 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
     est
 }
 
+/// Frames of the running median of the plateau level.
+const PLATEAU_MEDIAN_FRAMES: usize = 5;
+
+/// Where the adjacent frames of a pass begin: walking outward from the pass
+/// (`first..=last`), the first frame on each side whose dp is back within
+/// `twi_plateau_tol_frac × (P − dp_min)` of the plateau `P` — the highest
+/// running median (over [`PLATEAU_MEDIAN_FRAMES`] usable frames) within
+/// `twi_baseline_half_window` of the pass. A slowly turning wheel shows the
+/// TWI's ramps over many frames, and the frames just outside the detected
+/// dip are still on them. When no frame within the half-window gets back
+/// to the plateau, the frames just outside the pass are used (`first − 1`,
+/// `last + 1`), as the paper's "adjacent frames".
+fn plateau_bounds(
+    first: usize,
+    last: usize,
+    dp: &[Option<f64>],
+    is_twi: &[bool],
+    dp_min_px: f64,
+    config: &MeasureConfig,
+) -> (usize, usize) {
+    let n = dp.len();
+    let hw = config.twi_baseline_half_window;
+    let fallback = (first.saturating_sub(1), (last + 1).min(n));
+    if first == 0 || last + 1 >= n {
+        return fallback;
+    }
+    let (lo, hi) = (first.saturating_sub(hw), (last + hw).min(n - 1));
+    let usable: Vec<f64> = (lo..=hi)
+        .filter(|&i| !is_twi[i])
+        .filter_map(|i| dp[i])
+        .collect();
+    let plateau = usable
+        .windows(PLATEAU_MEDIAN_FRAMES.min(usable.len()).max(1))
+        .filter_map(|w| median(&mut w.to_vec()))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !plateau.is_finite() || plateau <= dp_min_px {
+        return fallback;
+    }
+    let level = plateau - config.twi_plateau_tol_frac * (plateau - dp_min_px);
+    let back = |i: &usize| !is_twi[*i] && dp[*i].is_some_and(|d| d >= level);
+    let b = (lo..first).rev().find(back).unwrap_or(fallback.0);
+    let a = (last + 1..=hi).find(back).unwrap_or(fallback.1);
+    (b, a)
+}
+
 fn estimate_pass(
     g: &[usize],
     dp: &[Option<f64>],
@@ -183,8 +230,11 @@ fn estimate_pass(
     };
     let k = config.twi_adjacent_frames;
     let usable = |i: &usize| !is_twi[*i] && dp[*i].is_some();
-    let before: Vec<usize> = (0..first).rev().filter(usable).take(k).collect();
-    let after: Vec<usize> = (last + 1..dp.len()).filter(usable).take(k).collect();
+    // Past the TWI's ramps: the first usable frames on each side back at
+    // the plateau (within `twi_plateau_tol_frac` of the dip below it).
+    let (from_before, from_after) = plateau_bounds(first, last, dp, is_twi, dp_min_px, config);
+    let before: Vec<usize> = (0..=from_before).rev().filter(usable).take(k).collect();
+    let after: Vec<usize> = (from_after..dp.len()).filter(usable).take(k).collect();
     if before.len() < k || after.len() < k {
         pass.reason = Some(SequenceReason::TwiCutOff);
         return pass;

@@ -1,0 +1,465 @@
+//! Outline tracing: the tire/road boundary as one path across the image.
+//!
+//! On a textured road (asphalt aggregate, gravel) the strongest edges are
+//! the stones, not the outline: a stone's rim is a step of 80–100 grey
+//! levels, the outline a step of the tire's darkness against the road's
+//! *mean* (~20–30 levels on the rendered setups). Canny thresholds chosen
+//! for an edge intensity then keep the stones and drop the outline, and the
+//! strongest edge per column is a stone. What still tells the outline apart
+//! is the paper's own assumption — a darker tire against a road — judged
+//! over regions rather than pixels, and that the outline is one line across
+//! the whole image.
+//!
+//! 1. **Boundary map** ([`boundary_map`]): per pixel, how much better the
+//!    box of `2r + 1` columns × `k` rows above row `y` and the box from row
+//!    `y` down are described as two regions than as one (Gaussian
+//!    log-likelihood gain, nats per pixel), signed by which box is brighter.
+//!    A stone has road on both sides and scores little; the outline has a
+//!    stony, brighter road on one side and smooth, darker rubber on the other.
+//! 2. **Path** ([`trace`]): dynamic programming over columns maximises
+//!    `Σ (gain(x, y_x) − min_gain)` minus `jump_cost + jump_cost_per_px ·
+//!    |Δy|` for each step of more than one row between neighbouring columns
+//!    (steps of ±1 row are free: slopes up to 45°). A column may also hold
+//!    no outline (the tire does not span the image), entered and left at
+//!    `jump_cost`. The best jump into each row is found for all rows at
+//!    once with a forward and a backward max-scan (a 1-D distance transform
+//!    with a linear cost), so a column costs O(height). Groove walls are
+//!    two such jumps; a U-notch is worth them when its floor is wider than
+//!    a few columns.
+//! 3. The path's row in each column is refined by the caller
+//!    ([`crate::groove`]) to the Sobel maximum next to it, sub-pixel.
+//!
+//! Rows are boundaries: row `y` of the path means the boundary at the top
+//! of pixel row `y` (between rows `y − 1` and `y`).
+
+use crate::image::GrayImage;
+
+/// Parameters of the tracing (from [`crate::MeasureConfig`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutlineParams {
+    /// Half-width `r` of the boxes in columns.
+    pub half_width_px: usize,
+    /// Height `k` of each box in rows.
+    pub box_height_px: usize,
+    /// Variance floor in luma² added to every box variance.
+    pub noise_floor: f32,
+    /// Cost of a step of more than one row (nats per pixel × columns).
+    pub jump_cost: f32,
+    /// Additional cost per row of such a step.
+    pub jump_cost_per_px: f32,
+    /// Gain below which a path point earns nothing.
+    pub min_gain: f32,
+}
+
+/// Which side of the outline the road is on, as a sign of the contrast map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Polarity {
+    /// Road above (brighter above the boundary).
+    RoadAbove,
+    /// Road below.
+    RoadBelow,
+}
+
+/// A traced outline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traced {
+    /// Boundary row per column, `None` where the path holds no outline.
+    pub rows: Vec<Option<u32>>,
+    /// Total score of the path; higher is a clearer outline.
+    pub score: f32,
+}
+
+/// Box sums of `v(pixel)` over `2r + 1` columns × `k` rows just above and
+/// from each row down, row-major: `(above, below)`. Boxes are clipped at
+/// the image's sides by replicating its edge pixels, so all have the same area.
+fn box_sums(image: &GrayImage, r: usize, k: usize, v: impl Fn(u8) -> i64) -> (Vec<i64>, Vec<i64>) {
+    let (w, h) = (image.width, image.height);
+    let mut hs = vec![0i64; w * h];
+    let ri = r as isize;
+    for y in 0..h {
+        let row = image.row(y);
+        let px = |x: isize| v(row[x.clamp(0, w as isize - 1) as usize]);
+        let mut sum: i64 = (-ri..=ri).map(px).sum();
+        for (x, o) in hs[y * w..(y + 1) * w].iter_mut().enumerate() {
+            *o = sum;
+            let x = x as isize;
+            sum += px(x + ri + 1) - px(x - ri);
+        }
+    }
+    let k = k.max(1) as isize;
+    let (mut above, mut below) = (vec![0i64; w * h], vec![0i64; w * h]);
+    let (mut a, mut b) = (vec![0i64; w], vec![0i64; w]);
+    let row_of = |y: isize| y.clamp(0, h as isize - 1) as usize;
+    for i in 0..k {
+        let (ra, rb) = (row_of(-1 - i), row_of(i));
+        for x in 0..w {
+            a[x] += hs[ra * w + x];
+            b[x] += hs[rb * w + x];
+        }
+    }
+    for y in 0..h {
+        above[y * w..(y + 1) * w].copy_from_slice(&a);
+        below[y * w..(y + 1) * w].copy_from_slice(&b);
+        // Slide both boxes down one row: above gains row y, loses y − k;
+        // below gains y + k, loses y.
+        let yi = y as isize;
+        let (a_in, a_out) = (row_of(yi), row_of(yi - k));
+        let (b_in, b_out) = (row_of(yi + k), row_of(yi));
+        for x in 0..w {
+            a[x] += hs[a_in * w + x] - hs[a_out * w + x];
+            b[x] += hs[b_in * w + x] - hs[b_out * w + x];
+        }
+    }
+    (above, below)
+}
+
+/// The boundary map: per pixel, the log-likelihood gain (nats per pixel)
+/// of modelling the box above row `y` and the box from row `y` down as two
+/// Gaussian regions (own mean and variance) rather than one:
+/// `ln(v + f) − ½ ln(v_a + f) − ½ ln(v_b + f)` with `v` the variance of
+/// both boxes together and `f` = `noise_floor` (luma², so that two
+/// flat regions of slightly different grey do not look like an outline).
+/// It grows with the mean step *and* with a change of texture (a stony
+/// road against smooth rubber), and is signed: positive where the box
+/// above is brighter (road above), negative where the box below is.
+/// A stone inside the road has road on both sides and scores little.
+pub fn boundary_map(
+    image: &GrayImage,
+    half_width: usize,
+    box_height: usize,
+    noise_floor: f32,
+) -> Vec<f32> {
+    let (w, h) = (image.width, image.height);
+    if w == 0 || h == 0 {
+        return Vec::new();
+    }
+    let (s_a, s_b) = box_sums(image, half_width, box_height, i64::from);
+    let (q_a, q_b) = box_sums(image, half_width, box_height, |v| {
+        i64::from(v) * i64::from(v)
+    });
+    let n = ((2 * half_width + 1) * box_height.max(1)) as f64;
+    let inv_n = 1.0 / n;
+    let f = f64::from(noise_floor.max(1e-3));
+    (0..w * h)
+        .map(|i| {
+            let (ma, mb) = (s_a[i] as f64 * inv_n, s_b[i] as f64 * inv_n);
+            let va = (q_a[i] as f64 * inv_n - ma * ma).max(0.0);
+            let vb = (q_b[i] as f64 * inv_n - mb * mb).max(0.0);
+            let d = 0.5 * (ma - mb);
+            let v = 0.5 * (va + vb) + d * d;
+            let gain = (v + f).ln() - 0.5 * ((va + f).ln() + (vb + f).ln());
+            (gain.max(0.0) * d.signum()) as f32
+        })
+        .collect()
+}
+
+/// Marks "came from no outline" / "stayed without outline" in back pointers.
+const FROM_NONE: u16 = u16::MAX;
+
+/// Traces the best outline path through the boundary map `c` (`width ×
+/// height`, from [`boundary_map`]) for the given polarity. `None` when the
+/// image is empty, taller than the back pointers can address, or `c` has
+/// the wrong size.
+pub fn trace(
+    c: &[f32],
+    width: usize,
+    height: usize,
+    polarity: Polarity,
+    p: OutlineParams,
+) -> Option<Traced> {
+    if width == 0 || height == 0 || height >= usize::from(FROM_NONE) || c.len() != width * height {
+        return None;
+    }
+    let sign = match polarity {
+        Polarity::RoadAbove => 1.0,
+        Polarity::RoadBelow => -1.0,
+    };
+    let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px, p.min_gain);
+    let reward = |x: usize, y: usize| (sign * c[y * width + x]).max(0.0) - floor;
+
+    let mut prev: Vec<f32> = (0..height).map(|y| reward(0, y)).collect();
+    let mut prev_none = 0.0f32;
+    let mut cur = vec![0f32; height];
+    // Back pointers: row in the previous column, or FROM_NONE.
+    let mut bp = vec![0u16; width * height];
+    let mut bp_none = vec![FROM_NONE; width];
+    let (mut fwd, mut fwd_i) = (vec![0f32; height], vec![0u16; height]);
+    let (mut bwd, mut bwd_i) = (vec![0f32; height], vec![0u16; height]);
+    bp[..height].fill(FROM_NONE);
+    for x in 1..width {
+        // Best jump into each row: max over y' of prev[y'] − λ|y − y'|.
+        fwd[0] = prev[0];
+        fwd_i[0] = 0;
+        for y in 1..height {
+            let carried = fwd[y - 1] - lambda;
+            if carried > prev[y] {
+                fwd[y] = carried;
+                fwd_i[y] = fwd_i[y - 1];
+            } else {
+                fwd[y] = prev[y];
+                fwd_i[y] = y as u16;
+            }
+        }
+        bwd[height - 1] = prev[height - 1];
+        bwd_i[height - 1] = (height - 1) as u16;
+        for y in (0..height - 1).rev() {
+            let carried = bwd[y + 1] - lambda;
+            if carried > prev[y] {
+                bwd[y] = carried;
+                bwd_i[y] = bwd_i[y + 1];
+            } else {
+                bwd[y] = prev[y];
+                bwd_i[y] = y as u16;
+            }
+        }
+        let mut best_out = f32::NEG_INFINITY;
+        let mut best_out_y = 0u16;
+        let bps = &mut bp[x * height..(x + 1) * height];
+        for y in 0..height {
+            // Steps of at most one row are free.
+            let (mut v, mut from) = (prev[y], y as u16);
+            if y > 0 && prev[y - 1] > v {
+                (v, from) = (prev[y - 1], (y - 1) as u16);
+            }
+            if y + 1 < height && prev[y + 1] > v {
+                (v, from) = (prev[y + 1], (y + 1) as u16);
+            }
+            let (jv, ji) = if fwd[y] >= bwd[y] {
+                (fwd[y], fwd_i[y])
+            } else {
+                (bwd[y], bwd_i[y])
+            };
+            if jv - kappa > v {
+                (v, from) = (jv - kappa, ji);
+            }
+            if prev_none - kappa > v {
+                (v, from) = (prev_none - kappa, FROM_NONE);
+            }
+            cur[y] = v + reward(x, y);
+            bps[y] = from;
+            if prev[y] > best_out {
+                best_out = prev[y];
+                best_out_y = y as u16;
+            }
+        }
+        // No outline in this column: stay without one, or leave the path.
+        if best_out - kappa > prev_none {
+            prev_none = best_out - kappa;
+            bp_none[x] = best_out_y;
+        } else {
+            bp_none[x] = FROM_NONE;
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    // Best end state, then back along the pointers.
+    let (mut state, mut score) = (FROM_NONE, prev_none);
+    for (y, &v) in prev.iter().enumerate() {
+        if v > score {
+            (state, score) = (y as u16, v);
+        }
+    }
+    let mut rows = vec![None; width];
+    for x in (0..width).rev() {
+        if state == FROM_NONE {
+            state = bp_none[x];
+            // Column x holds no outline; bp_none[x] is the row of column x − 1.
+        } else {
+            rows[x] = Some(u32::from(state));
+            state = bp[x * height + usize::from(state)];
+        }
+    }
+    Some(Traced { rows, score })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn naive_map(img: &GrayImage, r: usize, k: usize, f: f32) -> Vec<f32> {
+        let (w, h) = (img.width as isize, img.height as isize);
+        let px = |x: isize, y: isize| {
+            f64::from(img.get(x.clamp(0, w - 1) as usize, y.clamp(0, h - 1) as usize))
+        };
+        let stats = |vals: &[f64]| {
+            let n = vals.len() as f64;
+            let m = vals.iter().sum::<f64>() / n;
+            (m, vals.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n)
+        };
+        let mut out = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for dx in -(r as isize)..=(r as isize) {
+                    for i in 0..k as isize {
+                        a.push(px(x + dx, y - 1 - i));
+                        b.push(px(x + dx, y + i));
+                    }
+                }
+                let (ma, va) = stats(&a);
+                let (mb, vb) = stats(&b);
+                let all: Vec<f64> = a.iter().chain(&b).copied().collect();
+                let (_, v) = stats(&all);
+                let f = f64::from(f);
+                let gain = (v + f).ln() - 0.5 * ((va + f).ln() + (vb + f).ln());
+                out.push((gain.max(0.0) * (ma - mb).signum()) as f32);
+            }
+        }
+        out
+    }
+
+    fn xorshift_image(w: usize, h: usize, seed: u64) -> GrayImage {
+        let mut s = seed | 1;
+        let data: Vec<u8> = (0..w * h)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 56) as u8
+            })
+            .collect();
+        GrayImage::from_raw(w, h, data).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn boundary_map_matches_naive(
+            w in 1usize..20, h in 1usize..20, r in 0usize..5, k in 1usize..5, seed in any::<u64>()
+        ) {
+            let img = xorshift_image(w, h, seed);
+            let fast = boundary_map(&img, r, k, 4.0);
+            let slow = naive_map(&img, r, k, 4.0);
+            for (i, (a, b)) in fast.iter().zip(&slow).enumerate() {
+                prop_assert!((a - b).abs() < 1e-4, "pixel {}: {} vs {}", i, a, b);
+            }
+        }
+    }
+
+    fn step_cost(p: OutlineParams, a: Option<u32>, b: Option<u32>) -> f32 {
+        match (a, b) {
+            (Some(a), Some(b)) if a.abs_diff(b) <= 1 => 0.0,
+            (Some(a), Some(b)) => p.jump_cost + p.jump_cost_per_px * a.abs_diff(b) as f32,
+            (None, None) => 0.0,
+            _ => p.jump_cost,
+        }
+    }
+
+    /// Score of a given path under the objective.
+    fn path_score(c: &[f32], w: usize, p: OutlineParams, rows: &[Option<u32>]) -> f32 {
+        let mut v = 0.0;
+        for x in 0..rows.len() {
+            if let Some(y) = rows[x] {
+                v += c[y as usize * w + x].max(0.0) - p.min_gain;
+            }
+            if x > 0 {
+                v -= step_cost(p, rows[x - 1], rows[x]);
+            }
+        }
+        v
+    }
+
+    fn params() -> OutlineParams {
+        OutlineParams {
+            half_width_px: 0,
+            box_height_px: 1,
+            noise_floor: 1.0,
+            jump_cost: 0.7,
+            jump_cost_per_px: 0.1,
+            min_gain: 0.3,
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn trace_finds_the_exhaustive_optimum(
+            w in 2usize..5, h in 2usize..5,
+            vals in proptest::collection::vec(-2.0f32..3.0, 25)
+        ) {
+            let c: Vec<f32> = vals[..w * h].to_vec();
+            let p = params();
+            let t = trace(&c, w, h, Polarity::RoadAbove, p).unwrap();
+            // Exhaustive optimum over all assignments of a row or none per column.
+            let states = h + 1;
+            let mut best = f32::NEG_INFINITY;
+            for code in 0..states.pow(w as u32) {
+                let mut left = code;
+                let rows: Vec<Option<u32>> = (0..w)
+                    .map(|_| {
+                        let s = left % states;
+                        left /= states;
+                        (s < h).then_some(s as u32)
+                    })
+                    .collect();
+                best = best.max(path_score(&c, w, p, &rows));
+            }
+            prop_assert!((t.score - best).abs() < 1e-4, "{} vs {}", t.score, best);
+            // The returned path scores what it claims.
+            let v = path_score(&c, w, p, &t.rows);
+            prop_assert!((v - t.score).abs() < 1e-4, "path {} vs score {}", v, t.score);
+        }
+    }
+
+    #[test]
+    fn road_below_is_the_negated_map() {
+        let c = vec![1.0f32, -2.0, -2.0, 1.0];
+        let p = params();
+        let above = trace(&c, 2, 2, Polarity::RoadAbove, p).unwrap();
+        let below = trace(&c, 2, 2, Polarity::RoadBelow, p).unwrap();
+        assert_eq!(above.rows, vec![Some(0), Some(1)]);
+        assert_eq!(below.rows, vec![Some(1), Some(0)]);
+    }
+
+    #[test]
+    fn trace_follows_a_dim_outline_under_bright_stones() {
+        // Road of grey 70 with stones of 160 (5×5 blobs, much stronger
+        // edges than the outline) above the outline, smooth rubber of 50
+        // below it, and a notch 20 rows deep over columns 100..140.
+        let (w, h) = (240usize, 160usize);
+        let boundary = |x: usize| if (100..140).contains(&x) { 100 } else { 80 };
+        let mut data = vec![50u8; w * h];
+        let mut s = 12345u64;
+        for y in 0..h {
+            for x in 0..w {
+                if y < boundary(x) {
+                    data[y * w + x] = 70;
+                }
+            }
+        }
+        for _ in 0..300 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let (cx, cy) = ((s % w as u64) as usize, ((s >> 20) % h as u64) as usize);
+            for y in cy.saturating_sub(2)..(cy + 3).min(h) {
+                for x in cx.saturating_sub(2)..(cx + 3).min(w) {
+                    if y < boundary(x) {
+                        data[y * w + x] = 160;
+                    }
+                }
+            }
+        }
+        let img = GrayImage::from_raw(w, h, data).unwrap();
+        let p = OutlineParams {
+            half_width_px: 8,
+            box_height_px: 12,
+            noise_floor: 16.0,
+            jump_cost: 3.0,
+            jump_cost_per_px: 0.02,
+            min_gain: 0.15,
+        };
+        let c = boundary_map(&img, p.half_width_px, p.box_height_px, p.noise_floor);
+        let t = trace(&c, w, h, Polarity::RoadAbove, p).unwrap();
+        let near_wall = |x: usize| (92..108).contains(&x) || (132..148).contains(&x);
+        let off: Vec<usize> = (0..w)
+            .filter(|&x| !near_wall(x))
+            .filter(|&x| t.rows[x].is_none_or(|y| y.abs_diff(boundary(x) as u32) > 1))
+            .collect();
+        assert!(
+            off.len() <= 4,
+            "{} columns off the outline: {off:?}",
+            off.len()
+        );
+    }
+}
