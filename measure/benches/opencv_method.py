@@ -372,6 +372,11 @@ def find_groove(outline, shape, cfg, road_side):
 
 
 def measure_frame(gray, cfg, start_high):
+    """One frame (8-bit gray): steps 1–5 with both road sides tried. The
+    groove fields (valid, dp_px, lines, …) are filled by settle_road_side
+    over the sequence; until then `sides` holds each side's
+    (groove, reason). `start_high`: the first high threshold to try (the
+    previous frame's), or None."""
     out = {"valid": False, "reason": None, "dp_px": None, "tread_line": None,
            "floor_line": None, "groove_center_x_px": None, "groove_width_px": None,
            "road_side": None, "low_threshold": None, "high_threshold": None,
