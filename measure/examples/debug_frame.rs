@@ -56,8 +56,8 @@ fn main() {
         min_gain: cfg.outline_min_gain as f32,
     };
     for (pol, colour) in [
-        (Polarity::RoadAbove, [255, 255, 0]),
-        (Polarity::RoadBelow, [255, 0, 255]),
+        (Polarity::BrighterAbove, [255, 255, 0]),
+        (Polarity::BrighterBelow, [255, 0, 255]),
     ] {
         if let Some(t) = trace(&c, gray.width, gray.height, pol, op) {
             println!("{pol:?} score {}", t.score);

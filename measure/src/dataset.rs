@@ -46,6 +46,9 @@ pub struct SequenceResult {
     pub h_twi_px: Option<f64>,
     /// Every TWI pass; `frames` are frame indices from the file names.
     pub passes: Vec<PassEstimate>,
+    /// Frame indices of valid frames left out as off the groove's track.
+    #[serde(default)]
+    pub off_track_frames: Vec<u64>,
     /// Frames measured, in index order.
     pub frames: Vec<FrameResult>,
 }
@@ -256,6 +259,7 @@ pub fn measure_dataset(
                 twi_frames: est.twi_frames.iter().map(|&i| to_index(i)).collect(),
                 h_twi_px: est.h_twi_px,
                 passes,
+                off_track_frames: est.off_track_frames.iter().map(|&i| to_index(i)).collect(),
                 frames,
             }
         })

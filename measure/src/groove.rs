@@ -160,10 +160,11 @@ pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove,
 }
 
 /// Locates the groove on the traced outline ([`crate::outline`]) of the
-/// smoothed image: for each polarity (road above, road below) the best
-/// path, refined per column to the strongest near-horizontal Sobel response
-/// of the right sign within two rows of the path, sub-pixel; the polarity
-/// whose path scores higher is tried first.
+/// smoothed image: for each polarity (brighter above, brighter below) the
+/// best path, refined per column to the Sobel ridge beside it, sub-pixel.
+/// Paths are tried best score first, each with the notch reaching down
+/// (road at the top) and up (road at the bottom), the side on which the
+/// brighter region lies first (the paper's darker tire).
 pub fn locate_traced(
     smoothed: &GrayImage,
     g: &Gradients,
@@ -175,25 +176,27 @@ pub fn locate_traced(
         return Err(GrooveFailure::NotFound);
     }
     let c = boundary_map(smoothed, op.half_width_px, op.box_height_px, op.noise_floor);
+    let reach = op.box_height_px.div_ceil(2).max(2);
     let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
-    for polarity in [Polarity::RoadAbove, Polarity::RoadBelow] {
+    for polarity in [Polarity::BrighterAbove, Polarity::BrighterBelow] {
         if let Some(t) = trace(&c, w, h, polarity, op) {
-            let cols =
-                refine_on_gradients(&t.rows, g, polarity, op.box_height_px.div_ceil(2).max(2));
+            let cols = refine_on_gradients(&t.rows, g, polarity, reach);
             traced.push((polarity, t.score, cols));
         }
     }
     traced.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut best_err = GrooveFailure::NotFound;
     for (polarity, _, cols) in &traced {
-        let road = match polarity {
-            Polarity::RoadAbove => RoadSide::Top,
-            Polarity::RoadBelow => RoadSide::Bottom,
+        let sides = match polarity {
+            Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
+            Polarity::BrighterBelow => [RoadSide::Bottom, RoadSide::Top],
         };
-        match locate_side(cols, road, p) {
-            Ok(groove) => return Ok(groove),
-            Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
-            Err(GrooveFailure::NotFound) => {}
+        for road in sides {
+            match locate_side(cols, road, p) {
+                Ok(groove) => return Ok(groove),
+                Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
+                Err(GrooveFailure::NotFound) => {}
+            }
         }
     }
     Err(best_err)
@@ -201,8 +204,7 @@ pub fn locate_traced(
 
 /// Per column, the Sobel ridge of the traced boundary: within `reach` rows
 /// of the path row, the local maxima along the column of the
-/// near-horizontal Sobel response with the polarity's sign (tire side
-/// darker); of those at least half as strong as the strongest, the one
+/// near-horizontal Sobel response with the polarity's sign; of those at least half as strong as the strongest, the one
 /// nearest the path, sub-pixel. `None` where there is none (groove walls,
 /// no path). Nearest rather than strongest: a stone touching the outline
 /// is a stronger edge than the outline next to it.
@@ -213,10 +215,10 @@ fn refine_on_gradients(
     reach: usize,
 ) -> Vec<Option<OutlinePoint>> {
     let (w, h) = (g.width, g.height);
-    // gy = below − above: negative where the tire (darker) is below.
+    // gy = below − above: negative where it is darker below.
     let sign = match polarity {
-        Polarity::RoadAbove => -1,
-        Polarity::RoadBelow => 1,
+        Polarity::BrighterAbove => -1,
+        Polarity::BrighterBelow => 1,
     };
     let response = |y: usize, x: usize| {
         let i = y * w + x;

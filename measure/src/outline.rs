@@ -51,13 +51,15 @@ pub struct OutlineParams {
     pub min_gain: f32,
 }
 
-/// Which side of the outline the road is on, as a sign of the contrast map.
+/// Which side of the boundary is brighter: the sign of the boundary map.
+/// The paper's tire is darker than the road; at dusk with an illuminator
+/// beside the camera the near tire is the brighter one, so both are traced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Polarity {
-    /// Road above (brighter above the boundary).
-    RoadAbove,
-    /// Road below.
-    RoadBelow,
+    /// Brighter above the boundary (a darker tire below a road).
+    BrighterAbove,
+    /// Brighter below the boundary.
+    BrighterBelow,
 }
 
 /// A traced outline.
@@ -171,8 +173,8 @@ pub fn trace(
         return None;
     }
     let sign = match polarity {
-        Polarity::RoadAbove => 1.0,
-        Polarity::RoadBelow => -1.0,
+        Polarity::BrighterAbove => 1.0,
+        Polarity::BrighterBelow => -1.0,
     };
     let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px, p.min_gain);
     let reward = |x: usize, y: usize| (sign * c[y * width + x]).max(0.0) - floor;
@@ -379,7 +381,7 @@ mod tests {
         ) {
             let c: Vec<f32> = vals[..w * h].to_vec();
             let p = params();
-            let t = trace(&c, w, h, Polarity::RoadAbove, p).unwrap();
+            let t = trace(&c, w, h, Polarity::BrighterAbove, p).unwrap();
             // Exhaustive optimum over all assignments of a row or none per column.
             let states = h + 1;
             let mut best = f32::NEG_INFINITY;
@@ -405,8 +407,8 @@ mod tests {
     fn road_below_is_the_negated_map() {
         let c = vec![1.0f32, -2.0, -2.0, 1.0];
         let p = params();
-        let above = trace(&c, 2, 2, Polarity::RoadAbove, p).unwrap();
-        let below = trace(&c, 2, 2, Polarity::RoadBelow, p).unwrap();
+        let above = trace(&c, 2, 2, Polarity::BrighterAbove, p).unwrap();
+        let below = trace(&c, 2, 2, Polarity::BrighterBelow, p).unwrap();
         assert_eq!(above.rows, vec![Some(0), Some(1)]);
         assert_eq!(below.rows, vec![Some(1), Some(0)]);
     }
@@ -450,7 +452,7 @@ mod tests {
             min_gain: 0.15,
         };
         let c = boundary_map(&img, p.half_width_px, p.box_height_px, p.noise_floor);
-        let t = trace(&c, w, h, Polarity::RoadAbove, p).unwrap();
+        let t = trace(&c, w, h, Polarity::BrighterAbove, p).unwrap();
         let near_wall = |x: usize| (92..108).contains(&x) || (132..148).contains(&x);
         let off: Vec<usize> = (0..w)
             .filter(|&x| !near_wall(x))

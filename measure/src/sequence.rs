@@ -11,12 +11,21 @@
 //! plateau (see [`plateau_bounds`]); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
 //! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
 //!
+//! Before that, valid frames whose groove centre lies more than
+//! `max_groove_shift_px` from the running median centre (over
+//! `twi_baseline_half_window` frames each side) are left out as
+//! *off track* (listed in the estimate): they measured another notch
+//! (the groove hidden by lens dirt, a lateral groove) and would otherwise
+//! look like TWI frames.
+//!
 //! A pass is rejected (with its reason) when it lacks the adjacent frames
 //! on one side (cut by the sequence's start or end), when dp before and
 //! after differ by more than `twi_recovery_frac · h_twi_px` (the dip does
 //! not recover), when the groove centre jumps by more than
-//! `max_groove_shift_px` between consecutive valid frames around it, or
-//! when the depth is not in `(0, max_depth_mm]`. The sequence estimate is
+//! `max_groove_shift_px` between consecutive valid frames around it, when
+//! a frame around it reads more than `twi_recovery_frac · h_twi_px` above
+//! the adjacent dp (erratic: a TWI only lowers dp), or when the depth is
+//! not in `(0, max_depth_mm]`. The sequence estimate is
 //! the **median** of the accepted passes' depths (robust to one bad pass;
 //! equal to the mean for two), `h_twi_px` the median of their heights.
 //!
@@ -41,6 +50,10 @@ pub enum SequenceReason {
     DipDoesNotRecover,
     /// The groove centre jumps between frames around the pass.
     GrooveJump,
+    /// A frame around the pass reads far above the adjacent dp (a floor
+    /// edge that is not the floor: dirt on the lens, a stone), so the dip
+    /// cannot be told from the same disturbance.
+    ErraticDp,
     /// The depth is beyond what is physically possible.
     ImplausibleDepth,
 }
@@ -79,6 +92,10 @@ pub struct SequenceEstimate {
     pub passes: Vec<PassEstimate>,
     /// Number of valid frames.
     pub valid_frames: usize,
+    /// Valid frames left out because their groove lies off the sequence's
+    /// track (another notch was measured: the groove occluded by dirt, a
+    /// lateral groove, a stone).
+    pub off_track_frames: Vec<usize>,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -96,11 +113,15 @@ fn median(v: &mut [f64]) -> Option<f64> {
 
 /// Estimates the depth of one sequence from its frames in time order.
 pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
-    let dp: Vec<Option<f64>> = frames
+    let mut dp: Vec<Option<f64>> = frames
         .iter()
         .map(|f| if f.valid { f.dp_px } else { None })
         .collect();
     let valid_frames = dp.iter().flatten().count();
+    let off_track_frames = off_track(frames, config);
+    for &i in &off_track_frames {
+        dp[i] = None;
+    }
     let mut est = SequenceEstimate {
         depth_mm: None,
         reason: None,
@@ -108,6 +129,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         h_twi_px: None,
         passes: Vec::new(),
         valid_frames,
+        off_track_frames,
     };
     if valid_frames == 0 {
         est.reason = Some(SequenceReason::NoValidFrames);
@@ -160,6 +182,31 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         est.reason = est.passes.iter().find_map(|p| p.reason);
     }
     est
+}
+
+/// Valid frames whose groove centre lies more than `max_groove_shift_px`
+/// from the median centre of the valid frames within
+/// `twi_baseline_half_window` positions (itself included): the groove
+/// moves smoothly across frames, so such a frame measured another notch.
+fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> Vec<usize> {
+    let centre: Vec<Option<f64>> = frames
+        .iter()
+        .map(|f| {
+            f.groove_center_x_px
+                .filter(|_| f.valid && f.dp_px.is_some())
+        })
+        .collect();
+    let hw = config.twi_baseline_half_window;
+    let n = frames.len();
+    (0..n)
+        .filter(|&i| {
+            let Some(c) = centre[i] else { return false };
+            let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+                .filter_map(|j| centre[j])
+                .collect();
+            median(&mut nb).is_some_and(|m| (c - m).abs() > config.max_groove_shift_px)
+        })
+        .collect()
 }
 
 /// Frames of the running median of the plateau level.
@@ -258,17 +305,25 @@ fn estimate_pass(
     let span_lo = before.iter().copied().min().unwrap_or(first);
     let span_hi = after.iter().copied().max().unwrap_or(last);
     let centres: Vec<f64> = (span_lo..=span_hi)
+        .filter(|&i| dp[i].is_some())
         .filter_map(|i| frames[i].groove_center_x_px.filter(|_| frames[i].valid))
         .collect();
     let jump = centres
         .windows(2)
         .any(|c| (c[1] - c[0]).abs() > config.max_groove_shift_px);
+    // A TWI lowers dp; nothing physical raises it by a good part of the
+    // TWI's height within a few frames.
+    let erratic = (span_lo..=span_hi)
+        .filter_map(|i| dp[i])
+        .any(|d| d > dp_adj + config.twi_recovery_frac * h);
     pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {
         Some(SequenceReason::ImplausibleDepth)
     } else if (dp_b - dp_a).abs() > config.twi_recovery_frac * h {
         Some(SequenceReason::DipDoesNotRecover)
     } else if jump {
         Some(SequenceReason::GrooveJump)
+    } else if erratic {
+        Some(SequenceReason::ErraticDp)
     } else {
         None
     };

@@ -95,11 +95,45 @@ fn implausible_depth_is_rejected() {
         Some(SequenceReason::ImplausibleDepth),
         "{est:?}"
     );
-    // And a groove that jumps sideways next to a good dip is rejected too.
+    // One frame whose groove lies off the track (another notch) is left out
+    // and the good dip next to it still counts.
     frames[5].dp_px = Some(45.0);
     frames[7].groove_center_x_px = Some(300.0);
     let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.off_track_frames, vec![7], "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+    // A groove that jumps to and fro (each frame near the track's median,
+    // consecutive frames 70 px apart) next to the dip is rejected.
+    let base = frames[0].groove_center_x_px.unwrap();
+    frames[7].groove_center_x_px = Some(base - 35.0);
+    frames[8].groove_center_x_px = Some(base + 35.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert!(est.off_track_frames.is_empty(), "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::GrooveJump), "{est:?}");
+}
+
+#[test]
+fn a_frame_far_above_the_plateau_next_to_the_dip_is_erratic() {
+    // Dirt over the groove: the "floor" edge is the dirt's, dp jumps up and down.
+    let frames = fake(&[60., 60., 60., 60., 95., 45., 60., 60., 60., 60.]);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::ErraticDp), "{est:?}");
+}
+
+#[test]
+fn adjacent_frames_are_taken_past_the_ramps() {
+    // A slow wheel: the TWI's ramps take several frames each way; the
+    // plateau is 60, the dip 45. The frames just outside the detected
+    // dip (< 54) are still on the ramps (55, 57).
+    let frames = fake(&[
+        60., 60., 60., 60., 60., 60., 57., 55., 52., 48., 45., 45., 48., 52., 55., 57., 60., 60.,
+        60., 60., 60., 60.,
+    ]);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let pass = &est.passes[0];
+    assert_eq!(pass.dp_px, Some(60.0), "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
 }
 
 #[test]
