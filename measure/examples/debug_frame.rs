@@ -6,7 +6,7 @@
 
 use tireeye_measure::curves::link;
 use tireeye_measure::image::GrayImage;
-use tireeye_measure::outline::{OutlineParams, Polarity, boundary_map, trace};
+use tireeye_measure::outline::{Polarity, boundary_map, trace};
 use tireeye_measure::{MeasureConfig, Measurer};
 
 fn main() {
@@ -41,28 +41,23 @@ fn main() {
         &tireeye_measure::median::median_filter(&gray, cfg.median_size),
         cfg.gaussian_sigma,
     );
+    let op = cfg.outline_params(gray.height);
     let c = boundary_map(
         &smoothed,
-        cfg.outline_half_width_px,
-        cfg.outline_box_height_px,
-        cfg.outline_noise_floor as f32,
+        op.half_width_px,
+        op.box_height_px,
+        op.noise_floor,
+        op.stride,
     );
-    let op = OutlineParams {
-        half_width_px: cfg.outline_half_width_px,
-        box_height_px: cfg.outline_box_height_px,
-        jump_cost: cfg.outline_jump_cost as f32,
-        jump_cost_per_px: cfg.outline_jump_cost_per_px as f32,
-        noise_floor: cfg.outline_noise_floor as f32,
-        min_gain: cfg.outline_min_gain as f32,
-    };
+
     for (pol, colour) in [
         (Polarity::BrighterAbove, [255, 255, 0]),
         (Polarity::BrighterBelow, [255, 0, 255]),
     ] {
-        if let Some(t) = trace(&c, gray.width, gray.height, pol, op) {
+        if let Some(t) = trace(&c, pol, op) {
             println!("{pol:?} score {}", t.score);
-            for (x, r) in t.rows.iter().enumerate() {
-                if let Some(y) = r {
+            for x in 0..gray.width {
+                if let Some(Some(y)) = t.rows.get(x / t.stride) {
                     let i = (*y as usize * gray.width + x) * 3;
                     rgb[i..i + 3].copy_from_slice(&colour);
                 }

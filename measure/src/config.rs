@@ -89,6 +89,12 @@ pub struct MeasureConfig {
     pub min_curve_px: usize,
     /// Outline selection: `"path"` (traced boundary) or `"curves"` (paper).
     pub outline: OutlineMode,
+    /// The outline's box sizes, grid and jump cost below are for an image
+    /// this many rows high; a frame of another height scales them by
+    /// `height / outline_scale_rows` (box sizes at least 1–2 pixels), since
+    /// road texture, grooves and outline scale with the resolution. 0: no
+    /// scaling. Default 1080.
+    pub outline_scale_rows: usize,
     /// Half-width in columns of the two boxes of the outline boundary map
     /// ([`crate::outline`]). Default 8: 17 columns hold a few stones of a
     /// 1080p road texture, and a 30° outline stays within ±5 rows of the centre.
@@ -107,6 +113,10 @@ pub struct MeasureConfig {
     pub outline_jump_cost: f64,
     /// Additional cost per row of such a step. Default 0.02.
     pub outline_jump_cost_per_px: f64,
+    /// Grid spacing in pixels of the boundary map and the traced path (the
+    /// path is refined on every column afterwards). Default 4: the boxes
+    /// are 17 × 12 pixels, so a 4-pixel grid loses little, at 1/16 of the cost.
+    pub outline_stride_px: usize,
     /// Gain (nats per pixel) below which a path point earns nothing. Default 0.3.
     pub outline_min_gain: f64,
     /// A frame whose 99th-percentile luma is below this is "too dark".
@@ -179,12 +189,14 @@ impl Default for MeasureConfig {
             gap_px: 2,
             min_curve_px: 40,
             outline: OutlineMode::Path,
+            outline_scale_rows: 1080,
             outline_half_width_px: 8,
             outline_box_height_px: 12,
             outline_noise_floor: 16.0,
             outline_jump_cost: 10.0,
             outline_jump_cost_per_px: 0.02,
             outline_min_gain: 0.3,
+            outline_stride_px: 4,
             min_p99_luma: 12,
             min_groove_depth_px: 4.0,
             min_groove_width_px: 8,
@@ -207,6 +219,26 @@ impl Default for MeasureConfig {
 }
 
 impl MeasureConfig {
+    /// The outline parameters for a frame `height` rows high (scaled by
+    /// `height / outline_scale_rows`, see there).
+    pub fn outline_params(&self, height: usize) -> crate::outline::OutlineParams {
+        let scale = if self.outline_scale_rows == 0 {
+            1.0
+        } else {
+            height as f64 / self.outline_scale_rows as f64
+        };
+        let px = |v: usize, least: usize| ((v as f64 * scale).round() as usize).max(least);
+        crate::outline::OutlineParams {
+            half_width_px: px(self.outline_half_width_px, 1),
+            box_height_px: px(self.outline_box_height_px, 2),
+            noise_floor: self.outline_noise_floor as f32,
+            jump_cost: (self.outline_jump_cost * scale) as f32,
+            jump_cost_per_px: self.outline_jump_cost_per_px as f32,
+            min_gain: self.outline_min_gain as f32,
+            stride: px(self.outline_stride_px, 1),
+        }
+    }
+
     /// Reads a TOML file; every key is optional, unknown keys are errors
     /// naming the file and the key.
     pub fn load(path: &Path) -> Result<Self, MeasureError> {
@@ -289,6 +321,13 @@ impl MeasureConfig {
                 "wall_margin_frac",
                 self.wall_margin_frac.to_string(),
                 "in [0, 0.5)",
+            );
+        }
+        if !(1..=16).contains(&self.outline_stride_px) {
+            return bad(
+                "outline_stride_px",
+                self.outline_stride_px.to_string(),
+                "1 to 16",
             );
         }
         if self.outline_box_height_px == 0 || self.outline_half_width_px > 256 {

@@ -12,7 +12,6 @@ use crate::fit::Line;
 use crate::groove::{GrooveFailure, GrooveParams, RoadSide, locate, locate_traced};
 use crate::image::GrayImage;
 use crate::median::median_filter;
-use crate::outline::OutlineParams;
 
 /// Why a frame produced no measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -157,14 +156,7 @@ impl Measurer {
                 &smoothed,
                 &self.gradients,
                 params,
-                OutlineParams {
-                    half_width_px: config.outline_half_width_px,
-                    box_height_px: config.outline_box_height_px,
-                    jump_cost: config.outline_jump_cost as f32,
-                    jump_cost_per_px: config.outline_jump_cost_per_px as f32,
-                    noise_floor: config.outline_noise_floor as f32,
-                    min_gain: config.outline_min_gain as f32,
-                },
+                config.outline_params(image.height),
             ),
         };
         match located {

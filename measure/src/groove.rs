@@ -45,7 +45,7 @@ use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::image::GrayImage;
-use crate::outline::{OutlineParams, Polarity, boundary_map, trace};
+use crate::outline::{OutlineParams, Polarity, Traced, boundary_map, trace};
 use std::collections::VecDeque;
 
 /// Where the road is in the image.
@@ -175,12 +175,18 @@ pub fn locate_traced(
     if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
         return Err(GrooveFailure::NotFound);
     }
-    let c = boundary_map(smoothed, op.half_width_px, op.box_height_px, op.noise_floor);
-    let reach = op.box_height_px.div_ceil(2).max(2);
+    let map = boundary_map(
+        smoothed,
+        op.half_width_px,
+        op.box_height_px,
+        op.noise_floor,
+        op.stride,
+    );
+    let reach = op.box_height_px.div_ceil(2).max(op.stride + 1);
     let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
     for polarity in [Polarity::BrighterAbove, Polarity::BrighterBelow] {
-        if let Some(t) = trace(&c, w, h, polarity, op) {
-            let cols = refine_on_gradients(&t.rows, g, polarity, reach);
+        if let Some(t) = trace(&map, polarity, op) {
+            let cols = refine_on_gradients(&t, g, polarity, reach);
             traced.push((polarity, t.score, cols));
         }
     }
@@ -209,7 +215,7 @@ pub fn locate_traced(
 /// no path). Nearest rather than strongest: a stone touching the outline
 /// is a stronger edge than the outline next to it.
 fn refine_on_gradients(
-    rows: &[Option<u32>],
+    traced: &Traced,
     g: &Gradients,
     polarity: Polarity,
     reach: usize,
@@ -229,26 +235,37 @@ fn refine_on_gradients(
             0
         }
     };
-    rows.iter()
-        .enumerate()
-        .map(|(x, r)| {
-            let yb = (*r)? as usize;
-            let lo = yb.saturating_sub(reach).max(1);
-            let hi = (yb + reach).min(h - 2);
-            if lo > hi {
-                return None;
-            }
-            let peaks: Vec<(usize, i32)> = (lo..=hi)
-                .map(|y| (y, response(y, x)))
-                .filter(|&(y, v)| v > 0 && v >= response(y - 1, x) && v > response(y + 1, x))
-                .collect();
-            let strongest = peaks.iter().map(|p| p.1).max()?;
-            // The boundary at the top of row yb lies at yb − 0.5.
-            let dist = |y: usize| (y as f64 - (yb as f64 - 0.5)).abs();
-            let (y, _) = peaks
+    let (rows, stride) = (&traced.rows, traced.stride.max(1));
+    // The Sobel ridge within `reach` of row yb in column x: (row, response).
+    let ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
+        let lo = yb.saturating_sub(reach).max(1);
+        let hi = (yb + reach).min(h - 2);
+        if lo > hi {
+            return None;
+        }
+        let peaks: Vec<(usize, i32)> = (lo..=hi)
+            .map(|y| (y, response(y, x)))
+            .filter(|&(y, v)| v > 0 && v >= response(y - 1, x) && v > response(y + 1, x))
+            .collect();
+        let strongest = peaks.iter().map(|p| p.1).max()?;
+        // The boundary at the top of row yb lies at yb − 0.5.
+        let dist = |y: usize| (y as f64 - (yb as f64 - 0.5)).abs();
+        peaks
+            .into_iter()
+            .filter(|&(_, v)| 2 * v >= strongest)
+            .min_by(|a, b| dist(a.0).total_cmp(&dist(b.0)))
+    };
+    (0..w)
+        .map(|x| {
+            // Between two grid columns (one may be across a groove wall):
+            // the ridge next to either path row, the stronger one.
+            let i0 = (x / stride).min(rows.len().saturating_sub(1));
+            let i1 = (i0 + 1).min(rows.len().saturating_sub(1));
+            let (y, _) = [i0, i1]
                 .into_iter()
-                .filter(|&(_, v)| 2 * v >= strongest)
-                .min_by(|a, b| dist(a.0).total_cmp(&dist(b.0)))?;
+                .filter_map(|i| rows.get(i).copied().flatten())
+                .filter_map(|yb| ridge(x, yb as usize))
+                .max_by_key(|&(_, v)| v)?;
             let i = y * w + x;
             Some(OutlinePoint {
                 y: subpixel_y(g, i),

@@ -49,6 +49,8 @@ pub struct OutlineParams {
     pub jump_cost_per_px: f32,
     /// Gain below which a path point earns nothing.
     pub min_gain: f32,
+    /// Grid spacing of the map and the path in pixels (1: every pixel).
+    pub stride: usize,
 }
 
 /// Which side of the boundary is brighter: the sign of the boundary map.
@@ -65,110 +67,137 @@ pub enum Polarity {
 /// A traced outline.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Traced {
-    /// Boundary row per column, `None` where the path holds no outline.
+    /// Boundary image row per grid column (image column `i · stride`),
+    /// `None` where the path holds no outline.
     pub rows: Vec<Option<u32>>,
+    /// Grid spacing of `rows` in pixels.
+    pub stride: usize,
     /// Total score of the path; higher is a clearer outline.
     pub score: f32,
 }
 
-/// Box sums of `v(pixel)` over `2r + 1` columns × `k` rows just above and
-/// from each row down, row-major: `(above, below)`. Boxes are clipped at
-/// the image's sides by replicating its edge pixels, so all have the same area.
-fn box_sums(image: &GrayImage, r: usize, k: usize, v: impl Fn(u8) -> i64) -> (Vec<i64>, Vec<i64>) {
-    let (w, h) = (image.width, image.height);
-    let mut hs = vec![0i64; w * h];
-    let ri = r as isize;
-    for y in 0..h {
-        let row = image.row(y);
-        let px = |x: isize| v(row[x.clamp(0, w as isize - 1) as usize]);
-        let mut sum: i64 = (-ri..=ri).map(px).sum();
-        for (x, o) in hs[y * w..(y + 1) * w].iter_mut().enumerate() {
-            *o = sum;
-            let x = x as isize;
-            sum += px(x + ri + 1) - px(x - ri);
-        }
-    }
-    let k = k.max(1) as isize;
-    let (mut above, mut below) = (vec![0i64; w * h], vec![0i64; w * h]);
-    let (mut a, mut b) = (vec![0i64; w], vec![0i64; w]);
-    let row_of = |y: isize| y.clamp(0, h as isize - 1) as usize;
-    for i in 0..k {
-        let (ra, rb) = (row_of(-1 - i), row_of(i));
-        for x in 0..w {
-            a[x] += hs[ra * w + x];
-            b[x] += hs[rb * w + x];
-        }
-    }
-    for y in 0..h {
-        above[y * w..(y + 1) * w].copy_from_slice(&a);
-        below[y * w..(y + 1) * w].copy_from_slice(&b);
-        // Slide both boxes down one row: above gains row y, loses y − k;
-        // below gains y + k, loses y.
-        let yi = y as isize;
-        let (a_in, a_out) = (row_of(yi), row_of(yi - k));
-        let (b_in, b_out) = (row_of(yi + k), row_of(yi));
-        for x in 0..w {
-            a[x] += hs[a_in * w + x] - hs[a_out * w + x];
-            b[x] += hs[b_in * w + x] - hs[b_out * w + x];
-        }
-    }
-    (above, below)
+/// The boundary map on a grid of every `stride`-th column and row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundaryMap {
+    /// Grid columns (`ceil(width / stride)`); grid column `i` is image column `i · stride`.
+    pub cols: usize,
+    /// Grid rows; grid row `j` is image row `j · stride`.
+    pub rows: usize,
+    /// Grid spacing in pixels.
+    pub stride: usize,
+    /// Signed gain per grid point, row-major (`rows × cols`).
+    pub gain: Vec<f32>,
 }
 
-/// The boundary map: per pixel, the log-likelihood gain (nats per pixel)
-/// of modelling the box above row `y` and the box from row `y` down as two
-/// Gaussian regions (own mean and variance) rather than one:
+/// Summed-area tables of `v` and `v²` with a zero first row and column:
+/// `(s1, s2)` of `(w + 1) × (h + 1)` entries.
+fn integral_images(image: &GrayImage) -> (Vec<u32>, Vec<u64>) {
+    let (w, h) = (image.width, image.height);
+    let stride = w + 1;
+    let mut s1 = vec![0u32; stride * (h + 1)];
+    let mut s2 = vec![0u64; stride * (h + 1)];
+    for y in 0..h {
+        let (mut r1, mut r2) = (0u32, 0u64);
+        let row = image.row(y);
+        let (above, below) = (y * stride, (y + 1) * stride);
+        for x in 0..w {
+            let v = u32::from(row[x]);
+            r1 += v;
+            r2 += u64::from(v * v);
+            s1[below + x + 1] = s1[above + x + 1] + r1;
+            s2[below + x + 1] = s2[above + x + 1] + r2;
+        }
+    }
+    (s1, s2)
+}
+
+/// The boundary map: per grid point, the log-likelihood gain (nats per
+/// pixel) of modelling the box above row `y` and the box from row `y` down
+/// — each `2r + 1` columns wide (`r` = `half_width`) and `k` rows high (`k`
+/// = `box_height`), clipped to the image — as two Gaussian regions (own
+/// mean and variance) rather than one:
 /// `ln(v + f) − ½ ln(v_a + f) − ½ ln(v_b + f)` with `v` the variance of
-/// both boxes together and `f` = `noise_floor` (luma², so that two
-/// flat regions of slightly different grey do not look like an outline).
-/// It grows with the mean step *and* with a change of texture (a stony
-/// road against smooth rubber), and is signed: positive where the box
-/// above is brighter (road above), negative where the box below is.
-/// A stone inside the road has road on both sides and scores little.
+/// both boxes together and `f` = `noise_floor` (luma², so that two flat
+/// regions of slightly different grey do not look like an outline). With
+/// boxes of different sizes (clipped) the halves are weighted by their
+/// pixel counts. It grows with the mean step *and* with a change of
+/// texture (a stony road against smooth rubber), and is signed: positive
+/// where the box above is brighter, negative where the box below is; 0
+/// where either box is empty. A stone inside the road has road on both
+/// sides and scores little. Evaluated on every `stride`-th column and row
+/// from summed-area tables, so a coarse grid costs little more than one
+/// pass over the image.
 pub fn boundary_map(
     image: &GrayImage,
     half_width: usize,
     box_height: usize,
     noise_floor: f32,
-) -> Vec<f32> {
+    stride: usize,
+) -> BoundaryMap {
     let (w, h) = (image.width, image.height);
+    let stride = stride.max(1);
+    let (cols, rows) = (w.div_ceil(stride), h.div_ceil(stride));
+    let mut gain = vec![0f32; cols * rows];
     if w == 0 || h == 0 {
-        return Vec::new();
+        return BoundaryMap {
+            cols,
+            rows,
+            stride,
+            gain,
+        };
     }
-    let (s_a, s_b) = box_sums(image, half_width, box_height, i64::from);
-    let (q_a, q_b) = box_sums(image, half_width, box_height, |v| {
-        i64::from(v) * i64::from(v)
-    });
-    let n = ((2 * half_width + 1) * box_height.max(1)) as f64;
-    let inv_n = 1.0 / n;
+    let (s1, s2) = integral_images(image);
+    let t = w + 1;
+    let k = box_height.max(1);
     let f = f64::from(noise_floor.max(1e-3));
-    (0..w * h)
-        .map(|i| {
-            let (ma, mb) = (s_a[i] as f64 * inv_n, s_b[i] as f64 * inv_n);
-            let va = (q_a[i] as f64 * inv_n - ma * ma).max(0.0);
-            let vb = (q_b[i] as f64 * inv_n - mb * mb).max(0.0);
-            let d = 0.5 * (ma - mb);
-            let v = 0.5 * (va + vb) + d * d;
-            let gain = (v + f).ln() - 0.5 * ((va + f).ln() + (vb + f).ln());
-            (gain.max(0.0) * d.signum()) as f32
-        })
-        .collect()
+    // Sum over rows [y0, y1) × columns [x0, x1).
+    let rect = |y0: usize, y1: usize, x0: usize, x1: usize| {
+        let a = s1[y1 * t + x1] + s1[y0 * t + x0] - s1[y0 * t + x1] - s1[y1 * t + x0];
+        let b = s2[y1 * t + x1] + s2[y0 * t + x0] - s2[y0 * t + x1] - s2[y1 * t + x0];
+        (f64::from(a), b as f64)
+    };
+    for j in 0..rows {
+        let y = j * stride;
+        let (ya, yb) = (y.saturating_sub(k), (y + k).min(h));
+        if ya == y || yb == y {
+            continue;
+        }
+        for i in 0..cols {
+            let x = i * stride;
+            let (x0, x1) = (x.saturating_sub(half_width), (x + half_width + 1).min(w));
+            let n_cols = (x1 - x0) as f64;
+            let (na, nb) = (n_cols * (y - ya) as f64, n_cols * (yb - y) as f64);
+            let (sa, qa) = rect(ya, y, x0, x1);
+            let (sb, qb) = rect(y, yb, x0, x1);
+            let (ma, mb) = (sa / na, sb / nb);
+            let va = (qa / na - ma * ma).max(0.0);
+            let vb = (qb / nb - mb * mb).max(0.0);
+            let n = na + nb;
+            let m = (sa + sb) / n;
+            let v = ((qa + qb) / n - m * m).max(0.0);
+            let g = (v + f).ln() - (na * (va + f).ln() + nb * (vb + f).ln()) / n;
+            gain[j * cols + i] = (g.max(0.0) * (ma - mb).signum()) as f32;
+        }
+    }
+    BoundaryMap {
+        cols,
+        rows,
+        stride,
+        gain,
+    }
 }
 
 /// Marks "came from no outline" / "stayed without outline" in back pointers.
 const FROM_NONE: u16 = u16::MAX;
 
-/// Traces the best outline path through the boundary map `c` (`width ×
-/// height`, from [`boundary_map`]) for the given polarity. `None` when the
-/// image is empty, taller than the back pointers can address, or `c` has
-/// the wrong size.
-pub fn trace(
-    c: &[f32],
-    width: usize,
-    height: usize,
-    polarity: Polarity,
-    p: OutlineParams,
-) -> Option<Traced> {
+/// Traces the best outline path through the boundary map `map` for the
+/// given polarity. Each grid column stands for `stride` image columns, so
+/// its reward counts `stride` times and a jump's per-row cost is per image
+/// row: the objective is that of the full-resolution map, sampled. `None`
+/// when the map is empty or taller than the back pointers can address.
+pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
+    let (width, height, stride) = (map.cols, map.rows, map.stride);
+    let c = &map.gain;
     if width == 0 || height == 0 || height >= usize::from(FROM_NONE) || c.len() != width * height {
         return None;
     }
@@ -176,8 +205,9 @@ pub fn trace(
         Polarity::BrighterAbove => 1.0,
         Polarity::BrighterBelow => -1.0,
     };
-    let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px, p.min_gain);
-    let reward = |x: usize, y: usize| (sign * c[y * width + x]).max(0.0) - floor;
+    let weight = stride as f32;
+    let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px * weight, p.min_gain);
+    let reward = |x: usize, y: usize| weight * ((sign * c[y * width + x]).max(0.0) - floor);
 
     let mut prev: Vec<f32> = (0..height).map(|y| reward(0, y)).collect();
     let mut prev_none = 0.0f32;
@@ -266,11 +296,15 @@ pub fn trace(
             state = bp_none[x];
             // Column x holds no outline; bp_none[x] is the row of column x − 1.
         } else {
-            rows[x] = Some(u32::from(state));
+            rows[x] = Some(u32::from(state) * stride as u32);
             state = bp[x * height + usize::from(state)];
         }
     }
-    Some(Traced { rows, score })
+    Some(Traced {
+        rows,
+        stride,
+        score,
+    })
 }
 
 #[cfg(test)]
@@ -278,11 +312,9 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The map's definition, computed directly: clipped boxes, weighted halves.
     fn naive_map(img: &GrayImage, r: usize, k: usize, f: f32) -> Vec<f32> {
-        let (w, h) = (img.width as isize, img.height as isize);
-        let px = |x: isize, y: isize| {
-            f64::from(img.get(x.clamp(0, w - 1) as usize, y.clamp(0, h - 1) as usize))
-        };
+        let (w, h) = (img.width, img.height);
         let stats = |vals: &[f64]| {
             let n = vals.len() as f64;
             let m = vals.iter().sum::<f64>() / n;
@@ -292,18 +324,24 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 let (mut a, mut b) = (Vec::new(), Vec::new());
-                for dx in -(r as isize)..=(r as isize) {
-                    for i in 0..k as isize {
-                        a.push(px(x + dx, y - 1 - i));
-                        b.push(px(x + dx, y + i));
+                for xx in x.saturating_sub(r)..(x + r + 1).min(w) {
+                    for yy in y.saturating_sub(k)..y {
+                        a.push(f64::from(img.get(xx, yy)));
                     }
+                    for yy in y..(y + k).min(h) {
+                        b.push(f64::from(img.get(xx, yy)));
+                    }
+                }
+                if a.is_empty() || b.is_empty() {
+                    out.push(0.0);
+                    continue;
                 }
                 let (ma, va) = stats(&a);
                 let (mb, vb) = stats(&b);
                 let all: Vec<f64> = a.iter().chain(&b).copied().collect();
                 let (_, v) = stats(&all);
-                let f = f64::from(f);
-                let gain = (v + f).ln() - 0.5 * ((va + f).ln() + (vb + f).ln());
+                let (na, nb, f) = (a.len() as f64, b.len() as f64, f64::from(f));
+                let gain = (v + f).ln() - (na * (va + f).ln() + nb * (vb + f).ln()) / (na + nb);
                 out.push((gain.max(0.0) * (ma - mb).signum()) as f32);
             }
         }
@@ -327,13 +365,18 @@ mod tests {
         #![proptest_config(ProptestConfig::with_cases(48))]
         #[test]
         fn boundary_map_matches_naive(
-            w in 1usize..20, h in 1usize..20, r in 0usize..5, k in 1usize..5, seed in any::<u64>()
+            w in 1usize..20, h in 1usize..20, r in 0usize..5, k in 1usize..5,
+            stride in 1usize..4, seed in any::<u64>()
         ) {
             let img = xorshift_image(w, h, seed);
-            let fast = boundary_map(&img, r, k, 4.0);
+            let fast = boundary_map(&img, r, k, 4.0, stride);
             let slow = naive_map(&img, r, k, 4.0);
-            for (i, (a, b)) in fast.iter().zip(&slow).enumerate() {
-                prop_assert!((a - b).abs() < 1e-4, "pixel {}: {} vs {}", i, a, b);
+            prop_assert_eq!((fast.cols, fast.rows), (w.div_ceil(stride), h.div_ceil(stride)));
+            for j in 0..fast.rows {
+                for i in 0..fast.cols {
+                    let (a, b) = (fast.gain[j * fast.cols + i], slow[j * stride * w + i * stride]);
+                    prop_assert!((a - b).abs() < 1e-4, "grid ({}, {}): {} vs {}", i, j, a, b);
+                }
             }
         }
     }
@@ -369,6 +412,7 @@ mod tests {
             jump_cost: 0.7,
             jump_cost_per_px: 0.1,
             min_gain: 0.3,
+            stride: 1,
         }
     }
 
@@ -381,7 +425,8 @@ mod tests {
         ) {
             let c: Vec<f32> = vals[..w * h].to_vec();
             let p = params();
-            let t = trace(&c, w, h, Polarity::BrighterAbove, p).unwrap();
+            let map = BoundaryMap { cols: w, rows: h, stride: 1, gain: c.clone() };
+            let t = trace(&map, Polarity::BrighterAbove, p).unwrap();
             // Exhaustive optimum over all assignments of a row or none per column.
             let states = h + 1;
             let mut best = f32::NEG_INFINITY;
@@ -405,10 +450,15 @@ mod tests {
 
     #[test]
     fn road_below_is_the_negated_map() {
-        let c = vec![1.0f32, -2.0, -2.0, 1.0];
+        let map = BoundaryMap {
+            cols: 2,
+            rows: 2,
+            stride: 1,
+            gain: vec![1.0f32, -2.0, -2.0, 1.0],
+        };
         let p = params();
-        let above = trace(&c, 2, 2, Polarity::BrighterAbove, p).unwrap();
-        let below = trace(&c, 2, 2, Polarity::BrighterBelow, p).unwrap();
+        let above = trace(&map, Polarity::BrighterAbove, p).unwrap();
+        let below = trace(&map, Polarity::BrighterBelow, p).unwrap();
         assert_eq!(above.rows, vec![Some(0), Some(1)]);
         assert_eq!(below.rows, vec![Some(1), Some(0)]);
     }
@@ -443,25 +493,39 @@ mod tests {
             }
         }
         let img = GrayImage::from_raw(w, h, data).unwrap();
-        let p = OutlineParams {
-            half_width_px: 8,
-            box_height_px: 12,
-            noise_floor: 16.0,
-            jump_cost: 3.0,
-            jump_cost_per_px: 0.02,
-            min_gain: 0.15,
-        };
-        let c = boundary_map(&img, p.half_width_px, p.box_height_px, p.noise_floor);
-        let t = trace(&c, w, h, Polarity::BrighterAbove, p).unwrap();
-        let near_wall = |x: usize| (92..108).contains(&x) || (132..148).contains(&x);
-        let off: Vec<usize> = (0..w)
-            .filter(|&x| !near_wall(x))
-            .filter(|&x| t.rows[x].is_none_or(|y| y.abs_diff(boundary(x) as u32) > 1))
-            .collect();
-        assert!(
-            off.len() <= 4,
-            "{} columns off the outline: {off:?}",
-            off.len()
-        );
+        for stride in [1, 4] {
+            let p = OutlineParams {
+                half_width_px: 8,
+                box_height_px: 12,
+                noise_floor: 16.0,
+                jump_cost: 10.0,
+                jump_cost_per_px: 0.02,
+                min_gain: 0.3,
+                stride,
+            };
+            let map = boundary_map(
+                &img,
+                p.half_width_px,
+                p.box_height_px,
+                p.noise_floor,
+                stride,
+            );
+            let t = trace(&map, Polarity::BrighterAbove, p).unwrap();
+            assert_eq!(t.rows.len(), w.div_ceil(stride));
+            let near_wall = |x: usize| (92..108).contains(&x) || (132..148).contains(&x);
+            let off: Vec<usize> = (0..t.rows.len())
+                .map(|i| i * stride)
+                .filter(|&x| !near_wall(x))
+                .filter(|&x| {
+                    t.rows[x / stride]
+                        .is_none_or(|y| y.abs_diff(boundary(x) as u32) > stride as u32)
+                })
+                .collect();
+            assert!(
+                off.len() * stride <= 4,
+                "stride {stride}: {} columns off the outline: {off:?}",
+                off.len()
+            );
+        }
     }
 }
