@@ -511,6 +511,37 @@ mod tests {
     }
 
     #[test]
+    fn uneven_wear_is_recorded_per_groove_and_the_centred_groove_stays_exact() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("[tire.grooves]", "wear_gradient_mm = 0.8\n\n[tire.grooves]");
+        let p = Scenario::parse(&text, &path).unwrap().sequence(0).unwrap();
+        let m = SceneModel::new(&p).unwrap();
+        let t = m.sequence_truth().unwrap();
+        assert_eq!(t.tire.wear_gradient_mm, 0.8);
+        let d: Vec<f64> = t.grooves.iter().map(|g| g.depth_mm).collect();
+        assert!((d[3] - d[0] - 0.8).abs() < 1e-9, "{d:?}");
+        assert!((t.depth_mm - p.tread.depth_mm).abs() < 1e-12);
+        assert_eq!(t.depth_mm, d[p.camera.groove]);
+        assert!((t.perspective.error_mm - (t.perspective.estimate_mm - t.depth_mm)).abs() < 1e-12);
+        // The frames' outlines are still grazing rays of the tilted surfaces.
+        let (fs, ft) = m.frame(0).unwrap();
+        let pose = Pose {
+            camera: fs.camera,
+            wheel_centre: fs.wheel_centre,
+            wheel_angle: fs.wheel_angle,
+        };
+        let s = truth::OutlineSolver::new(m.geometry());
+        let crown = truth::OutlineSurface::Crown;
+        let (u, v) = (ft.tread_line_px[0], ft.tread_line_px[1]);
+        assert!(s.pixel_clearance(&pose, crown, u, v).abs() < 1e-5);
+        assert!(s.pixel_clearance(&pose, crown, u, v - 0.05) > 0.0);
+        // The wheel rests on the crown's highest point.
+        assert!((fs.wheel_centre.z - m.geometry().max_radius_mm()).abs() < 1e-12);
+    }
+
+    #[test]
     fn truth_is_deterministic_and_serialises_one_line() {
         let p = setup_i_seq(1);
         let a = SceneModel::new(&p).unwrap().frame(5).unwrap().1;

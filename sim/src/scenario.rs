@@ -663,6 +663,7 @@ struct TireSection {
     twi_deviation_sd_mm: Param,
     twi_limit: StrParam,
     twi_phase_deg: Param,
+    wear_gradient_mm: Param,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -744,6 +745,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let crown_drop_mm = t.num("crown_drop_mm", 3.0)?;
     let shoulder_radius_mm = t.num("shoulder_radius_mm", 12.0)?;
     let pitch_mm = t.num("pitch_mm", 32.0)?;
+    let wear_gradient_mm = t.num("wear_gradient_mm", 0.0)?;
     let mut g = t.table("grooves")?;
     let groove_centres_mm = g.num_array("centres_mm")?;
     let groove_width_mm = g.num("width_mm", 9.5)?;
@@ -796,6 +798,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
         twi_deviation_sd_mm,
         twi_limit,
         twi_phase_deg,
+        wear_gradient_mm,
     })
 }
 
@@ -1768,6 +1771,8 @@ fn resolve(
     let length_mm = t.twi_length_mm.draw(&mut rng);
     let ramp_mm = t.twi_ramp_mm.draw(&mut rng);
     let phase_deg = t.twi_phase_deg.draw(&mut rng);
+    // Drawn last so that adding it changed no earlier draw of the section.
+    let wear_gradient_mm = t.wear_gradient_mm.draw(&mut rng);
     // Production tolerance (effects::tolerance): one draw per TWI, groove
     // by groove, from the sequence seed's tolerance sub-seed.
     let twi_tolerance = effects::tolerance::TwiToleranceConfig {
@@ -1806,7 +1811,7 @@ fn resolve(
         nominal_height_mm: nominal,
         heights_mm,
     };
-    let tread = TreadParams {
+    let mut tread = TreadParams {
         new_depth_mm,
         depth_mm,
         tread_width_mm,
@@ -1817,6 +1822,10 @@ fn resolve(
         lateral,
         sipes,
         twi,
+        wear_gradient_mm,
+        // The centred groove keeps `depth_mm` under uneven wear (set below,
+        // once the camera's groove is known).
+        wear_reference_y_mm: 0.0,
     };
 
     let c = &spec.camera;
@@ -1849,6 +1858,7 @@ fn resolve(
             ),
         ));
     }
+    tread.wear_reference_y_mm = tread.grooves.centres_mm[groove];
     let mut tilt = [0.0; 3];
     for (v, (p, key)) in tilt.iter_mut().zip([
         (&c.tilt_pitch_deg, "camera.tilt_deg.pitch"),
@@ -2166,6 +2176,30 @@ mod tests {
     }
 
     #[test]
+    fn uneven_wear_keeps_the_centred_groove_at_depth_mm_and_names_bad_values() {
+        let s =
+            parse("[tire]\nwear_gradient_mm = { uniform = [0.5, 1.0] }\n[camera]\ngroove = 2\n")
+                .unwrap();
+        let p = s.sequence(0).unwrap();
+        assert!((0.5..=1.0).contains(&p.tread.wear_gradient_mm));
+        assert_eq!(p.tread.wear_reference_y_mm, p.tread.grooves.centres_mm[2]);
+        // Off by default; a too-large gradient names file, key and line.
+        let p0 = parse("").unwrap().sequence(0).unwrap();
+        assert_eq!(p0.tread.wear_gradient_mm, 0.0);
+        let e = parse("[tire]\ndepth_mm = 6.0\nwear_gradient_mm = 5.0\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, SimError::InvalidValue { .. }), "{msg}");
+        assert!(
+            msg.contains("test.toml")
+                && msg.contains("tire.wear_gradient_mm")
+                && msg.contains(":3"),
+            "{msg}"
+        );
+        let e = parse("[tire]\nwear_gradient_mm = \"lots\"\n").unwrap_err();
+        assert!(e.to_string().contains("tire.wear_gradient_mm"), "{e}");
+    }
+
+    #[test]
     fn resolved_json_keeps_the_distributions() {
         let s = parse("[camera]\nheight_mm = { uniform = [120, 300] }\n").unwrap();
         let j = s.resolved_json();
@@ -2356,12 +2390,19 @@ enabled = 1
             effects::vibration::VibrationConfig::setup_ii()
         );
         assert!(fx[2].motion_blur.enabled && fx[2].defocus.enabled && fx[2].soiling.spots == 3);
-        for name in ["vibration", "noise", "jpeg", "twi", "soiling"] {
+        for name in ["vibration", "noise", "jpeg", "twi", "soiling", "wear"] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");
         }
         let s = Scenario::load(&root.join("sweeps/effects-twi.toml")).unwrap();
         let last = s.sequence(s.sequence_count() - 1).unwrap();
         assert_eq!(last.effects.twi_tolerance.mean_offset_mm, 0.6);
+        for setup in ["setup-ii", "setup-iii"] {
+            let s = Scenario::load(&root.join(format!("{setup}.toml"))).unwrap();
+            let w: Vec<f64> = (0..s.sequence_count())
+                .map(|i| s.sequence(i).unwrap().tread.wear_gradient_mm)
+                .collect();
+            assert!(w.iter().any(|&g| g != 0.0), "{setup}: no uneven wear");
+        }
     }
 }

@@ -260,6 +260,14 @@ pub struct TreadParams {
     pub sipes: SipeParams,
     /// Tread wear indicators.
     pub twi: TwiParams,
+    /// Uneven wear: depth of the last groove (largest y) minus that of the
+    /// first, linear across the width, mm (0 = even wear; module doc).
+    #[serde(default)]
+    pub wear_gradient_mm: f64,
+    /// Tire-frame y where the groove depth equals `depth_mm` under uneven
+    /// wear, mm (the scenario sets the centred groove's centre).
+    #[serde(default)]
+    pub wear_reference_y_mm: f64,
 }
 
 impl TreadParams {
@@ -301,6 +309,8 @@ impl TreadParams {
                 nominal_height_mm: TWI_HEIGHT_MM,
                 heights_mm,
             },
+            wear_gradient_mm: 0.0,
+            wear_reference_y_mm: 0.0,
         }
     }
 }
@@ -370,6 +380,10 @@ pub struct TireGeometry {
     pitch_count: usize,
     /// tan(draft), cached for the radius function's inner loop.
     tan_draft: f64,
+    /// Uneven-wear slope `g / (y_last − y_first)` (0 with even wear).
+    wear_slope: f64,
+    /// y of the worn crown's highest point (the wheel rests on it), mm.
+    crown_y_mm: f64,
 }
 
 fn geometry_err(key: &str, message: String) -> SimError {
@@ -377,6 +391,54 @@ fn geometry_err(key: &str, message: String) -> SimError {
         key: key.to_string(),
         message,
     }
+}
+
+/// Slope of the uneven wear, `g / (y_last − y_first)` (module doc), after
+/// checking that the worn surface stays at or below the new one across the
+/// tread and every groove keeps a positive depth.
+fn uneven_wear_slope(p: &TreadParams) -> Result<f64, SimError> {
+    const KEY: &str = "tire.wear_gradient_mm";
+    let g = p.wear_gradient_mm;
+    if !g.is_finite() {
+        return Err(geometry_err(KEY, format!("must be finite, got {g}")));
+    }
+    if g == 0.0 {
+        return Ok(0.0);
+    }
+    let c = &p.grooves.centres_mm;
+    let (first, last) = match (c.first(), c.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        _ => {
+            return Err(geometry_err(
+                KEY,
+                format!("{g} mm needs at least two grooves to define the width it spans"),
+            ));
+        }
+    };
+    let slope = g / (last - first);
+    let half = 0.5 * p.tread_width_mm;
+    for y in [-half, half] {
+        let wear = p.new_depth_mm - p.depth_mm - slope * (y - p.wear_reference_y_mm);
+        if wear < 0.0 {
+            return Err(geometry_err(
+                KEY,
+                format!(
+                    "{g} mm with depth {} mm at y = {} mm puts the worn surface {:.3} mm above the new tread at y = {y} mm",
+                    p.depth_mm, p.wear_reference_y_mm, -wear
+                ),
+            ));
+        }
+    }
+    for (i, &y) in c.iter().enumerate() {
+        let d = p.depth_mm + slope * (y - p.wear_reference_y_mm);
+        if d <= 0.0 {
+            return Err(geometry_err(
+                KEY,
+                format!("{g} mm leaves groove {i} (y = {y} mm) {d:.3} mm deep"),
+            ));
+        }
+    }
+    Ok(slope)
 }
 
 /// Wraps an angle to (−π, π].
@@ -472,6 +534,13 @@ impl TireGeometry {
                 }
             }
         }
+        let wear_slope = uneven_wear_slope(p)?;
+        // Shallowest groove under uneven wear (the fillet must fit it).
+        let min_depth_mm = g
+            .centres_mm
+            .iter()
+            .map(|&c| p.depth_mm + wear_slope * (c - p.wear_reference_y_mm))
+            .fold(f64::INFINITY, f64::min);
         let tan_d = g.draft_deg.to_radians().tan();
         let floor_half = g.width_mm / 2.0 - p.new_depth_mm * tan_d;
         let (sin_d, cos_d) = g.draft_deg.to_radians().sin_cos();
@@ -487,13 +556,10 @@ impl TireGeometry {
             ));
         }
         let fillet_end_height = rho * (1.0 - sin_d);
-        if fillet_end_height >= p.depth_mm {
+        if fillet_end_height >= min_depth_mm {
             return Err(geometry_err(
                 "tire.grooves.fillet_mm",
-                format!(
-                    "{rho} mm fillet is taller than the groove depth {} mm",
-                    p.depth_mm
-                ),
+                format!("{rho} mm fillet is taller than the groove depth {min_depth_mm} mm"),
             ));
         }
         positive("tire.pitch_mm", p.pitch_mm)?;
@@ -625,7 +691,10 @@ impl TireGeometry {
             twis,
             pitch_count,
             tan_draft: tan_d,
+            wear_slope,
+            crown_y_mm: 0.0,
         };
+        geom.crown_y_mm = geom.highest_crown_y();
         for gi in 0..geom.grooves.len() {
             let tops = [geom.wall_top(gi, -1.0), geom.wall_top(gi, 1.0)];
             geom.grooves[gi].wall_tops_mm = tops;
@@ -673,16 +742,39 @@ impl TireGeometry {
         self.spec.outer_radius_mm() - p.crown_drop_mm * (2.0 * y / p.tread_width_mm).powi(2)
     }
 
+    /// Wear at `y`: how far the worn surface lies below the new one, mm
+    /// (module doc: uniform plus the linear uneven part).
+    pub fn wear_mm(&self, y: f64) -> f64 {
+        let p = &self.params;
+        p.new_depth_mm - p.depth_mm - self.wear_slope * (y - p.wear_reference_y_mm)
+    }
+
     /// Worn tread surface radius at `y` (the crown continued across the
     /// grooves), mm.
     pub fn surface_radius(&self, y: f64) -> f64 {
-        self.new_surface_radius(y) - (self.params.new_depth_mm - self.params.depth_mm)
+        self.new_surface_radius(y) - self.wear_mm(y)
     }
 
-    /// Largest radius of the tire (crown centre) = wheel-centre height above
-    /// the road, mm.
+    /// y of the worn crown's highest point: the vertex of
+    /// `−crown_drop·(2y/W)² + slope·y`, i.e. `slope·W²/(8·crown_drop)`,
+    /// clamped to the tread (0 with even wear).
+    fn highest_crown_y(&self) -> f64 {
+        let p = &self.params;
+        let half = 0.5 * p.tread_width_mm;
+        if self.wear_slope == 0.0 {
+            return 0.0;
+        }
+        if p.crown_drop_mm <= 0.0 {
+            return half * self.wear_slope.signum();
+        }
+        (self.wear_slope * p.tread_width_mm * p.tread_width_mm / (8.0 * p.crown_drop_mm))
+            .clamp(-half, half)
+    }
+
+    /// Largest radius of the tire (the worn crown's highest point: the crown
+    /// centre with even wear) = wheel-centre height above the road, mm.
     pub fn max_radius_mm(&self) -> f64 {
-        self.surface_radius(0.0)
+        self.surface_radius(self.crown_y_mm)
     }
 
     /// True depth of a groove: surface above its centre minus floor, mm.
@@ -1259,6 +1351,67 @@ mod tests {
         let mut fillet = TreadParams::passenger(&spec, 6.0);
         fillet.grooves.fillet_mm = 5.0;
         assert!(TireGeometry::new(spec, fillet).is_err());
+    }
+
+    #[test]
+    fn uneven_wear_tilts_the_groove_depths_linearly() {
+        let spec = TireSpec::parse("205/50 R17").unwrap();
+        let mut p = TreadParams::passenger(&spec, 6.0);
+        p.wear_gradient_mm = 0.8;
+        p.wear_reference_y_mm = p.grooves.centres_mm[1];
+        let g = TireGeometry::new(spec.clone(), p.clone()).unwrap();
+        let c: Vec<f64> = g.grooves().iter().map(|gr| gr.centre_mm).collect();
+        let d: Vec<f64> = (0..4).map(|i| g.groove_depth_mm(i)).collect();
+        // The reference (centred) groove keeps depth_mm, the last is 0.8 mm
+        // deeper than the first, and depth is linear in the centre's y.
+        assert!((d[1] - 6.0).abs() < 1e-12, "{d:?}");
+        assert!((d[3] - d[0] - 0.8).abs() < 1e-12, "{d:?}");
+        for i in 0..4 {
+            let lin = 6.0 + 0.8 * (c[i] - c[1]) / (c[3] - c[0]);
+            assert!((d[i] - lin).abs() < 1e-12, "groove {i}: {} vs {lin}", d[i]);
+            // The floor stays where the new tread put it; the radius function
+            // has it at the centre and the worn surface on the rib beside.
+            let (r, m) = g.tread_radius(0.3, c[i], TwiMode::On);
+            assert!((r - g.grooves()[i].floor_radius_mm).abs() < 1e-12);
+            assert_eq!(m, MaterialId::Groove);
+            // (Inner ribs: the shoulder ribs carry lateral grooves.)
+            if i < 3 {
+                let rib = g.grooves()[i].wall_tops_mm[1] + 1.0;
+                let r = g.tread_radius(0.3, rib, TwiMode::Off).0;
+                assert!(
+                    (r - g.surface_radius(rib)).abs() < 1e-12,
+                    "rib right of {i}: {r}"
+                );
+            }
+        }
+        // The wheel rests on the worn crown's highest point.
+        let half = 0.5 * p.tread_width_mm;
+        let sampled = (0..=2000)
+            .map(|k| g.surface_radius(-half + p.tread_width_mm * f64::from(k) / 2000.0))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(g.max_radius_mm() >= sampled - 1e-12);
+        assert!(g.max_radius_mm() - sampled < 1e-6);
+        assert!(g.max_radius_mm() > g.surface_radius(0.0));
+        // TWIs are still flush at 1.6 mm where the groove wears down to it.
+        let mut flush = TreadParams::passenger(&spec, 1.7);
+        flush.wear_gradient_mm = -0.3;
+        flush.wear_reference_y_mm = flush.grooves.centres_mm[0];
+        let gf = TireGeometry::new(spec.clone(), flush).unwrap();
+        assert!(gf.groove_depth_mm(3) < 1.6);
+        let c3 = gf.grooves()[3].centre_mm;
+        let (r, _) = gf.tread_radius(0.0, c3, TwiMode::On);
+        assert!((r - gf.surface_radius(c3)).abs() < 1e-12);
+        check_mesh_exact(&g);
+        // Impossible: the worn surface above the new tread, or one groove.
+        let mut high = p.clone();
+        high.wear_gradient_mm = 5.0;
+        let e = TireGeometry::new(spec.clone(), high).unwrap_err();
+        assert!(e.to_string().contains("tire.wear_gradient_mm"), "{e}");
+        let mut one = p;
+        one.grooves.centres_mm = vec![0.0];
+        one.twi.heights_mm = vec![vec![1.6; 6]];
+        let e = TireGeometry::new(spec, one).unwrap_err();
+        assert!(e.to_string().contains("two grooves"), "{e}");
     }
 
     #[test]

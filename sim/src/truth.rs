@@ -576,12 +576,21 @@ pub struct TireTruth {
     pub crown_radius_mm: f64,
     /// New tread depth, mm.
     pub new_depth_mm: f64,
-    /// Current depth, mm.
+    /// Current depth (at `wear_reference_y_mm`; every groove's own depth is
+    /// in `grooves`), mm.
     pub depth_mm: f64,
     /// Tread width, mm.
     pub tread_width_mm: f64,
     /// Crown drop of the new surface at the tread edge, mm.
     pub crown_drop_mm: f64,
+    /// Uneven wear: depth of the last groove (largest y) minus the first's,
+    /// linear across the width, mm (0 = even wear).
+    #[serde(default)]
+    pub wear_gradient_mm: f64,
+    /// y where the groove depth is `depth_mm` under uneven wear (the centred
+    /// groove's centre), mm.
+    #[serde(default)]
+    pub wear_reference_y_mm: f64,
     /// The surface model in words.
     pub surface_model: String,
 }
@@ -622,8 +631,11 @@ pub fn tire_truth(geom: &TireGeometry) -> (TireTruth, Vec<GrooveTruth>) {
         depth_mm: p.depth_mm,
         tread_width_mm: p.tread_width_mm,
         crown_drop_mm: p.crown_drop_mm,
+        wear_gradient_mm: p.wear_gradient_mm,
+        wear_reference_y_mm: p.wear_reference_y_mm,
         surface_model: "tire frame: point (r cos psi, y, r sin psi), world = wheel_centre + rot_y(wheel_angle) * point; \
-            surface r(y) = outer_radius - crown_drop*(2y/tread_width)^2 - (new_depth - depth); \
+            surface r(y) = outer_radius - crown_drop*(2y/tread_width)^2 - (new_depth - depth) \
+            + wear_gradient*(y - wear_reference_y)/(y_last_groove - y_first_groove); \
             groove floor r = floor_radius (flat); TWI: floor + height over |s| <= length/2 - ramp, linear ramps, \
             s = arc length at the floor radius from the TWI centre"
             .into(),
@@ -725,6 +737,47 @@ mod tests {
             );
             assert!(pt.error_mm > 0.0);
         }
+    }
+
+    #[test]
+    fn uneven_wear_truth_uses_each_grooves_own_depth() {
+        // A cylinder-like crown (no crown drop) worn unevenly: at each
+        // groove the column's plane y = c cuts circles of the surface and
+        // floor radii there, so the 2-D closed form holds with that groove's
+        // own depth, and the perspective error is measured against it.
+        let spec = TireSpec::parse("205/50 R17").unwrap();
+        let mut p = TreadParams::passenger(&spec, 6.0);
+        p.crown_drop_mm = 0.0;
+        p.wear_gradient_mm = 0.8;
+        p.wear_reference_y_mm = p.grooves.centres_mm[1];
+        let g = TireGeometry::new(spec, p).unwrap();
+        for groove in [0, 3] {
+            let d = g.groove_depth_mm(groove);
+            assert!((d - 6.0).abs() > 0.1, "groove {groove} differs: {d}");
+            let ps = pose(&g, groove, 150.0, Tilt::default(), [0.0; 5], OFF_TWI);
+            let pt = perspective(&g, groove, &ps, 1.6).unwrap();
+            let r = g.surface_radius(g.grooves()[groove].centre_mm);
+            let closed = tangent_estimate_2d(r, 150.0, d, 1.6);
+            assert!(
+                (pt.estimate_mm - closed).abs() < 1e-4,
+                "groove {groove}: {} vs {closed}",
+                pt.estimate_mm
+            );
+            assert!((pt.error_mm - (pt.estimate_mm - d)).abs() < 1e-12);
+            let o = outlines(&g, groove, &ps).unwrap();
+            let s = OutlineSolver::new(&g);
+            for (surf, v) in [
+                (OutlineSurface::Crown, o.tread_v_px),
+                (OutlineSurface::Tread(TwiMode::Off), o.bare_floor_v_px),
+            ] {
+                assert!(s.pixel_clearance(&ps, surf, o.u_px, v).abs() < 1e-5);
+            }
+        }
+        let (_, grooves) = tire_truth(&g);
+        for (i, gt) in grooves.iter().enumerate() {
+            assert_eq!(gt.depth_mm, g.groove_depth_mm(i));
+        }
+        assert!((grooves[3].depth_mm - grooves[0].depth_mm - 0.8).abs() < 1e-12);
     }
 
     #[test]
