@@ -24,6 +24,7 @@ const MATERIAL_NAMES: [&str; MATERIAL_COUNT] = [
     "road",
     "arch",
     "debris",
+    "fill",
 ];
 /// Display colours for the glb, linear RGB, indexed by material: dark rubber,
 /// the TWI a little lighter so it can be found in a viewer.
@@ -36,6 +37,7 @@ const MATERIAL_COLOURS: [[f32; 3]; MATERIAL_COUNT] = [
     [0.4, 0.4, 0.4],
     [0.1, 0.1, 0.1],
     [0.3, 0.3, 0.3],
+    [0.12, 0.1, 0.08],
 ];
 /// glTF chunk and header constants (glTF 2.0 spec, "Binary glTF Layout").
 const GLB_MAGIC: u32 = 0x4654_6C67;

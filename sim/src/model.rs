@@ -42,20 +42,24 @@
 
 use std::f64::consts::TAU;
 
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 
 use crate::assets;
 use crate::camera::{Camera, Intrinsics, Tilt};
-use crate::effects::{self, dirt::StonePlacement, vibration::Vibration as VibrationSignal};
+use crate::effects::{
+    self,
+    dirt::{BlobPlacement, StonePlacement},
+    vibration::Vibration as VibrationSignal,
+};
 use crate::error::SimError;
 use crate::scenario::{MotionMode, SequenceParams};
 use crate::scene::{
     FrameScene, Light, MATERIAL_COUNT, MaterialId, Mesh, RoadTexture, SequenceScene,
 };
-use crate::tire::{TireGeometry, TireSpec};
+use crate::tire::{GrooveFill, TireGeometry, TireSpec, wrap_angle};
 use crate::truth::{
-    self, CameraLabel, FrameFlags, FrameTruth, Pose, SequenceTruth, TWI_IN_VIEW_PX, Vibration,
-    outlines,
+    self, CameraLabel, DebrisBump, FrameFlags, FrameTruth, Pose, SequenceTruth, Sphere,
+    TWI_IN_VIEW_PX, Vibration, outlines,
 };
 
 /// km/h → mm/s.
@@ -78,6 +82,13 @@ pub const DEBRIS_NEAR_GRAZING_MM: f64 = 5.0;
 /// Tread arc beyond the grazing arc on either side that is still in the
 /// image (stones placed there show up without touching the grazing line).
 const VISIBLE_MARGIN_MM: f64 = 40.0;
+/// Latitude rings of a tread-bar blob's UV sphere.
+pub const SPHERE_RINGS: usize = 16;
+/// Longitude segments of a blob's UV sphere: with vertices on the sphere the
+/// outline lies within `r·(1 − cos(π/32)) ≈ 0.005·r` inside the true one
+/// (0.01 mm for a 4 mm blob), below the truth's pixel tolerance at these
+/// distances.
+pub const SPHERE_SEGMENTS: usize = 32;
 /// File name of the stone mesh inside the assets folder (unit size: the
 /// mesh is scaled by each stone's size).
 pub const STONES_FILE: &str = "stones.obj";
@@ -87,6 +98,42 @@ pub const STONES_FILE: &str = "stones.obj";
 /// the tint is neutral. (Multiplying by a second per-surface albedo made
 /// asphalt ≈ 0.012, darker than the tire.)
 const ROAD_TINT: [f32; 3] = [1.0; 3];
+
+/// Appends a UV sphere (vertices on the sphere, outward normals, CCW) of
+/// `radius_mm` at `centre` to `mesh`.
+fn append_sphere(mesh: &mut Mesh, centre: DVec3, radius_mm: f64, material: MaterialId) {
+    let base = mesh.positions.len() as u32;
+    for i in 0..=SPHERE_RINGS {
+        let theta = std::f64::consts::PI * i as f64 / SPHERE_RINGS as f64;
+        for j in 0..SPHERE_SEGMENTS {
+            let phi = TAU * j as f64 / SPHERE_SEGMENTS as f64;
+            let n = DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            mesh.positions
+                .push((centre + n * radius_mm).as_vec3().to_array());
+            mesh.normals.push(n.as_vec3().to_array());
+            mesh.materials.push(material as u8);
+        }
+    }
+    let seg = SPHERE_SEGMENTS as u32;
+    for i in 0..SPHERE_RINGS as u32 {
+        for j in 0..seg {
+            let (a, b) = (base + i * seg + j, base + i * seg + (j + 1) % seg);
+            let (c, d) = (a + seg, b + seg);
+            // For n = (sinθ cosφ, cosθ, sinθ sinφ), ∂φ × ∂θ points outward,
+            // so (a, b, c) and (b, d, c) wind counter-clockwise from outside.
+            if i > 0 {
+                mesh.indices.extend_from_slice(&[a, b, c]);
+            }
+            if i + 1 < SPHERE_RINGS as u32 {
+                mesh.indices.extend_from_slice(&[b, d, c]);
+            }
+        }
+    }
+}
 
 /// The per-material albedo table of a sequence.
 pub fn albedo_table() -> [[f32; 3]; MATERIAL_COUNT] {
@@ -98,6 +145,7 @@ pub fn albedo_table() -> [[f32; 3]; MATERIAL_COUNT] {
     a[MaterialId::Road as usize] = ROAD_TINT;
     a[MaterialId::Arch as usize] = [ARCH_ALBEDO; 3];
     a[MaterialId::Debris as usize] = [DEBRIS_ALBEDO; 3];
+    a[MaterialId::Fill as usize] = crate::effects::dirt::MUD_ALBEDO_LINEAR;
     a
 }
 
@@ -112,6 +160,7 @@ pub struct SceneModel {
     theta_graze: f64,
     vibration: VibrationSignal,
     stones: Vec<StonePlacement>,
+    blobs: Vec<BlobPlacement>,
 }
 
 impl SceneModel {
@@ -178,6 +227,7 @@ impl SceneModel {
             theta_graze,
             vibration,
             stones: Vec::new(),
+            blobs: Vec::new(),
         };
         if fx.stones.count > 0 {
             let g = &model.geom.grooves()[c.groove];
@@ -198,7 +248,82 @@ impl SceneModel {
                 params.seed,
             )?;
         }
+        // Fills and blobs use tire-frame ψ directly.
+        let psi0 = model.angle_at(0.0) + theta_graze;
+        let psi1 = model.angle_at(m.duration_s()) + theta_graze;
+        let margin = VISIBLE_MARGIN_MM / r;
+        let visible = (psi0 - margin, psi1 + margin);
+        if fx.fill.stretches > 0 {
+            let fills = effects::dirt::place_fills(&fx.fill, visible, (psi0, psi1), params.seed)?
+                .into_iter()
+                .map(|f| GrooveFill {
+                    groove: c.groove,
+                    angle_rad: f.angle_rad,
+                    length_mm: f.length_mm,
+                    ramp_mm: f.ramp_mm,
+                    height_mm: f.height_mm,
+                })
+                .collect();
+            model.geom = model.geom.clone().with_fills(fills)?;
+        }
+        if fx.tread_debris.count > 0 {
+            let geom = &model.geom;
+            let gs = geom.grooves();
+            let g = &gs[c.groove];
+            let half = 0.5 * geom.params.tread_width_mm;
+            let ribs = effects::dirt::RibSpan {
+                left_mm: (
+                    c.groove
+                        .checked_sub(1)
+                        .map_or(-half, |i| gs[i].wall_tops_mm[1]),
+                    g.wall_tops_mm[0],
+                ),
+                right_mm: (
+                    g.wall_tops_mm[1],
+                    gs.get(c.groove + 1).map_or(half, |n| n.wall_tops_mm[0]),
+                ),
+            };
+            model.blobs = effects::dirt::place_tread_debris(
+                &fx.tread_debris,
+                &ribs,
+                &|y| geom.surface_radius(y),
+                visible,
+                (psi0, psi1),
+                params.seed,
+            )?;
+        }
         Ok(model)
+    }
+
+    /// The blobs on the tread bar beside the centred groove (tire frame).
+    pub fn tread_debris(&self) -> &[BlobPlacement] {
+        &self.blobs
+    }
+
+    /// Bumps the blobs put on the tread bar's outline in a pose (blobs
+    /// within reach of the grazing line only: farther ones cannot stick out
+    /// beyond the silhouette).
+    fn debris_bumps(&self, pose: &Pose, tread_v_px: f64) -> Result<Vec<DebrisBump>, SimError> {
+        let r = self.geom.max_radius_mm();
+        let psi_graze = pose.wheel_angle + self.theta_graze;
+        let rot = DMat3::from_rotation_y(pose.wheel_angle);
+        let mut bumps = Vec::new();
+        for (i, b) in self.blobs.iter().enumerate() {
+            // A blob protruding p = size beyond the surface clears the
+            // silhouette only within √(2·R·p) of the grazing point.
+            let reach_mm = (2.0 * r * b.size_mm).sqrt() + b.size_mm + DEBRIS_NEAR_GRAZING_MM;
+            if wrap_angle(b.angle_rad - psi_graze).abs() * b.radius_mm > reach_mm {
+                continue;
+            }
+            let sphere = Sphere {
+                centre: pose.wheel_centre + rot * b.centre_tire_mm(),
+                radius_mm: 0.5 * b.size_mm,
+            };
+            if let Some(bump) = truth::blob_bump(&self.geom, pose, i, &sphere, tread_v_px)? {
+                bumps.push(bump);
+            }
+        }
+        Ok(bumps)
     }
 
     /// The stones in the centred groove (tire frame).
@@ -272,6 +397,19 @@ impl SceneModel {
         mesh
     }
 
+    /// Appends the tread-bar blobs to a tire mesh (tire frame) as UV spheres
+    /// of [`SPHERE_RINGS`] × [`SPHERE_SEGMENTS`], vertices on the sphere.
+    fn add_blobs(&self, mesh: &mut Mesh) {
+        for b in &self.blobs {
+            append_sphere(
+                mesh,
+                b.centre_tire_mm(),
+                0.5 * b.size_mm,
+                MaterialId::Debris,
+            );
+        }
+    }
+
     /// The stone mesh from the assets folder, when the sequence has stones.
     pub fn stone_asset(&self) -> Result<Option<Mesh>, SimError> {
         if self.stones.is_empty() {
@@ -288,11 +426,13 @@ impl SceneModel {
         road: RoadTexture,
         static_meshes: Vec<Mesh>,
     ) -> Result<SequenceScene, SimError> {
-        let tire = match self.stone_asset()? {
+        let mut tire = match self.stone_asset()? {
             Some(stone) => self.tire_mesh_with_stones(&stone),
             None => self.tire_mesh(),
         };
+        self.add_blobs(&mut tire);
         let mut albedo = albedo_table();
+        albedo[MaterialId::Fill as usize] = self.params.effects.fill.albedo_linear();
         let dust = &self.params.effects.dust;
         if dust.coverage > 0.0 {
             let c = dust.coverage as f32;
@@ -406,6 +546,15 @@ impl SceneModel {
         };
         let o = outlines(&self.geom, groove, &pose)?;
         let raise = o.twi_raise_px();
+        let scanned = truth::perceived_floor_v(&self.geom, groove, &pose, &o)?;
+        // Differences below the bisection noise are no occlusion: then the
+        // perceived outline is the true one, exactly.
+        let (perceived_floor, fill_raise) = if o.floor_v_px - scanned > truth::RAISE_NOISE_PX {
+            (scanned, o.floor_v_px - scanned)
+        } else {
+            (o.floor_v_px, 0.0)
+        };
+        let bumps = self.debris_bumps(&pose, o.tread_v_px)?;
         let t = FrameTruth {
             index: i,
             time_s: self.time_s(i),
@@ -420,6 +569,9 @@ impl SceneModel {
             floor_line_px: [o.u_px, o.floor_v_px],
             dp_px: o.dp_px(),
             twi_raise_px: raise,
+            perceived_floor_line_px: Some([o.u_px, perceived_floor]),
+            perceived_dp_px: Some(perceived_floor - o.tread_v_px),
+            fill_raise_px: fill_raise,
             twi_world_deg: truth::twi_world_deg(&self.geom, groove, fs.wheel_angle),
             flags: FrameFlags {
                 twi_in_view: raise > TWI_IN_VIEW_PX,
@@ -427,7 +579,10 @@ impl SceneModel {
                 soiling: self.params.effects.soiling.spots > 0
                     || self.params.effects.soiling.film_fraction > 0.0,
                 steer_deg: self.params.motion.steer_deg,
+                fill_in_view: fill_raise > TWI_IN_VIEW_PX,
+                tread_debris_in_view: !bumps.is_empty(),
             },
+            tread_debris_px: bumps,
         };
         Ok((fs, t))
     }
@@ -458,6 +613,8 @@ impl SceneModel {
             depth_mm: self.geom.groove_depth_mm(groove),
             grooves,
             perspective,
+            fills: self.geom.fills().to_vec(),
+            tread_debris: self.blobs.clone(),
             params: self.params.clone(),
         })
     }
@@ -515,7 +672,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
         let text = std::fs::read_to_string(&path)
             .unwrap()
-            .replace("[tire.grooves]", "wear_gradient_mm = 0.8\n\n[tire.grooves]");
+            .replace("wear_gradient_mm = 0.0", "wear_gradient_mm = 0.8");
         let p = Scenario::parse(&text, &path).unwrap().sequence(0).unwrap();
         let m = SceneModel::new(&p).unwrap();
         let t = m.sequence_truth().unwrap();
@@ -849,6 +1006,87 @@ mod tests {
             (integral - travelled).abs() < 0.05,
             "{integral} vs {travelled}"
         );
+    }
+
+    #[test]
+    fn mud_and_tread_debris_are_seeded_flagged_and_leave_the_rubber_truth() {
+        let clean = setup_i_seq(2);
+        let mut p = clean.clone();
+        p.effects.fill = crate::effects::dirt::FillConfig {
+            stretches: 1,
+            height_mm: 2.5,
+            length_min_mm: 30.0,
+            length_max_mm: 30.0,
+            ..crate::effects::dirt::FillConfig::default()
+        };
+        p.effects.tread_debris = crate::effects::dirt::TreadDebrisConfig {
+            count: 4,
+            grazing_fraction: 1.0,
+            ..crate::effects::dirt::TreadDebrisConfig::default()
+        };
+        let m = SceneModel::new(&p).unwrap();
+        let plain = SceneModel::new(&clean).unwrap();
+        assert_eq!(m.geometry().fills().len(), 1);
+        assert_eq!(m.tread_debris().len(), 4);
+        let again = SceneModel::new(&p).unwrap();
+        assert_eq!(m.geometry().fills(), again.geometry().fills());
+        assert_eq!(m.tread_debris(), again.tread_debris());
+        let (mut filled, mut bumped) = (0, 0);
+        for i in 0..m.frame_count() {
+            let t = m.frame(i).unwrap().1;
+            let c = plain.frame(i).unwrap().1;
+            // The rubber truth is the clean tire's.
+            assert_eq!((t.dp_px, t.floor_line_px), (c.dp_px, c.floor_line_px));
+            assert_eq!(c.perceived_dp_px, Some(c.dp_px));
+            assert!(c.tread_debris_px.is_empty() && !c.flags.fill_in_view);
+            let seen = t.perceived_dp_px.unwrap();
+            assert!((t.dp_px - seen - t.fill_raise_px).abs() < 1e-9);
+            if t.flags.fill_in_view {
+                filled += 1;
+                assert!(seen < t.dp_px, "mud raises the visible floor");
+            } else {
+                assert_eq!(seen, t.dp_px);
+            }
+            assert_eq!(t.flags.tread_debris_in_view, !t.tread_debris_px.is_empty());
+            for b in &t.tread_debris_px {
+                bumped += 1;
+                assert!(b.raise_px > 0.0 && b.blob < 4);
+                // On a rib: away from the groove's truth column.
+                assert!((b.u_px - t.tread_line_px[0]).abs() > b.half_width_px);
+            }
+        }
+        assert!(filled > 0 && filled < m.frame_count(), "{filled}");
+        assert!(bumped > 0, "no blob reached the outline");
+        // truth.json records them; the mesh carries the fill and the blobs.
+        let st = m.sequence_truth().unwrap();
+        assert_eq!(st.fills.len(), 1);
+        assert_eq!(st.tread_debris.len(), 4);
+        assert_eq!(st.depth_mm, plain.sequence_truth().unwrap().depth_mm);
+        let scene_mesh = m.tire_mesh();
+        assert!(scene_mesh.materials.contains(&(MaterialId::Fill as u8)));
+        let mut with_blobs = scene_mesh.clone();
+        m.add_blobs(&mut with_blobs);
+        let n = (SPHERE_RINGS + 1) * SPHERE_SEGMENTS;
+        assert_eq!(
+            with_blobs.positions.len(),
+            scene_mesh.positions.len() + 4 * n
+        );
+        for (k, b) in m.tread_debris().iter().enumerate() {
+            let c = b.centre_tire_mm();
+            let start = scene_mesh.positions.len() + k * n;
+            for q in &with_blobs.positions[start..start + n] {
+                let d = DVec3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2])) - c;
+                assert!((d.length() - 0.5 * b.size_mm).abs() < 1e-4);
+            }
+        }
+        // Outward winding: each face's normal agrees with its vertices'.
+        let first = scene_mesh.positions.len() as u32;
+        for t in with_blobs.indices.chunks(3).filter(|t| t[0] >= first) {
+            let v = |i: u32| DVec3::from(with_blobs.positions[i as usize].map(f64::from));
+            let n = (v(t[1]) - v(t[0])).cross(v(t[2]) - v(t[0]));
+            let vn = DVec3::from(with_blobs.normals[t[0] as usize].map(f64::from));
+            assert!(n.dot(vn) > 0.0, "inward blob face");
+        }
     }
 
     #[test]

@@ -735,6 +735,7 @@ const LATERAL_RIBS: &[&str] = &["shoulders", "all", "none"];
 const TWI_LIMITS: &[&str] = &["none", "fold", "clamp"];
 const SPEED_PROFILES: &[&str] = &["constant", "set_off", "stop"];
 const TONE_CURVES: &[&str] = &["srgb", "gamma", "reinhard"];
+const FILL_KINDS: &[&str] = &["mud", "snow"];
 
 fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let (size, size_line) = t.plain_str("size", "205/50 R17")?;
@@ -842,7 +843,8 @@ fn read_camera(t: &mut Tab<'_>) -> Result<CameraSection, SimError> {
 /// `scenarios/effects-presets.md`) and draws its distributions from the
 /// sequence's seed, one stream per sub-table. Sub-tables: `vibration`
 /// (`[[effects.vibration.components]]`), `exposure`, `motion_blur`,
-/// `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`;
+/// `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`,
+/// `fill` (snow/mud in the groove), `tread_debris` (blobs on the tread bar);
 /// keys are the fields of the [`crate::effects`] configs. Every sub-table
 /// missing = that effect off.
 fn read_effects(
@@ -1086,6 +1088,42 @@ fn read_effects(
             return Err(t.invalid(k, t.line(k), format!("{v} is not in [{lo}, {hi}]")));
         }
     }
+    t.finish()?;
+
+    let mut t = top.table("fill")?;
+    let mut rng = section_rng(seed, "effects.fill");
+    let d = dirt::FillConfig::default();
+    let kind = match t
+        .str_param("kind", "mud", FILL_KINDS)?
+        .draw(&mut rng)
+        .as_str()
+    {
+        "snow" => dirt::FillKind::Snow,
+        _ => dirt::FillKind::Mud,
+    };
+    e.fill = dirt::FillConfig {
+        stretches: t.draw_count("stretches", d.stretches, 64, &mut rng)?,
+        kind,
+        height_mm: t.draw("height_mm", d.height_mm, &mut rng)?,
+        length_min_mm: t.draw("length_min_mm", d.length_min_mm, &mut rng)?,
+        length_max_mm: t.draw("length_max_mm", d.length_max_mm, &mut rng)?,
+        ramp_mm: t.draw("ramp_mm", d.ramp_mm, &mut rng)?,
+        grazing_fraction: t.draw("grazing_fraction", d.grazing_fraction, &mut rng)?,
+    };
+    t.effect_check(e.fill.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("tread_debris")?;
+    let mut rng = section_rng(seed, "effects.tread_debris");
+    let d = dirt::TreadDebrisConfig::default();
+    e.tread_debris = dirt::TreadDebrisConfig {
+        count: t.draw_count("count", d.count, 256, &mut rng)?,
+        size_min_mm: t.draw("size_min_mm", d.size_min_mm, &mut rng)?,
+        size_max_mm: t.draw("size_max_mm", d.size_max_mm, &mut rng)?,
+        grazing_fraction: t.draw("grazing_fraction", d.grazing_fraction, &mut rng)?,
+        reach_mm: t.draw("reach_mm", d.reach_mm, &mut rng)?,
+    };
+    t.effect_check(e.tread_debris.validate())?;
     t.finish()?;
     top.finish()?;
     Ok(e)
@@ -2002,6 +2040,15 @@ fn resolve(
     let r = &spec.render;
     let mut effects = read_effects(file, &spec.effects_nodes, seed)?;
     effects.twi_tolerance = twi_tolerance;
+    if effects.fill.stretches > 0 && effects.fill.height_mm > tread.new_depth_mm {
+        return Err(err(
+            "effects.fill.height_mm",
+            format!(
+                "{} mm is above the new tread ({} mm deep)",
+                effects.fill.height_mm, tread.new_depth_mm
+            ),
+        ));
+    }
     Ok(SequenceParams {
         scenario: name.to_string(),
         index,
@@ -2291,6 +2338,46 @@ count = { choice = [0, 2] }
     }
 
     #[test]
+    fn fill_and_tread_debris_keys_resolve_and_bad_values_name_the_key() {
+        let s = parse(
+            "[effects.fill]\nstretches = 2\nkind = \"snow\"\nheight_mm = { uniform = [1.0, 2.0] }\n[effects.tread_debris]\ncount = 3\n",
+        )
+        .unwrap();
+        let e = s.sequence(0).unwrap().effects;
+        assert_eq!(
+            (e.fill.stretches, e.fill.kind),
+            (2, effects::dirt::FillKind::Snow)
+        );
+        assert!((1.0..=2.0).contains(&e.fill.height_mm));
+        assert_eq!(e.tread_debris.count, 3);
+        let off = parse("").unwrap().sequence(0).unwrap().effects;
+        assert_eq!(off.fill.stretches, 0);
+        assert_eq!(off.tread_debris.count, 0);
+        for (text, key) in [
+            (
+                "[effects.fill]\nstretches = 1\nkind = \"sand\"\n",
+                "effects.fill.kind",
+            ),
+            (
+                "[effects.fill]\nstretches = 1\nramp_mm = 30.0\n",
+                "effects.fill.length_min_mm",
+            ),
+            (
+                "[effects.fill]\nstretches = 1\nheight_mm = 12.0\n",
+                "effects.fill.height_mm",
+            ),
+            ("[effects.fill]\ndepth_mm = 1.0\n", "effects.fill.depth_mm"),
+            (
+                "[effects.tread_debris]\ncount = 2\nsize_max_mm = 0.5\n",
+                "effects.tread_debris.size_max_mm",
+            ),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("test.toml"), "{text}: {e}");
+        }
+    }
+
+    #[test]
     fn effects_errors_name_key_line_and_expectation() {
         let e = parse(
             "[effects.noise]
@@ -2390,7 +2477,28 @@ enabled = 1
             effects::vibration::VibrationConfig::setup_ii()
         );
         assert!(fx[2].motion_blur.enabled && fx[2].defocus.enabled && fx[2].soiling.spots == 3);
-        for name in ["vibration", "noise", "jpeg", "twi", "soiling", "wear"] {
+        let iii = Scenario::load(&root.join("setup-iii.toml")).unwrap();
+        let drawn: Vec<EffectsParams> = (0..iii.sequence_count())
+            .map(|i| iii.sequence(i).unwrap().effects)
+            .collect();
+        assert!(
+            drawn.iter().any(|e| e.fill.stretches > 0),
+            "setup III: no mud"
+        );
+        assert!(
+            drawn.iter().any(|e| e.tread_debris.count > 0),
+            "setup III: no debris"
+        );
+        for name in [
+            "vibration",
+            "noise",
+            "jpeg",
+            "twi",
+            "soiling",
+            "wear",
+            "fill",
+            "tread-debris",
+        ] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");
         }

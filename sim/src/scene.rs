@@ -29,10 +29,12 @@ pub enum MaterialId {
     Arch = 6,
     /// Stones and debris.
     Debris = 7,
+    /// Snow or mud filling a main groove (issue 5).
+    Fill = 8,
 }
 
 /// Number of material ids, for per-material tables.
-pub const MATERIAL_COUNT: usize = 8;
+pub const MATERIAL_COUNT: usize = 9;
 
 /// Indexed triangle mesh, counter-clockwise front faces, outward normals.
 #[derive(Debug, Clone, Default, PartialEq)]

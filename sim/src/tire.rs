@@ -35,6 +35,13 @@
 //! Shoulders (a circular arc) and sidewalls (down to the rim) are a fixed
 //! profile independent of `ψ`.
 //!
+//! Snow or mud in a groove ([`GrooveFill`], issue 5) is not rubber: the
+//! radius function [`TireGeometry::tread_radius`] (and so the groove depth
+//! and the true outlines) ignores it, while
+//! [`TireGeometry::visible_radius`] — what the mesh and a perfect edge
+//! detector see — raises the groove's cross-section to the fill's top over
+//! its stretch, with linear ramps at both ends like a TWI's.
+//!
 //! # Mesh
 //! The mesh is the radius function on a tensor grid of angular columns ×
 //! profile rows. Both sample lists contain every feature edge (groove wall
@@ -368,6 +375,37 @@ pub struct Twi {
     pub height_mm: f64,
 }
 
+/// A stretch of a main groove filled with snow or mud: a flat top
+/// `height_mm` above the floor between the walls over `length_mm` of the
+/// floor's arc (ramps included), linear ramps of `ramp_mm` at both ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GrooveFill {
+    /// Groove index.
+    pub groove: usize,
+    /// Tire-frame angle ψ of the stretch's centre, radians.
+    pub angle_rad: f64,
+    /// Length at the floor, ramps included, mm.
+    pub length_mm: f64,
+    /// Ramp length at each end, mm.
+    pub ramp_mm: f64,
+    /// Height of the flat top above the floor, mm.
+    pub height_mm: f64,
+}
+
+/// Height of a plateau with linear ramps at arc distance `s_mm` from its
+/// centre (TWIs and fills share the shape), mm.
+fn ramped_height(s_mm: f64, length_mm: f64, ramp_mm: f64, height_mm: f64) -> f64 {
+    let half = 0.5 * length_mm;
+    if s_mm >= half {
+        return 0.0;
+    }
+    if s_mm <= half - ramp_mm {
+        height_mm
+    } else {
+        height_mm * (half - s_mm) / ramp_mm
+    }
+}
+
 /// A validated tire: spec, tread parameters and derived features.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TireGeometry {
@@ -384,6 +422,8 @@ pub struct TireGeometry {
     wear_slope: f64,
     /// y of the worn crown's highest point (the wheel rests on it), mm.
     crown_y_mm: f64,
+    /// Snow or mud in the grooves (not rubber).
+    fills: Vec<GrooveFill>,
 }
 
 fn geometry_err(key: &str, message: String) -> SimError {
@@ -693,6 +733,7 @@ impl TireGeometry {
             tan_draft: tan_d,
             wear_slope,
             crown_y_mm: 0.0,
+            fills: Vec::new(),
         };
         geom.crown_y_mm = geom.highest_crown_y();
         for gi in 0..geom.grooves.len() {
@@ -714,6 +755,54 @@ impl TireGeometry {
     /// Derived main grooves, ascending y.
     pub fn grooves(&self) -> &[Groove] {
         &self.grooves
+    }
+
+    /// The same tire with snow or mud in its grooves. Errors (naming the
+    /// `effects.fill` key) on a groove index beyond the tire, or a stretch
+    /// whose ramps leave no plateau, that is longer than the floor's
+    /// circumference or whose height is not in (0, new depth].
+    pub fn with_fills(mut self, fills: Vec<GrooveFill>) -> Result<Self, SimError> {
+        for (i, f) in fills.iter().enumerate() {
+            let Some(g) = self.grooves.get(f.groove) else {
+                return Err(geometry_err(
+                    "effects.fill",
+                    format!(
+                        "stretch {i} in groove {} of {}",
+                        f.groove,
+                        self.grooves.len()
+                    ),
+                ));
+            };
+            if !(f.height_mm > 0.0 && f.height_mm <= self.params.new_depth_mm) {
+                return Err(geometry_err(
+                    "effects.fill.height_mm",
+                    format!(
+                        "{} mm is outside (0, new depth {} mm]",
+                        f.height_mm, self.params.new_depth_mm
+                    ),
+                ));
+            }
+            if !(f.ramp_mm >= 0.0
+                && 2.0 * f.ramp_mm < f.length_mm
+                && f.length_mm < TAU * g.floor_radius_mm
+                && f.angle_rad.is_finite())
+            {
+                return Err(geometry_err(
+                    "effects.fill.length_min_mm",
+                    format!(
+                        "stretch {i}: {} mm with {} mm ramps does not fit the groove",
+                        f.length_mm, f.ramp_mm
+                    ),
+                ));
+            }
+        }
+        self.fills = fills;
+        Ok(self)
+    }
+
+    /// Snow or mud in the grooves.
+    pub fn fills(&self) -> &[GrooveFill] {
+        &self.fills
     }
 
     /// All TWIs, groove by groove.
@@ -831,17 +920,18 @@ impl TireGeometry {
         let mut h = 0.0_f64;
         for t in self.groove_twis(gi) {
             let s = wrap_angle(psi - t.angle_rad).abs() * floor_r;
-            let half = 0.5 * t.length_mm;
-            if s >= half {
-                continue;
-            }
-            let plateau = half - t.ramp_mm;
-            let ht = if s <= plateau {
-                t.height_mm
-            } else {
-                t.height_mm * (half - s) / t.ramp_mm
-            };
-            h = h.max(ht);
+            h = h.max(ramped_height(s, t.length_mm, t.ramp_mm, t.height_mm));
+        }
+        h
+    }
+
+    /// Height of the snow or mud in groove `gi` above its floor at angle
+    /// `psi` (0 where there is none), mm.
+    pub fn fill_height(&self, gi: usize, psi: f64) -> f64 {
+        let mut h = 0.0_f64;
+        for f in self.fills.iter().filter(|f| f.groove == gi) {
+            let s = wrap_angle(psi - f.angle_rad).abs() * self.grooves[gi].floor_radius_mm;
+            h = h.max(ramped_height(s, f.length_mm, f.ramp_mm, f.height_mm));
         }
         h
     }
@@ -890,8 +980,18 @@ impl TireGeometry {
     }
 
     /// The tread radius function `r(ψ, y)` for `|y| ≤ tread_width/2`, mm, and
-    /// the material of that point.
+    /// the material of that point: the rubber (snow and mud ignored).
     pub fn tread_radius(&self, psi: f64, y: f64, twi: TwiMode) -> (f64, MaterialId) {
+        self.radius_impl(psi, y, twi, false)
+    }
+
+    /// The visible surface's radius: [`Self::tread_radius`] with the grooves'
+    /// snow or mud on top ([`MaterialId::Fill`] where it shows).
+    pub fn visible_radius(&self, psi: f64, y: f64, twi: TwiMode) -> (f64, MaterialId) {
+        self.radius_impl(psi, y, twi, !self.fills.is_empty())
+    }
+
+    fn radius_impl(&self, psi: f64, y: f64, twi: TwiMode, with_fill: bool) -> (f64, MaterialId) {
         let mut r = self.surface_radius(y);
         let mut mat = MaterialId::Tread;
         // Lateral grooves and sipes open into the main grooves' walls but
@@ -916,7 +1016,14 @@ impl TireGeometry {
                 TwiMode::Raised { groove, height_mm } if groove == gi => height_mm,
                 TwiMode::Raised { .. } => 0.0,
             };
-            let (h, m) = if raise > cut {
+            let fill = if with_fill {
+                self.fill_height(gi, psi)
+            } else {
+                0.0
+            };
+            let (h, m) = if fill > cut && fill >= raise {
+                (fill, MaterialId::Fill)
+            } else if raise > cut {
                 (raise, MaterialId::Twi)
             } else {
                 (cut, MaterialId::Groove)
@@ -955,6 +1062,12 @@ impl TireGeometry {
                 }
                 // Kinks on the wall where the TWI tops and lateral floors meet it.
                 let mut heights = vec![p.twi.nominal_height_mm];
+                heights.extend(
+                    self.fills
+                        .iter()
+                        .filter(|f| f.groove == gi)
+                        .map(|f| f.height_mm),
+                );
                 let outer_wall =
                     (gi == 0 && side < 0.0) || (gi + 1 == self.grooves.len() && side > 0.0);
                 if lat_ribs == LateralRibs::All
@@ -1083,12 +1196,21 @@ impl TireGeometry {
                 feats.push((sc + hw, 2));
             }
         }
-        for t in &self.twis {
-            let fr = self.grooves[t.groove].floor_radius_mm;
-            let half = 0.5 * t.length_mm / fr;
-            let plateau = (0.5 * t.length_mm - t.ramp_mm) / fr;
+        let ramped = self
+            .twis
+            .iter()
+            .map(|t| (t.groove, t.angle_rad, t.length_mm, t.ramp_mm))
+            .chain(
+                self.fills
+                    .iter()
+                    .map(|f| (f.groove, f.angle_rad, f.length_mm, f.ramp_mm)),
+            );
+        for (gi, angle, length, ramp) in ramped {
+            let fr = self.grooves[gi].floor_radius_mm;
+            let half = 0.5 * length / fr;
+            let plateau = (0.5 * length - ramp) / fr;
             for d in [-half, -plateau, plateau, half] {
-                feats.push((t.angle_rad + d, 2));
+                feats.push((angle + d, 2));
             }
         }
         let mut feats: Vec<(f64, u8)> = feats
@@ -1178,7 +1300,7 @@ impl TireGeometry {
                     Row::Fixed { y, r } => (y, r, MaterialId::Sidewall),
                     Row::Tread { y, side } => {
                         let (r, m) =
-                            self.tread_radius(psi_eval, y + side * EDGE_EPS_MM, TwiMode::On);
+                            self.visible_radius(psi_eval, y + side * EDGE_EPS_MM, TwiMode::On);
                         (y, r, m)
                     }
                 };
@@ -1415,6 +1537,67 @@ mod tests {
     }
 
     #[test]
+    fn fill_shows_in_the_visible_surface_and_mesh_but_not_in_the_rubber() {
+        let g = setup_i();
+        let gr = g.grooves()[1];
+        let fill = GrooveFill {
+            groove: 1,
+            angle_rad: 0.5,
+            length_mm: 40.0,
+            ramp_mm: 3.0,
+            height_mm: 2.0,
+        };
+        let g = g.with_fills(vec![fill]).unwrap();
+        let c = gr.centre_mm;
+        // On the plateau: the fill's top, material Fill; the rubber is the floor.
+        let (r, m) = g.visible_radius(0.5, c, TwiMode::On);
+        assert!((r - gr.floor_radius_mm - 2.0).abs() < 1e-12);
+        assert_eq!(m, MaterialId::Fill);
+        assert!((g.tread_radius(0.5, c, TwiMode::On).0 - gr.floor_radius_mm).abs() < 1e-12);
+        assert!((g.groove_depth_mm(1) - 6.0).abs() < 1e-12);
+        // Half-way up a ramp, beyond the stretch, and in another groove.
+        let mid_ramp = 0.5 + (20.0 - 1.5) / gr.floor_radius_mm;
+        assert!((g.fill_height(1, mid_ramp) - 1.0).abs() < 1e-9);
+        assert_eq!(g.fill_height(1, 0.5 + 20.01 / gr.floor_radius_mm), 0.0);
+        assert_eq!(g.fill_height(2, 0.5), 0.0);
+        // Between the walls at the fill's height it spans the groove.
+        let s = g.wall_offset_at_height(&gr, 2.0).unwrap();
+        assert_eq!(
+            g.visible_radius(0.5, c + 0.99 * s, TwiMode::On).1,
+            MaterialId::Fill
+        );
+        let mesh = g.mesh();
+        assert!(mesh.materials.contains(&(MaterialId::Fill as u8)));
+        check_mesh_exact(&g);
+        // A fill over a TWI covers it where it is higher.
+        let over_twi = setup_i()
+            .with_fills(vec![GrooveFill {
+                angle_rad: 0.0,
+                height_mm: 2.5,
+                ..fill
+            }])
+            .unwrap();
+        assert_eq!(
+            over_twi.visible_radius(0.0, c, TwiMode::On).1,
+            MaterialId::Fill
+        );
+        for bad in [
+            GrooveFill { groove: 7, ..fill },
+            GrooveFill {
+                height_mm: 0.0,
+                ..fill
+            },
+            GrooveFill {
+                ramp_mm: 25.0,
+                ..fill
+            },
+        ] {
+            let e = setup_i().with_fills(vec![bad]).unwrap_err();
+            assert!(e.to_string().contains("effects.fill"), "{e}");
+        }
+    }
+
+    #[test]
     fn silhouette_error_below_tolerance() {
         let g = setup_i();
         let e = g.max_silhouette_error_mm();
@@ -1540,7 +1723,7 @@ mod tests {
             let mut hi = f64::NEG_INFINITY;
             for dp in [-1e-7, 0.0, 1e-7] {
                 for dy in [-1e-5, 0.0, 1e-5] {
-                    let v = g.tread_radius(psi + dp, y + dy, TwiMode::On).0;
+                    let v = g.visible_radius(psi + dp, y + dy, TwiMode::On).0;
                     lo = lo.min(v);
                     hi = hi.max(v);
                 }

@@ -29,6 +29,26 @@
 //! - `dp_px` = floor line − tread line (v, pixels, positive);
 //! - `twi_raise_px` = floor line without TWIs − floor line with them.
 //!
+//! # Perceived outlines (issue 5: snow, mud, debris)
+//! What a perfect edge detector sees where something that is not rubber
+//! occludes the outline, beside the true (rubber) values above, from the
+//! same solver:
+//! - **perceived floor line** ([`perceived_floor_v`]): outline of the
+//!   visible surface ([`TireGeometry::visible_radius`]: the rubber with the
+//!   groove's snow or mud on top) at the truth column, scanned like the
+//!   floor line; `perceived_dp_px` = perceived floor − tread line,
+//!   `fill_raise_px` = floor line − perceived floor line (0 where no fill
+//!   reaches the rays);
+//! - **tread-bar bumps** ([`blob_bump`]): a blob (sphere) stuck on a rib
+//!   near the grazing line raises the tread bar's outline at its own column
+//!   (the column of its centre's projection): the outline of the union of
+//!   crown and sphere is the first hit from the road side, i.e.
+//!   `min(v_crown, v_sphere)`, and the bump is `v_crown − v_sphere` when
+//!   positive. The sphere's first hit is bisected on the exact ray–sphere
+//!   distance. Blobs lie wholly on the ribs, so they never reach the truth
+//!   column (the groove centre) and leave the tread and floor lines there
+//!   unchanged.
+//!
 //! # Perspective
 //! The paper's estimate from perfect pixels `d̂ = 1.6·dp/(dp − dp_TWI)`
 //! over-reads because the grazing ray to the floor touches it lower down
@@ -69,8 +89,10 @@ const BRACKET_MAX_PX: f64 = 1e5;
 pub enum OutlineSurface {
     /// The crown surface continued across the grooves.
     Crown,
-    /// The full tread radius function.
+    /// The full tread radius function (rubber).
     Tread(TwiMode),
+    /// The visible surface: the rubber with snow or mud in the grooves.
+    Visible(TwiMode),
 }
 
 /// Where the tire is in a frame.
@@ -106,6 +128,7 @@ impl<'a> OutlineSolver<'a> {
         match surf {
             OutlineSurface::Crown => self.geom.surface_radius(y),
             OutlineSurface::Tread(m) => self.geom.tread_radius(psi, y, m).0,
+            OutlineSurface::Visible(m) => self.geom.visible_radius(psi, y, m).0,
         }
     }
 
@@ -346,6 +369,30 @@ pub struct FrameFlags {
     /// measurement does not apply.
     #[serde(default)]
     pub steer_deg: f64,
+    /// Snow or mud in the centred groove raises the visible floor outline at
+    /// the truth column (`fill_raise_px` > [`TWI_IN_VIEW_PX`], issue 5).
+    #[serde(default)]
+    pub fill_in_view: bool,
+    /// A blob on the tread bar puts a bump on its outline
+    /// (`tread_debris_px` not empty, issue 5).
+    #[serde(default)]
+    pub tread_debris_in_view: bool,
+}
+
+/// A bump on the tread bar's outline from a blob stuck on a rib.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DebrisBump {
+    /// Index of the blob in `truth.json`'s `tread_debris`.
+    pub blob: usize,
+    /// Column of the blob centre's projection, px.
+    pub u_px: f64,
+    /// Row of the perceived (bumped) outline at that column, px.
+    pub v_px: f64,
+    /// How far the blob moves the outline towards the road there, px.
+    pub raise_px: f64,
+    /// Half the blob's projected width, px (the bump spans about
+    /// `u_px ± half_width_px`).
+    pub half_width_px: f64,
 }
 
 /// One line of `frames.jsonl`.
@@ -377,6 +424,21 @@ pub struct FrameTruth {
     pub dp_px: f64,
     /// How far TWIs raise the floor outline in this frame, px (0 when none).
     pub twi_raise_px: f64,
+    /// Perceived groove-floor outline at the truth column (snow or mud on
+    /// the floor; equal to `floor_line_px` when none reaches the rays), px.
+    /// `None` only in datasets written before issue 5 added it.
+    #[serde(default)]
+    pub perceived_floor_line_px: Option<[f64; 2]>,
+    /// `perceived floor v − tread v`, px: what a perfect edge detector
+    /// measures (equal to `dp_px` when nothing occludes).
+    #[serde(default)]
+    pub perceived_dp_px: Option<f64>,
+    /// How far snow or mud raises the floor outline, px (0 when none).
+    #[serde(default)]
+    pub fill_raise_px: f64,
+    /// Bumps that blobs on the tread bar put on its outline.
+    #[serde(default)]
+    pub tread_debris_px: Vec<DebrisBump>,
     /// World angles θ of the centred groove's TWI centres, degrees in
     /// (−180, 180] (0 = front at wheel-centre height, +90 = top).
     pub twi_world_deg: Vec<f64>,
@@ -453,6 +515,154 @@ pub fn outlines(geom: &TireGeometry, groove: usize, pose: &Pose) -> Result<Outli
         floor_v_px: floor,
         bare_floor_v_px: bare,
     })
+}
+
+/// The perceived groove-floor row at the truth column of `o` (the outlines
+/// of the same pose): the outline of the visible surface, snow or mud
+/// included; `o.floor_v_px` when no fill reaches the rays.
+pub fn perceived_floor_v(
+    geom: &TireGeometry,
+    groove: usize,
+    pose: &Pose,
+    o: &Outlines,
+) -> Result<f64, SimError> {
+    if !fill_near_column(geom, groove, pose) {
+        return Ok(o.floor_v_px);
+    }
+    let solver = OutlineSolver::new(geom);
+    // The visible surface is below the floor raised everywhere by the
+    // tallest TWI or fill, so a ray just short of that outline misses.
+    let h_max = geom
+        .groove_twis(groove)
+        .map(|t| t.height_mm)
+        .chain(
+            geom.fills()
+                .iter()
+                .filter(|f| f.groove == groove)
+                .map(|f| f.height_mm),
+        )
+        .fold(0.0, f64::max);
+    let raised = OutlineSurface::Tread(TwiMode::Raised {
+        groove,
+        height_mm: h_max,
+    });
+    let v_raised = solver.outline_v(pose, raised, o.u_px, o.tread_v_px)?;
+    let dir = (o.bare_floor_v_px - o.tread_v_px).signum();
+    let start = v_raised - dir * SCAN_STEP_PX;
+    let end = o.bare_floor_v_px + dir * SCAN_STEP_PX;
+    solver.outline_scan(
+        pose,
+        OutlineSurface::Visible(TwiMode::On),
+        o.u_px,
+        start,
+        end,
+    )
+}
+
+/// Whether any fill of the groove lies within the arc the floor-grazing
+/// rays sample (as [`twi_near_column`]).
+fn fill_near_column(geom: &TireGeometry, groove: usize, pose: &Pose) -> bool {
+    let r_max = geom.max_radius_mm();
+    let fr = geom.grooves()[groove].floor_radius_mm;
+    let reach_mm = 2.0 * (r_max * r_max - fr * fr).max(0.0).sqrt();
+    geom.fills().iter().filter(|f| f.groove == groove).any(|f| {
+        let theta = wrap_angle(f.angle_rad - pose.wheel_angle);
+        theta.abs() * fr < reach_mm + 0.5 * f.length_mm
+    })
+}
+
+/// A sphere in the world frame, mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Centre.
+    pub centre: DVec3,
+    /// Radius.
+    pub radius_mm: f64,
+}
+
+impl Sphere {
+    /// Clearance of the ray `origin + s·dir` (`s ≥ 0`, `dir` unit) from the
+    /// sphere: its closest distance to the centre minus the radius, mm
+    /// (positive: it misses).
+    pub fn clearance(&self, origin: DVec3, dir: DVec3) -> f64 {
+        let s = (self.centre - origin).dot(dir).max(0.0);
+        (origin + s * dir - self.centre).length() - self.radius_mm
+    }
+
+    fn pixel_misses(&self, camera: &Camera, u: f64, v: f64) -> bool {
+        self.clearance(camera.centre_world(), camera.ray_world(DVec2::new(u, v))) > 0.0
+    }
+}
+
+/// The bump a sphere on the tread (blob number `blob`) puts on the tread
+/// bar's outline at the column of its centre's projection, or `None` when it
+/// does not reach beyond the crown's outline there by more than
+/// [`TWI_IN_VIEW_PX`] (it is seen against the tire, hidden, or out of the
+/// image).
+pub fn blob_bump(
+    geom: &TireGeometry,
+    pose: &Pose,
+    blob: usize,
+    sphere: &Sphere,
+    tread_v_guess: f64,
+) -> Result<Option<DebrisBump>, SimError> {
+    let cam = &pose.camera;
+    let Some(c_px) = cam.project(sphere.centre) else {
+        return Ok(None);
+    };
+    let (w, h) = (
+        f64::from(cam.intrinsics.width),
+        f64::from(cam.intrinsics.height),
+    );
+    if !(0.0..w).contains(&c_px.x) || !(0.0..h).contains(&c_px.y) {
+        return Ok(None);
+    }
+    let u = c_px.x;
+    let solver = OutlineSolver::new(geom);
+    let v_crown = solver.outline_v(pose, OutlineSurface::Crown, u, tread_v_guess)?;
+    // The ray through the centre's projection passes through the centre;
+    // the sphere's hits along the column are an interval around it. Bracket
+    // its road-side end and bisect.
+    let mut hit = c_px.y;
+    let mut step = 1.0;
+    let mut miss = hit - step;
+    while !sphere.pixel_misses(cam, u, miss) {
+        hit = miss;
+        step *= 2.0;
+        miss = hit - step;
+        if step > BRACKET_MAX_PX {
+            return Err(SimError::NoOutline(format!(
+                "column u = {u:.2} px never leaves the blob at {:?}",
+                sphere.centre
+            )));
+        }
+    }
+    while (hit - miss).abs() > V_TOLERANCE_PX {
+        let mid = 0.5 * (miss + hit);
+        if sphere.pixel_misses(cam, u, mid) {
+            miss = mid;
+        } else {
+            hit = mid;
+        }
+    }
+    let v_sphere = 0.5 * (miss + hit);
+    let raise = v_crown - v_sphere;
+    if raise <= TWI_IN_VIEW_PX {
+        return Ok(None);
+    }
+    // Half width: the projected offset of the centre by one radius across
+    // the image (camera x, along which the tire's width runs).
+    let side = cam.r.transpose() * DVec3::X;
+    let half_width = cam
+        .project(sphere.centre + side * sphere.radius_mm)
+        .map_or(0.0, |p| (p.x - u).abs());
+    Ok(Some(DebrisBump {
+        blob,
+        u_px: u,
+        v_px: v_sphere,
+        raise_px: raise,
+        half_width_px: half_width,
+    }))
 }
 
 /// Whether any TWI of the groove lies within the arc the floor-grazing rays
@@ -614,6 +824,13 @@ pub struct SequenceTruth {
     pub grooves: Vec<GrooveTruth>,
     /// The paper's estimate from perfect pixels and its error (perspective).
     pub perspective: PerspectiveTruth,
+    /// Snow or mud in the grooves (tire frame; not rubber, so not in the
+    /// depths), issue 5.
+    #[serde(default)]
+    pub fills: Vec<crate::tire::GrooveFill>,
+    /// Blobs on the tread bar (spheres, tire frame), issue 5.
+    #[serde(default)]
+    pub tread_debris: Vec<crate::effects::dirt::BlobPlacement>,
     /// The resolved parameters.
     pub params: SequenceParams,
 }
@@ -778,6 +995,115 @@ mod tests {
             assert_eq!(gt.depth_mm, g.groove_depth_mm(i));
         }
         assert!((grooves[3].depth_mm - grooves[0].depth_mm - 0.8).abs() < 1e-12);
+    }
+
+    /// Row offset from the principal row of the 2-D grazing ray to a circle
+    /// of radius `rho` (same axis) for a camera `h` above the front point of
+    /// a cylinder of radius `r`, looking straight down: `fy·tan β` with
+    /// `β = atan(r/h) − asin(ρ/|C|)` (positive towards the tire).
+    fn grazing_row_2d(fy: f64, r: f64, h: f64, rho: f64) -> f64 {
+        fy * (r.atan2(h) - (rho / r.hypot(h)).asin()).tan()
+    }
+
+    #[test]
+    fn perceived_floor_under_mud_is_the_raised_floor_of_the_2d_geometry() {
+        let g = geometry(6.0, 0.0);
+        let h = 150.0;
+        let p = pose(&g, 1, h, Tilt::default(), [0.0; 5], OFF_TWI);
+        let fill_h = 2.0;
+        // A long stretch of mud centred on the front (world θ = 0 ⇔ ψ = α).
+        let mud = g
+            .clone()
+            .with_fills(vec![crate::tire::GrooveFill {
+                groove: 1,
+                angle_rad: OFF_TWI,
+                length_mm: 200.0,
+                ramp_mm: 3.0,
+                height_mm: fill_h,
+            }])
+            .unwrap();
+        let o = outlines(&mud, 1, &p).unwrap();
+        // The rubber is unchanged by the mud: the true outlines are the clean
+        // tire's.
+        let clean = outlines(&g, 1, &p).unwrap();
+        assert!((o.dp_px() - clean.dp_px()).abs() < 1e-6);
+        let perceived = perceived_floor_v(&mud, 1, &p, &o).unwrap();
+        let r = g.max_radius_mm();
+        let fy = p.camera.intrinsics.fy;
+        let fr = g.grooves()[1].floor_radius_mm;
+        let dp_true = grazing_row_2d(fy, r, h, fr);
+        let dp_seen = grazing_row_2d(fy, r, h, fr + fill_h);
+        assert!(
+            (o.dp_px() - dp_true).abs() < 1e-4,
+            "{} vs {dp_true}",
+            o.dp_px()
+        );
+        let perceived_dp = perceived - o.tread_v_px;
+        assert!(
+            (perceived_dp - dp_seen).abs() < 1e-4,
+            "{perceived_dp} vs {dp_seen}"
+        );
+        assert!(perceived_dp < o.dp_px() - 5.0);
+        // Without mud, or with it far from the grazing line, nothing changes.
+        assert_eq!(
+            perceived_floor_v(&g, 1, &p, &clean).unwrap(),
+            clean.floor_v_px
+        );
+        let far = g
+            .with_fills(vec![crate::tire::GrooveFill {
+                groove: 1,
+                angle_rad: OFF_TWI + 1.5,
+                length_mm: 40.0,
+                ramp_mm: 3.0,
+                height_mm: fill_h,
+            }])
+            .unwrap();
+        let of = outlines(&far, 1, &p).unwrap();
+        assert_eq!(perceived_floor_v(&far, 1, &p, &of).unwrap(), of.floor_v_px);
+    }
+
+    #[test]
+    fn blob_on_the_tread_bar_bumps_the_outline_by_the_2d_tangent() {
+        // Camera above a rib point of a cylinder; a sphere of radius a with
+        // its centre 0.5·a outside the surface at the front: in the column
+        // plane the outer tangent to its circle leaves the camera at
+        // φ + asin(a/|S − C|) from the vertical, φ the direction of S.
+        let g = geometry(6.0, 0.0);
+        let h = 150.0;
+        let y_rib = g.grooves()[1].wall_tops_mm[1] + 4.0;
+        let centre = DVec3::new(0.0, 0.0, g.max_radius_mm());
+        let r = g.surface_radius(y_rib);
+        let intr = Intrinsics::from_hfov(1920, 1080, 65.0, [0.0; 5]).unwrap();
+        let p = Pose {
+            camera: Camera::look_down(intr, centre + DVec3::new(r, y_rib, h), Tilt::default()),
+            wheel_centre: centre,
+            wheel_angle: OFF_TWI,
+        };
+        let a = 1.5;
+        let sphere = Sphere {
+            centre: centre + DVec3::new(r + 0.5 * a, y_rib, 0.0),
+            radius_mm: a,
+        };
+        let bump = blob_bump(&g, &p, 4, &sphere, intr.cy).unwrap().unwrap();
+        let phi = (0.5 * a).atan2(h);
+        let beta = phi + (a / (0.5 * a).hypot(h)).asin();
+        let expected = intr.fy * beta.tan();
+        assert!(
+            (bump.raise_px - expected).abs() < 1e-4,
+            "{} vs {expected}",
+            bump.raise_px
+        );
+        assert_eq!(bump.blob, 4);
+        assert!((bump.u_px - intr.cx).abs() < 1e-6);
+        assert!((bump.v_px - (intr.cy - expected)).abs() < 1e-4);
+        assert!((bump.half_width_px - intr.fx * a / h).abs() < 0.05 * intr.fx * a / h);
+        // Well above the grazing line it is seen against the tread: no bump.
+        let up = 0.3_f64;
+        let top = Sphere {
+            centre: centre + DVec3::new((r + 0.5 * a) * up.cos(), y_rib, (r + 0.5 * a) * up.sin()),
+            radius_mm: a,
+        };
+        assert!(blob_bump(&g, &p, 0, &top, intr.cy).unwrap().is_none());
     }
 
     #[test]

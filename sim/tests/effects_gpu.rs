@@ -200,6 +200,85 @@ fn soiling_veils_the_image_and_is_flagged() {
     assert!(t.flags.soiling);
 }
 
+/// Pixels whose green channel differs by more than `threshold` levels, as
+/// (column, row).
+fn changed_pixels(a: &[u8], b: &[u8], threshold: u8) -> Vec<(usize, usize)> {
+    const W: usize = 160;
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .enumerate()
+        .filter(|(_, (p, q))| p[1].abs_diff(q[1]) > threshold)
+        .map(|(i, _)| (i % W, i / W))
+        .collect()
+}
+
+/// Level difference that is a real change, not sRGB rounding.
+const CHANGE_LEVELS: u8 = 6;
+
+#[test]
+fn snow_in_the_groove_whitens_the_groove_and_raises_the_perceived_floor() {
+    let snow = "[effects.fill]\nstretches = 1\nkind = \"snow\"\nheight_mm = 3.0\nlength_min_mm = 80.0\nlength_max_mm = 80.0\n";
+    let (_, plain, _) = develop("", 1);
+    let (_, filled, _) = develop(snow, 1);
+    let p = scenario(snow).sequence(0).unwrap();
+    let t = SceneModel::new(&p).unwrap().frame(1).unwrap().1;
+    assert!(t.flags.fill_in_view && t.fill_raise_px > 0.5, "{t:?}");
+    assert!(t.perceived_dp_px.unwrap() < t.dp_px);
+    let changed = changed_pixels(&plain.rgb, &filled.rgb, CHANGE_LEVELS);
+    assert!(changed.len() > 10, "{} pixels changed", changed.len());
+    // Where: inside the centred groove's columns (half the 9.5 mm groove at
+    // the camera's 150 mm, plus perspective and a pixel of anti-aliasing).
+    let fx = t.camera.k[0][0];
+    let band_px = 1.5 * fx * 4.75 / 150.0 + 1.5;
+    let u0 = t.tread_line_px[0];
+    let inside = changed
+        .iter()
+        .filter(|&&(u, _)| (u as f64 - u0).abs() <= band_px)
+        .count();
+    assert!(
+        inside as f64 >= 0.95 * changed.len() as f64,
+        "{inside} of {} changed pixels in the groove band ±{band_px:.1} px",
+        changed.len()
+    );
+    // Snow is white: the groove gets brighter.
+    let sum = |rgb: &[u8]| -> u64 {
+        changed
+            .iter()
+            .map(|&(u, v)| u64::from(rgb[(v * 160 + u) * 3 + 1]))
+            .sum()
+    };
+    assert!(sum(&filled.rgb) > sum(&plain.rgb));
+    // Same seed, same snow.
+    let (_, again, _) = develop(snow, 1);
+    assert_eq!(again.rgb, filled.rgb);
+}
+
+#[test]
+fn blobs_on_the_tread_bar_show_where_their_outline_bumps_are() {
+    let blobs = "[effects.tread_debris]\ncount = 6\ngrazing_fraction = 1.0\nsize_min_mm = 3.0\nsize_max_mm = 4.0\n";
+    let (_, plain, _) = develop("", 1);
+    let (_, dirty, _) = develop(blobs, 1);
+    let p = scenario(blobs).sequence(0).unwrap();
+    let t = SceneModel::new(&p).unwrap().frame(1).unwrap().1;
+    assert!(t.flags.tread_debris_in_view, "{t:?}");
+    assert_eq!(
+        t.perceived_dp_px,
+        Some(t.dp_px),
+        "blobs stay off the groove"
+    );
+    let changed = changed_pixels(&plain.rgb, &dirty.rgb, CHANGE_LEVELS);
+    assert!(!changed.is_empty());
+    for b in t.tread_debris_px.iter().filter(|b| b.raise_px > 1.0) {
+        // The blob covers the rubber just inside the bumped outline.
+        let near = changed.iter().any(|&(u, v)| {
+            (u as f64 - b.u_px).abs() <= b.half_width_px + 1.0
+                && (v as f64) >= b.v_px - 1.0
+                && (v as f64) <= b.v_px + b.raise_px + 3.0
+        });
+        assert!(near, "no change at the bump {b:?}");
+    }
+}
+
 #[test]
 fn dataset_writes_jpeg_where_the_sensor_compresses() {
     let dir = tempfile::tempdir().unwrap();

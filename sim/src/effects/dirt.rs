@@ -20,9 +20,21 @@
 //!   main groove's floor in the tire frame, some at tire angles that pass
 //!   the camera's grazing line (where they disturb the groove-floor outline
 //!   the measurement reads).
+//! * **Snow or mud in the groove** ([`place_fills`]): stretches of the
+//!   centred groove's floor filled to a flat top `height_mm` above the floor
+//!   between the walls, with linear ramps at both ends (the tire geometry's
+//!   [`crate::tire::GrooveFill`]); some cross the grazing line, where the
+//!   visible floor outline rises although the rubber depth is unchanged.
+//! * **Debris on the tread bar** ([`place_tread_debris`]): small spherical
+//!   blobs (grit, mud lumps) stuck on the ribs beside the centred groove,
+//!   sunk by [`BLOB_EMBED_FRACTION`] of their diameter into the tread; at
+//!   the grazing line they put bumps on the tread bar's outline.
 //!
-//! Seeds: sub-seeds `SALT_DUST`, `SALT_WET`, `SALT_STONES` of the sequence
-//! seed (see [`super::sub_seed`]).
+//! Angles of fills and blobs are tire-frame ψ (as the TWIs': from +x
+//! towards +z); stones keep their own sense (see [`StonePlacement`]).
+//!
+//! Seeds: sub-seeds `SALT_DUST`, `SALT_WET`, `SALT_STONES`, `SALT_FILL`,
+//! `SALT_TREAD_DEBRIS` of the sequence seed (see [`super::sub_seed`]).
 
 use std::f64::consts::TAU;
 
@@ -31,7 +43,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{EffectError, SALT_DUST, SALT_STONES, SALT_WET, check_range, splitmix64, sub_seed};
+use super::{
+    EffectError, SALT_DUST, SALT_FILL, SALT_STONES, SALT_TREAD_DEBRIS, SALT_WET, check_range,
+    splitmix64, sub_seed,
+};
 use crate::scene::RoadTexture;
 
 // ---------------------------------------------------------------------------
@@ -461,6 +476,305 @@ pub fn place_stones(
         .collect())
 }
 
+// ---------------------------------------------------------------------------
+// Snow or mud in the groove
+// ---------------------------------------------------------------------------
+
+/// Linear albedo of wet road mud (dark brown, ~0.1).
+pub const MUD_ALBEDO_LINEAR: [f32; 3] = [0.12, 0.10, 0.08];
+/// Linear albedo of packed, slightly dirty snow (~0.75).
+pub const SNOW_ALBEDO_LINEAR: [f32; 3] = [0.74, 0.76, 0.80];
+
+/// What fills the groove.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FillKind {
+    /// Mud ([`MUD_ALBEDO_LINEAR`]).
+    #[default]
+    Mud,
+    /// Snow ([`SNOW_ALBEDO_LINEAR`]).
+    Snow,
+}
+
+/// Snow or mud filling stretches of the centred groove's floor; `Default`
+/// is off (no stretches).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FillConfig {
+    /// Number of filled stretches.
+    pub stretches: usize,
+    /// Mud or snow.
+    pub kind: FillKind,
+    /// Height of the fill's flat top above the groove floor, mm (clipped to
+    /// the tread surface).
+    pub height_mm: f64,
+    /// Shortest stretch along the circumference at the floor, ramps
+    /// included, mm.
+    pub length_min_mm: f64,
+    /// Longest stretch, mm.
+    pub length_max_mm: f64,
+    /// Length of the linear ramp at each end, mm.
+    pub ramp_mm: f64,
+    /// Fraction of the stretches whose centre passes the grazing line during
+    /// the sequence, 0..1 (the others lie anywhere in view).
+    pub grazing_fraction: f64,
+}
+
+impl Default for FillConfig {
+    fn default() -> Self {
+        Self {
+            stretches: 0,
+            kind: FillKind::Mud,
+            height_mm: 2.0,
+            length_min_mm: 20.0,
+            length_max_mm: 60.0,
+            ramp_mm: 3.0,
+            grazing_fraction: 1.0,
+        }
+    }
+}
+
+impl FillConfig {
+    /// Checks the ranges (the geometry checks the height against the tread).
+    pub fn validate(&self) -> Result<(), EffectError> {
+        check_range("stretches", self.stretches as f64, 0.0, 64.0, "in [0, 64]")?;
+        check_range("height_mm", self.height_mm, 1e-3, 20.0, "in (0, 20] mm")?;
+        check_range("ramp_mm", self.ramp_mm, 0.0, 1e3, "in [0, 1e3] mm")?;
+        check_range(
+            "length_min_mm",
+            self.length_min_mm,
+            2.0 * self.ramp_mm + 1e-3,
+            1e3,
+            "longer than its two ramps (2·ramp_mm) and ≤ 1e3 mm",
+        )?;
+        check_range(
+            "length_max_mm",
+            self.length_max_mm,
+            self.length_min_mm,
+            1e3,
+            "≥ length_min_mm and ≤ 1e3 mm",
+        )?;
+        check_range(
+            "grazing_fraction",
+            self.grazing_fraction,
+            0.0,
+            1.0,
+            "in [0, 1]",
+        )
+    }
+
+    /// Linear albedo of the fill.
+    pub fn albedo_linear(&self) -> [f32; 3] {
+        match self.kind {
+            FillKind::Mud => MUD_ALBEDO_LINEAR,
+            FillKind::Snow => SNOW_ALBEDO_LINEAR,
+        }
+    }
+}
+
+/// One filled stretch, tire frame.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub struct FillPlacement {
+    /// Tire-frame angle ψ of the stretch's centre, radians.
+    pub angle_rad: f64,
+    /// Length at the floor, ramps included, mm.
+    pub length_mm: f64,
+    /// Ramp length at each end, mm.
+    pub ramp_mm: f64,
+    /// Height of the flat top above the floor, mm.
+    pub height_mm: f64,
+    /// Drawn in the grazing arc.
+    pub at_grazing: bool,
+}
+
+/// Places the filled stretches: `visible_psi` and `grazing_psi` are the
+/// tire-frame ψ ranges `(from, to)` that come into view and that pass the
+/// grazing line during the sequence.
+pub fn place_fills(
+    cfg: &FillConfig,
+    visible_psi: (f64, f64),
+    grazing_psi: (f64, f64),
+    seed: u64,
+) -> Result<Vec<FillPlacement>, EffectError> {
+    cfg.validate()?;
+    check_arcs(visible_psi, grazing_psi)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, SALT_FILL));
+    let n_grazing = (cfg.stretches as f64 * cfg.grazing_fraction).round() as usize;
+    Ok((0..cfg.stretches)
+        .map(|i| {
+            let at_grazing = i < n_grazing;
+            let (a0, a1) = if at_grazing { grazing_psi } else { visible_psi };
+            let angle_rad = a0 + (a1 - a0) * rng.random::<f64>();
+            let length_mm =
+                cfg.length_min_mm + (cfg.length_max_mm - cfg.length_min_mm) * rng.random::<f64>();
+            FillPlacement {
+                angle_rad,
+                length_mm,
+                ramp_mm: cfg.ramp_mm,
+                height_mm: cfg.height_mm,
+                at_grazing,
+            }
+        })
+        .collect())
+}
+
+fn check_arcs(visible: (f64, f64), grazing: (f64, f64)) -> Result<(), EffectError> {
+    for (name, (a, b)) in [("visible_psi", visible), ("grazing_psi", grazing)] {
+        check_range(name, b - a, 0.0, 1e3, "(from, to) with from ≤ to")?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Debris on the tread bar
+// ---------------------------------------------------------------------------
+
+/// Fraction of a blob's diameter sunk into the tread: stuck lumps, not
+/// balls balanced on the rib (the centre lies `size·(½ − f)` above the
+/// surface).
+pub const BLOB_EMBED_FRACTION: f64 = 0.25;
+
+/// Blobs stuck on the ribs beside the centred groove (drawn with the
+/// stones' debris albedo); `Default` is off.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TreadDebrisConfig {
+    /// Number of blobs.
+    pub count: usize,
+    /// Smallest blob diameter, mm.
+    pub size_min_mm: f64,
+    /// Largest blob diameter, mm.
+    pub size_max_mm: f64,
+    /// Fraction of the blobs that pass the grazing line during the
+    /// sequence, 0..1.
+    pub grazing_fraction: f64,
+    /// How far from the groove's wall top a blob's edge may lie on the rib,
+    /// mm.
+    pub reach_mm: f64,
+}
+
+impl Default for TreadDebrisConfig {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            size_min_mm: 1.5,
+            size_max_mm: 4.0,
+            grazing_fraction: 0.5,
+            reach_mm: 12.0,
+        }
+    }
+}
+
+impl TreadDebrisConfig {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), EffectError> {
+        check_range("count", self.count as f64, 0.0, 256.0, "in [0, 256]")?;
+        check_range(
+            "size_min_mm",
+            self.size_min_mm,
+            0.05,
+            20.0,
+            "in [0.05, 20] mm",
+        )?;
+        check_range(
+            "size_max_mm",
+            self.size_max_mm,
+            self.size_min_mm,
+            20.0,
+            "≥ size_min_mm and ≤ 20 mm",
+        )?;
+        check_range(
+            "grazing_fraction",
+            self.grazing_fraction,
+            0.0,
+            1.0,
+            "in [0, 1]",
+        )?;
+        check_range("reach_mm", self.reach_mm, 0.0, 1e3, "in [0, 1e3] mm")
+    }
+}
+
+/// One blob on the tread bar: a sphere in the tire frame.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub struct BlobPlacement {
+    /// Tire-frame angle ψ of its centre, radians.
+    pub angle_rad: f64,
+    /// Tire-frame y of its centre, mm.
+    pub y_mm: f64,
+    /// Distance of its centre from the wheel axis, mm.
+    pub radius_mm: f64,
+    /// Diameter, mm.
+    pub size_mm: f64,
+    /// Drawn in the grazing arc.
+    pub at_grazing: bool,
+}
+
+impl BlobPlacement {
+    /// Centre in the tire frame, mm: `(r cos ψ, y, r sin ψ)`.
+    pub fn centre_tire_mm(&self) -> DVec3 {
+        DVec3::new(
+            self.radius_mm * self.angle_rad.cos(),
+            self.y_mm,
+            self.radius_mm * self.angle_rad.sin(),
+        )
+    }
+}
+
+/// The ribs beside the groove a blob may sit on, tire frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RibSpan {
+    /// Left rib: `(from, to)` y of the blob's allowed extent, mm (the groove's
+    /// left wall top is `to`).
+    pub left_mm: (f64, f64),
+    /// Right rib, `(from, to)`, the right wall top is `from`.
+    pub right_mm: (f64, f64),
+}
+
+/// Places blobs on the ribs of `ribs`; `surface_radius(y)` gives the worn
+/// tread radius they sit on.
+pub fn place_tread_debris(
+    cfg: &TreadDebrisConfig,
+    ribs: &RibSpan,
+    surface_radius: &dyn Fn(f64) -> f64,
+    visible_psi: (f64, f64),
+    grazing_psi: (f64, f64),
+    seed: u64,
+) -> Result<Vec<BlobPlacement>, EffectError> {
+    cfg.validate()?;
+    check_arcs(visible_psi, grazing_psi)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, SALT_TREAD_DEBRIS));
+    let n_grazing = (cfg.count as f64 * cfg.grazing_fraction).round() as usize;
+    let mut out = Vec::with_capacity(cfg.count);
+    for i in 0..cfg.count {
+        let at_grazing = i < n_grazing;
+        let (a0, a1) = if at_grazing { grazing_psi } else { visible_psi };
+        let angle_rad = a0 + (a1 - a0) * rng.random::<f64>();
+        let size_mm = cfg.size_min_mm + (cfg.size_max_mm - cfg.size_min_mm) * rng.random::<f64>();
+        let half = 0.5 * size_mm;
+        let right = rng.random::<bool>();
+        let u = rng.random::<f64>();
+        // The blob's whole extent on the rib, within `reach` of the wall top.
+        let y_mm = if right {
+            let (lo, hi) = ribs.right_mm;
+            let hi = hi.min(lo + cfg.reach_mm);
+            (lo + half) + (hi - lo - size_mm).max(0.0) * u
+        } else {
+            let (lo, hi) = ribs.left_mm;
+            let lo = lo.max(hi - cfg.reach_mm);
+            (hi - half) - (hi - lo - size_mm).max(0.0) * u
+        };
+        let radius_mm = surface_radius(y_mm) + size_mm * (0.5 - BLOB_EMBED_FRACTION);
+        out.push(BlobPlacement {
+            angle_rad,
+            y_mm,
+            radius_mm,
+            size_mm,
+            at_grazing,
+        });
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
 mod tests {
@@ -564,6 +878,72 @@ mod tests {
             wetness: vec![0.0; 4],
         };
         assert!(darken_road(&mut road, &wrong, &cfg).is_err());
+    }
+
+    #[test]
+    fn fills_and_blobs_are_seeded_and_placed_where_asked() {
+        let cfg = FillConfig {
+            stretches: 6,
+            grazing_fraction: 0.5,
+            ..FillConfig::default()
+        };
+        let (vis, graz) = ((-0.4, 0.4), (0.05, 0.07));
+        let f = place_fills(&cfg, vis, graz, 9).unwrap();
+        assert_eq!(f, place_fills(&cfg, vis, graz, 9).unwrap());
+        assert_ne!(f, place_fills(&cfg, vis, graz, 10).unwrap());
+        assert_eq!(f.iter().filter(|p| p.at_grazing).count(), 3);
+        for p in &f {
+            let (a0, a1) = if p.at_grazing { graz } else { vis };
+            assert!(p.angle_rad >= a0 && p.angle_rad <= a1);
+            assert!((20.0..=60.0).contains(&p.length_mm) && p.height_mm == 2.0);
+        }
+        assert!(
+            place_fills(&FillConfig::default(), vis, graz, 9)
+                .unwrap()
+                .is_empty()
+        );
+        let bad = FillConfig {
+            ramp_mm: 15.0,
+            length_min_mm: 20.0,
+            ..cfg
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(EffectError::InvalidParameter {
+                name: "length_min_mm",
+                ..
+            })
+        ));
+        let d = TreadDebrisConfig {
+            count: 30,
+            ..TreadDebrisConfig::default()
+        };
+        let ribs = RibSpan {
+            left_mm: (-40.0, -22.0),
+            right_mm: (-12.0, 12.0),
+        };
+        let surf = |y: f64| 310.0 - 0.001 * y * y;
+        let b = place_tread_debris(&d, &ribs, &surf, vis, graz, 4).unwrap();
+        assert_eq!(
+            b,
+            place_tread_debris(&d, &ribs, &surf, vis, graz, 4).unwrap()
+        );
+        assert_eq!(b.iter().filter(|p| p.at_grazing).count(), 15);
+        let (mut left, mut right) = (0, 0);
+        for p in &b {
+            let h = 0.5 * p.size_mm;
+            let on_left = p.y_mm - h >= -34.0 - 1e-9 && p.y_mm + h <= -22.0 + 1e-9;
+            let on_right = p.y_mm - h >= -12.0 - 1e-9 && p.y_mm + h <= 0.0 + 1e-9;
+            assert!(on_left || on_right, "{p:?} off the ribs within reach");
+            left += usize::from(on_left);
+            right += usize::from(on_right);
+            let sunk = surf(p.y_mm) - (p.radius_mm - h);
+            assert!((sunk - BLOB_EMBED_FRACTION * p.size_mm).abs() < 1e-9);
+            let c = p.centre_tire_mm();
+            assert!((c.x.hypot(c.z) - p.radius_mm).abs() < 1e-9);
+            assert!((c.z.atan2(c.x) - p.angle_rad).abs() < 1e-12);
+        }
+        assert!(left > 0 && right > 0);
     }
 
     #[test]

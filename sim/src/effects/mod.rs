@@ -10,7 +10,7 @@
 //! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90 |
 //! | [`soiling`] | lens soiling: blurred spots + veiling film | III: light lens soiling |
 //! | [`tolerance`] | per-TWI production height | 1.6 mm + N(0, 0.025) mm, sweep to +0.6 mm |
-//! | [`dirt`] | dusty tread, wet road patches, stone placement | III: dusty tire, wet patches, stones in the groove |
+//! | [`dirt`] | dusty tread, wet road patches, stone placement, snow/mud in the groove, debris on the tread bar | III: dusty tire, wet patches, stones in the groove; issue 5 item 5 |
 //!
 //! # Conventions
 //!
@@ -58,6 +58,10 @@ pub const SALT_WET: u64 = 0x5745_5450_4154_4348; // "WETPATCH"
 pub const SALT_STONES: u64 = 0x5354_4f4e_4553_2121; // "STONES!!"
 /// Salt of the dusty-tread sub-seed.
 pub const SALT_DUST: u64 = 0x4455_5354_5954_4952; // "DUSTYTIR"
+/// Salt of the groove-fill (snow/mud) sub-seed.
+pub const SALT_FILL: u64 = 0x4752_4f4f_5645_4d55; // "GROOVEMU"
+/// Salt of the tread-bar debris sub-seed.
+pub const SALT_TREAD_DEBRIS: u64 = 0x5452_4541_4442_4c42; // "TREADBLB"
 
 /// Errors of the effects.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -321,6 +325,10 @@ pub struct EffectsParams {
     pub wet: dirt::WetConfig,
     /// Stones in the centred groove.
     pub stones: dirt::StoneConfig,
+    /// Snow or mud filling stretches of the centred groove.
+    pub fill: dirt::FillConfig,
+    /// Blobs stuck on the tread bar beside the centred groove.
+    pub tread_debris: dirt::TreadDebrisConfig,
     /// TWI production tolerance the heights in the tread were drawn with.
     pub twi_tolerance: tolerance::TwiToleranceConfig,
 }
@@ -339,6 +347,8 @@ impl Default for EffectsParams {
             dust: dirt::DustConfig::default(),
             wet: dirt::WetConfig::default(),
             stones: dirt::StoneConfig::default(),
+            fill: dirt::FillConfig::default(),
+            tread_debris: dirt::TreadDebrisConfig::default(),
             twi_tolerance: tolerance::TwiToleranceConfig::default(),
         }
     }
@@ -373,7 +383,7 @@ impl EffectsParams {
 
     /// Setup III (full vehicle): engine + suspension vibration, motion blur,
     /// defocus, JPEG q 85, light lens soiling, dusty tread, wet patches,
-    /// stones.
+    /// stones, snow/mud in the groove, debris on the tread bar.
     pub fn setup_iii() -> Self {
         let mut e = Self::setup_ii();
         e.vibration = vibration::VibrationConfig::setup_iii();
@@ -392,6 +402,14 @@ impl EffectsParams {
         e.stones = dirt::StoneConfig {
             count: 2,
             ..dirt::StoneConfig::default()
+        };
+        e.fill = dirt::FillConfig {
+            stretches: 1,
+            ..dirt::FillConfig::default()
+        };
+        e.tread_debris = dirt::TreadDebrisConfig {
+            count: 3,
+            ..dirt::TreadDebrisConfig::default()
         };
         e
     }
@@ -453,6 +471,8 @@ mod tests {
             SALT_WET,
             SALT_STONES,
             SALT_DUST,
+            SALT_FILL,
+            SALT_TREAD_DEBRIS,
         ];
         let mut seen = std::collections::HashSet::new();
         for s in 0..4u64 {

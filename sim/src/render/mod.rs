@@ -223,6 +223,7 @@ pub fn default_albedo() -> [[f32; 3]; MATERIAL_COUNT] {
     a[MaterialId::Road as usize] = [1.0, 1.0, 1.0];
     a[MaterialId::Arch as usize] = [0.08, 0.08, 0.085];
     a[MaterialId::Debris as usize] = [0.3, 0.28, 0.25];
+    a[MaterialId::Fill as usize] = [0.12, 0.10, 0.08];
     a
 }
 

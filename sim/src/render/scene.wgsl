@@ -14,7 +14,7 @@ struct Frame {
     // xy: road texture offset (mm, world x / y), z: 1 / (texel_mm · height)
     // (world x → texture v), w: 1 / (texel_mm · width) (world y → texture u).
     road: vec4<f32>,
-    albedo: array<vec4<f32>, 8>,
+    albedo: array<vec4<f32>, 9>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -45,7 +45,7 @@ fn vertex_common(world: vec3<f32>, normal: vec3<f32>, material: u32) -> VertexOu
     // Normal offset against shadow acne on surfaces grazed by the sun.
     let s = frame.light_view_proj * vec4<f32>(world + normal * frame.params.z, 1.0);
     out.shadow = vec3<f32>(s.x * 0.5 + 0.5, 0.5 - s.y * 0.5, s.z);
-    out.material = min(material, 7u);
+    out.material = min(material, 8u);
     return out;
 }
 
