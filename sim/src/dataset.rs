@@ -538,8 +538,8 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
     );
     let wet = &params.effects.wet;
     if wet.patches > 0 {
-        // Wet patches darken the texture (no specular: the renderer has
-        // no per-texel specular channel yet).
+        // Wet patches darken the texture and carry their specular strength
+        // in its alpha (the renderer's sun highlight).
         let mask = dirt::wet_mask(
             wet,
             road.width,
@@ -548,6 +548,7 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
             params.seed,
         )?;
         dirt::darken_road(&mut road, &mask, wet)?;
+        dirt::mark_wet_specular(&mut road, &mask, wet)?;
     }
     let mut statics = Vec::new();
     if params.arch {

@@ -2498,6 +2498,7 @@ enabled = 1
             "wear",
             "fill",
             "tread-debris",
+            "wet",
         ] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");

@@ -51,7 +51,8 @@ pub struct Mesh {
 
 /// A road albedo texture precomputed once per sequence (never per pixel per
 /// frame). Texels are linear-light albedo in 0..=255, RGBA8; the texture
-/// repeats.
+/// repeats. Alpha is `255·(1 − specular strength)`: 255 on a dry road, lower
+/// on wet patches, whose water film the renderer gives a sun highlight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RoadTexture {
     /// Width in texels.

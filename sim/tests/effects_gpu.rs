@@ -279,6 +279,81 @@ fn blobs_on_the_tread_bar_show_where_their_outline_bumps_are() {
     }
 }
 
+/// Mean linear green over the 3×3 pixels around `(u, v)`.
+fn local_linear_green(rgb: &[u8], u: f64, v: f64) -> f64 {
+    let img = linear(rgb);
+    let (u, v) = (u.round() as usize, v.round() as usize);
+    let mut sum = 0.0;
+    for y in v - 1..=v + 1 {
+        for x in u - 1..=u + 1 {
+            sum += img[(y * 160 + x) * 3 + 1];
+        }
+    }
+    sum / 9.0
+}
+
+#[test]
+fn wet_road_in_the_suns_mirror_direction_is_brighter_than_dry() {
+    // The whole asphalt road wet (patches far larger than the texture), high
+    // sun.
+    let wet = "[effects.wet]\npatches = 4\nradius_min_mm = 4000.0\nradius_max_mm = 4000.0\nedge_mm = 0.0\n";
+    let light = |el: f64, az: f64| {
+        format!(
+            "[scene]\nsurface = \"asphalt\"\n[light]\nsun_elevation_deg = {el}\nsun_azimuth_deg = {az}\nsun_intensity = 1.0\nambient = 0.3\n"
+        )
+    };
+    let front = light(80.0, 0.0);
+    let (_, dry, _) = develop(&front, 0);
+    let (_, glossy, _) = develop(&format!("{front}{wet}"), 0);
+    let (_, matte, _) = develop(&format!("{front}{wet}specular = 0.0\n"), 0);
+    // The road point whose view ray is the sun's mirror image.
+    let p = scenario(&front).sequence(0).unwrap();
+    let m = SceneModel::new(&p).unwrap();
+    let c = m.camera().centre_world();
+    let el = 80f64.to_radians();
+    let l = glam::DVec3::new(el.cos(), 0.0, el.sin());
+    let t = c.z / l.z;
+    let mirror = glam::DVec3::new(c.x + t * l.x, c.y + t * l.y, 0.0);
+    let px = m.camera().project(mirror).unwrap();
+    assert!(
+        px.x > 2.0 && px.x < 157.0 && px.y > 2.0 && px.y < 87.0,
+        "{px:?}"
+    );
+    let (d, g, w) = (
+        local_linear_green(&dry.rgb, px.x, px.y),
+        local_linear_green(&glossy.rgb, px.x, px.y),
+        local_linear_green(&matte.rgb, px.x, px.y),
+    );
+    assert!(g > 1.2 * d, "wet {g} vs dry {d} at the mirror point");
+    assert!(
+        w < 0.8 * d,
+        "without the film's highlight wet is darker: {w} vs {d}"
+    );
+    // With the sun from the side, the same road pixel is far from the
+    // mirror direction (the half vector ≈ 35° off the normal): no highlight,
+    // wet is darker than dry there.
+    let back = light(45.0, 90.0);
+    let (_, dry_b, _) = develop(&back, 0);
+    let (_, wet_b, _) = develop(&format!("{back}{wet}"), 0);
+    let (db, wb) = (
+        local_linear_green(&dry_b.rgb, px.x, px.y),
+        local_linear_green(&wet_b.rgb, px.x, px.y),
+    );
+    assert!(wb < 0.8 * db, "sun from the side: wet {wb} vs dry {db}");
+    // The tire is not wet: its pixels are unchanged.
+    let changed_on_tire = dry
+        .rgb
+        .chunks_exact(3)
+        .zip(glossy.rgb.chunks_exact(3))
+        .enumerate()
+        .filter(|(i, (a, b))| i / 160 > 60 && a != b)
+        .count();
+    assert!(
+        changed_on_tire < 160,
+        "{changed_on_tire} tire pixels changed"
+    );
+}
+
 #[test]
 fn dataset_writes_jpeg_where_the_sensor_compresses() {
     let dir = tempfile::tempdir().unwrap();

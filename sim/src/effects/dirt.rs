@@ -15,7 +15,8 @@
 //!   reflection in the film; wet asphalt reflects roughly half of its dry
 //!   diffuse light) and adds a specular film: [`WetConfig::albedo_factor`]
 //!   and [`WetConfig::specular`] per texel; [`darken_road`] applies the
-//!   first to a [`RoadTexture`].
+//!   first to a [`RoadTexture`], [`mark_wet_specular`] writes the second
+//!   into its alpha for the renderer's sun highlight.
 //! * **Stones in the groove** ([`place_stones`]): positions and sizes on a
 //!   main groove's floor in the tire frame, some at tire angles that pass
 //!   the camera's grazing line (where they disturb the groove-floor outline
@@ -330,6 +331,29 @@ pub fn darken_road(
         for c in &mut px[..3] {
             *c = (f32::from(*c) * k).round().clamp(0.0, 255.0) as u8;
         }
+    }
+    Ok(())
+}
+
+/// Writes the wet patches' specular strength into a road texture's alpha,
+/// `255·(1 − specular(wetness))` per texel (dry texels stay 255: the renderer
+/// adds the water film's sun highlight where it is lower).
+pub fn mark_wet_specular(
+    road: &mut RoadTexture,
+    mask: &WetMask,
+    cfg: &WetConfig,
+) -> Result<(), EffectError> {
+    if road.width != mask.width || road.height != mask.height {
+        return Err(EffectError::SizeMismatch {
+            what: "wet mask",
+            got_w: mask.width,
+            got_h: mask.height,
+            want_w: road.width,
+            want_h: road.height,
+        });
+    }
+    for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
+        px[3] = (255.0 * (1.0 - cfg.specular(w))).round().clamp(0.0, 255.0) as u8;
     }
     Ok(())
 }
@@ -872,12 +896,20 @@ mod tests {
             }
         }
         assert!((cfg.specular(1.0) - 1.0).abs() < 1e-6 && cfg.specular(0.0) == 0.0);
+        mark_wet_specular(&mut road, &m, &cfg).unwrap();
+        for (px, &wv) in road.rgba.chunks_exact(4).zip(&m.wetness) {
+            let expected = (255.0 * (1.0 - wv)).round() as u8;
+            assert_eq!(px[3], expected);
+        }
+        assert!(road.rgba.chunks_exact(4).any(|p| p[3] == 0));
+        assert!(road.rgba.chunks_exact(4).any(|p| p[3] == 255));
         let wrong = WetMask {
             width: 2,
             height: 2,
             wetness: vec![0.0; 4],
         };
         assert!(darken_road(&mut road, &wrong, &cfg).is_err());
+        assert!(mark_wet_specular(&mut road, &wrong, &cfg).is_err());
     }
 
     #[test]

@@ -6,6 +6,9 @@
 //! +y (`DMat4::from_rotation_y`) and translated to the wheel centre, and the
 //! static meshes in the world frame. Lighting is Lambertian: per-pixel linear
 //! value = exposure · albedo · (ambient + sun · max(0, n·l) · visibility),
+//! plus, on road texels with a specular strength (the texture's alpha is
+//! `1 − strength`; wet patches, issue 5), a water film's sun highlight
+//! (Schlick Fresnel, normalised Blinn–Phong, see `scene.wgsl`),
 //! with the sun's visibility from an orthographic shadow map fitted to the
 //! visible region (3×3 PCF of 2×2 comparisons); then a tone curve (linear
 //! up to 0.8, exponential shoulder) and sRGB encoding.
@@ -382,6 +385,7 @@ struct FrameUniform {
     sun: [f32; 4],
     params: [f32; 4],
     road: [f32; 4],
+    camera: [f32; 4],
     albedo: [[f32; 4]; MATERIAL_COUNT],
 }
 
@@ -1838,6 +1842,10 @@ impl Renderer {
                 (1.0 / period_x) as f32,
                 (1.0 / period_y) as f32,
             ],
+            camera: {
+                let c = frame.camera.centre_world();
+                [c.x as f32, c.y as f32, c.z as f32, 0.0]
+            },
             albedo: seq.albedo,
         };
         let q = &self.ctx.queue;

@@ -1,6 +1,7 @@
 // Scene passes: the sun's shadow map (depth only) and the multisampled main
-// pass (linear Lambert shading, exposure, tone curve; the sRGB encoding is
-// done by the Rgba8UnormSrgb target). Conventions in render/mod.rs.
+// pass (linear Lambert shading, a specular film on wet road texels, exposure,
+// tone curve; the sRGB encoding is done by the Rgba8UnormSrgb target).
+// Conventions in render/mod.rs.
 
 struct Frame {
     view_proj: mat4x4<f32>,
@@ -14,6 +15,8 @@ struct Frame {
     // xy: road texture offset (mm, world x / y), z: 1 / (texel_mm · height)
     // (world x → texture v), w: 1 / (texel_mm · width) (world y → texture u).
     road: vec4<f32>,
+    // xyz: camera centre, world (mm), for the wet road's specular; w unused.
+    camera: vec4<f32>,
     albedo: array<vec4<f32>, 9>,
 }
 
@@ -110,10 +113,60 @@ fn shade(albedo: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(tone(albedo * irradiance * frame.params.y), 1.0);
 }
 
-fn road_albedo(world: vec3<f32>) -> vec3<f32> {
+fn road_texel(world: vec3<f32>) -> vec4<f32> {
     let rel = world.xy - frame.road.xy;
     let uv = vec2<f32>(rel.y * frame.road.w, rel.x * frame.road.z);
-    return textureSample(road_tex, road_sampler, uv).rgb * frame.albedo[5].rgb;
+    return textureSample(road_tex, road_sampler, uv);
+}
+
+// Wet road patches (issue 5): the road texture's alpha is 1 − the texel's
+// specular strength (dry = 1). A water film reflects the sun with Schlick's
+// Fresnel term from water's normal-incidence reflectance and a normalised
+// Blinn–Phong lobe, in the same units as the Lambert term above (which
+// omits 1/π): value = s · F(v·h) · (e + 8)/8 · (n·h)^e · sun · (n·l) · vis.
+// Water, n = 1.33: ((n − 1)/(n + 1))² ≈ 0.02.
+const WATER_F0: f32 = 0.02;
+// A film over road aggregate is not a mirror: measured wet asphalt has a
+// microfacet roughness of about α ≈ 0.15, i.e. a Blinn–Phong exponent
+// 2/α² − 2 ≈ 87; cos^80 halves at ≈ 7.5° of the half vector.
+const WET_GLOSS_EXPONENT: f32 = 80.0;
+// Specular strengths below half an 8-bit alpha step are dry texels (the
+// filtered alpha of a dry road is 1 up to rounding).
+const MIN_SPECULAR: f32 = 1.0 / 510.0;
+
+fn wet_specular(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>, strength: f32) -> f32 {
+    let n = normalize(normal);
+    let l = frame.sun.xyz;
+    let ndl = dot(n, l);
+    if (ndl <= 0.0 || frame.sun.w <= 0.0) {
+        return 0.0;
+    }
+    let v = normalize(frame.camera.xyz - world);
+    let h = normalize(l + v);
+    let ndh = max(dot(n, h), 0.0);
+    let vdh = clamp(dot(v, h), 0.0, 1.0);
+    let fresnel = WATER_F0 + (1.0 - WATER_F0) * pow(1.0 - vdh, 5.0);
+    let lobe = (WET_GLOSS_EXPONENT + 8.0) / 8.0 * pow(ndh, WET_GLOSS_EXPONENT);
+    return strength * fresnel * lobe * frame.sun.w * ndl * sun_visibility(shadow);
+}
+
+fn shade_road(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f32> {
+    let texel = road_texel(world);
+    let albedo = texel.rgb * frame.albedo[5].rgb;
+    let strength = 1.0 - texel.a;
+    if (strength < MIN_SPECULAR || frame.sun.w <= 0.0) {
+        // Dry: exactly the meshes' Lambert shading.
+        return shade(albedo, normal, shadow);
+    }
+    let n = normalize(normal);
+    let ndl = max(dot(n, frame.sun.xyz), 0.0);
+    var sun = 0.0;
+    if (ndl > 0.0) {
+        sun = frame.sun.w * ndl * sun_visibility(shadow);
+    }
+    let irradiance = frame.params.x + sun;
+    let spec = wet_specular(world, normal, shadow, strength);
+    return vec4<f32>(tone((albedo * irradiance + vec3<f32>(spec)) * frame.params.y), 1.0);
 }
 
 struct MaskedOut {
@@ -136,13 +189,13 @@ fn fs_mesh_mask(in: VertexOut) -> MaskedOut {
 
 @fragment
 fn fs_road(in: VertexOut) -> @location(0) vec4<f32> {
-    return shade(road_albedo(in.world), in.normal, in.shadow);
+    return shade_road(in.world, in.normal, in.shadow);
 }
 
 @fragment
 fn fs_road_mask(in: VertexOut) -> MaskedOut {
     var out: MaskedOut;
-    out.colour = shade(road_albedo(in.world), in.normal, in.shadow);
+    out.colour = shade_road(in.world, in.normal, in.shadow);
     out.id = 5u;
     return out;
 }
