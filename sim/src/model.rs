@@ -39,10 +39,20 @@
 //!   tint).
 //! * `soiling` is set on every frame when the lens has spots or a film;
 //!   `steer_deg` is copied into every frame's flags.
+//! * Steering (`motion.steer_deg`): the wheel turns about the vertical
+//!   through its centre (no caster, kingpin inclination or scrub radius);
+//!   the body-mounted camera stays where the straight wheel put it, so the
+//!   groove moves in the image. Rolling, the road slides under the wheel
+//!   along its heading. The truth is solved for the steered pose.
+//! * Snow or mud ([`effects::dirt::place_fills`]) fills stretches of the
+//!   centred groove (tire geometry, [`GrooveFill`]); blobs
+//!   ([`effects::dirt::place_tread_debris`]) sit on the ribs beside it as UV
+//!   spheres; frames record the perceived outlines
+//!   ([`truth::perceived_floor_v`], [`truth::blob_bump`]).
 
 use std::f64::consts::TAU;
 
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 
 use crate::assets;
 use crate::camera::{Camera, Intrinsics, Tilt};
@@ -306,7 +316,7 @@ impl SceneModel {
     fn debris_bumps(&self, pose: &Pose, tread_v_px: f64) -> Result<Vec<DebrisBump>, SimError> {
         let r = self.geom.max_radius_mm();
         let psi_graze = pose.wheel_angle + self.theta_graze;
-        let rot = DMat3::from_rotation_y(pose.wheel_angle);
+        let rot = pose.tire_to_world();
         let mut bumps = Vec::new();
         for (i, b) in self.blobs.iter().enumerate() {
             // A blob protruding p = size beyond the surface clears the
@@ -492,9 +502,12 @@ impl SceneModel {
     /// moved by `vib`.
     pub fn scene_at(&self, t_s: f64, vib: &Vibration) -> FrameScene {
         let travelled = self.params.motion.travelled_mm(t_s);
+        let steer = self.steer_rad();
         let road_offset = match self.params.motion.mode {
             MotionMode::TurnInPlace => DVec2::ZERO,
-            MotionMode::Roll => DVec2::new(-travelled, 0.0),
+            MotionMode::Roll if steer == 0.0 => DVec2::new(-travelled, 0.0),
+            // The road slides under the wheel along its heading.
+            MotionMode::Roll => -travelled * DVec2::new(steer.cos(), steer.sin()),
         };
         let camera = if *vib == Vibration::default() {
             self.camera
@@ -505,9 +518,15 @@ impl SceneModel {
             camera,
             wheel_centre: self.wheel_centre,
             wheel_angle: self.angle_at(t_s),
+            steer_rad: steer,
             road_offset,
             light: self.light(),
         }
+    }
+
+    /// The wheel's steering angle, radians (`motion.steer_deg`).
+    pub fn steer_rad(&self) -> f64 {
+        self.params.motion.steer_deg.to_radians()
     }
 
     /// The renderer's view of a sub-frame at `t_s` with the vibration
@@ -543,6 +562,7 @@ impl SceneModel {
             camera: fs.camera,
             wheel_centre: fs.wheel_centre,
             wheel_angle: fs.wheel_angle,
+            steer_rad: fs.steer_rad,
         };
         let o = outlines(&self.geom, groove, &pose)?;
         let raise = o.twi_raise_px();
@@ -597,6 +617,7 @@ impl SceneModel {
             camera: self.camera,
             wheel_centre: self.wheel_centre,
             wheel_angle: self.start_angle + half_spacing,
+            steer_rad: self.steer_rad(),
         };
         let perspective = truth::perspective(
             &self.geom,
@@ -688,6 +709,7 @@ mod tests {
             camera: fs.camera,
             wheel_centre: fs.wheel_centre,
             wheel_angle: fs.wheel_angle,
+            steer_rad: fs.steer_rad,
         };
         let s = truth::OutlineSolver::new(m.geometry());
         let crown = truth::OutlineSurface::Crown;
@@ -864,6 +886,7 @@ mod tests {
             camera: fs.camera,
             wheel_centre: fs.wheel_centre,
             wheel_angle: fs.wheel_angle,
+            steer_rad: fs.steer_rad,
         };
         let rib = DVec3::new(g.surface_radius(0.0), 0.0, g.max_radius_mm());
         let u = fs.camera.project(rib).unwrap().x;
@@ -910,6 +933,7 @@ mod tests {
             camera: *mh.camera(),
             wheel_centre: fs.wheel_centre,
             wheel_angle: fs.wheel_angle,
+            steer_rad: fs.steer_rad,
         };
         let o = outlines(m.geometry(), p.camera.groove, &pose).unwrap();
         assert!(
@@ -1087,6 +1111,69 @@ mod tests {
             let vn = DVec3::from(with_blobs.normals[t[0] as usize].map(f64::from));
             assert!(n.dot(vn) > 0.0, "inward blob face");
         }
+    }
+
+    #[test]
+    fn steered_wheel_truth_is_the_steered_tires_grazing_rays() {
+        let straight = setup_i_seq(1);
+        let mut p = straight.clone();
+        p.motion.steer_deg = 3.0;
+        let m = SceneModel::new(&p).unwrap();
+        let m0 = SceneModel::new(&straight).unwrap();
+        let s = truth::OutlineSolver::new(m.geometry());
+        let (fs, t) = m.frame(2).unwrap();
+        let t0 = m0.frame(2).unwrap().1;
+        assert_eq!(t.flags.steer_deg, 3.0);
+        assert_eq!(fs.steer_rad, 3f64.to_radians());
+        let pose = Pose {
+            camera: fs.camera,
+            wheel_centre: fs.wheel_centre,
+            wheel_angle: fs.wheel_angle,
+            steer_rad: fs.steer_rad,
+        };
+        let u = t.tread_line_px[0];
+        for (surf, v) in [
+            (truth::OutlineSurface::Crown, t.tread_line_px[1]),
+            (
+                truth::OutlineSurface::Tread(crate::tire::TwiMode::On),
+                t.floor_line_px[1],
+            ),
+        ] {
+            assert!(s.pixel_clearance(&pose, surf, u, v).abs() < 1e-5);
+            assert!(s.pixel_clearance(&pose, surf, u, v - 0.05) > 0.0);
+            assert!(s.pixel_clearance(&pose, surf, u, v + 0.05) < 0.0);
+            // The straight tire's surface is elsewhere: not tangent there.
+            let flat = Pose {
+                steer_rad: 0.0,
+                ..pose
+            };
+            assert!(s.pixel_clearance(&flat, surf, u, v).abs() > 1e-3);
+        }
+        // The column follows the groove's grazing point turned about the
+        // vertical: x·sinδ sideways, towards +y for a positive steer.
+        let g = m.geometry();
+        let gy = g.grooves()[p.camera.groove].centre_mm;
+        let turned = fs.wheel_centre
+            + glam::DMat3::from_rotation_z(fs.steer_rad)
+                * DVec3::new(g.surface_radius(gy), gy, 0.0);
+        let expected_u = fs.camera.project(turned).unwrap().x;
+        assert!((u - expected_u).abs() < 1e-9);
+        assert!(
+            (u - t0.tread_line_px[0]).abs() > 5.0,
+            "{u} vs {}",
+            t0.tread_line_px[0]
+        );
+        // The body-mounted camera now looks into the groove from the side
+        // (the column's rays lean by atan(R·sinδ / h)): the floor's grazing
+        // point lies lower, where the leaning rays have reached the wall,
+        // so the outline at the column shows less of the groove's depth.
+        assert!(
+            t.dp_px > 0.0 && t.dp_px < t0.dp_px,
+            "{} vs {}",
+            t.dp_px,
+            t0.dp_px
+        );
+        assert_eq!(m0.frame(2).unwrap().0.steer_rad, 0.0);
     }
 
     #[test]

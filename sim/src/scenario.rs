@@ -1289,9 +1289,9 @@ pub struct MotionParams {
     pub twi_pass_at: f64,
     /// Which TWI (index in the centred groove) passes.
     pub passing_twi: usize,
-    /// Steering angle, degrees (recorded and flagged per frame: the paper's
-    /// measurement is only valid at zero steer; the rendered wheel is not
-    /// turned).
+    /// Steering angle, degrees (flagged per frame: the paper's measurement is
+    /// only valid at zero steer): the rendered wheel turns about the vertical
+    /// through its centre, positive towards +y (left), and the truth follows.
     #[serde(default)]
     pub steer_deg: f64,
     /// Speed over time.
@@ -2499,6 +2499,7 @@ enabled = 1
             "fill",
             "tread-debris",
             "wet",
+            "steer",
         ] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");

@@ -101,6 +101,11 @@ pub struct FrameScene {
     pub wheel_centre: DVec3,
     /// Rotation of the tire frame about the world +y axis, radians.
     pub wheel_angle: f64,
+    /// Steering: rotation of the wheel about the vertical (world +z) axis
+    /// through its centre, applied after the wheel angle, radians; positive
+    /// turns the wheel's heading (+x) towards +y (left). World point of a
+    /// tire-frame point `p`: `wheel_centre + R_z(steer)·R_y(wheel_angle)·p`.
+    pub steer_rad: f64,
     /// Translation of the road texture in the world frame (x, y), mm: the
     /// road point under world (x, y) is texture point (x, y) − offset.
     pub road_offset: DVec2,

@@ -3,10 +3,13 @@
 //! linear formula.
 //!
 //! # Outlines
-//! For a frame (camera with tilts and distortion, wheel centre, wheel angle)
-//! the truth column is the image column `u` of the centred groove's grazing
-//! point (world point at the groove centre's y, tread-surface radius ahead of
-//! the wheel centre, at its height). Along that pixel column (in distorted
+//! For a frame (camera with tilts and distortion, wheel centre, wheel angle,
+//! steer) the truth column is the image column `u` of the centred groove's
+//! grazing point (world point at the groove centre's y, tread-surface radius
+//! ahead of the wheel centre, at its height; turned about the vertical
+//! through the wheel centre by the steer). The solver works in the tire
+//! frame (world → tire `(R_z(δ)·R_y(α))ᵀ`), so a steered wheel's outlines are
+//! as exact as a straight one's. Along that pixel column (in distorted
 //! pixel space, so distortion is exact) every pixel `v` has a ray; the
 //! outline of a surface is the `v` where the ray family turns from missing
 //! the surface to hitting it: the ray that grazes it.
@@ -104,11 +107,20 @@ pub struct Pose {
     pub wheel_centre: DVec3,
     /// Wheel angle α, radians (tire frame = `DMat3::from_rotation_y(α)`).
     pub wheel_angle: f64,
+    /// Steering δ about the vertical through the wheel centre, radians
+    /// (world = centre + `R_z(δ)·R_y(α)`·tire point; see
+    /// [`crate::scene::FrameScene::steer_rad`]).
+    pub steer_rad: f64,
 }
 
 impl Pose {
+    /// Tire frame → world rotation `R_z(δ)·R_y(α)`.
+    pub fn tire_to_world(&self) -> DMat3 {
+        DMat3::from_rotation_z(self.steer_rad) * DMat3::from_rotation_y(self.wheel_angle)
+    }
+
     fn world_to_tire(&self) -> DMat3 {
-        DMat3::from_rotation_y(self.wheel_angle).transpose()
+        self.tire_to_world().transpose()
     }
 }
 
@@ -479,10 +491,12 @@ pub fn grazing_point(geom: &TireGeometry, groove: usize, wheel_centre: DVec3) ->
     wheel_centre + DVec3::new(geom.surface_radius(y), y, 0.0)
 }
 
-/// Solves the three outlines of a frame at the groove's truth column.
+/// Solves the three outlines of a frame at the groove's truth column: the
+/// column of the groove's grazing point (turned with the wheel's steer).
 pub fn outlines(geom: &TireGeometry, groove: usize, pose: &Pose) -> Result<Outlines, SimError> {
     let solver = OutlineSolver::new(geom);
-    let gp = grazing_point(geom, groove, pose.wheel_centre);
+    let gp = pose.wheel_centre
+        + DMat3::from_rotation_z(pose.steer_rad) * (grazing_point(geom, groove, DVec3::ZERO));
     let px = pose
         .camera
         .project(gp)
@@ -922,6 +936,7 @@ mod tests {
             camera: Camera::look_down(intr, gp + DVec3::new(0.0, 0.0, h), tilt),
             wheel_centre: centre,
             wheel_angle: alpha,
+            steer_rad: 0.0,
         }
     }
 
@@ -1078,6 +1093,7 @@ mod tests {
             camera: Camera::look_down(intr, centre + DVec3::new(r, y_rib, h), Tilt::default()),
             wheel_centre: centre,
             wheel_angle: OFF_TWI,
+            steer_rad: 0.0,
         };
         let a = 1.5;
         let sphere = Sphere {
@@ -1170,6 +1186,7 @@ mod tests {
             let alpha = twi.angle_rad + f64::from(k) * 0.5 / fr;
             let p = Pose {
                 wheel_angle: alpha,
+                steer_rad: 0.0,
                 ..base
             };
             let o = outlines(&g, 1, &p).unwrap();

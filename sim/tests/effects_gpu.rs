@@ -354,6 +354,100 @@ fn wet_road_in_the_suns_mirror_direction_is_brighter_than_dry() {
     );
 }
 
+/// The groove's opening in row `y` within `reach` columns of `u` (every
+/// pixel that is not tread rubber: its walls and floor, a TWI, or the road
+/// seen through the notch): their mean column.
+fn groove_centroid(mask: &[u8], y: usize, u: f64, reach: f64) -> f64 {
+    const TREAD_ID: u8 = 1; // MaterialId::Tread
+    let cols: Vec<f64> = (0..160usize)
+        .filter(|&x| mask[y * 160 + x] != TREAD_ID && (x as f64 - u).abs() <= reach)
+        .map(|x| x as f64)
+        .collect();
+    assert!(!cols.is_empty(), "no groove pixels in row {y} near {u}");
+    cols.iter().sum::<f64>() / cols.len() as f64
+}
+
+/// Image column of the centred groove's centre line (the crown continued
+/// across it, turned by the steer) where it crosses the centre of row `y`:
+/// bisection on the world angle θ above the front.
+fn groove_line_u(model: &SceneModel, fs: &tireeye_sim::scene::FrameScene, y: usize) -> f64 {
+    let g = model.geometry();
+    let gy = g.grooves()[model.params().camera.groove].centre_mm;
+    let r = g.surface_radius(gy);
+    let turn = glam::DMat3::from_rotation_z(fs.steer_rad);
+    let at = |theta: f64| {
+        let p = fs.wheel_centre + turn * glam::DVec3::new(r * theta.cos(), gy, r * theta.sin());
+        fs.camera.project(p).unwrap()
+    };
+    // Rows grow from the grazing point (θ = 0) into the tire (θ up).
+    let (mut lo, mut hi) = (0.0f64, 0.8f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid).y < y as f64 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    at(0.5 * (lo + hi)).x
+}
+
+#[test]
+fn steered_wheel_moves_the_groove_where_the_geometry_puts_it() {
+    let mut moved = Vec::new();
+    for steer in [0.0, 4.0] {
+        let base = BASE
+            .replace(
+                "[render]\nsupersample = 1\n",
+                "[render]\nsupersample = 1\nwrite_mask = true\n",
+            )
+            .replace("[motion]\n", &format!("[motion]\nsteer_deg = {steer}\n"));
+        let (_, frame, _) = develop_with(&base, "", 1);
+        let p = Scenario::parse(&base, Path::new("fx.toml"))
+            .unwrap()
+            .sequence(0)
+            .unwrap();
+        let m = SceneModel::new(&p).unwrap();
+        let (fs, t) = m.frame(1).unwrap();
+        assert_eq!(t.flags.steer_deg, steer);
+        let mask = frame.mask.expect("mask");
+        // Rows just inside the tread line: the groove's opening on the crown.
+        let row0 = t.tread_line_px[1].ceil() as usize + 2;
+        let (mut seen, mut want) = (0.0, 0.0);
+        for y in row0..row0 + 3 {
+            let u = groove_line_u(&m, &fs, y);
+            let c = groove_centroid(&mask, y, u, 6.0);
+            assert!(
+                (c - u).abs() < 1.5,
+                "steer {steer}, row {y}: groove at {c}, geometry {u}"
+            );
+            seen += c / 3.0;
+            want += u / 3.0;
+        }
+        assert!(
+            (seen - want).abs() < 0.75,
+            "steer {steer}: {seen} vs {want}"
+        );
+        moved.push((seen, want, t.tread_line_px[0]));
+    }
+    // Steering moved the groove by many pixels, in the render as in the
+    // geometry, and the truth column moved with it.
+    let (render, geometry, truth) = (
+        moved[1].0 - moved[0].0,
+        moved[1].1 - moved[0].1,
+        moved[1].2 - moved[0].2,
+    );
+    assert!(geometry.abs() > 10.0, "{geometry}");
+    assert!(
+        (render - geometry).abs() < 1.0,
+        "render {render} vs geometry {geometry}"
+    );
+    assert!(
+        truth.signum() == geometry.signum() && truth.abs() > 10.0,
+        "truth {truth}"
+    );
+}
+
 #[test]
 fn dataset_writes_jpeg_where_the_sensor_compresses() {
     let dir = tempfile::tempdir().unwrap();

@@ -145,6 +145,7 @@ fn real_tire_mask_matches_the_truth_lines_subpixel() {
         camera: turned.camera,
         wheel_centre: turned.wheel_centre,
         wheel_angle: turned.wheel_angle,
+        steer_rad: turned.steer_rad,
     };
     let bare = outlines(geom, groove, &turned_pose).unwrap();
     assert_eq!(bare.twi_raise_px(), 0.0, "turned frame still sees a TWI");
@@ -199,6 +200,7 @@ fn real_tire_mask_matches_the_truth_lines_subpixel() {
             camera: fine.camera,
             wheel_centre: scene.wheel_centre,
             wheel_angle: scene.wheel_angle,
+            steer_rad: scene.steer_rad,
         };
 
         // Floor line at the groove centre column, solved at that fine column's

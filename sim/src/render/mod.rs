@@ -3,7 +3,8 @@
 //! What is drawn: the road plane z = 0 textured with the sequence's
 //! [`RoadTexture`] (repeat; texture point = world (x, y) − road offset; row
 //! index along world x), the tire mesh rotated by the wheel angle about world
-//! +y (`DMat4::from_rotation_y`) and translated to the wheel centre, and the
+//! +y (`DMat4::from_rotation_y`), steered about world +z
+//! (`DMat4::from_rotation_z`) and translated to the wheel centre, and the
 //! static meshes in the world frame. Lighting is Lambertian: per-pixel linear
 //! value = exposure · albedo · (ambient + sun · max(0, n·l) · visibility),
 //! plus, on road texels with a specular strength (the texture's alpha is
@@ -1794,17 +1795,35 @@ impl Renderer {
         // 1. Uniforms.
         let layout = targets.layout;
         let clip = layout.clip_from_world(&frame.camera);
-        let tire_model =
-            DMat4::from_translation(frame.wheel_centre) * DMat4::from_rotation_y(frame.wheel_angle);
+        let tire_model = DMat4::from_translation(frame.wheel_centre)
+            * DMat4::from_rotation_z(frame.steer_rad)
+            * DMat4::from_rotation_y(frame.wheel_angle);
         let light = &frame.light;
         let sun_on =
             light.sun_intensity > 0.0 && light.sun_dir.z > 0.0 && light.sun_dir.length() > 0.0;
         let (r_xz, y0, y1) = seq.tire_extent;
         let c = frame.wheel_centre;
-        let mut casters = vec![(
-            c + DVec3::new(-r_xz, y0, -r_xz),
-            c + DVec3::new(r_xz, y1, r_xz),
-        )];
+        let mut casters = vec![if frame.steer_rad == 0.0 {
+            (
+                c + DVec3::new(-r_xz, y0, -r_xz),
+                c + DVec3::new(r_xz, y1, r_xz),
+            )
+        } else {
+            // The steered tire's box: the axis-aligned bounds of the
+            // tire-frame box's corners turned about z.
+            let turn = glam::DMat3::from_rotation_z(frame.steer_rad);
+            let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+            for &x in &[-r_xz, r_xz] {
+                for &y in &[y0, y1] {
+                    for &z in &[-r_xz, r_xz] {
+                        let q = c + turn * DVec3::new(x, y, z);
+                        lo = lo.min(q);
+                        hi = hi.max(q);
+                    }
+                }
+            }
+            (lo, hi)
+        }];
         casters.extend(seq.static_bounds);
         let (light_m, extent_mm) = if sun_on {
             light_view_proj(light.sun_dir, &frame.camera, &layout, &casters)

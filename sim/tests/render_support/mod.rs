@@ -262,6 +262,7 @@ pub fn frame(camera: Camera, tire: &TireLike, light: Light) -> FrameScene {
         camera,
         wheel_centre: DVec3::new(0.0, 0.0, tire.radius_mm),
         wheel_angle: 0.0,
+        steer_rad: 0.0,
         road_offset: DVec2::ZERO,
         light,
     }
