@@ -663,6 +663,7 @@ struct TireSection {
     twi_deviation_sd_mm: Param,
     twi_limit: StrParam,
     twi_phase_deg: Param,
+    wear_gradient_mm: Param,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -734,6 +735,7 @@ const LATERAL_RIBS: &[&str] = &["shoulders", "all", "none"];
 const TWI_LIMITS: &[&str] = &["none", "fold", "clamp"];
 const SPEED_PROFILES: &[&str] = &["constant", "set_off", "stop"];
 const TONE_CURVES: &[&str] = &["srgb", "gamma", "reinhard"];
+const FILL_KINDS: &[&str] = &["mud", "snow"];
 
 fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let (size, size_line) = t.plain_str("size", "205/50 R17")?;
@@ -744,6 +746,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
     let crown_drop_mm = t.num("crown_drop_mm", 3.0)?;
     let shoulder_radius_mm = t.num("shoulder_radius_mm", 12.0)?;
     let pitch_mm = t.num("pitch_mm", 32.0)?;
+    let wear_gradient_mm = t.num("wear_gradient_mm", 0.0)?;
     let mut g = t.table("grooves")?;
     let groove_centres_mm = g.num_array("centres_mm")?;
     let groove_width_mm = g.num("width_mm", 9.5)?;
@@ -796,6 +799,7 @@ fn read_tire(t: &mut Tab<'_>) -> Result<TireSection, SimError> {
         twi_deviation_sd_mm,
         twi_limit,
         twi_phase_deg,
+        wear_gradient_mm,
     })
 }
 
@@ -839,7 +843,8 @@ fn read_camera(t: &mut Tab<'_>) -> Result<CameraSection, SimError> {
 /// `scenarios/effects-presets.md`) and draws its distributions from the
 /// sequence's seed, one stream per sub-table. Sub-tables: `vibration`
 /// (`[[effects.vibration.components]]`), `exposure`, `motion_blur`,
-/// `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`;
+/// `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`,
+/// `fill` (snow/mud in the groove), `tread_debris` (blobs on the tread bar);
 /// keys are the fields of the [`crate::effects`] configs. Every sub-table
 /// missing = that effect off.
 fn read_effects(
@@ -1084,6 +1089,42 @@ fn read_effects(
         }
     }
     t.finish()?;
+
+    let mut t = top.table("fill")?;
+    let mut rng = section_rng(seed, "effects.fill");
+    let d = dirt::FillConfig::default();
+    let kind = match t
+        .str_param("kind", "mud", FILL_KINDS)?
+        .draw(&mut rng)
+        .as_str()
+    {
+        "snow" => dirt::FillKind::Snow,
+        _ => dirt::FillKind::Mud,
+    };
+    e.fill = dirt::FillConfig {
+        stretches: t.draw_count("stretches", d.stretches, 64, &mut rng)?,
+        kind,
+        height_mm: t.draw("height_mm", d.height_mm, &mut rng)?,
+        length_min_mm: t.draw("length_min_mm", d.length_min_mm, &mut rng)?,
+        length_max_mm: t.draw("length_max_mm", d.length_max_mm, &mut rng)?,
+        ramp_mm: t.draw("ramp_mm", d.ramp_mm, &mut rng)?,
+        grazing_fraction: t.draw("grazing_fraction", d.grazing_fraction, &mut rng)?,
+    };
+    t.effect_check(e.fill.validate())?;
+    t.finish()?;
+
+    let mut t = top.table("tread_debris")?;
+    let mut rng = section_rng(seed, "effects.tread_debris");
+    let d = dirt::TreadDebrisConfig::default();
+    e.tread_debris = dirt::TreadDebrisConfig {
+        count: t.draw_count("count", d.count, 256, &mut rng)?,
+        size_min_mm: t.draw("size_min_mm", d.size_min_mm, &mut rng)?,
+        size_max_mm: t.draw("size_max_mm", d.size_max_mm, &mut rng)?,
+        grazing_fraction: t.draw("grazing_fraction", d.grazing_fraction, &mut rng)?,
+        reach_mm: t.draw("reach_mm", d.reach_mm, &mut rng)?,
+    };
+    t.effect_check(e.tread_debris.validate())?;
+    t.finish()?;
     top.finish()?;
     Ok(e)
 }
@@ -1248,9 +1289,9 @@ pub struct MotionParams {
     pub twi_pass_at: f64,
     /// Which TWI (index in the centred groove) passes.
     pub passing_twi: usize,
-    /// Steering angle, degrees (recorded and flagged per frame: the paper's
-    /// measurement is only valid at zero steer; the rendered wheel is not
-    /// turned).
+    /// Steering angle, degrees (flagged per frame: the paper's measurement is
+    /// only valid at zero steer): the rendered wheel turns about the vertical
+    /// through its centre, positive towards +y (left), and the truth follows.
     #[serde(default)]
     pub steer_deg: f64,
     /// Speed over time.
@@ -1768,6 +1809,8 @@ fn resolve(
     let length_mm = t.twi_length_mm.draw(&mut rng);
     let ramp_mm = t.twi_ramp_mm.draw(&mut rng);
     let phase_deg = t.twi_phase_deg.draw(&mut rng);
+    // Drawn last so that adding it changed no earlier draw of the section.
+    let wear_gradient_mm = t.wear_gradient_mm.draw(&mut rng);
     // Production tolerance (effects::tolerance): one draw per TWI, groove
     // by groove, from the sequence seed's tolerance sub-seed.
     let twi_tolerance = effects::tolerance::TwiToleranceConfig {
@@ -1806,7 +1849,7 @@ fn resolve(
         nominal_height_mm: nominal,
         heights_mm,
     };
-    let tread = TreadParams {
+    let mut tread = TreadParams {
         new_depth_mm,
         depth_mm,
         tread_width_mm,
@@ -1817,6 +1860,10 @@ fn resolve(
         lateral,
         sipes,
         twi,
+        wear_gradient_mm,
+        // The centred groove keeps `depth_mm` under uneven wear (set below,
+        // once the camera's groove is known).
+        wear_reference_y_mm: 0.0,
     };
 
     let c = &spec.camera;
@@ -1849,6 +1896,7 @@ fn resolve(
             ),
         ));
     }
+    tread.wear_reference_y_mm = tread.grooves.centres_mm[groove];
     let mut tilt = [0.0; 3];
     for (v, (p, key)) in tilt.iter_mut().zip([
         (&c.tilt_pitch_deg, "camera.tilt_deg.pitch"),
@@ -1992,6 +2040,15 @@ fn resolve(
     let r = &spec.render;
     let mut effects = read_effects(file, &spec.effects_nodes, seed)?;
     effects.twi_tolerance = twi_tolerance;
+    if effects.fill.stretches > 0 && effects.fill.height_mm > tread.new_depth_mm {
+        return Err(err(
+            "effects.fill.height_mm",
+            format!(
+                "{} mm is above the new tread ({} mm deep)",
+                effects.fill.height_mm, tread.new_depth_mm
+            ),
+        ));
+    }
     Ok(SequenceParams {
         scenario: name.to_string(),
         index,
@@ -2166,6 +2223,30 @@ mod tests {
     }
 
     #[test]
+    fn uneven_wear_keeps_the_centred_groove_at_depth_mm_and_names_bad_values() {
+        let s =
+            parse("[tire]\nwear_gradient_mm = { uniform = [0.5, 1.0] }\n[camera]\ngroove = 2\n")
+                .unwrap();
+        let p = s.sequence(0).unwrap();
+        assert!((0.5..=1.0).contains(&p.tread.wear_gradient_mm));
+        assert_eq!(p.tread.wear_reference_y_mm, p.tread.grooves.centres_mm[2]);
+        // Off by default; a too-large gradient names file, key and line.
+        let p0 = parse("").unwrap().sequence(0).unwrap();
+        assert_eq!(p0.tread.wear_gradient_mm, 0.0);
+        let e = parse("[tire]\ndepth_mm = 6.0\nwear_gradient_mm = 5.0\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, SimError::InvalidValue { .. }), "{msg}");
+        assert!(
+            msg.contains("test.toml")
+                && msg.contains("tire.wear_gradient_mm")
+                && msg.contains(":3"),
+            "{msg}"
+        );
+        let e = parse("[tire]\nwear_gradient_mm = \"lots\"\n").unwrap_err();
+        assert!(e.to_string().contains("tire.wear_gradient_mm"), "{e}");
+    }
+
+    #[test]
     fn resolved_json_keeps_the_distributions() {
         let s = parse("[camera]\nheight_mm = { uniform = [120, 300] }\n").unwrap();
         let j = s.resolved_json();
@@ -2254,6 +2335,46 @@ count = { choice = [0, 2] }
         let plain = parse("").unwrap().sequence(0).unwrap();
         assert!(plain.effects.sensor_is_identity());
         assert!(plain.effects.vibration.components.is_empty());
+    }
+
+    #[test]
+    fn fill_and_tread_debris_keys_resolve_and_bad_values_name_the_key() {
+        let s = parse(
+            "[effects.fill]\nstretches = 2\nkind = \"snow\"\nheight_mm = { uniform = [1.0, 2.0] }\n[effects.tread_debris]\ncount = 3\n",
+        )
+        .unwrap();
+        let e = s.sequence(0).unwrap().effects;
+        assert_eq!(
+            (e.fill.stretches, e.fill.kind),
+            (2, effects::dirt::FillKind::Snow)
+        );
+        assert!((1.0..=2.0).contains(&e.fill.height_mm));
+        assert_eq!(e.tread_debris.count, 3);
+        let off = parse("").unwrap().sequence(0).unwrap().effects;
+        assert_eq!(off.fill.stretches, 0);
+        assert_eq!(off.tread_debris.count, 0);
+        for (text, key) in [
+            (
+                "[effects.fill]\nstretches = 1\nkind = \"sand\"\n",
+                "effects.fill.kind",
+            ),
+            (
+                "[effects.fill]\nstretches = 1\nramp_mm = 30.0\n",
+                "effects.fill.length_min_mm",
+            ),
+            (
+                "[effects.fill]\nstretches = 1\nheight_mm = 12.0\n",
+                "effects.fill.height_mm",
+            ),
+            ("[effects.fill]\ndepth_mm = 1.0\n", "effects.fill.depth_mm"),
+            (
+                "[effects.tread_debris]\ncount = 2\nsize_max_mm = 0.5\n",
+                "effects.tread_debris.size_max_mm",
+            ),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("test.toml"), "{text}: {e}");
+        }
     }
 
     #[test]
@@ -2356,12 +2477,42 @@ enabled = 1
             effects::vibration::VibrationConfig::setup_ii()
         );
         assert!(fx[2].motion_blur.enabled && fx[2].defocus.enabled && fx[2].soiling.spots == 3);
-        for name in ["vibration", "noise", "jpeg", "twi", "soiling"] {
+        let iii = Scenario::load(&root.join("setup-iii.toml")).unwrap();
+        let drawn: Vec<EffectsParams> = (0..iii.sequence_count())
+            .map(|i| iii.sequence(i).unwrap().effects)
+            .collect();
+        assert!(
+            drawn.iter().any(|e| e.fill.stretches > 0),
+            "setup III: no mud"
+        );
+        assert!(
+            drawn.iter().any(|e| e.tread_debris.count > 0),
+            "setup III: no debris"
+        );
+        for name in [
+            "vibration",
+            "noise",
+            "jpeg",
+            "twi",
+            "soiling",
+            "wear",
+            "fill",
+            "tread-debris",
+            "wet",
+            "steer",
+        ] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");
         }
         let s = Scenario::load(&root.join("sweeps/effects-twi.toml")).unwrap();
         let last = s.sequence(s.sequence_count() - 1).unwrap();
         assert_eq!(last.effects.twi_tolerance.mean_offset_mm, 0.6);
+        for setup in ["setup-ii", "setup-iii"] {
+            let s = Scenario::load(&root.join(format!("{setup}.toml"))).unwrap();
+            let w: Vec<f64> = (0..s.sequence_count())
+                .map(|i| s.sequence(i).unwrap().tread.wear_gradient_mm)
+                .collect();
+            assert!(w.iter().any(|&g| g != 0.0), "{setup}: no uneven wear");
+        }
     }
 }

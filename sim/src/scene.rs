@@ -29,10 +29,12 @@ pub enum MaterialId {
     Arch = 6,
     /// Stones and debris.
     Debris = 7,
+    /// Snow or mud filling a main groove (issue 5).
+    Fill = 8,
 }
 
 /// Number of material ids, for per-material tables.
-pub const MATERIAL_COUNT: usize = 8;
+pub const MATERIAL_COUNT: usize = 9;
 
 /// Indexed triangle mesh, counter-clockwise front faces, outward normals.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -49,7 +51,8 @@ pub struct Mesh {
 
 /// A road albedo texture precomputed once per sequence (never per pixel per
 /// frame). Texels are linear-light albedo in 0..=255, RGBA8; the texture
-/// repeats.
+/// repeats. Alpha is `255·(1 − specular strength)`: 255 on a dry road, lower
+/// on wet patches, whose water film the renderer gives a sun highlight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RoadTexture {
     /// Width in texels.
@@ -98,6 +101,11 @@ pub struct FrameScene {
     pub wheel_centre: DVec3,
     /// Rotation of the tire frame about the world +y axis, radians.
     pub wheel_angle: f64,
+    /// Steering: rotation of the wheel about the vertical (world +z) axis
+    /// through its centre, applied after the wheel angle, radians; positive
+    /// turns the wheel's heading (+x) towards +y (left). World point of a
+    /// tire-frame point `p`: `wheel_centre + R_z(steer)·R_y(wheel_angle)·p`.
+    pub steer_rad: f64,
     /// Translation of the road texture in the world frame (x, y), mm: the
     /// road point under world (x, y) is texture point (x, y) − offset.
     pub road_offset: DVec2,

@@ -200,6 +200,254 @@ fn soiling_veils_the_image_and_is_flagged() {
     assert!(t.flags.soiling);
 }
 
+/// Pixels whose green channel differs by more than `threshold` levels, as
+/// (column, row).
+fn changed_pixels(a: &[u8], b: &[u8], threshold: u8) -> Vec<(usize, usize)> {
+    const W: usize = 160;
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .enumerate()
+        .filter(|(_, (p, q))| p[1].abs_diff(q[1]) > threshold)
+        .map(|(i, _)| (i % W, i / W))
+        .collect()
+}
+
+/// Level difference that is a real change, not sRGB rounding.
+const CHANGE_LEVELS: u8 = 6;
+
+#[test]
+fn snow_in_the_groove_whitens_the_groove_and_raises_the_perceived_floor() {
+    let snow = "[effects.fill]\nstretches = 1\nkind = \"snow\"\nheight_mm = 3.0\nlength_min_mm = 80.0\nlength_max_mm = 80.0\n";
+    let (_, plain, _) = develop("", 1);
+    let (_, filled, _) = develop(snow, 1);
+    let p = scenario(snow).sequence(0).unwrap();
+    let t = SceneModel::new(&p).unwrap().frame(1).unwrap().1;
+    assert!(t.flags.fill_in_view && t.fill_raise_px > 0.5, "{t:?}");
+    assert!(t.perceived_dp_px.unwrap() < t.dp_px);
+    let changed = changed_pixels(&plain.rgb, &filled.rgb, CHANGE_LEVELS);
+    assert!(changed.len() > 10, "{} pixels changed", changed.len());
+    // Where: inside the centred groove's columns (half the 9.5 mm groove at
+    // the camera's 150 mm, plus perspective and a pixel of anti-aliasing).
+    let fx = t.camera.k[0][0];
+    let band_px = 1.5 * fx * 4.75 / 150.0 + 1.5;
+    let u0 = t.tread_line_px[0];
+    let inside = changed
+        .iter()
+        .filter(|&&(u, _)| (u as f64 - u0).abs() <= band_px)
+        .count();
+    assert!(
+        inside as f64 >= 0.95 * changed.len() as f64,
+        "{inside} of {} changed pixels in the groove band ±{band_px:.1} px",
+        changed.len()
+    );
+    // Snow is white: the groove gets brighter.
+    let sum = |rgb: &[u8]| -> u64 {
+        changed
+            .iter()
+            .map(|&(u, v)| u64::from(rgb[(v * 160 + u) * 3 + 1]))
+            .sum()
+    };
+    assert!(sum(&filled.rgb) > sum(&plain.rgb));
+    // Same seed, same snow.
+    let (_, again, _) = develop(snow, 1);
+    assert_eq!(again.rgb, filled.rgb);
+}
+
+#[test]
+fn blobs_on_the_tread_bar_show_where_their_outline_bumps_are() {
+    let blobs = "[effects.tread_debris]\ncount = 6\ngrazing_fraction = 1.0\nsize_min_mm = 3.0\nsize_max_mm = 4.0\n";
+    let (_, plain, _) = develop("", 1);
+    let (_, dirty, _) = develop(blobs, 1);
+    let p = scenario(blobs).sequence(0).unwrap();
+    let t = SceneModel::new(&p).unwrap().frame(1).unwrap().1;
+    assert!(t.flags.tread_debris_in_view, "{t:?}");
+    assert_eq!(
+        t.perceived_dp_px,
+        Some(t.dp_px),
+        "blobs stay off the groove"
+    );
+    let changed = changed_pixels(&plain.rgb, &dirty.rgb, CHANGE_LEVELS);
+    assert!(!changed.is_empty());
+    for b in t.tread_debris_px.iter().filter(|b| b.raise_px > 1.0) {
+        // The blob covers the rubber just inside the bumped outline.
+        let near = changed.iter().any(|&(u, v)| {
+            (u as f64 - b.u_px).abs() <= b.half_width_px + 1.0
+                && (v as f64) >= b.v_px - 1.0
+                && (v as f64) <= b.v_px + b.raise_px + 3.0
+        });
+        assert!(near, "no change at the bump {b:?}");
+    }
+}
+
+/// Mean linear green over the 3×3 pixels around `(u, v)`.
+fn local_linear_green(rgb: &[u8], u: f64, v: f64) -> f64 {
+    let img = linear(rgb);
+    let (u, v) = (u.round() as usize, v.round() as usize);
+    let mut sum = 0.0;
+    for y in v - 1..=v + 1 {
+        for x in u - 1..=u + 1 {
+            sum += img[(y * 160 + x) * 3 + 1];
+        }
+    }
+    sum / 9.0
+}
+
+#[test]
+fn wet_road_in_the_suns_mirror_direction_is_brighter_than_dry() {
+    // The whole asphalt road wet (patches far larger than the texture), high
+    // sun.
+    let wet = "[effects.wet]\npatches = 4\nradius_min_mm = 4000.0\nradius_max_mm = 4000.0\nedge_mm = 0.0\n";
+    let light = |el: f64, az: f64| {
+        format!(
+            "[scene]\nsurface = \"asphalt\"\n[light]\nsun_elevation_deg = {el}\nsun_azimuth_deg = {az}\nsun_intensity = 1.0\nambient = 0.3\n"
+        )
+    };
+    let front = light(80.0, 0.0);
+    let (_, dry, _) = develop(&front, 0);
+    let (_, glossy, _) = develop(&format!("{front}{wet}"), 0);
+    let (_, matte, _) = develop(&format!("{front}{wet}specular = 0.0\n"), 0);
+    // The road point whose view ray is the sun's mirror image.
+    let p = scenario(&front).sequence(0).unwrap();
+    let m = SceneModel::new(&p).unwrap();
+    let c = m.camera().centre_world();
+    let el = 80f64.to_radians();
+    let l = glam::DVec3::new(el.cos(), 0.0, el.sin());
+    let t = c.z / l.z;
+    let mirror = glam::DVec3::new(c.x + t * l.x, c.y + t * l.y, 0.0);
+    let px = m.camera().project(mirror).unwrap();
+    assert!(
+        px.x > 2.0 && px.x < 157.0 && px.y > 2.0 && px.y < 87.0,
+        "{px:?}"
+    );
+    let (d, g, w) = (
+        local_linear_green(&dry.rgb, px.x, px.y),
+        local_linear_green(&glossy.rgb, px.x, px.y),
+        local_linear_green(&matte.rgb, px.x, px.y),
+    );
+    assert!(g > 1.2 * d, "wet {g} vs dry {d} at the mirror point");
+    assert!(
+        w < 0.8 * d,
+        "without the film's highlight wet is darker: {w} vs {d}"
+    );
+    // With the sun from the side, the same road pixel is far from the
+    // mirror direction (the half vector ≈ 35° off the normal): no highlight,
+    // wet is darker than dry there.
+    let back = light(45.0, 90.0);
+    let (_, dry_b, _) = develop(&back, 0);
+    let (_, wet_b, _) = develop(&format!("{back}{wet}"), 0);
+    let (db, wb) = (
+        local_linear_green(&dry_b.rgb, px.x, px.y),
+        local_linear_green(&wet_b.rgb, px.x, px.y),
+    );
+    assert!(wb < 0.8 * db, "sun from the side: wet {wb} vs dry {db}");
+    // The tire is not wet: its pixels are unchanged.
+    let changed_on_tire = dry
+        .rgb
+        .chunks_exact(3)
+        .zip(glossy.rgb.chunks_exact(3))
+        .enumerate()
+        .filter(|(i, (a, b))| i / 160 > 60 && a != b)
+        .count();
+    assert!(
+        changed_on_tire < 160,
+        "{changed_on_tire} tire pixels changed"
+    );
+}
+
+/// The groove's opening in row `y` within `reach` columns of `u` (every
+/// pixel that is not tread rubber: its walls and floor, a TWI, or the road
+/// seen through the notch): their mean column.
+fn groove_centroid(mask: &[u8], y: usize, u: f64, reach: f64) -> f64 {
+    const TREAD_ID: u8 = 1; // MaterialId::Tread
+    let cols: Vec<f64> = (0..160usize)
+        .filter(|&x| mask[y * 160 + x] != TREAD_ID && (x as f64 - u).abs() <= reach)
+        .map(|x| x as f64)
+        .collect();
+    assert!(!cols.is_empty(), "no groove pixels in row {y} near {u}");
+    cols.iter().sum::<f64>() / cols.len() as f64
+}
+
+/// Image column of the centred groove's centre line (the crown continued
+/// across it, turned by the steer) where it crosses the centre of row `y`:
+/// bisection on the world angle θ above the front.
+fn groove_line_u(model: &SceneModel, fs: &tireeye_sim::scene::FrameScene, y: usize) -> f64 {
+    let g = model.geometry();
+    let gy = g.grooves()[model.params().camera.groove].centre_mm;
+    let r = g.surface_radius(gy);
+    let turn = glam::DMat3::from_rotation_z(fs.steer_rad);
+    let at = |theta: f64| {
+        let p = fs.wheel_centre + turn * glam::DVec3::new(r * theta.cos(), gy, r * theta.sin());
+        fs.camera.project(p).unwrap()
+    };
+    // Rows grow from the grazing point (θ = 0) into the tire (θ up).
+    let (mut lo, mut hi) = (0.0f64, 0.8f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid).y < y as f64 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    at(0.5 * (lo + hi)).x
+}
+
+#[test]
+fn steered_wheel_moves_the_groove_where_the_geometry_puts_it() {
+    let mut moved = Vec::new();
+    for steer in [0.0, 4.0] {
+        let base = BASE
+            .replace(
+                "[render]\nsupersample = 1\n",
+                "[render]\nsupersample = 1\nwrite_mask = true\n",
+            )
+            .replace("[motion]\n", &format!("[motion]\nsteer_deg = {steer}\n"));
+        let (_, frame, _) = develop_with(&base, "", 1);
+        let p = Scenario::parse(&base, Path::new("fx.toml"))
+            .unwrap()
+            .sequence(0)
+            .unwrap();
+        let m = SceneModel::new(&p).unwrap();
+        let (fs, t) = m.frame(1).unwrap();
+        assert_eq!(t.flags.steer_deg, steer);
+        let mask = frame.mask.expect("mask");
+        // Rows just inside the tread line: the groove's opening on the crown.
+        let row0 = t.tread_line_px[1].ceil() as usize + 2;
+        let (mut seen, mut want) = (0.0, 0.0);
+        for y in row0..row0 + 3 {
+            let u = groove_line_u(&m, &fs, y);
+            let c = groove_centroid(&mask, y, u, 6.0);
+            assert!(
+                (c - u).abs() < 1.5,
+                "steer {steer}, row {y}: groove at {c}, geometry {u}"
+            );
+            seen += c / 3.0;
+            want += u / 3.0;
+        }
+        assert!(
+            (seen - want).abs() < 0.75,
+            "steer {steer}: {seen} vs {want}"
+        );
+        moved.push((seen, want, t.tread_line_px[0]));
+    }
+    // Steering moved the groove by many pixels, in the render as in the
+    // geometry, and the truth column moved with it.
+    let (render, geometry, truth) = (
+        moved[1].0 - moved[0].0,
+        moved[1].1 - moved[0].1,
+        moved[1].2 - moved[0].2,
+    );
+    assert!(geometry.abs() > 10.0, "{geometry}");
+    assert!(
+        (render - geometry).abs() < 1.0,
+        "render {render} vs geometry {geometry}"
+    );
+    assert!(
+        truth.signum() == geometry.signum() && truth.abs() > 10.0,
+        "truth {truth}"
+    );
+}
+
 #[test]
 fn dataset_writes_jpeg_where_the_sensor_compresses() {
     let dir = tempfile::tempdir().unwrap();
