@@ -232,3 +232,37 @@ fn adaptive_search_says_when_range_is_unreachable() {
     let m = measure_frame(&s.draw(), &strict);
     assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
 }
+
+#[test]
+fn stony_road_whose_stones_outshine_the_outline() {
+    // Road mean 25 levels above the rubber, texture ±30 around it, so the
+    // texture's edges are stronger than the outline's (as setup II's
+    // asphalt: road 80 ± 15.5, rubber 57).
+    for seed in [4, 5, 6] {
+        let s = Scene {
+            tire_luma: 50.0,
+            road_luma: 75.0,
+            texture_amp: 30.0,
+            texture_cell: 5.0,
+            noise_sigma: 3.0,
+            seed,
+            ..Scene::basic()
+        };
+        let dp = dp_of(&s);
+        assert!((dp - 60.0).abs() < 0.5, "seed {seed}: dp {dp}");
+    }
+}
+
+#[test]
+fn lit_tire_against_a_dark_road() {
+    // Dusk with an illuminator by the camera: the near tire is the brighter side.
+    let s = Scene {
+        tire_luma: 120.0,
+        road_luma: 40.0,
+        texture_amp: 15.0,
+        ..Scene::basic()
+    };
+    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    assert_eq!(m.road_side, Some(RoadSide::Top), "{m:?}");
+    assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
+}
