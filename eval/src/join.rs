@@ -11,8 +11,9 @@
 //! - A pass of measure ([`PassEstimate`]) becomes a [`TwiPass`] when it was
 //!   accepted and has both `dp_px` and `h_twi_px`. Its `twi_frame` is the pass
 //!   frame with the lowest measured `dp_px`; its analytic `dp_px_true` is the
-//!   mean analytic `dp_px` of the same adjacent frames the method used (up
-//!   to `twi_adjacent_frames` frames without a TWI on each side), `dp_frame`
+//!   mean analytic `dp_px` of the same adjacent frames the method used (the
+//!   pass's `adjacent_frames`; for results without them, up to
+//!   `twi_adjacent_frames` frames without a TWI on each side), `dp_frame`
 //!   the nearest of them; `twi_raise_px_true` is the analytic raise at
 //!   `twi_frame`; the TWI's true height is that of the centred groove's TWI
 //!   closest to the grazing point (world angle 0) at `twi_frame`.
@@ -216,12 +217,22 @@ fn join_pass(
         .filter(|&i| usable(i))
         .take(adjacent_frames)
         .collect();
-    let neighbours: Vec<usize> = before.iter().chain(after.iter()).copied().collect();
-    let dp_frame = before
-        .first()
-        .or(after.first())
-        .copied()
-        .ok_or("no frame without a TWI next to the pass")?;
+    // The frames the method says it used; older results without them: the
+    // frames without a TWI in view next to the pass.
+    let (neighbours, dp_frame) = if pass.adjacent_frames.is_empty() {
+        let n: Vec<usize> = before.iter().chain(after.iter()).copied().collect();
+        let f = before.first().or(after.first()).copied();
+        (n, f)
+    } else {
+        (
+            pass.adjacent_frames.clone(),
+            pass.adjacent_frames.first().copied(),
+        )
+    };
+    let dp_frame = dp_frame.ok_or("no frame without a TWI next to the pass")?;
+    if neighbours.iter().any(|&i| i >= truth.frames.len()) {
+        return Err("an adjacent frame of the pass is not in frames.jsonl".into());
+    }
     let dp_px_true = mean(
         &neighbours
             .iter()

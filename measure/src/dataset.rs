@@ -249,6 +249,11 @@ pub fn measure_dataset(
                 .into_iter()
                 .map(|mut p| {
                     p.frames = p.frames.iter().map(|&i| to_index(i) as usize).collect();
+                    p.adjacent_frames = p
+                        .adjacent_frames
+                        .iter()
+                        .map(|&i| to_index(i) as usize)
+                        .collect();
                     p
                 })
                 .collect();

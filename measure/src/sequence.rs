@@ -63,6 +63,10 @@ pub enum SequenceReason {
 pub struct PassEstimate {
     /// Positions of the pass's TWI frames.
     pub frames: Vec<usize>,
+    /// Positions of the adjacent frames whose median dp is `dp_px` (before
+    /// the pass, nearest first, then after it); empty when cut off.
+    #[serde(default)]
+    pub adjacent_frames: Vec<usize>,
     /// Lowest dp in the pass, pixels.
     pub dp_min_px: f64,
     /// dp from the adjacent frames, pixels (when both sides exist).
@@ -268,6 +272,7 @@ fn estimate_pass(
         .fold(f64::INFINITY, f64::min);
     let mut pass = PassEstimate {
         frames: g.to_vec(),
+        adjacent_frames: Vec::new(),
         dp_min_px,
         dp_px: None,
         h_twi_px: None,
@@ -286,6 +291,7 @@ fn estimate_pass(
         pass.reason = Some(SequenceReason::TwiCutOff);
         return pass;
     }
+    pass.adjacent_frames = before.iter().chain(&after).copied().collect();
     let vals = |idx: &[usize]| -> Vec<f64> { idx.iter().filter_map(|&i| dp[i]).collect() };
     let (mut b, mut a) = (vals(&before), vals(&after));
     let mut all: Vec<f64> = b.iter().chain(a.iter()).copied().collect();

@@ -132,6 +132,7 @@ fn adjacent_frames_are_taken_past_the_ramps() {
     ]);
     let est = measure_sequence(&frames, &MeasureConfig::default());
     let pass = &est.passes[0];
+    assert_eq!(pass.adjacent_frames, vec![5, 4, 3, 16, 17, 18], "{est:?}");
     assert_eq!(pass.dp_px, Some(60.0), "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
 }
