@@ -159,6 +159,26 @@ pub fn albedo_table() -> [[f32; 3]; MATERIAL_COUNT] {
     a
 }
 
+/// The triangles of all stones in the tire frame: the unit mesh scaled to
+/// each stone's size and placed at its centre, as drawn
+/// ([`SceneModel::tire_mesh_with_stones`]).
+fn stone_triangles(stones: &[StonePlacement], stone: &Mesh) -> Vec<[DVec3; 3]> {
+    let p = |i: u32, s: &StonePlacement| {
+        let v = stone.positions[i as usize];
+        DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) * s.size_mm
+            + s.centre_tire_mm()
+    };
+    stones
+        .iter()
+        .flat_map(|s| {
+            stone
+                .indices
+                .chunks_exact(3)
+                .map(move |t| [p(t[0], s), p(t[1], s), p(t[2], s)])
+        })
+        .collect()
+}
+
 /// The scene and truth model of one sequence.
 #[derive(Debug, Clone)]
 pub struct SceneModel {
@@ -170,6 +190,8 @@ pub struct SceneModel {
     theta_graze: f64,
     vibration: VibrationSignal,
     stones: Vec<StonePlacement>,
+    /// The stones' triangles in the tire frame (for the perceived outline).
+    stone_tris: Vec<[DVec3; 3]>,
     blobs: Vec<BlobPlacement>,
 }
 
@@ -237,6 +259,7 @@ impl SceneModel {
             theta_graze,
             vibration,
             stones: Vec::new(),
+            stone_tris: Vec::new(),
             blobs: Vec::new(),
         };
         if fx.stones.count > 0 {
@@ -257,6 +280,9 @@ impl SceneModel {
                 (-psi1, -psi0),
                 params.seed,
             )?;
+            if let Some(stone) = model.stone_asset()? {
+                model.stone_tris = stone_triangles(&model.stones, &stone);
+            }
         }
         // Fills and blobs use tire-frame ψ directly.
         let psi0 = model.angle_at(0.0) + theta_graze;
@@ -569,11 +595,24 @@ impl SceneModel {
         let scanned = truth::perceived_floor_v(&self.geom, groove, &pose, &o)?;
         // Differences below the bisection noise are no occlusion: then the
         // perceived outline is the true one, exactly.
-        let (perceived_floor, fill_raise) = if o.floor_v_px - scanned > truth::RAISE_NOISE_PX {
+        let (mut perceived_floor, fill_raise) = if o.floor_v_px - scanned > truth::RAISE_NOISE_PX {
             (scanned, o.floor_v_px - scanned)
         } else {
             (o.floor_v_px, 0.0)
         };
+        // A stone seen between the tread and the floor line raises the
+        // perceived floor to its own outline.
+        let stone_v = truth::stone_floor_v(
+            &self.stone_tris,
+            &pose,
+            o.u_px,
+            o.tread_v_px,
+            perceived_floor,
+        );
+        let stone_raise = stone_v.map_or(0.0, |v| (perceived_floor - v).abs());
+        if let Some(v) = stone_v.filter(|_| stone_raise > truth::RAISE_NOISE_PX) {
+            perceived_floor = v;
+        }
         let bumps = self.debris_bumps(&pose, o.tread_v_px)?;
         let t = FrameTruth {
             index: i,
@@ -595,7 +634,8 @@ impl SceneModel {
             twi_world_deg: truth::twi_world_deg(&self.geom, groove, fs.wheel_angle),
             flags: FrameFlags {
                 twi_in_view: raise > TWI_IN_VIEW_PX,
-                debris_in_view: self.debris_near_grazing(fs.wheel_angle),
+                debris_in_view: self.debris_near_grazing(fs.wheel_angle)
+                    || stone_raise > TWI_IN_VIEW_PX,
                 soiling: self.params.effects.soiling.spots > 0
                     || self.params.effects.soiling.film_fraction > 0.0,
                 steer_deg: self.params.motion.steer_deg,
@@ -1030,6 +1070,65 @@ mod tests {
             (integral - travelled).abs() < 0.05,
             "{integral} vs {travelled}"
         );
+    }
+
+    #[test]
+    fn stones_at_the_grazing_line_raise_the_perceived_floor() {
+        let clean = setup_i_seq(2);
+        let mut p = clean.clone();
+        p.effects.stones = crate::effects::dirt::StoneConfig {
+            count: 3,
+            size_min_mm: 5.0,
+            size_max_mm: 6.0,
+            grazing_fraction: 1.0,
+        };
+        let m = SceneModel::new(&p).unwrap();
+        let plain = SceneModel::new(&clean).unwrap();
+        assert!(!m.stone_tris.is_empty());
+        let mut raised = 0;
+        for i in 0..m.frame_count() {
+            let t = m.frame(i).unwrap().1;
+            let c = plain.frame(i).unwrap().1;
+            // The rubber truth is the clean tire's.
+            assert_eq!((t.dp_px, t.floor_line_px), (c.dp_px, c.floor_line_px));
+            let seen = t.perceived_dp_px.unwrap();
+            assert!(
+                seen <= t.dp_px + 1e-9,
+                "frame {i}: a stone never lowers the floor"
+            );
+            if seen < t.dp_px - truth::RAISE_NOISE_PX {
+                raised += 1;
+                assert!(t.flags.debris_in_view, "frame {i}: raised but not flagged");
+                // The ray just short of the perceived floor misses every
+                // stone; the one at it hits (the bisection's bracket).
+                let pose = Pose {
+                    camera: m.vibrated_camera(&t.vibration),
+                    wheel_centre: DVec3::from_array(t.wheel_centre_mm),
+                    wheel_angle: t.wheel_angle_deg.to_radians(),
+                    steer_rad: 0.0,
+                };
+                let v = t.perceived_floor_line_px.unwrap()[1];
+                let short = truth::stone_floor_v(
+                    &m.stone_tris,
+                    &pose,
+                    t.tread_line_px[0],
+                    t.tread_line_px[1],
+                    v - 0.01,
+                );
+                assert_eq!(short, None, "frame {i}");
+            }
+        }
+        assert!(raised > 0, "no frame saw a stone at the grazing line");
+    }
+
+    #[test]
+    fn ray_triangle_hits_inside_and_misses_outside() {
+        let tri = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let o = DVec3::new(0.25, 0.25, 1.0);
+        assert!((truth::ray_triangle(o, -DVec3::Z, &tri).unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(truth::ray_triangle(o, DVec3::Z, &tri), None, "behind");
+        let outside = DVec3::new(0.8, 0.8, 1.0);
+        assert_eq!(truth::ray_triangle(outside, -DVec3::Z, &tri), None);
     }
 
     #[test]

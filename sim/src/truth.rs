@@ -585,6 +585,84 @@ fn fill_near_column(geom: &TireGeometry, groove: usize, pose: &Pose) -> bool {
     })
 }
 
+/// Distance along the ray `origin + s·dir` to triangle `tri`
+/// (Möller–Trumbore), `None` when it misses or the hit is behind the origin.
+pub fn ray_triangle(origin: DVec3, dir: DVec3, tri: &[DVec3; 3]) -> Option<f64> {
+    const EPS: f64 = 1e-12;
+    let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < EPS {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let t = origin - tri[0];
+    let u = t.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = t.cross(e1);
+    let v = dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let s = e2.dot(q) * inv;
+    (s > 0.0).then_some(s)
+}
+
+/// The perceived floor line where stones (`tris`, tire frame, mm) lie in
+/// the groove: scanning the truth column `u` from the tread line
+/// `tread_v` toward `floor_v` in [`SCAN_STEP_PX`] steps, the first row
+/// whose camera ray hits a stone, refined by bisection to
+/// [`V_TOLERANCE_PX`]. Rays between the two lines pass over the tread
+/// bar into the groove and meet no rubber before the floor line, so a
+/// stone they hit is what an edge detector sees there. `None` when no
+/// ray between the lines hits a stone.
+pub fn stone_floor_v(
+    tris: &[[DVec3; 3]],
+    pose: &Pose,
+    u: f64,
+    tread_v: f64,
+    floor_v: f64,
+) -> Option<f64> {
+    if tris.is_empty() || floor_v == tread_v {
+        return None;
+    }
+    let rot = pose.tire_to_world();
+    let world: Vec<[DVec3; 3]> = tris
+        .iter()
+        .map(|t| t.map(|p| pose.wheel_centre + rot * p))
+        .collect();
+    let cam = &pose.camera;
+    let origin = cam.centre_world();
+    let hits = |v: f64| {
+        let dir = cam.ray_world(DVec2::new(u, v));
+        world.iter().any(|t| ray_triangle(origin, dir, t).is_some())
+    };
+    let dir = (floor_v - tread_v).signum();
+    let span = (floor_v - tread_v).abs();
+    let mut miss = tread_v;
+    let mut step = SCAN_STEP_PX;
+    while step <= span {
+        let v = tread_v + dir * step;
+        if hits(v) {
+            let mut hit = v;
+            while (hit - miss).abs() > V_TOLERANCE_PX {
+                let mid = 0.5 * (hit + miss);
+                if hits(mid) {
+                    hit = mid;
+                } else {
+                    miss = mid;
+                }
+            }
+            return Some(hit);
+        }
+        miss = v;
+        step += SCAN_STEP_PX;
+    }
+    None
+}
+
 /// A sphere in the world frame, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sphere {
