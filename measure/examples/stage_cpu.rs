@@ -1,14 +1,22 @@
-//! Runs one pipeline stage N times on the benchmark's drawn 1080p frame, for
-//! load-independent CPU-time measurement on a shared machine:
-//! `perf stat -e task-clock target/release/examples/stage_cpu STAGE N`
-//! (task-clock / N = CPU ms per call; subtract the `none` stage's setup).
+//! CPU time per call of each pipeline stage on the benchmark's drawn 1080p
+//! frame, single-threaded, robust to a shared machine's load: the time is
+//! the thread's own CPU time (`/proc/thread-self/schedstat`, Linux), not
+//! wall time, and each figure is the median of 7 batches.
+//!
+//! `cargo run --release -p tireeye-measure --example stage_cpu -- [STAGE|all] [N]`
+//! prints `stage  ms/call` for STAGE (or every stage) with at least N calls and 0.2 s CPU per batch.
+//! It also writes the frame to `target/bench-frame-1080p.png` for
+//! `benches/opencv_ref.py`. For `perf stat -e task-clock`, `STAGE N raw`
+//! runs STAGE N times without timing (subtract the `none` stage's setup).
 
 #![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
 
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::blur::gaussian_blur;
-use tireeye_measure::canny::{Gradients, Hysteresis, Suppressed, sobel_into, suppress_into};
+use tireeye_measure::canny::{
+    Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
+};
 use tireeye_measure::curves::link;
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::{MeasureConfig, Measurer};
@@ -17,11 +25,46 @@ use tireeye_measure::{MeasureConfig, Measurer};
 #[allow(unused_imports)]
 mod synth;
 
+/// Batches per stage; the median batch is reported.
+const BATCHES: usize = 7;
+
+/// Least CPU time of one batch: 2 % of a batch is one 4 ms tick.
+const MIN_BATCH_NS: u64 = 200_000_000;
+
+/// The stages, in pipeline order.
+const STAGES: [&str; 11] = [
+    "median3",
+    "median5",
+    "gauss",
+    "sobel",
+    "nms",
+    "sobel_nms",
+    "hyst",
+    "canny",
+    "adaptive",
+    "curves",
+    "whole",
+];
+
+/// CPU time of this thread in nanoseconds (first field of schedstat).
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let stage = args.get(1).map(String::as_str).unwrap_or("whole");
-    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
+    let stage = args.get(1).map(String::as_str).unwrap_or("all");
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
+    let raw = args.get(3).is_some_and(|s| s == "raw");
     let img = synth::Scene::full_hd().draw();
+    let png =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-frame-1080p.png");
+    if !raw && !png.exists() {
+        synth::save_png(&img, &png);
+    }
     let cfg = MeasureConfig::default();
     let med = median5(&img);
     let smooth = gaussian_blur(&med, cfg.gaussian_sigma);
@@ -38,30 +81,75 @@ fn main() {
         ratio: cfg.low_high_ratio,
         max_tries: cfg.max_tries,
     };
-    search(&g, &s, p, &mut hy);
+    let r = search(&g, &s, p, &mut hy);
+    println!(
+        "1920x1080 frame: {} NMS survivors, adaptive {:?}",
+        s.candidates.len(),
+        r
+    );
     let mut m = Measurer::new();
-    for _ in 0..n {
-        match stage {
-            "median3" => drop(black_box(median3(&img))),
-            "median5" => drop(black_box(median5(&img))),
-            "gauss" => drop(black_box(gaussian_blur(&med, cfg.gaussian_sigma))),
-            "sobel" => sobel_into(&smooth, &mut g),
-            "nms" => suppress_into(&g, &mut s),
-            "hyst" => drop(black_box(hy.run(&g, &s, 50.0, 100.0))),
-            "adaptive" => drop(black_box(search(&g, &s, p, &mut hy))),
-            "curves" => drop(black_box(link(
-                &hy.edges,
-                img.width,
-                cfg.gap_px,
-                cfg.min_curve_px,
-            ))),
-            "whole" => drop(black_box(m.measure(&img, &cfg))),
-            "info" => println!(
-                "candidates {}, edges {}",
-                s.candidates.len(),
-                hy.edges.len()
-            ),
-            _ => {}
+    let mut call = |stage: &str| match stage {
+        "median3" => drop(black_box(median3(&img))),
+        "median5" => drop(black_box(median5(&img))),
+        "gauss" => drop(black_box(gaussian_blur(&med, cfg.gaussian_sigma))),
+        "sobel" => sobel_into(&smooth, &mut g),
+        "nms" => suppress_into(&g, &mut s),
+        "sobel_nms" => sobel_suppress_into(&smooth, &mut g, &mut s),
+        "hyst" => {
+            black_box(hy.run(&g, &s, 50.0, 100.0));
         }
+        "canny" => {
+            sobel_suppress_into(&smooth, &mut g, &mut s);
+            black_box(hy.run(&g, &s, 50.0, 100.0));
+        }
+        "adaptive" => {
+            black_box(search(&g, &s, p, &mut hy));
+        }
+        "curves" => drop(black_box(link(
+            &hy.edges,
+            img.width,
+            cfg.gap_px,
+            cfg.min_curve_px,
+        ))),
+        "whole" => drop(black_box(m.measure(&img, &cfg))),
+        _ => {}
+    };
+    if raw {
+        for _ in 0..n {
+            call(stage);
+        }
+        return;
+    }
+    let stages: Vec<&str> = if stage == "all" {
+        STAGES.to_vec()
+    } else {
+        vec![stage]
+    };
+    for st in stages {
+        // Calibrate: batches of at least MIN_BATCH_NS of CPU time, since the
+        // kernel may account CPU time in scheduler ticks (4 ms).
+        let t0 = thread_cpu_ns();
+        let mut warm = 0usize;
+        while thread_cpu_ns() - t0 < MIN_BATCH_NS / 4 || warm < 2 {
+            call(st);
+            warm += 1;
+        }
+        let est_ns = (thread_cpu_ns() - t0) / warm as u64;
+        let n = n.max((MIN_BATCH_NS / est_ns.max(1)) as usize + 1);
+        let mut per_call: Vec<f64> = (0..BATCHES)
+            .map(|_| {
+                let t0 = thread_cpu_ns();
+                for _ in 0..n {
+                    call(st);
+                }
+                (thread_cpu_ns() - t0) as f64 / n as f64 / 1e6
+            })
+            .collect();
+        per_call.sort_by(f64::total_cmp);
+        println!(
+            "{st:12} {:7.3} ms/call CPU (median of {BATCHES}×{n}; min {:.3})",
+            per_call[BATCHES / 2],
+            per_call[0]
+        );
     }
 }

@@ -46,6 +46,19 @@ impl Gradients {
     }
 }
 
+/// Runs `$body` (a call of an `#[inline(always)]` portable kernel) in a
+/// build compiled with AVX2 when the CPU has it, else as is: the same safe
+/// code, wider vectors.
+macro_rules! dispatch_avx2 {
+    ($avx2:ident, $portable:ident, ($($arg:ident: $ty:ty),*) $(-> $ret:ty)?) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2($($arg: $ty),*) $(-> $ret)? {
+            $portable($($arg),*)
+        }
+    };
+}
+
 /// Computes Sobel gradients into `g` (reusing its buffers).
 #[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn sobel_into(image: &GrayImage, g: &mut Gradients) {
@@ -57,52 +70,81 @@ pub fn sobel_into(image: &GrayImage, g: &mut Gradients) {
     sobel_into_portable(image, g)
 }
 
-/// [`sobel_into`] compiled with AVX2 enabled (same code, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn sobel_into_avx2(image: &GrayImage, g: &mut Gradients) {
-    sobel_into_portable(image, g)
+dispatch_avx2!(sobel_into_avx2, sobel_into_portable, (image: &GrayImage, g: &mut Gradients));
+
+/// Sizes the gradient buffers for `image` (contents are overwritten).
+fn size_gradients(image: &GrayImage, g: &mut Gradients) {
+    let n = image.width * image.height;
+    g.width = image.width;
+    g.height = image.height;
+    g.gx.resize(n, 0);
+    g.gy.resize(n, 0);
+    g.mag2.resize(n, 0);
 }
 
-/// [`sobel_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
-#[inline(always)]
-pub(crate) fn sobel_into_portable(image: &GrayImage, g: &mut Gradients) {
-    let (w, h) = (image.width, image.height);
-    g.width = w;
-    g.height = h;
-    g.gx.resize(w * h, 0);
-    g.gy.resize(w * h, 0);
-    g.mag2.resize(w * h, 0);
-    if w == 0 || h == 0 {
-        return;
-    }
-    // Padded rows (one replicated pixel each side) for branch-free interiors.
-    let mut pad = [vec![0i16; w + 2], vec![0i16; w + 2], vec![0i16; w + 2]];
-    let fill = |dst: &mut [i16], src: &[u8]| {
-        for (d, &s) in dst[1..=w].iter_mut().zip(src) {
-            *d = i16::from(s);
+/// Row buffers of the separable Sobel: the vertical smoothing `a + 2b + c`
+/// and difference `c − a` of three image rows, one padded column each side.
+#[derive(Debug, Default)]
+struct SobelRows {
+    smooth: Vec<i16>,
+    diff: Vec<i16>,
+}
+
+impl SobelRows {
+    fn new(w: usize) -> Self {
+        Self {
+            smooth: vec![0; w + 2],
+            diff: vec![0; w + 2],
         }
-        dst[0] = i16::from(src[0]);
-        dst[w + 1] = i16::from(src[w - 1]);
-    };
-    for y in 0..h {
-        let ya = y.saturating_sub(1);
-        let yc = (y + 1).min(h - 1);
-        fill(&mut pad[0], image.row(ya));
-        fill(&mut pad[1], image.row(y));
-        fill(&mut pad[2], image.row(yc));
-        let (a, b, c) = (&pad[0][..w + 2], &pad[1][..w + 2], &pad[2][..w + 2]);
+    }
+
+    /// Sobel of image row `y` into row `y` of `g` (sized by [`size_gradients`]).
+    /// Separable and exact: `gx = S[x+1] − S[x−1]` with `S` the vertical
+    /// smoothing, `gy = D[x−1] + 2D[x] + D[x+1]` with `D` the vertical difference.
+    #[inline(always)]
+    fn row(&mut self, image: &GrayImage, y: usize, g: &mut Gradients) {
+        let (w, h) = (image.width, image.height);
+        let (a, b, c) = (
+            image.row(y.saturating_sub(1)),
+            image.row(y),
+            image.row((y + 1).min(h - 1)),
+        );
+        let (a, b, c) = (&a[..w], &b[..w], &c[..w]);
+        let (sm, df) = (&mut self.smooth[..w + 2], &mut self.diff[..w + 2]);
+        for x in 0..w {
+            let (p, q, r) = (i16::from(a[x]), i16::from(b[x]), i16::from(c[x]));
+            sm[x + 1] = p + 2 * q + r;
+            df[x + 1] = r - p;
+        }
+        // Replicated border columns: the padded column equals the edge column.
+        sm[0] = sm[1];
+        df[0] = df[1];
+        sm[w + 1] = sm[w];
+        df[w + 1] = df[w];
         let gx = &mut g.gx[y * w..(y + 1) * w];
         let gy = &mut g.gy[y * w..(y + 1) * w];
         let m2 = &mut g.mag2[y * w..(y + 1) * w];
         for x in 0..w {
-            let dx = (a[x + 2] - a[x]) + 2 * (b[x + 2] - b[x]) + (c[x + 2] - c[x]);
-            let dy = (c[x] + 2 * c[x + 1] + c[x + 2]) - (a[x] + 2 * a[x + 1] + a[x + 2]);
+            let dx = sm[x + 2] - sm[x];
+            let dy = df[x] + 2 * df[x + 1] + df[x + 2];
             gx[x] = dx;
             gy[x] = dy;
             let (dx, dy) = (i32::from(dx), i32::from(dy));
             m2[x] = (dx * dx + dy * dy) as u32;
         }
+    }
+}
+
+/// [`sobel_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
+#[inline(always)]
+pub(crate) fn sobel_into_portable(image: &GrayImage, g: &mut Gradients) {
+    size_gradients(image, g);
+    if image.width == 0 || image.height == 0 {
+        return;
+    }
+    let mut rows = SobelRows::new(image.width);
+    for y in 0..image.height {
+        rows.row(image, y, g);
     }
 }
 
@@ -129,10 +171,128 @@ pub struct Suppressed {
     pub candidate_mag2: Vec<u32>,
     /// `hist[t]` = number of candidates with `floor(strength) == t`.
     pub hist: Vec<u32>,
+    /// Largest `candidate_mag2` of each run of [`SEED_BLOCK`] candidates:
+    /// hysteresis skips the runs without a seed.
+    block_max: Vec<u32>,
 }
 
 /// Highest possible `floor(strength)` + 1: `sqrt(2)·1020 ≈ 1442.5`.
 pub const HIST_BINS: usize = 1444;
+
+/// Candidates per entry of the seed index (`Suppressed::block_max`).
+const SEED_BLOCK: usize = 64;
+
+/// Interleaved sub-histograms: consecutive survivors often share a bin, and
+/// one counter would serialise their increments.
+const SUB_HISTS: usize = 4;
+
+/// `(bytes · BYTE_BITS) >> 56` packs eight 0/1 bytes (little-endian) into
+/// the bits 0..8: byte `i` lands on bit `56 + i`, and no other partial
+/// product reaches bit 56 or collides with another.
+const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
+
+/// Per-row scratch of NMS: the row's survivors before they are appended.
+#[derive(Debug)]
+struct NmsRows {
+    bin: Vec<u16>,
+    hist: Vec<u32>,
+}
+
+impl NmsRows {
+    fn new(s: &mut Suppressed, w: usize, h: usize) -> Self {
+        s.width = w;
+        s.height = h;
+        // Every entry is written (borders with 0), so no clearing pass.
+        s.keep.resize(w * h, 0);
+        s.candidates.clear();
+        s.candidate_mag2.clear();
+        s.hist.clear();
+        s.hist.resize(HIST_BINS, 0);
+        s.block_max.clear();
+        // Survivors are typically a quarter of the pixels or fewer.
+        s.candidates.reserve(w * h / 4);
+        s.candidate_mag2.reserve(w * h / 4);
+        if w >= 3 && h >= 3 {
+            s.keep[..w].fill(0);
+            s.keep[(h - 1) * w..].fill(0);
+        } else {
+            s.keep.fill(0);
+        }
+        Self {
+            bin: vec![0; w],
+            hist: vec![0; SUB_HISTS * HIST_BINS],
+        }
+    }
+
+    /// NMS of interior row `y` of `g` (rows `y − 1..=y + 1` computed) into `s`.
+    #[inline(always)]
+    fn row(&mut self, g: &Gradients, y: usize, s: &mut Suppressed) {
+        let w = g.width;
+        let (up, cur, down) = (
+            &g.mag2[(y - 1) * w..y * w],
+            &g.mag2[y * w..(y + 1) * w],
+            &g.mag2[(y + 1) * w..(y + 2) * w],
+        );
+        let (gxr, gyr) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
+        let keep = &mut s.keep[y * w..(y + 1) * w];
+        suppress_row(up, cur, down, gxr, gyr, keep);
+        keep[0] = 0;
+        keep[w - 1] = 0;
+        // Strength bins of the whole row (the square roots vectorise).
+        let bins = &mut self.bin[..w];
+        for (b, &m) in bins.iter_mut().zip(cur) {
+            *b = strength_bin(m) as u16;
+        }
+        // Survivors by bit mask: 8 keep bytes (0/1) fold into 8 bits with one
+        // multiplication, 64 pixels into one word, whose set bits are then
+        // visited in order (one unpredictable loop exit per 64 pixels).
+        let row = (y * w) as u32;
+        let (idx, mag) = (&mut s.candidates, &mut s.candidate_mag2);
+        let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
+        let mut k = 0usize;
+        let mut words = keep.chunks_exact(64);
+        let mut x0 = 0usize;
+        let mut visit = |x0: usize, mut bits: u64| {
+            while bits != 0 {
+                let x = x0 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                idx.push(row + x as u32);
+                mag.push(cur[x]);
+                hist[(k % SUB_HISTS) * HIST_BINS + usize::from(bins[x])] += 1;
+                k += 1;
+            }
+        };
+        for word in &mut words {
+            let mut bits = 0u64;
+            for (j, chunk) in word.chunks_exact(8).enumerate() {
+                let mut bytes = [0u8; 8];
+                bytes.copy_from_slice(chunk);
+                let b = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
+                bits |= b << (8 * j);
+            }
+            visit(x0, bits);
+            x0 += 64;
+        }
+        let bits = words
+            .remainder()
+            .iter()
+            .enumerate()
+            .fold(0u64, |acc, (j, &b)| acc | (u64::from(b) << j));
+        visit(x0, bits);
+    }
+
+    /// Sums the sub-histograms into `s.hist` and builds the seed index.
+    fn finish(&self, s: &mut Suppressed) {
+        for (k, v) in s.hist.iter_mut().enumerate() {
+            *v = (0..SUB_HISTS).map(|j| self.hist[j * HIST_BINS + k]).sum();
+        }
+        s.block_max.extend(
+            s.candidate_mag2
+                .chunks(SEED_BLOCK)
+                .map(|c| c.iter().copied().fold(0, u32::max)),
+        );
+    }
+}
 
 /// Non-maximum suppression of `g` into `s` (reusing its buffers).
 #[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
@@ -145,104 +305,108 @@ pub fn suppress_into(g: &Gradients, s: &mut Suppressed) {
     suppress_into_portable(g, s)
 }
 
-/// [`suppress_into`] compiled with AVX2 enabled (same code, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn suppress_into_avx2(g: &Gradients, s: &mut Suppressed) {
-    suppress_into_portable(g, s)
-}
+dispatch_avx2!(suppress_into_avx2, suppress_into_portable, (g: &Gradients, s: &mut Suppressed));
 
 /// [`suppress_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
 #[inline(always)]
 pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     let (w, h) = (g.width, g.height);
-    s.width = w;
-    s.height = h;
-    s.keep.clear();
-    s.keep.resize(w * h, 0);
-    s.candidates.clear();
-    s.candidate_mag2.clear();
-    s.hist.clear();
-    s.hist.resize(HIST_BINS, 0);
-    if w < 3 || h < 3 {
-        return;
-    }
-    let mut row_buf = vec![0u32; w];
-    let mut row_mag = vec![0u32; w];
-    for y in 1..h - 1 {
-        let (up, cur, down) = (
-            &g.mag2[(y - 1) * w..y * w],
-            &g.mag2[y * w..(y + 1) * w],
-            &g.mag2[(y + 1) * w..(y + 2) * w],
-        );
-        let (gxr, gyr) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
-        let keep = &mut s.keep[y * w..(y + 1) * w];
-        suppress_row(up, cur, down, gxr, gyr, keep);
-        // Collect survivors without branches (they are ~random at noise
-        // level, so a branch mispredicts): write always, advance by keep[x].
-        let row = (y * w) as u32;
-        let mut n = 0usize;
-        for x in 1..w - 1 {
-            row_buf[n] = row + x as u32;
-            row_mag[n] = cur[x];
-            n += usize::from(keep[x]);
-        }
-        s.candidates.extend_from_slice(&row_buf[..n]);
-        s.candidate_mag2.extend_from_slice(&row_mag[..n]);
-    }
-    // Strength histogram in a separate pass: the square roots vectorise.
-    let mut bins = [0u32; 64];
-    for chunk in s.candidate_mag2.chunks(64) {
-        for (b, &m) in bins.iter_mut().zip(chunk) {
-            *b = strength_bin(m) as u32;
-        }
-        for &b in &bins[..chunk.len()] {
-            s.hist[b as usize] += 1;
+    let mut rows = NmsRows::new(s, w, h);
+    if w >= 3 && h >= 3 {
+        for y in 1..h - 1 {
+            rows.row(g, y, s);
         }
     }
+    rows.finish(s);
+}
+
+/// Sobel gradients and non-maximum suppression in one pass over the image:
+/// the same results as [`sobel_into`] then [`suppress_into`], but each row
+/// is suppressed right after the row below it got its gradients, while the
+/// three rows it reads are still in cache.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { sobel_suppress_into_avx2(image, g, s) };
+    }
+    sobel_suppress_into_portable(image, g, s)
+}
+
+dispatch_avx2!(
+    sobel_suppress_into_avx2,
+    sobel_suppress_into_portable,
+    (image: &GrayImage, g: &mut Gradients, s: &mut Suppressed)
+);
+
+/// [`sobel_suppress_into`] for any CPU; always inlined into both builds.
+#[inline(always)]
+pub(crate) fn sobel_suppress_into_portable(
+    image: &GrayImage,
+    g: &mut Gradients,
+    s: &mut Suppressed,
+) {
+    let (w, h) = (image.width, image.height);
+    size_gradients(image, g);
+    let mut nms = NmsRows::new(s, w, h);
+    if w > 0 && h > 0 {
+        let mut sobel = SobelRows::new(w);
+        for y in 0..h {
+            sobel.row(image, y, g);
+            if y >= 2 && w >= 3 {
+                nms.row(g, y - 1, s);
+            }
+        }
+    }
+    nms.finish(s);
 }
 
 /// `floor(sqrt(m2))`, clamped to the histogram.
 #[inline(always)]
 fn strength_bin(m2: u32) -> usize {
-    // m2 < 2^24 is exact in f32 and sqrt is correctly rounded; fix the rare
-    // round-up just below a perfect square.
-    let b = (m2 as f32).sqrt() as u32;
-    let b = b - u32::from(b * b > m2);
-    (b as usize).min(HIST_BINS - 1)
+    // m2 < 2^24 is exact in f32 and sqrt is correctly rounded, so rounding
+    // it to the nearest integer gives floor or floor + 1; the integer test
+    // corrects the latter. Rounding by adding 2^23 (the float's integer
+    // bits then hold the value), and signed conversions: both vectorise,
+    // where Rust's saturating `as` casts and unsigned ones do not.
+    const MAGIC: f32 = 8_388_608.0; // 2^23
+    let m2 = m2.min(1 << 24) as i32;
+    let r = (((m2 as f32).sqrt() + MAGIC).to_bits() as i32) - MAGIC.to_bits() as i32;
+    let b = r - i32::from(r * r > m2);
+    b.min(HIST_BINS as i32 - 1) as usize
 }
 
 /// NMS of one row (interior columns), branch-free so that it vectorises:
-/// all eight neighbours are loaded and the pair along the quantised
-/// gradient direction is selected.
+/// each of the four directions' tests is made on every pixel and the one
+/// of the pixel's quantised direction is kept. Strengths are below 2^31,
+/// so the comparisons are plain signed ones.
 #[inline(always)]
 fn suppress_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], keep: &mut [u8]) {
     let w = cur.len();
     let (up, down, gx, gy, keep) = (&up[..w], &down[..w], &gx[..w], &gy[..w], &mut keep[..w]);
     for x in 1..w - 1 {
-        let m = cur[x];
+        let m = cur[x] as i32;
         let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
         let (ax, ay) = (gxv.abs(), gyv.abs());
         let sum = ay + ax;
         let diff = ay - ax;
         let two_ax2 = 2 * ax * ax;
         let horizontal = sum * sum < two_ax2; // below 22.5°
-        let vertical = diff > 0 && diff * diff > two_ax2; // above 67.5°
+        let vertical = (diff > 0) & (diff * diff > two_ax2); // above 67.5°
         let same_sign = (gxv ^ gyv) >= 0; // 45°, else 135°
-        let (l, r, u, d) = (cur[x - 1], cur[x + 1], up[x], down[x]);
-        let (ul, ur, dl, dr) = (up[x - 1], up[x + 1], down[x - 1], down[x + 1]);
-        // Bit masks instead of `if`, so that all neighbours are loaded and
-        // the loop vectorises (with `if` LLVM selects addresses, scalar).
-        let hmask = 0u32.wrapping_sub(u32::from(horizontal));
-        let vmask = 0u32.wrapping_sub(u32::from(vertical)) & !hmask;
-        let dmask = !(hmask | vmask);
-        let smask = 0u32.wrapping_sub(u32::from(same_sign));
-        // "before" = lower raster index, "after" = higher.
-        let diag_before = (ul & smask) | (ur & !smask);
-        let diag_after = (dr & smask) | (dl & !smask);
-        let before = (l & hmask) | (u & vmask) | (diag_before & dmask);
-        let after = (r & hmask) | (d & vmask) | (diag_after & dmask);
-        keep[x] = u8::from(m > before) & u8::from(m >= after) & u8::from(m > 0);
+        let n = |v: u32| v as i32;
+        // "before" = lower raster index: strictly greater; "after": at least.
+        let keep_h = (m > n(cur[x - 1])) & (m >= n(cur[x + 1]));
+        let keep_v = (m > n(up[x])) & (m >= n(down[x]));
+        let keep_45 = (m > n(up[x - 1])) & (m >= n(down[x + 1]));
+        let keep_135 = (m > n(up[x + 1])) & (m >= n(down[x - 1]));
+        let diagonal = !horizontal & !vertical;
+        let k = (horizontal & keep_h)
+            | (vertical & keep_v)
+            | (diagonal & same_sign & keep_45)
+            | (diagonal & !same_sign & keep_135);
+        keep[x] = u8::from(k & (m > 0));
     }
 }
 
@@ -301,7 +465,15 @@ impl Hysteresis {
             -(w as isize) + 1,
             -(w as isize) - 1,
         ];
-        for (&c, &m) in s.candidates.iter().zip(&s.candidate_mag2) {
+        // Seeds: only the candidate runs whose largest strength reaches `high`.
+        let indexed = s.block_max.len() == s.candidates.len().div_ceil(SEED_BLOCK);
+        let blocks = s.candidates.len().div_ceil(SEED_BLOCK);
+        let seed_runs = (0..blocks).filter(|&b| !indexed || s.block_max[b] >= hi2);
+        let seeds = seed_runs.flat_map(|b| {
+            let r = b * SEED_BLOCK..((b + 1) * SEED_BLOCK).min(s.candidates.len());
+            s.candidates[r.clone()].iter().zip(&s.candidate_mag2[r])
+        });
+        for (&c, &m) in seeds {
             let ci = c as usize;
             if m < hi2 || self.marks[ci] != 0 {
                 continue;
@@ -327,8 +499,8 @@ impl Hysteresis {
 
 /// Full Canny on an already smoothed image: a 0/255 edge map.
 pub fn canny_smoothed(smoothed: &GrayImage, low: f64, high: f64) -> GrayImage {
-    let g = sobel(smoothed);
-    let s = suppress(&g);
+    let (mut g, mut s) = (Gradients::default(), Suppressed::default());
+    sobel_suppress_into(smoothed, &mut g, &mut s);
     let mut hy = Hysteresis::default();
     hy.run(&g, &s, low, high);
     GrayImage {
@@ -368,7 +540,7 @@ mod tests {
         (gx, gy)
     }
 
-    fn naive_canny(img: &GrayImage, low: f64, high: f64) -> Vec<u8> {
+    fn naive_nms(img: &GrayImage) -> Vec<f64> {
         let (gx, gy) = naive_sobel(img);
         let (w, h) = (img.width, img.height);
         let m: Vec<f64> = gx
@@ -401,6 +573,12 @@ mod tests {
                 }
             }
         }
+        nms
+    }
+
+    fn naive_canny(img: &GrayImage, low: f64, high: f64) -> Vec<u8> {
+        let (w, h) = (img.width, img.height);
+        let nms = naive_nms(img);
         let mut e: Vec<u8> = nms
             .iter()
             .map(|&v| u8::from(v > 0.0 && v >= high))
@@ -464,11 +642,59 @@ mod tests {
             prop_assert_eq!(e, naive_canny(&img, t, t));
         }
         #[test]
+        fn fused_and_separate_passes_agree(img in arb_smooth_image()) {
+            let g = sobel(&img);
+            let s = suppress(&g);
+            let (mut gf, mut sf) = (Gradients::default(), Suppressed::default());
+            sobel_suppress_into(&img, &mut gf, &mut sf);
+            let (mut gp, mut sp) = (Gradients::default(), Suppressed::default());
+            sobel_suppress_into_portable(&img, &mut gp, &mut sp);
+            for (gg, ss) in [(&gf, &sf), (&gp, &sp)] {
+                prop_assert_eq!(&gg.gx, &g.gx);
+                prop_assert_eq!(&gg.gy, &g.gy);
+                prop_assert_eq!(&gg.mag2, &g.mag2);
+                prop_assert_eq!(&ss.keep, &s.keep);
+                prop_assert_eq!(&ss.candidates, &s.candidates);
+                prop_assert_eq!(&ss.candidate_mag2, &s.candidate_mag2);
+                prop_assert_eq!(&ss.hist, &s.hist);
+                prop_assert_eq!(&ss.block_max, &s.block_max);
+            }
+            // Against the naive NMS: survivors, their strengths, histogram, seed index.
+            let naive: Vec<u32> = naive_nms(&img)
+                .iter()
+                .enumerate()
+                .filter(|&(_, &v)| v > 0.0)
+                .map(|(i, _)| i as u32)
+                .collect();
+            prop_assert_eq!(&s.candidates, &naive);
+            let mags: Vec<u32> = naive.iter().map(|&i| g.mag2[i as usize]).collect();
+            prop_assert_eq!(&s.candidate_mag2, &mags);
+            let mut hist = vec![0u32; HIST_BINS];
+            for &m in &mags {
+                hist[(f64::from(m).sqrt().floor() as usize).min(HIST_BINS - 1)] += 1;
+            }
+            prop_assert_eq!(&s.hist, &hist);
+            let blocks: Vec<u32> = mags.chunks(SEED_BLOCK).map(|c| *c.iter().max().unwrap()).collect();
+            prop_assert_eq!(&s.block_max, &blocks);
+            for (i, &k) in s.keep.iter().enumerate() {
+                prop_assert_eq!(k != 0, naive.binary_search(&(i as u32)).is_ok());
+            }
+        }
+        #[test]
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {
             let fast = canny_smoothed(&img, low, low * ratio);
             let slow = naive_canny(&img, low, low * ratio);
             let fast01: Vec<u8> = fast.data.iter().map(|&v| u8::from(v > 0)).collect();
             prop_assert_eq!(fast01, slow);
+        }
+    }
+
+    #[test]
+    fn strength_bin_is_floor_sqrt_for_every_strength() {
+        // Every m2 = gx² + gy² can take (|g| ≤ 1020), and a margin.
+        for m2 in 0..=2 * 1020 * 1020 + 4096u32 {
+            let exact = (f64::from(m2).sqrt().floor() as usize).min(HIST_BINS - 1);
+            assert_eq!(strength_bin(m2), exact, "m2 {m2}");
         }
     }
 
