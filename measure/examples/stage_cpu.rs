@@ -87,6 +87,14 @@ fn main() {
         s.candidates.len(),
         r
     );
+    let at_least = |t: usize| s.hist[t..].iter().map(|&c| c as usize).sum::<usize>();
+    println!(
+        "survivors with strength >= 4, 8, 16, 32: {} {} {} {}",
+        at_least(4),
+        at_least(8),
+        at_least(16),
+        at_least(32)
+    );
     let mut m = Measurer::new();
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),

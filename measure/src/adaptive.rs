@@ -84,15 +84,14 @@ pub fn search(
     // Upper bound of f(T)·N and lower bound.
     let upper = |t: i64| count_ge(p.ratio * value(t));
     let lower = |t: i64| count_ge(value(t));
-    // a: largest T with lower(T) > hi_n (surely too many), else 0 (= unknown, treated as too many).
-    let mut a: i64 = (t_min..=t_max)
-        .rev()
-        .find(|&t| lower(t) > hi_n)
-        .unwrap_or(t_min - 1);
+    // lower, upper and their mean do not increase with t, so the bracket
+    // ends and the first guess are binary searches (a linear scan of the
+    // grid costs more than a hysteresis run).
+    // a: largest T with lower(T) > hi_n (surely too many), else t_min − 1
+    // (= unknown, treated as too many).
+    let mut a: i64 = first_true(t_min, t_max + 1, |t| lower(t) <= hi_n) - 1;
     // b: smallest T > a with upper(T) < lo_n (surely too few).
-    let mut b: i64 = ((a + 1)..=(t_max * 4))
-        .find(|&t| upper(t) < lo_n)
-        .unwrap_or(t_max * 4);
+    let mut b: i64 = first_true(a + 1, t_max * 4, |t| upper(t) < lo_n);
     let mut tries = 0u32;
     let mut best: Option<(i64, usize)> = None;
     let mut last_run: Option<i64> = None;
@@ -112,10 +111,19 @@ pub fn search(
     };
     // First guess: where the mean of the bounds meets the middle of the range.
     let mid = (lo_n + hi_n) as f64 / 2.0;
-    let mut next: Option<i64> = ((a + 1)..b).min_by(|&x, &y| {
-        let ex = (lower(x) + upper(x)) as f64 / 2.0 - mid;
-        let ey = (lower(y) + upper(y)) as f64 / 2.0 - mid;
-        ex.abs().total_cmp(&ey.abs())
+    let excess = |t: i64| (lower(t) + upper(t)) as f64 / 2.0 - mid;
+    // The first t of the range where |excess| is smallest: just before or
+    // at the first t where excess ≤ 0, moved to the start of its plateau.
+    let mut next: Option<i64> = ((a + 1) < b).then(|| {
+        let p = first_true(a + 1, b, |t| excess(t) <= 0.0);
+        let before = (p > a + 1).then(|| {
+            let e = excess(p - 1);
+            (first_true(a + 1, p - 1, |t| excess(t) <= e), e.abs())
+        });
+        match before {
+            Some((q, e)) if p >= b || e <= excess(p).abs() => q,
+            _ => p,
+        }
     });
     let mut found = false;
     while let Some(t) = next {
@@ -158,4 +166,15 @@ pub fn search(
         edge_intensity: count as f64 / n as f64,
         in_range: count >= lo_n && count <= hi_n && found,
     }
+}
+
+/// The smallest `t` in `lo..hi` where `pred` holds, for a `pred` that is
+/// false and then true along `lo..hi`; `hi` when it never holds.
+fn first_true(lo: i64, hi: i64, pred: impl Fn(i64) -> bool) -> i64 {
+    let (mut lo, mut hi) = (lo, hi.max(lo));
+    while lo < hi {
+        let m = lo + (hi - lo) / 2;
+        if pred(m) { hi = m } else { lo = m + 1 }
+    }
+    lo
 }

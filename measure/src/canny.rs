@@ -194,6 +194,8 @@ const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
 /// Per-row scratch of NMS: the row's survivors before they are appended.
 #[derive(Debug)]
 struct NmsRows {
+    idx: Vec<u32>,
+    mag: Vec<u32>,
     bin: Vec<u16>,
     hist: Vec<u32>,
 }
@@ -219,6 +221,8 @@ impl NmsRows {
             s.keep.fill(0);
         }
         Self {
+            idx: vec![0; w],
+            mag: vec![0; w],
             bin: vec![0; w],
             hist: vec![0; SUB_HISTS * HIST_BINS],
         }
@@ -246,39 +250,37 @@ impl NmsRows {
         // Survivors by bit mask: 8 keep bytes (0/1) fold into 8 bits with one
         // multiplication, 64 pixels into one word, whose set bits are then
         // visited in order (one unpredictable loop exit per 64 pixels).
+        // Local row buffers and counter: pushing to the Vecs directly keeps
+        // their lengths in memory, a store-to-load chain per survivor.
         let row = (y * w) as u32;
-        let (idx, mag) = (&mut s.candidates, &mut s.candidate_mag2);
+        let (idx, mag) = (&mut self.idx[..w], &mut self.mag[..w]);
         let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
-        let mut k = 0usize;
-        let mut words = keep.chunks_exact(64);
-        let mut x0 = 0usize;
-        let mut visit = |x0: usize, mut bits: u64| {
-            while bits != 0 {
-                let x = x0 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                idx.push(row + x as u32);
-                mag.push(cur[x]);
-                hist[(k % SUB_HISTS) * HIST_BINS + usize::from(bins[x])] += 1;
-                k += 1;
-            }
-        };
-        for word in &mut words {
+        let mut n = 0usize;
+        for x0 in (0..w).step_by(64) {
+            let word = &keep[x0..(x0 + 64).min(w)];
             let mut bits = 0u64;
-            for (j, chunk) in word.chunks_exact(8).enumerate() {
+            let mut chunks = word.chunks_exact(8);
+            for (j, chunk) in (&mut chunks).enumerate() {
                 let mut bytes = [0u8; 8];
                 bytes.copy_from_slice(chunk);
                 let b = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
                 bits |= b << (8 * j);
             }
-            visit(x0, bits);
-            x0 += 64;
+            let tail = word.len() - chunks.remainder().len();
+            for (j, &b) in chunks.remainder().iter().enumerate() {
+                bits |= u64::from(b) << (tail + j);
+            }
+            while bits != 0 {
+                let x = x0 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                idx[n] = row + x as u32;
+                mag[n] = cur[x];
+                hist[(n % SUB_HISTS) * HIST_BINS + usize::from(bins[x])] += 1;
+                n += 1;
+            }
         }
-        let bits = words
-            .remainder()
-            .iter()
-            .enumerate()
-            .fold(0u64, |acc, (j, &b)| acc | (u64::from(b) << j));
-        visit(x0, bits);
+        s.candidates.extend_from_slice(&idx[..n]);
+        s.candidate_mag2.extend_from_slice(&mag[..n]);
     }
 
     /// Sums the sub-histograms into `s.hist` and builds the seed index.
