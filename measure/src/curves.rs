@@ -53,28 +53,55 @@ pub fn link(edges: &[u32], width: usize, gap_px: usize, min_len: usize) -> Curve
             row_start[r] = row_start[r + 1];
         }
     }
+    // Cursors into the next `radius` rows: the first pixel at or right of
+    // x − radius. Within a row x only grows, so they only move forward.
+    let mut cursor = vec![0usize; radius + 1];
+    let mut cur_row = usize::MAX;
+    // Joins j's set to the one whose root is `*rk` (k's, kept up to date).
+    let union = |parent: &mut [u32], rk: &mut u32, j: usize| {
+        let rj = find(parent, j as u32);
+        if rj != *rk {
+            parent[rj.max(*rk) as usize] = rj.min(*rk);
+            *rk = rj.min(*rk);
+        }
+    };
     for k in 0..n {
         let p = px[k];
         let (y, x) = ((p / w) as usize, (p % w) as usize);
+        if y != cur_row {
+            cur_row = y;
+            for (dy, c) in cursor.iter_mut().enumerate().skip(1) {
+                *c = row_start[(y + dy).min(last_row + 1)];
+            }
+        }
+        let mut rk = find(&mut parent, k as u32);
         let x_lo = x.saturating_sub(radius) as u32;
         let x_hi = (x + radius).min(width - 1) as u32;
-        for yy in y..=(y + radius).min(last_row) {
-            let (s, e) = (row_start[yy], row_start[yy + 1]);
-            let row = &px[s..e];
+        // Own row: the pixels after this one, up to x + radius.
+        let row_end = y as u32 * w + x_hi;
+        for j in k + 1..row_start[y + 1] {
+            if px[j] > row_end {
+                break;
+            }
+            union(&mut parent, &mut rk, j);
+        }
+        for dy in 1..=radius {
+            let yy = y + dy;
+            if yy > last_row {
+                break;
+            }
             let base = yy as u32 * w;
-            let from = row.partition_point(|&q| q < base + x_lo);
-            for (off, &q) in row[from..].iter().enumerate() {
-                if q > base + x_hi {
+            let e = row_start[yy + 1];
+            let mut c = cursor[dy];
+            while c < e && px[c] < base + x_lo {
+                c += 1;
+            }
+            cursor[dy] = c;
+            for j in c..e {
+                if px[j] > base + x_hi {
                     break;
                 }
-                let j = s + from + off;
-                if j <= k {
-                    continue;
-                }
-                let (ra, rb) = (find(&mut parent, k as u32), find(&mut parent, j as u32));
-                if ra != rb {
-                    parent[ra.max(rb) as usize] = ra.min(rb);
-                }
+                union(&mut parent, &mut rk, j);
             }
         }
     }
