@@ -12,11 +12,13 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::blur::gaussian_blur;
-use tireeye_measure::canny::{Gradients, Hysteresis, Suppressed, sobel_into, suppress_into};
+use tireeye_measure::canny::{
+    Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
+};
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{GrooveParams, locate};
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::{MeasureConfig, Measurer};
+use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
 #[allow(unused_imports)]
@@ -53,13 +55,15 @@ fn bench(c: &mut Criterion) {
     sobel_into(&smooth, &mut g);
     group.bench_function("nms", |b| b.iter(|| suppress_into(black_box(&g), &mut s)));
     suppress_into(&g, &mut s);
+    group.bench_function("sobel_nms_fused", |b| {
+        b.iter(|| sobel_suppress_into(black_box(&smooth), &mut g, &mut s))
+    });
     group.bench_function("hysteresis_50_100", |b| {
         b.iter(|| hy.run(&g, &s, 50.0, 100.0))
     });
     group.bench_function("canny_once_50_100", |b| {
         b.iter(|| {
-            sobel_into(black_box(&smooth), &mut g);
-            suppress_into(&g, &mut s);
+            sobel_suppress_into(black_box(&smooth), &mut g, &mut s);
             hy.run(&g, &s, 50.0, 100.0)
         })
     });
@@ -103,6 +107,14 @@ fn bench(c: &mut Criterion) {
     );
     group.bench_function("whole_pipeline", |b| {
         b.iter(|| m.measure(black_box(&img), &cfg))
+    });
+    // The paper's outline (edge curves), without the traced-outline stage.
+    let cfg_curves = MeasureConfig {
+        outline: OutlineMode::Curves,
+        ..cfg.clone()
+    };
+    group.bench_function("whole_pipeline_curves", |b| {
+        b.iter(|| m.measure(black_box(&img), &cfg_curves))
     });
 
     #[cfg(feature = "kornia-bench")]

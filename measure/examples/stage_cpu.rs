@@ -19,7 +19,7 @@ use tireeye_measure::canny::{
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::{MeasureConfig, Measurer};
+use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
 #[allow(unused_imports)]
@@ -32,7 +32,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 11] = [
+const STAGES: [&str; 12] = [
     "median3",
     "median5",
     "gauss",
@@ -43,6 +43,7 @@ const STAGES: [&str; 11] = [
     "canny",
     "adaptive",
     "curves",
+    "whole_curves",
     "whole",
 ];
 
@@ -96,6 +97,10 @@ fn main() {
         at_least(32)
     );
     let mut m = Measurer::new();
+    let cfg_curves = MeasureConfig {
+        outline: OutlineMode::Curves,
+        ..cfg.clone()
+    };
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
@@ -120,6 +125,7 @@ fn main() {
             cfg.min_curve_px,
         ))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
+        "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
         _ => {}
     };
     if raw {

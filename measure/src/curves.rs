@@ -79,26 +79,26 @@ pub fn link(edges: &[u32], width: usize, gap_px: usize, min_len: usize) -> Curve
         let x_hi = (x + radius).min(width - 1) as u32;
         // Own row: the pixels after this one, up to x + radius.
         let row_end = y as u32 * w + x_hi;
-        for j in k + 1..row_start[y + 1] {
-            if px[j] > row_end {
+        for (j, &q) in px.iter().enumerate().take(row_start[y + 1]).skip(k + 1) {
+            if q > row_end {
                 break;
             }
             union(&mut parent, &mut rk, j);
         }
-        for dy in 1..=radius {
+        for (dy, cur) in cursor.iter_mut().enumerate().skip(1) {
             let yy = y + dy;
             if yy > last_row {
                 break;
             }
             let base = yy as u32 * w;
             let e = row_start[yy + 1];
-            let mut c = cursor[dy];
+            let mut c = *cur;
             while c < e && px[c] < base + x_lo {
                 c += 1;
             }
-            cursor[dy] = c;
-            for j in c..e {
-                if px[j] > base + x_hi {
+            *cur = c;
+            for (j, &q) in px.iter().enumerate().take(e).skip(c) {
+                if q > base + x_hi {
                     break;
                 }
                 union(&mut parent, &mut rk, j);
