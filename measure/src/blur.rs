@@ -65,7 +65,8 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
     let r = k.len() / 2;
     let round = 1u16 << (WEIGHT_BITS - 1);
     // Horizontal pass into `tmp`.
-    let mut tmp = vec![0u8; w * h];
+    // Output rows are appended (no zeroing pass over the whole image first).
+    let mut tmp = Vec::with_capacity(w * h);
     let mut padded = vec![0u8; w + 2 * r];
     let mut acc = vec![0u16; w];
     for y in 0..h {
@@ -80,12 +81,10 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
                 *a += wt * u16::from(p);
             }
         }
-        for (d, &a) in tmp[y * w..(y + 1) * w].iter_mut().zip(&acc) {
-            *d = (a >> WEIGHT_BITS) as u8;
-        }
+        tmp.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
     }
     // Vertical pass into `out`.
-    let mut out = vec![0u8; w * h];
+    let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
         acc.fill(round);
         for (t, &wt) in k.iter().enumerate() {
@@ -95,9 +94,7 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
                 *a += wt * u16::from(p);
             }
         }
-        for (d, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
-            *d = (a >> WEIGHT_BITS) as u8;
-        }
+        out.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
     }
     GrayImage {
         width: w,

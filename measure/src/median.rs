@@ -28,21 +28,52 @@ pub fn median_filter(image: &GrayImage, size: usize) -> GrayImage {
     }
 }
 
-/// Copies `image` into a buffer with `pad` replicated pixels on every side.
-fn pad_replicate(image: &GrayImage, pad: usize) -> (Vec<u8>, usize) {
-    let (w, h) = (image.width, image.height);
-    let pw = w + 2 * pad;
-    let mut out = vec![0u8; pw * (h + 2 * pad)];
-    for py in 0..h + 2 * pad {
-        let sy = py.saturating_sub(pad).min(h - 1);
-        let src = image.row(sy);
-        let dst = &mut out[py * pw..(py + 1) * pw];
-        dst[pad..pad + w].copy_from_slice(src);
-        let (first, last) = (src[0], src[w - 1]);
-        dst[..pad].fill(first);
-        dst[pad + w..].fill(last);
+/// A ring of `N` image rows padded with `pad` replicated pixels each side:
+/// the rows of one filter window, each padded once and kept while the
+/// window slides (a padded copy of the whole image costs a pass through
+/// memory). Rows above and below the image replicate the first and last.
+struct PaddedRows<const N: usize> {
+    pad: usize,
+    pw: usize,
+    data: Vec<u8>,
+    held: [usize; N],
+}
+
+impl<const N: usize> PaddedRows<N> {
+    fn new(width: usize, pad: usize) -> Self {
+        let pw = width + 2 * pad;
+        Self {
+            pad,
+            pw,
+            data: vec![0; N * pw],
+            held: [usize::MAX; N],
+        }
     }
-    (out, pw)
+
+    /// The padded rows `y − pad ..= y + pad` (clamped to the image); `N = 2·pad + 1`.
+    fn window(&mut self, image: &GrayImage, y: usize) -> [&[u8]; N] {
+        let (w, h, pad, pw) = (image.width, image.height, self.pad, self.pw);
+        let src_row = |k: usize| (y + k).saturating_sub(pad).min(h - 1);
+        for k in 0..N {
+            // N consecutive clamped rows are at most N distinct ones, so
+            // `row % N` never maps two of them to one slot.
+            let sy = src_row(k);
+            let slot = sy % N;
+            if self.held[slot] != sy {
+                let src = image.row(sy);
+                let dst = &mut self.data[slot * pw..(slot + 1) * pw];
+                dst[pad..pad + w].copy_from_slice(src);
+                let (first, last) = (src[0], src[w - 1]);
+                dst[..pad].fill(first);
+                dst[pad + w..].fill(last);
+                self.held[slot] = sy;
+            }
+        }
+        std::array::from_fn(|k| {
+            let slot = src_row(k) % N;
+            &self.data[slot * pw..(slot + 1) * pw]
+        })
+    }
 }
 
 /// Compare-exchange of two lane vectors: `a` gets the minima, `b` the maxima.
@@ -122,12 +153,13 @@ pub(crate) fn median5_portable(image: &GrayImage) -> GrayImage {
     if w == 0 || h == 0 {
         return image.clone();
     }
-    let (padded, pw) = pad_replicate(image, 2);
+    let mut padded = PaddedRows::<5>::new(w, 2);
+    let pw = padded.pw;
     let mut out = vec![0u8; w * h];
     // Column-sorted planes for the current output row: ranks 0..5 by x.
     let mut cols = vec![0u8; 5 * pw];
     for y in 0..h {
-        let rows: [&[u8]; 5] = std::array::from_fn(|k| &padded[(y + k) * pw..(y + k + 1) * pw]);
+        let rows = padded.window(image, y);
         {
             let (c0, rest) = cols.split_at_mut(pw);
             let (c1, rest) = rest.split_at_mut(pw);
@@ -273,10 +305,10 @@ pub(crate) fn median3_portable(image: &GrayImage) -> GrayImage {
     if w == 0 || h == 0 {
         return image.clone();
     }
-    let (padded, pw) = pad_replicate(image, 1);
+    let mut padded = PaddedRows::<3>::new(w, 1);
     let mut out = vec![0u8; w * h];
     for y in 0..h {
-        let rows: [&[u8]; 3] = std::array::from_fn(|k| &padded[(y + k) * pw..(y + k + 1) * pw]);
+        let rows = padded.window(image, y);
         let dst = &mut out[y * w..(y + 1) * w];
         let mut x0 = 0;
         while x0 + LANES <= w {
