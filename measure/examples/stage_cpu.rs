@@ -32,7 +32,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 12] = [
+const STAGES: [&str; 13] = [
     "median3",
     "median5",
     "gauss",
@@ -40,6 +40,7 @@ const STAGES: [&str; 12] = [
     "nms",
     "sobel_nms",
     "hyst",
+    "hyst_low",
     "canny",
     "adaptive",
     "curves",
@@ -114,6 +115,9 @@ fn main() {
         "canny" => {
             sobel_suppress_into(&smooth, &mut g, &mut s);
             black_box(hy.run(&g, &s, 50.0, 100.0));
+        }
+        "hyst_low" => {
+            black_box(hy.run(&g, &s, 3.0, 6.0));
         }
         "adaptive" => {
             black_box(search(&g, &s, p, &mut hy));

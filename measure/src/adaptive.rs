@@ -11,7 +11,8 @@
 //! Search: **histogram-bracketed bisection**. The intensity `f(T)` does not
 //! increase with `T` (lower thresholds give a superset of edges), and the
 //! histogram of NMS survivors bounds it without running hysteresis:
-//! `#(m ≥ T) ≤ f(T)·N ≤ #(m ≥ ratio·T)`. Those bounds give a bracket
+//! `#(m ≥ T) ≤ f(T)·N ≤ #(m ≥ ratio·T)` (below [`SEED_FLOOR`] the survivors
+//! are counted but not binned, and the bounds widen to what is known). Those bounds give a bracket
 //! `(a, b)` with `f(a)` surely too high and `f(b)` surely too low, and a
 //! first guess where the mean of the two bounds meets the middle of the
 //! range; then bisection on `T` inside the bracket. Plain bisection over
@@ -25,7 +26,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::canny::{Gradients, HIST_BINS, Hysteresis, Suppressed};
+use crate::canny::{Gradients, HIST_BINS, Hysteresis, SEED_FLOOR, Suppressed};
 
 /// Grid of the threshold search: 1/8 strength unit.
 pub const STEPS_PER_UNIT: i64 = 8;
@@ -73,17 +74,26 @@ pub fn search(
     for t in (0..HIST_BINS).rev() {
         at_least[t] = at_least[t + 1] + s.hist[t] as usize;
     }
-    let count_ge = |t: f64| -> usize {
+    // Survivors weaker than SEED_FLOOR are counted, not binned: below the
+    // floor, count_ge is known to lie between at_least[floor] and that + weak.
+    let floor = SEED_FLOOR as usize;
+    let count_ge = |t: f64, weak: usize| -> usize {
         let b = t.max(0.0).floor() as usize;
-        if b >= HIST_BINS { 0 } else { at_least[b] }
+        if b >= HIST_BINS {
+            0
+        } else if b < floor {
+            at_least[floor] + weak
+        } else {
+            at_least[b]
+        }
     };
     // Thresholds are T = t / STEPS_PER_UNIT for integer t; f(t_max) = 0.
     let t_max = HIST_BINS as i64 * STEPS_PER_UNIT;
     let t_min = STEPS_PER_UNIT; // T = 1
     let value = |t: i64| t as f64 / STEPS_PER_UNIT as f64;
     // Upper bound of f(T)·N and lower bound.
-    let upper = |t: i64| count_ge(p.ratio * value(t));
-    let lower = |t: i64| count_ge(value(t));
+    let upper = |t: i64| count_ge(p.ratio * value(t), s.weak);
+    let lower = |t: i64| count_ge(value(t), 0);
     // lower, upper and their mean do not increase with t, so the bracket
     // ends and the first guess are binary searches (a linear scan of the
     // grid costs more than a hysteresis run).

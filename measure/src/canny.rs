@@ -164,13 +164,18 @@ pub struct Suppressed {
     pub height: usize,
     /// 1 where a pixel survived NMS (strength > 0), else 0.
     pub keep: Vec<u8>,
-    /// Raster indices of the surviving pixels, ascending.
+    /// Raster indices of the surviving pixels with strength at least
+    /// [`SEED_FLOOR`], ascending: the possible hysteresis seeds.
     pub candidates: Vec<u32>,
     /// `mag2` of each candidate, in the same order (a sequential scan for
     /// hysteresis seeds instead of scattered reads).
     pub candidate_mag2: Vec<u32>,
-    /// `hist[t]` = number of candidates with `floor(strength) == t`.
+    /// `hist[t]` = number of candidates with `floor(strength) == t`
+    /// (0 below [`SEED_FLOOR`]).
     pub hist: Vec<u32>,
+    /// Number of survivors weaker than [`SEED_FLOOR`] (in `keep`, not
+    /// among the candidates, their strengths not binned).
+    pub weak: usize,
     /// Largest `candidate_mag2` of each run of [`SEED_BLOCK`] candidates:
     /// hysteresis skips the runs without a seed.
     block_max: Vec<u32>,
@@ -178,6 +183,16 @@ pub struct Suppressed {
 
 /// Highest possible `floor(strength)` + 1: `sqrt(2)·1020 ≈ 1442.5`.
 pub const HIST_BINS: usize = 1444;
+
+/// Survivors at least this strong are collected as candidates (seeds and
+/// histogram); weaker ones are only counted. On noisy frames two thirds of
+/// the survivors are weaker than 8, and a high threshold that low needs
+/// thresholds below any real edge: hysteresis then finds its seeds by a
+/// scan of the whole map instead.
+pub const SEED_FLOOR: u32 = 8;
+
+/// `SEED_FLOOR²`.
+const SEED_FLOOR2: u32 = SEED_FLOOR * SEED_FLOOR;
 
 /// Candidates per entry of the seed index (`Suppressed::block_max`).
 const SEED_BLOCK: usize = 64;
@@ -196,7 +211,7 @@ const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
 struct NmsRows {
     idx: Vec<u32>,
     mag: Vec<u32>,
-    bin: Vec<u16>,
+    strong: Vec<u8>,
     hist: Vec<u32>,
 }
 
@@ -211,9 +226,10 @@ impl NmsRows {
         s.hist.clear();
         s.hist.resize(HIST_BINS, 0);
         s.block_max.clear();
-        // Survivors are typically a quarter of the pixels or fewer.
-        s.candidates.reserve(w * h / 4);
-        s.candidate_mag2.reserve(w * h / 4);
+        s.weak = 0;
+        // Candidates are typically a tenth of the pixels or fewer.
+        s.candidates.reserve(w * h / 8);
+        s.candidate_mag2.reserve(w * h / 8);
         if w >= 3 && h >= 3 {
             s.keep[..w].fill(0);
             s.keep[(h - 1) * w..].fill(0);
@@ -223,7 +239,7 @@ impl NmsRows {
         Self {
             idx: vec![0; w],
             mag: vec![0; w],
-            bin: vec![0; w],
+            strong: vec![0; w],
             hist: vec![0; SUB_HISTS * HIST_BINS],
         }
     }
@@ -239,14 +255,14 @@ impl NmsRows {
         );
         let (gxr, gyr) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
         let keep = &mut s.keep[y * w..(y + 1) * w];
-        suppress_row(up, cur, down, gxr, gyr, keep);
+        // Candidates: the survivors at least SEED_FLOOR strong.
+        let strong = &mut self.strong[..w];
+        suppress_row(up, cur, down, gxr, gyr, keep, strong);
         keep[0] = 0;
         keep[w - 1] = 0;
-        // Strength bins of the whole row (the square roots vectorise).
-        let bins = &mut self.bin[..w];
-        for (b, &m) in bins.iter_mut().zip(cur) {
-            *b = strength_bin(m) as u16;
-        }
+        strong[0] = 0;
+        strong[w - 1] = 0;
+        let survivors: usize = keep.iter().map(|&k| usize::from(k)).sum();
         // Survivors by bit mask: 8 keep bytes (0/1) fold into 8 bits with one
         // multiplication, 64 pixels into one word, whose set bits are then
         // visited in order (one unpredictable loop exit per 64 pixels).
@@ -257,7 +273,7 @@ impl NmsRows {
         let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
         let mut n = 0usize;
         for x0 in (0..w).step_by(64) {
-            let word = &keep[x0..(x0 + 64).min(w)];
+            let word = &strong[x0..(x0 + 64).min(w)];
             let mut bits = 0u64;
             let mut chunks = word.chunks_exact(8);
             for (j, chunk) in (&mut chunks).enumerate() {
@@ -275,12 +291,13 @@ impl NmsRows {
                 bits &= bits - 1;
                 idx[n] = row + x as u32;
                 mag[n] = cur[x];
-                hist[(n % SUB_HISTS) * HIST_BINS + usize::from(bins[x])] += 1;
+                hist[(n % SUB_HISTS) * HIST_BINS + strength_bin(cur[x])] += 1;
                 n += 1;
             }
         }
         s.candidates.extend_from_slice(&idx[..n]);
         s.candidate_mag2.extend_from_slice(&mag[..n]);
+        s.weak += survivors - n;
     }
 
     /// Sums the sub-histograms into `s.hist` and builds the seed index.
@@ -382,11 +399,21 @@ fn strength_bin(m2: u32) -> usize {
 /// NMS of one row (interior columns), branch-free so that it vectorises:
 /// each of the four directions' tests is made on every pixel and the one
 /// of the pixel's quantised direction is kept. Strengths are below 2^31,
-/// so the comparisons are plain signed ones.
+/// so the comparisons are plain signed ones. `keep` gets 1 for every
+/// survivor, `strong` 1 for those at least [`SEED_FLOOR`] strong.
 #[inline(always)]
-fn suppress_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], keep: &mut [u8]) {
+fn suppress_row(
+    up: &[u32],
+    cur: &[u32],
+    down: &[u32],
+    gx: &[i16],
+    gy: &[i16],
+    keep: &mut [u8],
+    strong: &mut [u8],
+) {
     let w = cur.len();
-    let (up, down, gx, gy, keep) = (&up[..w], &down[..w], &gx[..w], &gy[..w], &mut keep[..w]);
+    let (up, down, gx, gy) = (&up[..w], &down[..w], &gx[..w], &gy[..w]);
+    let (keep, strong) = (&mut keep[..w], &mut strong[..w]);
     for x in 1..w - 1 {
         let m = cur[x] as i32;
         let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
@@ -409,6 +436,7 @@ fn suppress_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], k
             | (diagonal & same_sign & keep_45)
             | (diagonal & !same_sign & keep_135);
         keep[x] = u8::from(k & (m > 0));
+        strong[x] = u8::from(k & (m >= SEED_FLOOR2 as i32));
     }
 }
 
@@ -475,7 +503,29 @@ impl Hysteresis {
             let r = b * SEED_BLOCK..((b + 1) * SEED_BLOCK).min(s.candidates.len());
             s.candidates[r.clone()].iter().zip(&s.candidate_mag2[r])
         });
-        for (&c, &m) in seeds {
+        // Below the floor the seeds are not all candidates: scan the map.
+        let below_floor = hi2 < SEED_FLOOR2;
+        // (8 keep bytes at a time, folded into bits as in NMS.)
+        let scan = if below_floor {
+            &s.keep[..n]
+        } else {
+            &s.keep[..0]
+        };
+        let scanned = scan.chunks(8).enumerate().flat_map(|(c, chunk)| {
+            let mut bytes = [0u8; 8];
+            bytes[..chunk.len()].copy_from_slice(chunk);
+            let mut bits = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let i = c * 8 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    i as u32
+                })
+            })
+        });
+        let scanned = scanned.map(|i| (i, g.mag2[i as usize]));
+        let listed = seeds.filter(|_| !below_floor).map(|(&c, &m)| (c, m));
+        for (c, m) in listed.chain(scanned) {
             let ci = c as usize;
             if m < hi2 || self.marks[ci] != 0 {
                 continue;
@@ -659,6 +709,7 @@ mod tests {
                 prop_assert_eq!(&ss.candidates, &s.candidates);
                 prop_assert_eq!(&ss.candidate_mag2, &s.candidate_mag2);
                 prop_assert_eq!(&ss.hist, &s.hist);
+                prop_assert_eq!(ss.weak, s.weak);
                 prop_assert_eq!(&ss.block_max, &s.block_max);
             }
             // Against the naive NMS: survivors, their strengths, histogram, seed index.
@@ -668,6 +719,16 @@ mod tests {
                 .filter(|&(_, &v)| v > 0.0)
                 .map(|(i, _)| i as u32)
                 .collect();
+            for (i, &k) in s.keep.iter().enumerate() {
+                prop_assert_eq!(k != 0, naive.binary_search(&(i as u32)).is_ok());
+            }
+            let strong: Vec<u32> = naive
+                .iter()
+                .copied()
+                .filter(|&i| f64::from(g.mag2[i as usize]).sqrt() >= f64::from(SEED_FLOOR))
+                .collect();
+            prop_assert_eq!(s.weak, naive.len() - strong.len());
+            let naive = strong;
             prop_assert_eq!(&s.candidates, &naive);
             let mags: Vec<u32> = naive.iter().map(|&i| g.mag2[i as usize]).collect();
             prop_assert_eq!(&s.candidate_mag2, &mags);
@@ -678,9 +739,6 @@ mod tests {
             prop_assert_eq!(&s.hist, &hist);
             let blocks: Vec<u32> = mags.chunks(SEED_BLOCK).map(|c| *c.iter().max().unwrap()).collect();
             prop_assert_eq!(&s.block_max, &blocks);
-            for (i, &k) in s.keep.iter().enumerate() {
-                prop_assert_eq!(k != 0, naive.binary_search(&(i as u32)).is_ok());
-            }
         }
         #[test]
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {
