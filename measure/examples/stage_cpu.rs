@@ -4,7 +4,8 @@
 //! wall time, and each figure is the median of 7 batches.
 //!
 //! `cargo run --release -p tireeye-measure --example stage_cpu -- [STAGE|all] [N]`
-//! prints `stage  ms/call` for STAGE (or every stage) with at least N calls and 0.2 s CPU per batch.
+//! prints `stage  ms/call` for STAGE (or every stage), batches of at least
+//! N calls and 0.2 s CPU.
 //! It also writes the frame to `target/bench-frame-1080p.png` for
 //! `benches/opencv_ref.py`. For `perf stat -e task-clock`, `STAGE N raw`
 //! runs STAGE N times without timing (subtract the `none` stage's setup).
@@ -15,7 +16,7 @@ use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::blur::gaussian_blur;
 use tireeye_measure::canny::{
-    Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
+    Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::median::{median3, median5};
@@ -85,14 +86,14 @@ fn main() {
     };
     let r = search(&g, &s, p, &mut hy);
     println!(
-        "1920x1080 frame: {} NMS survivors, adaptive {:?}",
+        "1920x1080 frame: {} NMS candidates, adaptive {:?}",
         s.candidates.len(),
         r
     );
     let at_least = |t: usize| s.hist[t..].iter().map(|&c| c as usize).sum::<usize>();
     println!(
-        "survivors with strength >= 4, 8, 16, 32: {} {} {} {}",
-        at_least(4),
+        "survivors weaker than {SEED_FLOOR} (counted only): {}; with strength >= 8, 16, 32: {} {} {}",
+        s.weak,
         at_least(8),
         at_least(16),
         at_least(32)
