@@ -175,6 +175,11 @@ mod tests {
 
     proptest! {
         #[test]
+        fn wide_kernels_match_naive_fixed_point(img in arb_image(), sigma in 3.2f64..4.5) {
+            // Radius 10 and more.
+            prop_assert_eq!(gaussian_blur(&img, sigma), naive_fixed(&img, sigma));
+        }
+        #[test]
         fn blur_matches_naive_fixed_point(img in arb_image(), sigma in 0.3f64..3.0) {
             prop_assert_eq!(gaussian_blur(&img, sigma), naive_fixed(&img, sigma));
         }
