@@ -19,7 +19,9 @@ use tireeye_measure::canny::{
     Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
+use tireeye_measure::groove::{GrooveParams, locate_traced};
 use tireeye_measure::median::{median3, median5};
+use tireeye_measure::outline::boundary_map;
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -33,7 +35,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 13] = [
+const STAGES: [&str; 15] = [
     "median3",
     "median5",
     "gauss",
@@ -45,6 +47,8 @@ const STAGES: [&str; 13] = [
     "canny",
     "adaptive",
     "curves",
+    "outline_map",
+    "outline",
     "whole_curves",
     "whole",
 ];
@@ -98,6 +102,16 @@ fn main() {
         at_least(16),
         at_least(32)
     );
+    let op = cfg.outline_params(img.height);
+    let gp = GrooveParams {
+        min_depth_px: cfg.min_groove_depth_px,
+        min_width_px: cfg.min_groove_width_px,
+        wall_margin_frac: cfg.wall_margin_frac,
+        outlier_px: cfg.fit_outlier_px,
+        max_width_px: cfg.max_groove_width_px,
+        flank_widths: cfg.tread_flank_widths,
+        tread_model: cfg.tread_model,
+    };
     let mut m = Measurer::new();
     let cfg_curves = MeasureConfig {
         outline: OutlineMode::Curves,
@@ -129,6 +143,14 @@ fn main() {
             cfg.gap_px,
             cfg.min_curve_px,
         ))),
+        "outline_map" => drop(black_box(boundary_map(
+            &smooth,
+            op.half_width_px,
+            op.box_height_px,
+            op.noise_floor,
+            op.stride,
+        ))),
+        "outline" => drop(black_box(locate_traced(&smooth, &g, gp, op))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
         "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
         _ => {}

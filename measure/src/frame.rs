@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{self, SearchParams};
 use crate::blur::gaussian_blur;
-use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_into, suppress_into};
+use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
@@ -111,8 +111,7 @@ impl Measurer {
         }
         let filtered = median_filter(image, config.median_size);
         let smoothed = gaussian_blur(&filtered, config.gaussian_sigma);
-        sobel_into(&smoothed, &mut self.gradients);
-        suppress_into(&self.gradients, &mut self.suppressed);
+        sobel_suppress_into(&smoothed, &mut self.gradients, &mut self.suppressed);
         let chosen = adaptive::search(
             &self.gradients,
             &self.suppressed,
