@@ -2,59 +2,177 @@
 //! sub-frame renders of one frame (motion blur), then the sensor pipeline
 //! (defocus, soiling, noise, tone, JPEG), as the dataset writer does them
 //! (here in one thread: the writer overlaps develop with the next renders).
+//! The scene is sequence 0 of `scenarios/setup-iii.toml` as the scenario
+//! draws it (speed, exposure, camera height, light, every effect); a second
+//! case switches defocus off to show its share.
+//!
 //! `cargo bench -p tireeye-sim --bench effects_render`; frames/s = 1 / time.
+//!
+//! On a shared machine wall time is noisy; CPU time is not. With
+//! `EFFECTS_BENCH_FRAMES=N` the bench skips criterion, renders and develops
+//! N frames of the all-effects case and prints the process CPU time
+//! (user + system, all threads, lavapipe's included) per frame and per
+//! stage: the sub-frame renders, `develop`, and defocus alone (axial depth
+//! from the distance map and the blur, as `develop` runs them, once more on
+//! the same frame) —
+//!
+//! ```text
+//! EFFECTS_BENCH_FRAMES=4 NODEVICE_SELECT=1 \
+//!     cargo bench -p tireeye-sim --bench effects_render
+//! ```
 #![allow(clippy::unwrap_used, clippy::expect_used)] // reason: benchmark
 
+use std::hint::black_box;
 use std::path::Path;
+use std::time::{Duration, Instant};
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use tireeye_sim::dataset::{render_options, sequence_scene};
-use tireeye_sim::effects::EffectsParams;
+use tireeye_sim::effects::{LinearImage, defocus};
 use tireeye_sim::model::SceneModel;
 use tireeye_sim::pipeline::{SensorPipeline, frame_seed};
-use tireeye_sim::render::Renderer;
-use tireeye_sim::scenario::{MotionMode, Scenario, Surface};
+use tireeye_sim::render::{RenderedFrame, Renderer};
+use tireeye_sim::scenario::{Scenario, SequenceParams};
+
+/// Clock ticks per second of `/proc/self/stat` (Linux's `USER_HZ`).
+const USER_HZ: f64 = 100.0;
+
+/// CPU time of the whole process so far (user + system, every thread), s.
+fn process_cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("Linux /proc");
+    // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+    let rest = &stat[stat.rfind(')').expect("stat format") + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap();
+    ticks / USER_HZ
+}
+
+fn setup_iii() -> SequenceParams {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-iii.toml");
+    Scenario::load(&path).unwrap().sequence(0).unwrap()
+}
+
+struct Case {
+    model: SceneModel,
+    renderer: Renderer,
+    pipe: SensorPipeline,
+    seed: u64,
+}
+
+fn case(p: &SequenceParams, name: &str) -> Case {
+    let model = SceneModel::new(p).unwrap();
+    let mut renderer = Renderer::new(&render_options(p)).unwrap();
+    renderer
+        .load_sequence(&sequence_scene(&model).unwrap())
+        .unwrap();
+    let pipe = SensorPipeline::new(&model).unwrap();
+    eprintln!(
+        "{name}: {}x{}, {:.2} km/h, blur {:.1} px, {} sub-frames, exposure {:.4} s, ISO {:.0}, adapter {:?}",
+        p.camera.width,
+        p.camera.height,
+        p.motion.speed_kmh,
+        pipe.blur_px(),
+        pipe.subframes(),
+        pipe.exposure().exposure_s,
+        pipe.exposure().iso,
+        renderer.adapter_summary().name
+    );
+    Case {
+        model,
+        renderer,
+        pipe,
+        seed: p.seed,
+    }
+}
+
+impl Case {
+    fn render(&mut self, f: usize) -> Vec<RenderedFrame> {
+        self.pipe
+            .subframe_times(&self.model, f)
+            .iter()
+            .map(|&t| self.renderer.render(&self.model.subframe_scene(t)).unwrap())
+            .collect()
+    }
+}
 
 fn bench(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
-    let mut p = Scenario::load(&path).unwrap().sequence(0).unwrap();
-    p.motion.mode = MotionMode::Roll;
-    p.surface = Surface::Asphalt;
-    p.arch = true;
-    p.light.sun_intensity = 1.0;
-    p.effects = EffectsParams::setup_iii();
+    let p = setup_iii();
     for (name, defocus) in [("setup_iii_all", true), ("setup_iii_no_defocus", false)] {
         let mut q = p.clone();
         q.effects.defocus.enabled = defocus;
-        let model = SceneModel::new(&q).unwrap();
-        let mut r = Renderer::new(&render_options(&q)).unwrap();
-        r.load_sequence(&sequence_scene(&model).unwrap()).unwrap();
-        let pipe = SensorPipeline::new(&model).unwrap();
-        eprintln!(
-            "{name}: {} sub-frames, exposure {:.4} s, ISO {:.0}",
-            pipe.subframes(),
-            pipe.exposure().exposure_s,
-            pipe.exposure().iso
-        );
+        let mut cs = case(&q, name);
         let mut f = 0;
         c.bench_function(&format!("frame_1080p_{name}"), |b| {
             b.iter(|| {
-                let subs: Vec<_> = pipe
-                    .subframe_times(&model, f)
-                    .iter()
-                    .map(|&t| r.render(&model.subframe_scene(t)).unwrap())
-                    .collect();
-                let d = pipe.develop(&subs, frame_seed(q.seed, f)).unwrap();
-                f = (f + 1) % model.frame_count();
+                let subs = cs.render(f);
+                let d = cs.pipe.develop(&subs, frame_seed(cs.seed, f)).unwrap();
+                f = (f + 1) % cs.model.frame_count();
                 d
             });
         });
     }
 }
 
+/// `EFFECTS_BENCH_FRAMES=N`: CPU time per frame and stage.
+fn cpu_times(n: usize) {
+    let p = setup_iii();
+    let mut cs = case(&p, "setup_iii_all");
+    let intr = cs.model.camera().intrinsics;
+    let t = process_cpu_s();
+    let axial = defocus::AxialDepth::new(&intr);
+    eprintln!(
+        "axial-depth factors (once per sequence): {:.0} ms CPU",
+        1e3 * (process_cpu_s() - t)
+    );
+    let (mut render_s, mut develop_s, mut defocus_s) = (0.0, 0.0, 0.0);
+    let wall = Instant::now();
+    for f in 0..n {
+        let t0 = process_cpu_s();
+        let subs = cs.render(f % cs.model.frame_count());
+        let t1 = process_cpu_s();
+        black_box(cs.pipe.develop(&subs, frame_seed(cs.seed, f)).unwrap());
+        let t2 = process_cpu_s();
+        // Defocus alone, on the middle sub-frame as develop uses it.
+        let mid = &subs[subs.len() / 2];
+        let img = LinearImage::from_srgb8(
+            &image::RgbImage::from_raw(mid.width, mid.height, mid.rgb.clone()).unwrap(),
+        );
+        let t3 = process_cpu_s();
+        let z = axial.apply(mid.depth.as_ref().unwrap()).unwrap();
+        black_box(defocus::defocus(&img, &z, intr.fx, &p.effects.defocus).unwrap());
+        let t4 = process_cpu_s();
+        render_s += t1 - t0;
+        develop_s += t2 - t1;
+        defocus_s += t4 - t3;
+    }
+    let wall_s = wall.elapsed().as_secs_f64();
+    let per = |s: f64| 1e3 * s / n as f64;
+    eprintln!(
+        "{n} frames, CPU ms per frame: sub-frame renders {:.0}, develop {:.0} (of which defocus {:.0}), \
+         frame {:.0} => {:.3} frames/s per CPU-second; wall {:.0} ms per frame (defocus run twice)",
+        per(render_s),
+        per(develop_s),
+        per(defocus_s),
+        per(render_s + develop_s),
+        n as f64 / (render_s + develop_s),
+        per(wall_s),
+    );
+}
+
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(10);
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(20));
     targets = bench
 }
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(n) = std::env::var("EFFECTS_BENCH_FRAMES") {
+        cpu_times(n.parse().expect("EFFECTS_BENCH_FRAMES: a frame count"));
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

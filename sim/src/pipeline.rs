@@ -52,6 +52,8 @@ pub struct SensorPipeline {
     subframes: usize,
     soiling: Option<Soiling>,
     intrinsics: Intrinsics,
+    /// Distance-to-axial-depth factors where defocus is on.
+    axial: Option<defocus::AxialDepth>,
     blur_px: f64,
 }
 
@@ -88,12 +90,17 @@ impl SensorPipeline {
         } else {
             None
         };
+        let axial = fx
+            .defocus
+            .enabled
+            .then(|| defocus::AxialDepth::new(&intrinsics));
         Ok(Self {
             effects: fx.clone(),
             exposure,
             subframes,
             soiling,
             intrinsics,
+            axial,
             blur_px,
         })
     }
@@ -173,8 +180,8 @@ impl SensorPipeline {
             acc.add_srgb8(&img)?;
         }
         let mut img = acc.finish()?;
-        if let (true, Some(distance)) = (self.effects.defocus.enabled, &mid.depth) {
-            let axial = defocus::axial_depth_from_distance(&self.intrinsics, distance)?;
+        if let (Some(axial), Some(distance)) = (&self.axial, &mid.depth) {
+            let axial = axial.apply(distance)?;
             img = defocus::defocus(&img, &axial, self.intrinsics.fx, &self.effects.defocus)?;
         }
         if let Some(s) = &self.soiling {
