@@ -66,13 +66,18 @@ fn case(p: &SequenceParams, name: &str) -> Case {
         .load_sequence(&sequence_scene(&model).unwrap())
         .unwrap();
     let pipe = SensorPipeline::new(&model).unwrap();
+    let per_frame: Vec<usize> = (0..model.frame_count())
+        .map(|f| pipe.subframes_at(f))
+        .collect();
     eprintln!(
-        "{name}: {}x{}, {:.2} km/h, blur {:.1} px, {} sub-frames, exposure {:.4} s, ISO {:.0}, adapter {:?}",
+        "{name}: {}x{}, {:.2} km/h ({:?}), tread blur {:.1} px, sub-frames per frame {per_frame:?} \
+         (mean {:.1}), exposure {:.4} s, ISO {:.0}, adapter {:?}",
         p.camera.width,
         p.camera.height,
         p.motion.speed_kmh,
+        p.motion.profile,
         pipe.blur_px(),
-        pipe.subframes(),
+        per_frame.iter().sum::<usize>() as f64 / per_frame.len() as f64,
         pipe.exposure().exposure_s,
         pipe.exposure().iso,
         renderer.adapter_summary().name

@@ -44,12 +44,45 @@ pub fn frame_seed(sequence_seed_value: u64, frame: usize) -> u64 {
     sequence_seed(sequence_seed_value, frame)
 }
 
+/// Times at which the vibration is sampled over one exposure to bound the
+/// camera's image motion (its path, [`motion_blur::camera_motion_px`]
+/// between consecutive samples): at the longest setup-III exposure (1/30 s)
+/// the fastest component (50 Hz) advances 1/19 of a period per step, where
+/// the chords fall short of the arc by under 0.5 %.
+const VIBRATION_MOTION_SAMPLES: usize = 32;
+
+/// Image motion during frame `frame`'s exposure (`exposure_s` centred on
+/// the frame time), px: the tread's travel over the pixel footprint (the
+/// speed profile's integral, so a frame at rest has none) plus the bound
+/// [`motion_blur::camera_motion_px`] on the vibrating camera's, along its
+/// path sampled at [`VIBRATION_MOTION_SAMPLES`] times.
+pub fn frame_blur_px(
+    model: &SceneModel,
+    frame: usize,
+    exposure_s: f64,
+    scale: &motion_blur::ImageScale,
+) -> f64 {
+    let motion = &model.params().motion;
+    let t0 = model.time_s(frame) - 0.5 * exposure_s;
+    let tread_mm = (motion.travelled_mm(t0 + exposure_s) - motion.travelled_mm(t0)).abs();
+    let steps = VIBRATION_MOTION_SAMPLES - 1;
+    let offsets: Vec<_> = (0..=steps)
+        .map(|i| model.vibration_at(t0 + exposure_s * i as f64 / steps as f64))
+        .collect();
+    let camera_px: f64 = offsets
+        .windows(2)
+        .map(|w| motion_blur::camera_motion_px(&w[0], &w[1], scale))
+        .sum();
+    tread_mm / scale.footprint_mm_per_px + camera_px
+}
+
 /// The per-sequence state of the sensor pipeline.
 #[derive(Debug, Clone)]
 pub struct SensorPipeline {
     effects: EffectsParams,
     exposure: Exposure,
-    subframes: usize,
+    /// Sub-frames of each frame.
+    subframes: Vec<usize>,
     soiling: Option<Soiling>,
     intrinsics: Intrinsics,
     /// Distance-to-axial-depth factors where defocus is on.
@@ -78,7 +111,18 @@ impl SensorPipeline {
         let footprint = motion_blur::pixel_footprint_mm(p.camera.height_mm, intrinsics.fx);
         let blur_px =
             motion_blur::motion_blur_px(p.motion.speed_kmh, exposure.exposure_s, footprint);
-        let subframes = motion_blur::subframes_needed(blur_px, &fx.motion_blur);
+        let scale = motion_blur::ImageScale {
+            fx_px: intrinsics.fx,
+            footprint_mm_per_px: footprint,
+            distance_mm: p.camera.height_mm,
+            half_diagonal_px: 0.5 * f64::from(intrinsics.width).hypot(f64::from(intrinsics.height)),
+        };
+        let subframes = (0..model.frame_count())
+            .map(|f| {
+                let blur = frame_blur_px(model, f, exposure.exposure_s, &scale);
+                motion_blur::subframes_needed(blur, &fx.motion_blur)
+            })
+            .collect();
         let soiled = fx.soiling.spots > 0 || fx.soiling.film_fraction > 0.0;
         let soiling = if soiled {
             Some(Soiling::new(
@@ -110,19 +154,28 @@ impl SensorPipeline {
         self.exposure
     }
 
-    /// Image motion of the tread during the exposure at the top speed, px.
+    /// Image motion of the tread during the exposure at the top speed, px
+    /// (each frame's own, with the camera's vibration: [`frame_blur_px`]).
     pub fn blur_px(&self) -> f64 {
         self.blur_px
     }
 
-    /// Sub-frames rendered per frame (1 without motion blur).
+    /// The most sub-frames any frame of the sequence renders (1 without
+    /// motion blur).
     pub fn subframes(&self) -> usize {
-        self.subframes
+        self.subframes.iter().copied().max().unwrap_or(1)
+    }
+
+    /// Sub-frames frame `frame` renders: enough for its own image motion
+    /// ([`frame_blur_px`]), so a frame at rest or slowing down renders fewer
+    /// than one at the top speed (1 without motion blur or past the end).
+    pub fn subframes_at(&self, frame: usize) -> usize {
+        self.subframes.get(frame).copied().unwrap_or(1)
     }
 
     /// True when the written image is the render's bytes unchanged.
     pub fn is_identity(&self) -> bool {
-        self.effects.sensor_is_identity() && self.subframes == 1
+        self.effects.sensor_is_identity() && self.subframes() == 1
     }
 
     /// Whether the pipeline needs the renderer's depth map.
@@ -139,14 +192,11 @@ impl SensorPipeline {
     /// Sub-frame times of frame `frame`, s: the exposure centred on the
     /// frame time.
     pub fn subframe_times(&self, model: &SceneModel, frame: usize) -> Vec<f64> {
-        if self.subframes == 1 {
+        let n = self.subframes_at(frame);
+        if n == 1 {
             return vec![model.time_s(frame)];
         }
-        motion_blur::subframe_times(
-            model.time_s(frame),
-            self.exposure.exposure_s,
-            self.subframes,
-        )
+        motion_blur::subframe_times(model.time_s(frame), self.exposure.exposure_s, n)
     }
 
     /// Develops one frame from its sub-frame renders.

@@ -4,8 +4,10 @@
 //! the tread, the road, the vibrating camera — smears by its own image
 //! motion. The renderer is called at [`subframe_times`]; the
 //! [`SubframeAccumulator`] averages the results. [`motion_blur_px`] gives
-//! the blur length of a surface moving at a speed, which sets how many
-//! sub-frames are needed ([`subframes_needed`]).
+//! the blur length of a surface moving at a speed and
+//! [`camera_motion_px`] a bound on the image motion of a vibrating camera;
+//! their sum over a frame's exposure sets how many sub-frames that frame
+//! needs ([`subframes_needed`]).
 //!
 //! Figures: DESIGN.md's ≤ 1 km/h at 30 fps for TWI capture; at 1 km/h,
 //! 1/60 s exposure and 0.1 mm/px the tread moves 46 px during the exposure.
@@ -13,6 +15,7 @@
 use image::RgbImage;
 use serde::Deserialize;
 
+use super::vibration::VibrationOffset;
 use super::{EffectError, LinearImage};
 
 /// km/h → mm/s.
@@ -50,6 +53,34 @@ pub fn pixel_footprint_mm(distance_mm: f64, fx_px: f64) -> f64 {
 /// At 1 km/h, 1/60 s and 0.1 mm/px: 46 px of tread surface motion.
 pub fn motion_blur_px(speed_kmh: f64, exposure_s: f64, footprint_mm_per_px: f64) -> f64 {
     speed_kmh.abs() * MM_PER_S_PER_KMH * exposure_s / footprint_mm_per_px
+}
+
+/// The geometry [`camera_motion_px`] needs: focal length, pixel footprint
+/// on the tread, distance to it and the image's half diagonal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageScale {
+    /// Focal length, px.
+    pub fx_px: f64,
+    /// Size of one pixel on the tread, mm ([`pixel_footprint_mm`]).
+    pub footprint_mm_per_px: f64,
+    /// Distance from the camera to the tread, mm.
+    pub distance_mm: f64,
+    /// Half the image diagonal, px (the farthest pixel from the centre).
+    pub half_diagonal_px: f64,
+}
+
+/// An upper bound on how far any pixel's image moves when the camera goes
+/// from vibration offset `a` to `b`, px: pitch and yaw turn the image by
+/// `fx·Δθ`, roll about the optical axis by at most `half_diagonal·Δθ`,
+/// a shift across the axis moves it by `Δ/footprint`, one along the axis
+/// scales it by `Δz/distance` (at most `half_diagonal·Δz/distance`); the
+/// terms are summed (triangle inequality), so the bound never falls short.
+pub fn camera_motion_px(a: &VibrationOffset, b: &VibrationOffset, scale: &ImageScale) -> f64 {
+    let rad = |x: f64, y: f64| (x - y).abs().to_radians();
+    scale.fx_px * (rad(a.pitch_deg, b.pitch_deg) + rad(a.yaw_deg, b.yaw_deg))
+        + scale.half_diagonal_px * rad(a.roll_deg, b.roll_deg)
+        + ((a.dx_mm - b.dx_mm).abs() + (a.dy_mm - b.dy_mm).abs()) / scale.footprint_mm_per_px
+        + scale.half_diagonal_px * (a.dz_mm - b.dz_mm).abs() / scale.distance_mm
 }
 
 /// Sub-frames for a blur length: enough that consecutive ones are at most
@@ -222,6 +253,39 @@ mod tests {
         for (b, w) in [(b1, w1), (b2, w2)] {
             assert!((w - b).abs() <= 2.0, "blur {b} px, transition {w} px");
         }
+    }
+
+    #[test]
+    fn camera_motion_bound_adds_each_axis_image_motion() {
+        let scale = ImageScale {
+            fx_px: 1500.0,
+            footprint_mm_per_px: 0.1,
+            distance_mm: 150.0,
+            half_diagonal_px: 1100.0,
+        };
+        let still = VibrationOffset::default();
+        assert_eq!(camera_motion_px(&still, &still, &scale), 0.0);
+        let pitch = VibrationOffset {
+            pitch_deg: 0.01,
+            ..still
+        };
+        let want = 1500.0 * 0.01f64.to_radians();
+        assert!((camera_motion_px(&still, &pitch, &scale) - want).abs() < 1e-12);
+        let shift = VibrationOffset {
+            dx_mm: 0.05,
+            dz_mm: -0.3,
+            ..still
+        };
+        let want = 0.05 / 0.1 + 1100.0 * 0.3 / 150.0;
+        assert!((camera_motion_px(&shift, &still, &scale) - want).abs() < 1e-12);
+        let roll = VibrationOffset {
+            roll_deg: 0.02,
+            ..pitch
+        };
+        let both = camera_motion_px(&still, &roll, &scale);
+        assert!(
+            (both - 1500.0 * 0.01f64.to_radians() - 1100.0 * 0.02f64.to_radians()).abs() < 1e-12
+        );
     }
 
     #[test]
