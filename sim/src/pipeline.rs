@@ -245,3 +245,62 @@ impl SensorPipeline {
         )?)
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "a failed unwrap is a failed test")]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::effects::vibration::VibrationConfig;
+    use crate::scenario::{Scenario, SequenceParams, SpeedProfile};
+
+    fn setup_iii() -> SequenceParams {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-iii.toml");
+        Scenario::load(&path).unwrap().sequence(0).unwrap()
+    }
+
+    fn per_frame(p: &SequenceParams) -> (Vec<usize>, SensorPipeline) {
+        let model = SceneModel::new(p).unwrap();
+        let pipe = SensorPipeline::new(&model).unwrap();
+        let n = (0..model.frame_count())
+            .map(|f| pipe.subframes_at(f))
+            .collect();
+        (n, pipe)
+    }
+
+    #[test]
+    fn subframes_follow_each_frames_own_image_motion() {
+        let mut p = setup_iii();
+        p.effects.vibration = VibrationConfig::default();
+        p.motion.profile = SpeedProfile::Constant;
+        // Constant speed, still camera: every frame the top speed's count.
+        let (n, pipe) = per_frame(&p);
+        let top = motion_blur::subframes_needed(pipe.blur_px(), &p.effects.motion_blur);
+        assert!(top > 2, "{top}");
+        assert!(n.iter().all(|&k| k == top), "{n:?}");
+        assert_eq!(pipe.subframes(), top);
+        assert_eq!(
+            pipe.subframe_times(&SceneModel::new(&p).unwrap(), 0).len(),
+            top
+        );
+        // Setting off half way: one sub-frame at rest, rising to the top count.
+        p.motion.profile = SpeedProfile::SetOff;
+        p.motion.profile_at = 0.5;
+        p.motion.accel_mps2 = 2.0;
+        let (n, _) = per_frame(&p);
+        assert_eq!(n[0], 1, "{n:?}");
+        assert_eq!(*n.last().unwrap(), top, "{n:?}");
+        assert!(n.windows(2).all(|w| w[0] <= w[1]), "{n:?}");
+        // The vibrating camera moves the image even at rest (suspension
+        // 2–5 mm at 1–2 Hz over a 1/30 s exposure: several px).
+        p.effects.vibration = VibrationConfig::setup_iii();
+        p.effects.exposure_s = Some(0.0333);
+        let (n, _) = per_frame(&p);
+        assert!(n[0] > 2, "{n:?}");
+        // Motion blur off: one sub-frame whatever moves.
+        p.effects.motion_blur.enabled = false;
+        let (n, pipe) = per_frame(&p);
+        assert!(n.iter().all(|&k| k == 1) && pipe.subframes() == 1);
+    }
+}
