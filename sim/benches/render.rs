@@ -85,6 +85,7 @@ fn setup(write_mask: bool, write_depth: bool) -> (Renderer, Vec<FrameScene>) {
         },
         ambient: 0.35,
         exposure: 2.5,
+        illuminator: 0.0,
     };
     let frames = (0..CYCLE)
         .map(|i| {

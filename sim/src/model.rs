@@ -508,6 +508,7 @@ impl SceneModel {
             sun_intensity: l.sun_intensity,
             ambient: l.ambient,
             exposure: l.exposure,
+            illuminator: l.illuminator,
         }
     }
 

@@ -9,8 +9,9 @@
 //! frame's seed at the gain auto-exposure picks for the light level, tone
 //! curve, JPEG.
 //!
-//! Exposure: the light level is `ambient + sun_intensity · max(sin el, 0)`
-//! (render units); the mean linear signal per second at base ISO is that
+//! Exposure: the light level is `ambient + sun_intensity · max(sin el, 0) +
+//! illuminator` (render units; the lamp's irradiance at 100 mm, about the
+//! tire's distance); the mean linear signal per second at base ISO is that
 //! times `effects.signal_per_s_per_light`, and
 //! [`effects::sensor::auto_exposure`] turns it into exposure time and ISO
 //! (or [`effects::sensor::iso_for_exposure`] at a fixed `exposure_s`). The
@@ -35,7 +36,9 @@ use crate::scenario::{LightParams, sequence_seed};
 
 /// The light level of a sequence's light, render units.
 pub fn light_level(light: &LightParams) -> f64 {
-    light.ambient + light.sun_intensity * light.sun_elevation_deg.to_radians().sin().max(0.0)
+    light.ambient
+        + light.sun_intensity * light.sun_elevation_deg.to_radians().sin().max(0.0)
+        + light.illuminator
 }
 
 /// The seed of frame `frame` of a sequence (sensor noise): the

@@ -700,6 +700,7 @@ struct LightSection {
     sun_intensity: Param,
     ambient: Param,
     exposure: Param,
+    illuminator: Param,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -1181,6 +1182,7 @@ fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64,
         sun_intensity: l.num("sun_intensity", 0.0)?,
         ambient: l.num("ambient", 1.0)?,
         exposure: l.num("exposure", 1.0)?,
+        illuminator: l.num("illuminator", 0.0)?,
     };
     l.finish()?;
     let mut s = top.table("scene")?;
@@ -1393,6 +1395,13 @@ pub struct LightParams {
     pub ambient: f64,
     /// Exposure scale.
     pub exposure: f64,
+    /// Irradiance of an illuminator at the camera (the paper's remedy for
+    /// the dark: an IR lamp beside the lens), at 100 mm from it on a
+    /// surface facing it, relative to full sun; it falls off with the
+    /// inverse square of the distance and with the cosine of incidence.
+    /// 0 = none.
+    #[serde(default)]
+    pub illuminator: f64,
 }
 
 /// Resolved render options.
@@ -2012,11 +2021,13 @@ fn resolve(
         sun_intensity: l.sun_intensity.draw(&mut rng),
         ambient: l.ambient.draw(&mut rng),
         exposure: l.exposure.draw(&mut rng),
+        illuminator: l.illuminator.draw(&mut rng),
     };
     for (v, key) in [
         (light.sun_intensity, "light.sun_intensity"),
         (light.ambient, "light.ambient"),
         (light.exposure, "light.exposure"),
+        (light.illuminator, "light.illuminator"),
     ] {
         if v < 0.0 {
             return Err(err(key, format!("must not be negative, got {v}")));
@@ -2500,10 +2511,14 @@ enabled = 1
             "tread-debris",
             "wet",
             "steer",
+            "illuminator",
         ] {
             let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
             assert!(s.cells().len() >= 4, "{name}");
         }
+        let lamp = Scenario::load(&root.join("sweeps/effects-illuminator.toml")).unwrap();
+        let last = lamp.sequence(lamp.sequence_count() - 1).unwrap();
+        assert_eq!(last.light.illuminator, 1.0);
         let s = Scenario::load(&root.join("sweeps/effects-twi.toml")).unwrap();
         let last = s.sequence(s.sequence_count() - 1).unwrap();
         assert_eq!(last.effects.twi_tolerance.mean_offset_mm, 0.6);

@@ -76,6 +76,9 @@ pub struct Light {
     pub ambient: f64,
     /// Exposure scale applied before the tone curve.
     pub exposure: f64,
+    /// Illuminator at the camera: irradiance at 100 mm (inverse square,
+    /// cosine of incidence), same scale; 0 = none.
+    pub illuminator: f64,
 }
 
 /// Everything fixed over one sequence: uploaded to the GPU once.

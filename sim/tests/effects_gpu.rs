@@ -475,3 +475,33 @@ fn dataset_writes_jpeg_where_the_sensor_compresses() {
     let img = image::load_from_memory(&bytes).unwrap();
     assert_eq!((img.width(), img.height()), (160, 90));
 }
+
+#[test]
+fn illuminator_at_the_camera_lights_the_near_tire_more_than_the_far_road() {
+    // Dusk (low ambient), then the same with a lamp beside the lens: the
+    // tire (a few hundred mm away, facing the camera) gains more than the
+    // road beyond it (inverse square and grazing incidence).
+    let dark = "[light]\nambient = 0.05\n";
+    let lit = "[light]\nambient = 0.05\nilluminator = 0.5\n";
+    let (_, a, _) = develop(dark, 0);
+    let (_, b, _) = develop(lit, 0);
+    let mean = |rgb: &[u8], rows: std::ops::Range<usize>| {
+        let img = linear(rgb);
+        let img = &img;
+        let n = rows.len() * 160;
+        rows.flat_map(|y| (0..160).map(move |x| img[(y * 160 + x) * 3 + 1]))
+            .sum::<f64>()
+            / n as f64
+    };
+    let (tire_a, tire_b) = (mean(&a.rgb, 70..90), mean(&b.rgb, 70..90));
+    let (road_a, road_b) = (mean(&a.rgb, 0..15), mean(&b.rgb, 0..15));
+    let (gain_tire, gain_road) = (tire_b / tire_a, road_b / road_a);
+    assert!(gain_tire > 1.5, "tire {tire_a} -> {tire_b}");
+    assert!(
+        gain_tire > 1.3 * gain_road,
+        "tire gains {gain_tire}, road {gain_road}"
+    );
+    // Off, the render is the plain dusk one.
+    let (_, off, _) = develop("[light]\nambient = 0.05\nilluminator = 0.0\n", 0);
+    assert_eq!(off.rgb, a.rgb);
+}

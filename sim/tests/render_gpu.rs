@@ -39,6 +39,7 @@ fn sunny(elevation_deg: f64, azimuth_deg: f64) -> Light {
         sun_intensity: 1.0,
         ambient: 0.35,
         exposure: 2.5,
+        illuminator: 0.0,
     }
 }
 
@@ -134,6 +135,7 @@ fn square_edge_errors(supersample: u32, dist: [f64; 5], tilt: Tilt) -> Vec<f64> 
         sun_intensity: 0.0,
         ambient: 1.0,
         exposure: 1.0,
+        illuminator: 0.0,
     };
     let f = r.render(&frame(cam, &tire, light)).unwrap();
     let lin = |x: usize, y: usize| srgb_to_linear(f.rgb[(y * W as usize + x) * 3 + 1]);

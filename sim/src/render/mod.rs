@@ -1863,7 +1863,7 @@ impl Renderer {
             ],
             camera: {
                 let c = frame.camera.centre_world();
-                [c.x as f32, c.y as f32, c.z as f32, 0.0]
+                [c.x as f32, c.y as f32, c.z as f32, light.illuminator as f32]
             },
             albedo: seq.albedo,
         };

@@ -15,7 +15,8 @@ struct Frame {
     // xy: road texture offset (mm, world x / y), z: 1 / (texel_mm · height)
     // (world x → texture v), w: 1 / (texel_mm · width) (world y → texture u).
     road: vec4<f32>,
-    // xyz: camera centre, world (mm), for the wet road's specular; w unused.
+    // xyz: camera centre, world (mm), for the wet road's specular and the
+    // illuminator; w: illuminator irradiance at ILLUMINATOR_REF_MM (0 = none).
     camera: vec4<f32>,
     albedo: array<vec4<f32>, 9>,
 }
@@ -102,14 +103,31 @@ fn tone(x: vec3<f32>) -> vec3<f32> {
     return select(max(x, vec3<f32>(0.0)), soft, x > vec3<f32>(TONE_KNEE));
 }
 
-fn shade(albedo: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f32> {
+// Distance from the camera at which the illuminator's irradiance is
+// frame.camera.w (mm).
+const ILLUMINATOR_REF_MM: f32 = 100.0;
+
+// Irradiance from a point illuminator at the camera centre: inverse square
+// of the distance, cosine of incidence. Nothing lies between the lamp and
+// what the camera sees, so it casts no visible shadow.
+fn illuminator(world: vec3<f32>, n: vec3<f32>) -> f32 {
+    if (frame.camera.w <= 0.0) {
+        return 0.0;
+    }
+    let to_lamp = frame.camera.xyz - world;
+    let d2 = max(dot(to_lamp, to_lamp), 1.0);
+    let ndl = max(dot(n, to_lamp * inverseSqrt(d2)), 0.0);
+    return frame.camera.w * ILLUMINATOR_REF_MM * ILLUMINATOR_REF_MM / d2 * ndl;
+}
+
+fn shade(albedo: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>, world: vec3<f32>) -> vec4<f32> {
     let n = normalize(normal);
     let ndl = max(dot(n, frame.sun.xyz), 0.0);
     var sun = 0.0;
     if (ndl > 0.0 && frame.sun.w > 0.0) {
         sun = frame.sun.w * ndl * sun_visibility(shadow);
     }
-    let irradiance = frame.params.x + sun;
+    let irradiance = frame.params.x + sun + illuminator(world, n);
     return vec4<f32>(tone(albedo * irradiance * frame.params.y), 1.0);
 }
 
@@ -156,7 +174,7 @@ fn shade_road(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f3
     let strength = 1.0 - texel.a;
     if (strength < MIN_SPECULAR || frame.sun.w <= 0.0) {
         // Dry: exactly the meshes' Lambert shading.
-        return shade(albedo, normal, shadow);
+        return shade(albedo, normal, shadow, world);
     }
     let n = normalize(normal);
     let ndl = max(dot(n, frame.sun.xyz), 0.0);
@@ -164,7 +182,7 @@ fn shade_road(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f3
     if (ndl > 0.0) {
         sun = frame.sun.w * ndl * sun_visibility(shadow);
     }
-    let irradiance = frame.params.x + sun;
+    let irradiance = frame.params.x + sun + illuminator(world, n);
     let spec = wet_specular(world, normal, shadow, strength);
     return vec4<f32>(tone((albedo * irradiance + vec3<f32>(spec)) * frame.params.y), 1.0);
 }
@@ -176,13 +194,13 @@ struct MaskedOut {
 
 @fragment
 fn fs_mesh(in: VertexOut) -> @location(0) vec4<f32> {
-    return shade(frame.albedo[in.material].rgb, in.normal, in.shadow);
+    return shade(frame.albedo[in.material].rgb, in.normal, in.shadow, in.world);
 }
 
 @fragment
 fn fs_mesh_mask(in: VertexOut) -> MaskedOut {
     var out: MaskedOut;
-    out.colour = shade(frame.albedo[in.material].rgb, in.normal, in.shadow);
+    out.colour = shade(frame.albedo[in.material].rgb, in.normal, in.shadow, in.world);
     out.id = in.material;
     return out;
 }
