@@ -148,6 +148,23 @@ MAX_FITTED = 8
 IMAGE_EXTS = (".png", ".jpg", ".jpeg")
 
 
+# Keys of tireeye-measure's own additions to the method (the traced outline,
+# the TWI ramp plateau): accepted in measure.toml and ignored here, since
+# this is the paper's method.
+BEYOND_THE_PAPER = {
+    "outline",
+    "outline_scale_rows",
+    "outline_half_width_px",
+    "outline_box_height_px",
+    "outline_noise_floor",
+    "outline_jump_cost",
+    "outline_jump_cost_per_px",
+    "outline_min_gain",
+    "outline_stride_px",
+    "twi_plateau_tol_frac",
+}
+
+
 class ConfigError(Exception):
     pass
 
@@ -159,6 +176,8 @@ def load_config(path):
     with open(path, "rb") as f:
         data = tomllib.load(f)
     for key, value in data.items():
+        if key in BEYOND_THE_PAPER:
+            continue
         if key not in DEFAULTS:
             raise ConfigError(f"{path}: unknown key `{key}`")
         cfg[key] = value
