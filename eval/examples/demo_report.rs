@@ -64,6 +64,7 @@ fn outcome(
                 dp_px_true: dp_true,
                 valid: i % 7 != 0,
                 twi_in_view: (8..11).contains(&i),
+                dp_px_perceived: None,
                 mm_per_px: None,
             })
             .collect(),

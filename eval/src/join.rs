@@ -298,6 +298,7 @@ pub fn join_sequence(
             dp_px_true: f.dp_px,
             valid: r.measurement.valid,
             twi_in_view: f.flags.twi_in_view,
+            dp_px_perceived: f.perceived_dp_px,
             mm_per_px: None,
         });
     }

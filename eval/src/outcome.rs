@@ -76,6 +76,10 @@ pub struct TwiPass {
     pub twi_height_true_mm: f64,
 }
 
+/// A perceived floor further than this from the rubber's counts as occluded, px
+/// (the truth's own in-view threshold).
+pub const OCCLUSION_PX: f64 = 1e-3;
+
 /// One frame of a sequence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameOutcome {
@@ -89,6 +93,10 @@ pub struct FrameOutcome {
     pub valid: bool,
     /// Whether a TWI is in view (truth flag); such frames have a raised floor.
     pub twi_in_view: bool,
+    /// What a perfect edge detector sees (mud, snow or a stone raising the
+    /// visible floor), px; `None` in datasets without it (then `dp_px_true`).
+    #[serde(default)]
+    pub dp_px_perceived: Option<f64>,
     /// Image scale at the groove, mm per px, to express the frame's `dp`
     /// error in mm. `None`: eval uses the sequence's scale, true depth over
     /// the median analytic `dp_px` of the frames without a TWI in view.
@@ -199,6 +207,25 @@ impl SequenceOutcome {
             .collect()
     }
 
+    /// `(frames whose visible floor is not the rubber's, dp error in px
+    /// against what is visible for each estimated frame)`: separates the
+    /// detector's error from occlusion by dirt (DESIGN: perceived-outline truth).
+    pub fn perceived_errors(&self) -> (usize, Vec<f64>) {
+        let seen = |f: &FrameOutcome| f.dp_px_perceived.unwrap_or(f.dp_px_true);
+        let occluded = self
+            .frames
+            .iter()
+            .filter(|f| (seen(f) - f.dp_px_true).abs() > OCCLUSION_PX)
+            .count();
+        let errors = self
+            .frames
+            .iter()
+            .filter(|f| f.valid)
+            .filter_map(|f| Some(f.dp_px_est? - seen(f)))
+            .collect();
+        (occluded, errors)
+    }
+
     /// Whether a frame counts as estimated (valid and measured).
     pub fn frame_is_estimated(frame: &FrameOutcome) -> bool {
         frame.valid && frame.dp_px_est.is_some()
@@ -239,6 +266,7 @@ pub(crate) mod fixtures {
                 dp_px_true: dp_true,
                 valid: estimate.is_some() && i != 9,
                 twi_in_view: i == 7,
+                dp_px_perceived: (i == 3).then_some(dp_true - 4.0),
                 mm_per_px: None,
             })
             .collect();
@@ -266,6 +294,23 @@ pub(crate) mod fixtures {
 mod tests {
     use super::fixtures::sequence;
     use super::*;
+
+    #[test]
+    fn perceived_errors_count_occluded_frames_and_score_against_what_is_visible() {
+        // Frame 3's visible floor is 4 px above the rubber's (mud); its
+        // estimate reads −0.5 px against the rubber, +3.5 against the mud.
+        let s = sequence("setup-iii", 0, 6.0, Some(6.0));
+        let (occluded, e) = s.perceived_errors();
+        assert_eq!(occluded, 1);
+        assert_eq!(e.len(), 9, "frame 9 is invalid");
+        assert_eq!(e[3], 3.5);
+        assert_eq!(e[2], 1.0);
+        // Against the rubber the same frame is −0.5.
+        assert_eq!(s.frame_errors()[3].1, -0.5);
+        // No estimate: occlusion still counted, nothing scored.
+        let none = sequence("setup-iii", 1, 6.0, None);
+        assert_eq!(none.perceived_errors(), (1, vec![]));
+    }
 
     #[test]
     fn error_sign_is_estimate_minus_truth() {

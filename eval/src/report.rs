@@ -164,6 +164,13 @@ pub struct FrameMetrics {
     pub mm: MmMetrics,
     /// Figures in px.
     pub px: PxMetrics,
+    /// Frames whose visible floor is not the rubber's (mud, snow, a stone).
+    #[serde(default)]
+    pub occluded: usize,
+    /// Mean |dp error| in px against the perceived outline (what a perfect
+    /// edge detector sees) over the estimated frames.
+    #[serde(default)]
+    pub mae_vs_perceived_px: Option<f64>,
 }
 
 /// Timing figures of report.json.
@@ -278,11 +285,20 @@ fn frame_metrics<'a>(
     outcomes: impl IntoIterator<Item = &'a SequenceOutcome> + Clone,
 ) -> FrameMetrics {
     let frames = outcomes.clone().into_iter().map(|o| o.frames.len()).sum();
+    let (mut occluded, mut seen) = (0, Vec::new());
+    for o in outcomes.clone() {
+        let (n, e) = o.perceived_errors();
+        occluded += n;
+        seen.extend(e);
+    }
     let (mm, px) = frame_stats(outcomes);
     FrameMetrics {
         frames,
         mm: mm.into(),
         px: px.into(),
+        occluded,
+        mae_vs_perceived_px: (!seen.is_empty())
+            .then(|| seen.iter().map(|e| e.abs()).sum::<f64>() / seen.len() as f64),
     }
 }
 
@@ -735,6 +751,8 @@ fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table
         "MAE px".to_owned(),
         "bias px".to_owned(),
         "P95 |e| px".to_owned(),
+        "occluded".to_owned(),
+        "MAE px vs perceived".to_owned(),
     ]);
     for s in &report.scenarios {
         let mut row = metric_row(&s.name, s.frame.frames, &s.frame.mm);
@@ -742,13 +760,17 @@ fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table
             fmt(s.frame.px.mae_px, 2),
             fmt(s.frame.px.bias_px, 2),
             fmt(s.frame.px.p95_abs_px, 2),
+            s.frame.occluded.to_string(),
+            fmt(s.frame.mae_vs_perceived_px, 2),
         ]);
         frames.rows.push(row);
     }
     out.push((
         "Frames".to_owned(),
         "Per frame: dp_px measured − analytic, in px and in mm at the frame's scale; \
-         coverage = valid measured frames / all frames."
+         coverage = valid measured frames / all frames; occluded = frames whose visible \
+         floor is not the rubber's (mud, snow, a stone), and the MAE against that \
+         perceived outline."
             .to_owned(),
         frames,
     ));
