@@ -175,7 +175,13 @@ pub fn boundary_map(
             let n = na + nb;
             let m = (sa + sb) / n;
             let v = ((qa + qb) / n - m * m).max(0.0);
-            let g = (v + f).ln() - (na * (va + f).ln() + nb * (vb + f).ln()) / n;
+            // Equal halves (everywhere but the clipped top and bottom rows):
+            // one logarithm of the variance ratio instead of three.
+            let g = if na == nb {
+                ((v + f) / ((va + f) * (vb + f)).sqrt()).ln()
+            } else {
+                (v + f).ln() - (na * (va + f).ln() + nb * (vb + f).ln()) / n
+            };
             gain[j * cols + i] = (g.max(0.0) * (ma - mb).signum()) as f32;
         }
     }
