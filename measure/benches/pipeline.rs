@@ -16,7 +16,7 @@ use tireeye_measure::canny::{
     Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::{GrooveParams, locate};
+use tireeye_measure::groove::locate;
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
@@ -89,15 +89,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let curves = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
-    let gp = GrooveParams {
-        min_depth_px: cfg.min_groove_depth_px,
-        min_width_px: cfg.min_groove_width_px,
-        wall_margin_frac: cfg.wall_margin_frac,
-        outlier_px: cfg.fit_outlier_px,
-        max_width_px: cfg.max_groove_width_px,
-        flank_widths: cfg.tread_flank_widths,
-        tread_model: cfg.tread_model,
-    };
+    let gp = cfg.groove_params();
     group.bench_function("groove", |b| b.iter(|| locate(black_box(&curves), &g, gp)));
     let mut m = Measurer::new();
     let fm = m.measure(&img, &cfg);

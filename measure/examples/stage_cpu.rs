@@ -19,7 +19,7 @@ use tireeye_measure::canny::{
     Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::{GrooveParams, locate_traced};
+use tireeye_measure::groove::locate_traced;
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::outline::boundary_map;
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
@@ -103,15 +103,7 @@ fn main() {
         at_least(32)
     );
     let op = cfg.outline_params(img.height);
-    let gp = GrooveParams {
-        min_depth_px: cfg.min_groove_depth_px,
-        min_width_px: cfg.min_groove_width_px,
-        wall_margin_frac: cfg.wall_margin_frac,
-        outlier_px: cfg.fit_outlier_px,
-        max_width_px: cfg.max_groove_width_px,
-        flank_widths: cfg.tread_flank_widths,
-        tread_model: cfg.tread_model,
-    };
+    let gp = cfg.groove_params();
     let mut m = Measurer::new();
     let cfg_curves = MeasureConfig {
         outline: OutlineMode::Curves,

@@ -219,6 +219,19 @@ impl Default for MeasureConfig {
 }
 
 impl MeasureConfig {
+    /// The groove localisation's parameters.
+    pub fn groove_params(&self) -> crate::groove::GrooveParams {
+        crate::groove::GrooveParams {
+            min_depth_px: self.min_groove_depth_px,
+            min_width_px: self.min_groove_width_px,
+            wall_margin_frac: self.wall_margin_frac,
+            outlier_px: self.fit_outlier_px,
+            max_width_px: self.max_groove_width_px,
+            flank_widths: self.tread_flank_widths,
+            tread_model: self.tread_model,
+        }
+    }
+
     /// The outline parameters for a frame `height` rows high (scaled by
     /// `height / outline_scale_rows`, see there).
     pub fn outline_params(&self, height: usize) -> crate::outline::OutlineParams {

@@ -9,7 +9,7 @@ use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{GrooveFailure, GrooveParams, RoadSide, locate, locate_traced};
+use crate::groove::{GrooveFailure, RoadSide, locate, locate_traced};
 use crate::image::GrayImage;
 use crate::median::median_filter;
 
@@ -140,15 +140,7 @@ impl Measurer {
             m.reason = Some(FrameReason::EdgeIntensityUnreachable);
             return m;
         }
-        let params = GrooveParams {
-            min_depth_px: config.min_groove_depth_px,
-            min_width_px: config.min_groove_width_px,
-            wall_margin_frac: config.wall_margin_frac,
-            outlier_px: config.fit_outlier_px,
-            max_width_px: config.max_groove_width_px,
-            flank_widths: config.tread_flank_widths,
-            tread_model: config.tread_model,
-        };
+        let params = config.groove_params();
         let located = match config.outline {
             OutlineMode::Curves => locate(&curves, &self.gradients, params),
             OutlineMode::Path => locate_traced(

@@ -143,14 +143,28 @@ pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove,
         }
     }
     let first = if votes[0] >= votes[1] { 0 } else { 1 };
-    let mut best_err = GrooveFailure::NotFound;
-    for side in [first, 1 - first] {
-        let road = if side == 0 {
+    let road = |side: usize| {
+        if side == 0 {
             RoadSide::Top
         } else {
             RoadSide::Bottom
-        };
-        match locate_side(&cols[side], road, p) {
+        }
+    };
+    first_groove(
+        [first, 1 - first].map(|side| (cols[side].as_slice(), road(side))),
+        p,
+    )
+}
+
+/// The first of the (outline, road side) tries that holds a groove; else
+/// `CutOff` when any try's deepest notch was cut off, `NotFound` otherwise.
+fn first_groove<'a>(
+    tries: impl IntoIterator<Item = (&'a [Option<OutlinePoint>], RoadSide)>,
+    p: GrooveParams,
+) -> Result<Groove, GrooveFailure> {
+    let mut best_err = GrooveFailure::NotFound;
+    for (cols, road) in tries {
+        match locate_side(cols, road, p) {
             Ok(groove) => return Ok(groove),
             Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
             Err(GrooveFailure::NotFound) => {}
@@ -191,21 +205,14 @@ pub fn locate_traced(
         }
     }
     traced.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mut best_err = GrooveFailure::NotFound;
-    for (polarity, _, cols) in &traced {
+    let tries = traced.iter().flat_map(|(polarity, _, cols)| {
         let sides = match polarity {
             Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
             Polarity::BrighterBelow => [RoadSide::Bottom, RoadSide::Top],
         };
-        for road in sides {
-            match locate_side(cols, road, p) {
-                Ok(groove) => return Ok(groove),
-                Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
-                Err(GrooveFailure::NotFound) => {}
-            }
-        }
-    }
-    Err(best_err)
+        sides.map(|road| (cols.as_slice(), road))
+    });
+    first_groove(tries, p)
 }
 
 /// Per column, the Sobel ridge of the traced boundary: within `reach` rows
