@@ -310,13 +310,8 @@ pub fn wet_mask(
     })
 }
 
-/// Darkens a road texture's RGB by the wet albedo factor per texel (alpha
-/// untouched; the renderer takes the specular from the mask).
-pub fn darken_road(
-    road: &mut RoadTexture,
-    mask: &WetMask,
-    cfg: &WetConfig,
-) -> Result<(), EffectError> {
+/// The wet mask must cover the road texture texel for texel.
+fn check_mask_size(road: &RoadTexture, mask: &WetMask) -> Result<(), EffectError> {
     if road.width != mask.width || road.height != mask.height {
         return Err(EffectError::SizeMismatch {
             what: "wet mask",
@@ -326,6 +321,17 @@ pub fn darken_road(
             want_h: road.height,
         });
     }
+    Ok(())
+}
+
+/// Darkens a road texture's RGB by the wet albedo factor per texel (alpha
+/// untouched; the renderer takes the specular from the mask).
+pub fn darken_road(
+    road: &mut RoadTexture,
+    mask: &WetMask,
+    cfg: &WetConfig,
+) -> Result<(), EffectError> {
+    check_mask_size(road, mask)?;
     for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
         let k = cfg.albedo_factor(w);
         for c in &mut px[..3] {
@@ -343,15 +349,7 @@ pub fn mark_wet_specular(
     mask: &WetMask,
     cfg: &WetConfig,
 ) -> Result<(), EffectError> {
-    if road.width != mask.width || road.height != mask.height {
-        return Err(EffectError::SizeMismatch {
-            what: "wet mask",
-            got_w: mask.width,
-            got_h: mask.height,
-            want_w: road.width,
-            want_h: road.height,
-        });
-    }
+    check_mask_size(road, mask)?;
     for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
         px[3] = (255.0 * (1.0 - cfg.specular(w))).round().clamp(0.0, 255.0) as u8;
     }
