@@ -243,24 +243,27 @@ fn refine_on_gradients(
         }
     };
     let (rows, stride) = (&traced.rows, traced.stride.max(1));
+    // Responses of rows lo − 1 ..= hi + 1 of the column being refined.
+    let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
     // The Sobel ridge within `reach` of row yb in column x: (row, response).
-    let ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
+    let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
         let lo = yb.saturating_sub(reach).max(1);
         let hi = (yb + reach).min(h - 2);
         if lo > hi {
             return None;
         }
-        let peaks: Vec<(usize, i32)> = (lo..=hi)
-            .map(|y| (y, response(y, x)))
-            .filter(|&(y, v)| v > 0 && v >= response(y - 1, x) && v > response(y + 1, x))
-            .collect();
-        let strongest = peaks.iter().map(|p| p.1).max()?;
+        resp.clear();
+        resp.extend((lo - 1..=hi + 1).map(|y| response(y, x)));
+        // Local maxima: resp[i] is row lo − 1 + i.
+        let is_peak = |i: usize| resp[i] > 0 && resp[i] >= resp[i - 1] && resp[i] > resp[i + 1];
+        let peaks = || (1..resp.len() - 1).filter(|&i| is_peak(i));
+        let strongest = peaks().map(|i| resp[i]).max()?;
         // The boundary at the top of row yb lies at yb − 0.5.
-        let dist = |y: usize| (y as f64 - (yb as f64 - 0.5)).abs();
-        peaks
-            .into_iter()
-            .filter(|&(_, v)| 2 * v >= strongest)
-            .min_by(|a, b| dist(a.0).total_cmp(&dist(b.0)))
+        let dist = |i: usize| ((lo - 1 + i) as f64 - (yb as f64 - 0.5)).abs();
+        peaks()
+            .filter(|&i| 2 * resp[i] >= strongest)
+            .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
+            .map(|i| (lo - 1 + i, resp[i]))
     };
     (0..w)
         .map(|x| {
@@ -268,11 +271,21 @@ fn refine_on_gradients(
             // the ridge next to either path row, the stronger one.
             let i0 = (x / stride).min(rows.len().saturating_sub(1));
             let i1 = (i0 + 1).min(rows.len().saturating_sub(1));
-            let (y, _) = [i0, i1]
-                .into_iter()
-                .filter_map(|i| rows.get(i).copied().flatten())
-                .filter_map(|yb| ridge(x, yb as usize))
-                .max_by_key(|&(_, v)| v)?;
+            let mut best: Option<(usize, i32)> = None;
+            for i in [i0, i1] {
+                if let Some(r) = rows
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .and_then(|yb| ridge(x, yb as usize))
+                {
+                    // The later one on equal responses, as `max_by_key`.
+                    if best.is_none_or(|b| r.1 >= b.1) {
+                        best = Some(r);
+                    }
+                }
+            }
+            let (y, _) = best?;
             let i = y * w + x;
             Some(OutlinePoint {
                 y: subpixel_y(g, i),

@@ -89,26 +89,79 @@ pub struct BoundaryMap {
     pub gain: Vec<f32>,
 }
 
-/// Summed-area tables of `v` and `v²` with a zero first row and column:
-/// `(s1, s2)` of `(w + 1) × (h + 1)` entries.
-fn integral_images(image: &GrayImage) -> (Vec<u32>, Vec<u64>) {
-    let (w, h) = (image.width, image.height);
-    let stride = w + 1;
-    let mut s1 = vec![0u32; stride * (h + 1)];
-    let mut s2 = vec![0u64; stride * (h + 1)];
-    for y in 0..h {
-        let (mut r1, mut r2) = (0u32, 0u64);
-        let row = image.row(y);
-        let (above, below) = (y * stride, (y + 1) * stride);
-        for x in 0..w {
-            let v = u32::from(row[x]);
-            r1 += v;
-            r2 += u64::from(v * v);
-            s1[below + x + 1] = s1[above + x + 1] + r1;
-            s2[below + x + 1] = s2[above + x + 1] + r2;
+/// Column prefix sums of `v` and `v²` down to the rows the map's boxes
+/// start or end at, and the slot of each such row (`usize::MAX` elsewhere).
+///
+/// The sums wrap modulo 2³²: a difference of two of them is exact as long
+/// as the true sum it stands for is below 2³² (a column of a box, up to
+/// 66 051 rows).
+struct ColumnPrefix {
+    width: usize,
+    slot: Vec<usize>,
+    s1: Vec<u32>,
+    s2: Vec<u32>,
+}
+
+impl ColumnPrefix {
+    /// Prefix sums of `image` at the rows in `needed` (`height + 1` flags:
+    /// row `y` holds the sums over rows `0..y`).
+    fn new(image: &GrayImage, needed: &[bool]) -> Self {
+        let (w, h) = (image.width, image.height);
+        let mut slot = vec![usize::MAX; h + 1];
+        let mut n_slots = 0;
+        for (y, _) in needed.iter().enumerate().filter(|(_, n)| **n) {
+            slot[y] = n_slots;
+            n_slots += 1;
+        }
+        let (mut s1, mut s2) = (vec![0u32; n_slots * w], vec![0u32; n_slots * w]);
+        let (mut a1, mut a2) = (vec![0u32; w], vec![0u32; w]);
+        for (y, &at) in slot.iter().enumerate() {
+            if at != usize::MAX {
+                let at = at * w;
+                s1[at..at + w].copy_from_slice(&a1);
+                s2[at..at + w].copy_from_slice(&a2);
+            }
+            if y < h {
+                for ((a1, a2), &v) in a1.iter_mut().zip(a2.iter_mut()).zip(image.row(y)) {
+                    let v = u32::from(v);
+                    *a1 = a1.wrapping_add(v);
+                    *a2 = a2.wrapping_add(v * v);
+                }
+            }
+        }
+        Self {
+            width: w,
+            slot,
+            s1,
+            s2,
         }
     }
-    (s1, s2)
+
+    /// The prefix rows at image row `y` (which must be one of the needed rows).
+    fn at(&self, y: usize) -> (&[u32], &[u32]) {
+        let at = self.slot[y] * self.width;
+        (&self.s1[at..at + self.width], &self.s2[at..at + self.width])
+    }
+}
+
+/// Sums of `v` and `v²` of one box.
+#[derive(Clone, Copy)]
+struct BoxSums {
+    n: f64,
+    s: f64,
+    q: f64,
+}
+
+impl BoxSums {
+    /// `n² ·` variance, exact in f64 for boxes of up to 2¹⁸ pixels of
+    /// 8-bit values (`n·q` and `s²` below 2⁵³).
+    fn n2_var(self) -> f64 {
+        (self.n * self.q - self.s * self.s).max(0.0)
+    }
+
+    fn var(self) -> f64 {
+        self.n2_var() / (self.n * self.n)
+    }
 }
 
 /// The boundary map: per grid point, the log-likelihood gain (nats per
@@ -124,9 +177,15 @@ fn integral_images(image: &GrayImage) -> (Vec<u32>, Vec<u64>) {
 /// texture (a stony road against smooth rubber), and is signed: positive
 /// where the box above is brighter, negative where the box below is; 0
 /// where either box is empty. A stone inside the road has road on both
-/// sides and scores little. Evaluated on every `stride`-th column and row
-/// from summed-area tables, so a coarse grid costs little more than one
-/// pass over the image.
+/// sides and scores little.
+///
+/// Evaluated on every `stride`-th column and row without a full-resolution
+/// summed-area table: one pass down the image keeps per-column running
+/// sums of `v` and `v²` and stores them only at the rows where boxes start
+/// or end; each grid row then takes its boxes' column sums as differences
+/// of two stored rows and their windows as differences of a running sum
+/// along the row. All sums are exact integers (the variances too: `n·q −
+/// s²`), so the map equals its definition up to the final logarithm.
 pub fn boundary_map(
     image: &GrayImage,
     half_width: usize,
@@ -146,43 +205,84 @@ pub fn boundary_map(
             gain,
         };
     }
-    let (s1, s2) = integral_images(image);
-    let t = w + 1;
     let k = box_height.max(1);
     let f = f64::from(noise_floor.max(1e-3));
-    // Sum over rows [y0, y1) × columns [x0, x1).
-    let rect = |y0: usize, y1: usize, x0: usize, x1: usize| {
-        let a = s1[y1 * t + x1] + s1[y0 * t + x0] - s1[y0 * t + x1] - s1[y1 * t + x0];
-        let b = s2[y1 * t + x1] + s2[y0 * t + x0] - s2[y0 * t + x1] - s2[y1 * t + x0];
-        (f64::from(a), b as f64)
-    };
+    let mut needed = vec![false; h + 1];
+    for j in 0..rows {
+        let y = j * stride;
+        needed[y.saturating_sub(k)] = true;
+        needed[y] = true;
+        needed[(y + k).min(h)] = true;
+    }
+    let prefix = ColumnPrefix::new(image, &needed);
+    // Running sums along the row of the two boxes' column sums (exact
+    // u32, see ColumnPrefix): entry x holds columns 0..x.
+    let mut run = vec![[0u64; 4]; w + 1];
+    let (mut ratio, mut den, mut sign) = (vec![0f32; cols], vec![0f32; cols], vec![0f32; cols]);
     for j in 0..rows {
         let y = j * stride;
         let (ya, yb) = (y.saturating_sub(k), (y + k).min(h));
         if ya == y || yb == y {
             continue;
         }
-        for i in 0..cols {
+        let ((t1, t2), (m1, m2), (b1, b2)) = (prefix.at(ya), prefix.at(y), prefix.at(yb));
+        let mut acc = [0u64; 4];
+        for x in 0..w {
+            acc[0] += u64::from(m1[x].wrapping_sub(t1[x]));
+            acc[1] += u64::from(m2[x].wrapping_sub(t2[x]));
+            acc[2] += u64::from(b1[x].wrapping_sub(m1[x]));
+            acc[3] += u64::from(b2[x].wrapping_sub(m2[x]));
+            run[x + 1] = acc;
+        }
+        let (rows_a, rows_b) = ((y - ya) as f64, (yb - y) as f64);
+        // First the variance ratio whose logarithm is the gain (for equal
+        // halves; the clipped rows' weighted gain as that ratio too), then
+        // the logarithms of the whole row in one vectorisable loop.
+        for (i, ((r, den), sg)) in ratio
+            .iter_mut()
+            .zip(den.iter_mut())
+            .zip(sign.iter_mut())
+            .enumerate()
+        {
             let x = i * stride;
             let (x0, x1) = (x.saturating_sub(half_width), (x + half_width + 1).min(w));
+            let (r0, r1) = (run[x0], run[x1]);
+            let d = |c: usize| (r1[c] - r0[c]) as f64;
             let n_cols = (x1 - x0) as f64;
-            let (na, nb) = (n_cols * (y - ya) as f64, n_cols * (yb - y) as f64);
-            let (sa, qa) = rect(ya, y, x0, x1);
-            let (sb, qb) = rect(y, yb, x0, x1);
-            let (ma, mb) = (sa / na, sb / nb);
-            let va = (qa / na - ma * ma).max(0.0);
-            let vb = (qb / nb - mb * mb).max(0.0);
-            let n = na + nb;
-            let m = (sa + sb) / n;
-            let v = ((qa + qb) / n - m * m).max(0.0);
-            // Equal halves (everywhere but the clipped top and bottom rows):
-            // one logarithm of the variance ratio instead of three.
-            let g = if na == nb {
-                ((v + f) / ((va + f) * (vb + f)).sqrt()).ln()
-            } else {
-                (v + f).ln() - (na * (va + f).ln() + nb * (vb + f).ln()) / n
+            let a = BoxSums {
+                n: n_cols * rows_a,
+                s: d(0),
+                q: d(1),
             };
-            gain[j * cols + i] = (g.max(0.0) * (ma - mb).signum()) as f32;
+            let b = BoxSums {
+                n: n_cols * rows_b,
+                s: d(2),
+                q: d(3),
+            };
+            let both = BoxSums {
+                n: a.n + b.n,
+                s: a.s + b.s,
+                q: a.q + b.q,
+            };
+            *r = if a.n == b.n {
+                // (v + f)² / ((va + f)(vb + f)) times n⁴ (n pixels per half):
+                // one division, left to the vectorised loop below.
+                let fn2 = f * a.n * a.n;
+                let num = 0.25 * both.n2_var() + fn2;
+                *den = ((a.n2_var() + fn2) * (b.n2_var() + fn2)) as f32;
+                (num * num) as f32
+            } else {
+                let (va, vb, v) = (a.var(), b.var(), both.var());
+                let g = (v + f).ln() - (a.n * (va + f).ln() + b.n * (vb + f).ln()) / both.n;
+                *den = 1.0;
+                (2.0 * g).exp() as f32
+            };
+            // Brighter above: the mean of a above that of b.
+            *sg = if a.s * b.n >= b.s * a.n { 1.0 } else { -1.0 };
+        }
+        let out = &mut gain[j * cols..(j + 1) * cols];
+        for (((o, &r), &d), &sg) in out.iter_mut().zip(&ratio).zip(&den).zip(&sign) {
+            *o = max(0.5 * ln_positive(r / d), 0.0) * sg;
         }
     }
     BoundaryMap {
@@ -193,119 +293,145 @@ pub fn boundary_map(
     }
 }
 
-/// Marks "came from no outline" / "stayed without outline" in back pointers.
-const FROM_NONE: u16 = u16::MAX;
+/// `ln x` for positive, normal, finite `x`, within 1e-7 (absolute, for `x`
+/// near 1) and 2e-7 relative, branch-free so that a loop over it
+/// vectorises: `x = 2^e · m` with `m` in `[√½, √2)`, `ln m = 2 atanh t`,
+/// `t = (m − 1)/(m + 1)`, `|t| ≤ 0.172`, by its series to `t⁷` (the first
+/// term left out, `2t⁹/9`, is below 3e-8).
+#[inline(always)]
+fn ln_positive(x: f32) -> f32 {
+    /// Bit pattern of `√½` in f32.
+    const SQRT_HALF_BITS: i32 = 0x3f35_04f3;
+    let bits = x.to_bits() as i32;
+    let e = (bits - SQRT_HALF_BITS) >> 23;
+    let m = f32::from_bits((bits - (e << 23)) as u32);
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let series = t * (2.0 + t2 * (2.0 / 3.0 + t2 * (2.0 / 5.0 + t2 * (2.0 / 7.0))));
+    e as f32 * std::f32::consts::LN_2 + series
+}
+
+/// The larger of two values (no NaN handling: the map holds none, and
+/// this is one `maxss`, where `f32::max` adds a NaN test to every step of
+/// the trace's dependency chains).
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
 
 /// Traces the best outline path through the boundary map `map` for the
 /// given polarity. Each grid column stands for `stride` image columns, so
 /// its reward counts `stride` times and a jump's per-row cost is per image
 /// row: the objective is that of the full-resolution map, sampled. `None`
-/// when the map is empty or taller than the back pointers can address.
+/// when the map is empty.
+///
+/// The forward pass keeps only values, every column's (no back pointers),
+/// in branch-free loops; the path is then recovered backwards by asking,
+/// column by column, which predecessor gives the value the forward pass
+/// found (O(height) per column, for one path only).
 pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
     let (width, height, stride) = (map.cols, map.rows, map.stride);
     let c = &map.gain;
-    if width == 0 || height == 0 || height >= usize::from(FROM_NONE) || c.len() != width * height {
+    if width == 0 || height == 0 || c.len() != width * height {
         return None;
     }
+    let h = height;
     let sign = match polarity {
         Polarity::BrighterAbove => 1.0,
         Polarity::BrighterBelow => -1.0,
     };
     let weight = stride as f32;
     let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px * weight, p.min_gain);
-    let reward = |x: usize, y: usize| weight * ((sign * c[y * width + x]).max(0.0) - floor);
-
-    let mut prev: Vec<f32> = (0..height).map(|y| reward(0, y)).collect();
-    let mut prev_none = 0.0f32;
-    let mut cur = vec![0f32; height];
-    // Back pointers: row in the previous column, or FROM_NONE.
-    let mut bp = vec![0u16; width * height];
-    let mut bp_none = vec![FROM_NONE; width];
-    let (mut fwd, mut fwd_i) = (vec![0f32; height], vec![0u16; height]);
-    let (mut bwd, mut bwd_i) = (vec![0f32; height], vec![0u16; height]);
-    bp[..height].fill(FROM_NONE);
+    // Rewards column-major, as the pass reads them.
+    let mut reward = vec![0f32; width * h];
+    for (y, row) in c.chunks_exact(width).enumerate() {
+        for (x, &g) in row.iter().enumerate() {
+            reward[x * h + y] = weight * ((sign * g).max(0.0) - floor);
+        }
+    }
+    // val[x·h + y]: best score of a path ending in row y of column x;
+    // none[x]: best score of one whose column x holds no outline.
+    let mut val = vec![0f32; width * h];
+    val[..h].copy_from_slice(&reward[..h]);
+    let mut none = vec![0f32; width];
+    let (mut fwd, mut bwd) = (vec![0f32; h], vec![0f32; h]);
     for x in 1..width {
-        // Best jump into each row: max over y' of prev[y'] − λ|y − y'|.
+        let (done, rest) = val.split_at_mut(x * h);
+        let prev = &done[(x - 1) * h..];
+        let cur = &mut rest[..h];
+        let rw = &reward[x * h..(x + 1) * h];
+        // Best jump into each row: max over y' of prev[y'] − λ|y − y'|,
+        // a forward and a backward max-scan (1-D distance transform).
+        // Both scans in one loop: two independent dependency chains.
         fwd[0] = prev[0];
-        fwd_i[0] = 0;
-        for y in 1..height {
-            let carried = fwd[y - 1] - lambda;
-            if carried > prev[y] {
-                fwd[y] = carried;
-                fwd_i[y] = fwd_i[y - 1];
-            } else {
-                fwd[y] = prev[y];
-                fwd_i[y] = y as u16;
+        bwd[h - 1] = prev[h - 1];
+        for y in 1..h {
+            fwd[y] = max(prev[y], fwd[y - 1] - lambda);
+            let z = h - 1 - y;
+            bwd[z] = max(prev[z], bwd[z + 1] - lambda);
+        }
+        let entry = none[x - 1] - kappa;
+        // Steps of at most one row are free; a jump costs κ on top.
+        let best_into = |stay: f32, y: usize| max(max(stay, max(fwd[y], bwd[y]) - kappa), entry);
+        if h == 1 {
+            cur[0] = best_into(prev[0], 0) + rw[0];
+        } else {
+            cur[0] = best_into(max(prev[0], prev[1]), 0) + rw[0];
+            cur[h - 1] = best_into(max(prev[h - 1], prev[h - 2]), h - 1) + rw[h - 1];
+            for y in 1..h - 1 {
+                let stay = max(max(prev[y], prev[y - 1]), prev[y + 1]);
+                cur[y] = best_into(stay, y) + rw[y];
             }
         }
-        bwd[height - 1] = prev[height - 1];
-        bwd_i[height - 1] = (height - 1) as u16;
-        for y in (0..height - 1).rev() {
-            let carried = bwd[y + 1] - lambda;
-            if carried > prev[y] {
-                bwd[y] = carried;
-                bwd_i[y] = bwd_i[y + 1];
-            } else {
-                bwd[y] = prev[y];
-                bwd_i[y] = y as u16;
-            }
-        }
-        let mut best_out = f32::NEG_INFINITY;
-        let mut best_out_y = 0u16;
-        let bps = &mut bp[x * height..(x + 1) * height];
-        for y in 0..height {
-            // Steps of at most one row are free.
-            let (mut v, mut from) = (prev[y], y as u16);
-            if y > 0 && prev[y - 1] > v {
-                (v, from) = (prev[y - 1], (y - 1) as u16);
-            }
-            if y + 1 < height && prev[y + 1] > v {
-                (v, from) = (prev[y + 1], (y + 1) as u16);
-            }
-            let (jv, ji) = if fwd[y] >= bwd[y] {
-                (fwd[y], fwd_i[y])
-            } else {
-                (bwd[y], bwd_i[y])
-            };
-            if jv - kappa > v {
-                (v, from) = (jv - kappa, ji);
-            }
-            if prev_none - kappa > v {
-                (v, from) = (prev_none - kappa, FROM_NONE);
-            }
-            cur[y] = v + reward(x, y);
-            bps[y] = from;
-            if prev[y] > best_out {
-                best_out = prev[y];
-                best_out_y = y as u16;
-            }
-        }
+        let best_prev = prev.iter().copied().fold(f32::NEG_INFINITY, max);
         // No outline in this column: stay without one, or leave the path.
-        if best_out - kappa > prev_none {
-            prev_none = best_out - kappa;
-            bp_none[x] = best_out_y;
-        } else {
-            bp_none[x] = FROM_NONE;
-        }
-        std::mem::swap(&mut prev, &mut cur);
+        none[x] = max(none[x - 1], best_prev - kappa);
     }
-    // Best end state, then back along the pointers.
-    let (mut state, mut score) = (FROM_NONE, prev_none);
-    for (y, &v) in prev.iter().enumerate() {
-        if v > score {
-            (state, score) = (y as u16, v);
-        }
-    }
+    // Best end state (no outline on ties), then backwards.
+    let column = |x: usize| &val[x * h..(x + 1) * h];
+    let argmax = |col: &[f32]| {
+        col.iter().enumerate().fold(
+            (0, f32::NEG_INFINITY),
+            |b, (y, &v)| if v > b.1 { (y, v) } else { b },
+        )
+    };
+    let (end_y, end_v) = argmax(column(width - 1));
+    let (mut state, score) = if end_v > none[width - 1] {
+        (Some(end_y), end_v)
+    } else {
+        (None, none[width - 1])
+    };
     let mut rows = vec![None; width];
-    for x in (0..width).rev() {
-        if state == FROM_NONE {
-            state = bp_none[x];
-            // Column x holds no outline; bp_none[x] is the row of column x − 1.
-        } else {
-            rows[x] = Some(u32::from(state) * stride as u32);
-            state = bp[x * height + usize::from(state)];
-        }
+    for x in (1..width).rev() {
+        let prev = column(x - 1);
+        state = match state {
+            Some(y) => {
+                rows[x] = Some((y * stride) as u32);
+                // The predecessor of (x, y) that gives the best value.
+                let mut best = (prev[y], Some(y));
+                for yy in [y.wrapping_sub(1), y + 1] {
+                    if yy < h && prev[yy] > best.0 {
+                        best = (prev[yy], Some(yy));
+                    }
+                }
+                for (yy, &v) in prev.iter().enumerate() {
+                    let jumped = v - kappa - lambda * yy.abs_diff(y) as f32;
+                    if jumped > best.0 {
+                        best = (jumped, Some(yy));
+                    }
+                }
+                if none[x - 1] - kappa > best.0 {
+                    best = (none[x - 1] - kappa, None);
+                }
+                best.1
+            }
+            None => {
+                let (py, pv) = argmax(prev);
+                (pv - kappa > none[x - 1]).then_some(py)
+            }
+        };
     }
+    rows[0] = state.map(|y| (y * stride) as u32);
     Some(Traced {
         rows,
         stride,
@@ -365,6 +491,37 @@ mod tests {
             })
             .collect();
         GrayImage::from_raw(w, h, data).unwrap()
+    }
+
+    proptest! {
+        #[test]
+        fn ln_positive_matches_std(x in 1e-30f32..1e30) {
+            let (fast, exact) = (f64::from(ln_positive(x)), f64::from(x).ln());
+            prop_assert!((fast - exact).abs() <= 1e-7 + 2e-7 * exact.abs(), "{}: {} vs {}", x, fast, exact);
+        }
+    }
+
+    #[test]
+    fn ln_positive_near_one_and_at_powers_of_two() {
+        for x in [
+            std::f32::consts::FRAC_1_SQRT_2,
+            f32::from_bits(std::f32::consts::FRAC_1_SQRT_2.to_bits() + 1),
+            0.9999999,
+            1.0,
+            1.0000001,
+            std::f32::consts::SQRT_2,
+            f32::from_bits(std::f32::consts::SQRT_2.to_bits() - 1),
+            2.0,
+            0.5,
+            1024.0,
+            1e-20,
+        ] {
+            let (fast, exact) = (f64::from(ln_positive(x)), f64::from(x).ln());
+            assert!(
+                (fast - exact).abs() <= 1e-7 + 2e-7 * exact.abs(),
+                "{x}: {fast} vs {exact}"
+            );
+        }
     }
 
     proptest! {
