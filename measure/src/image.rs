@@ -82,10 +82,19 @@ impl GrayImage {
 
     /// Mean luma and the 1st/99th percentile, for the "too dark" check.
     pub fn luma_stats(&self) -> LumaStats {
-        let mut hist = [0u64; 256];
-        for &v in &self.data {
-            hist[v as usize] += 1;
+        // Four interleaved sub-histograms: runs of equal pixels would
+        // otherwise serialise the increments of one counter (store to load).
+        let mut sub = [[0u64; 256]; 4];
+        let mut chunks = self.data.chunks_exact(4);
+        for c in &mut chunks {
+            for (h, &v) in sub.iter_mut().zip(c) {
+                h[usize::from(v)] += 1;
+            }
         }
+        for &v in chunks.remainder() {
+            sub[0][usize::from(v)] += 1;
+        }
+        let hist: [u64; 256] = std::array::from_fn(|v| sub.iter().map(|h| h[v]).sum());
         let n = self.data.len().max(1) as u64;
         let sum: u64 = hist.iter().enumerate().map(|(v, &c)| v as u64 * c).sum();
         let pct = |q: f64| -> u8 {
@@ -116,4 +125,28 @@ pub struct LumaStats {
     pub p01: u8,
     /// 99th percentile of luma.
     pub p99: u8,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The histogram statistics against sorting: the q-quantile is the
+        /// smallest value with at least ceil(q·n) pixels at or below it.
+        #[test]
+        fn luma_stats_match_sorting(data in proptest::collection::vec(any::<u8>(), 1..600)) {
+            let n = data.len();
+            let img = GrayImage::from_raw(n, 1, data.clone()).unwrap();
+            let s = img.luma_stats();
+            let mut sorted = data.clone();
+            sorted.sort_unstable();
+            let rank = |q: f64| ((q * n as f64).ceil().max(1.0) as usize) - 1;
+            prop_assert_eq!(s.p01, sorted[rank(0.01)]);
+            prop_assert_eq!(s.p99, sorted[rank(0.99)]);
+            let mean = data.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
+            prop_assert!((s.mean - mean).abs() < 1e-9);
+        }
+    }
 }
