@@ -154,6 +154,10 @@ pub struct MeasureConfig {
     /// Number of non-TWI frames on each side of a pass whose dp is the
     /// paper's "dp from the adjacent frames".
     pub twi_adjacent_frames: usize,
+    /// Fewest of those on each side for a pass to be estimated (where the
+    /// sequence holds fewer than `twi_adjacent_frames` usable frames on a
+    /// side: a short sequence, frames off track). Default 1.
+    pub twi_min_adjacent_frames: usize,
     /// The adjacent frames begin where dp is back within this fraction of
     /// (plateau − dp_min) of the plateau (the TWI's ramps are left out).
     /// Default 0.1: on the rendered setup-i sequence 1 (a slow wheel, the
@@ -168,6 +172,11 @@ pub struct MeasureConfig {
     /// A pass is rejected when the groove centre moves by more than this
     /// many pixels between consecutive frames around it.
     pub max_groove_shift_px: f64,
+    /// A frame whose groove width differs from the running median width
+    /// by more than this fraction of it is off track (another notch).
+    /// Default 0.5: the width at mid-depth varies by up to ~±20 % between
+    /// frames on the rendered setups (wear, TWI, lateral grooves beside it).
+    pub max_groove_width_change_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -208,10 +217,12 @@ impl Default for MeasureConfig {
             twi_drop_frac: 0.1,
             twi_baseline_half_window: 15,
             twi_adjacent_frames: 3,
+            twi_min_adjacent_frames: 1,
             twi_plateau_tol_frac: 0.1,
             twi_merge_gap_frames: 1,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
+            max_groove_width_change_frac: 0.5,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -299,6 +310,13 @@ impl MeasureConfig {
                 "in (0, 1]",
             );
         }
+        if self.max_groove_width_change_frac.is_nan() || self.max_groove_width_change_frac <= 0.0 {
+            return bad(
+                "max_groove_width_change_frac",
+                self.max_groove_width_change_frac.to_string(),
+                "above 0",
+            );
+        }
         if self.max_tries == 0 {
             return bad("max_tries", "0".into(), "at least 1");
         }
@@ -314,6 +332,15 @@ impl MeasureConfig {
         }
         if self.twi_adjacent_frames == 0 {
             return bad("twi_adjacent_frames", "0".into(), "at least 1");
+        }
+        if self.twi_min_adjacent_frames == 0
+            || self.twi_min_adjacent_frames > self.twi_adjacent_frames
+        {
+            return bad(
+                "twi_min_adjacent_frames",
+                self.twi_min_adjacent_frames.to_string(),
+                "1 to twi_adjacent_frames",
+            );
         }
         if self.max_groove_width_px <= self.min_groove_width_px {
             return bad(

@@ -6,17 +6,21 @@
 //! frames at most `twi_merge_gap_frames` apart form one *pass*. Per pass:
 //! `dp_min` = the pass's lowest dp; `dp` = the median dp of the
 //! `twi_adjacent_frames` valid non-TWI frames just before and just after
-//! the pass — past the TWI's ramps, which a slowly turning wheel shows over
-//! many frames: from the first frame on each side whose dp is back at the
-//! plateau (see [`plateau_bounds`]); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
+//! the pass (at least `twi_min_adjacent_frames` on each side) — past the
+//! TWI's ramps, which a slowly turning wheel shows over many frames: from
+//! the first frame on each side whose dp is back at the plateau (see
+//! [`plateau_bounds`]); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
 //! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
 //!
-//! Before that, valid frames whose groove centre lies more than
-//! `max_groove_shift_px` from the running median centre (over
-//! `twi_baseline_half_window` frames each side) are left out as
-//! *off track* (listed in the estimate): they measured another notch
-//! (the groove hidden by lens dirt, a lateral groove) and would otherwise
-//! look like TWI frames.
+//! Before that, valid frames that measured another notch than the
+//! sequence's groove are left out as *off track* (listed in the
+//! estimate): those whose road side is the minority's (the camera does
+//! not move relative to the tire), and those whose groove centre lies more
+//! than `max_groove_shift_px` from, or whose width differs by more than
+//! `max_groove_width_change_frac` from, the running median (over
+//! `twi_baseline_half_window` frames each side). Lens dirt over the
+//! groove, a lateral groove, a sipe or a gap between bumps of the road
+//! would otherwise look like TWI frames.
 //!
 //! A pass is rejected (with its reason) when it lacks the adjacent frames
 //! on one side (cut by the sequence's start or end), when dp before and
@@ -35,6 +39,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{MeasureConfig, Method};
 use crate::frame::FrameMeasurement;
+use crate::groove::RoadSide;
 
 /// Why a sequence or a TWI pass gave no depth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -188,32 +193,64 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
     est
 }
 
-/// Valid frames whose groove centre lies more than `max_groove_shift_px`
-/// from the median centre of the valid frames within
-/// `twi_baseline_half_window` positions (itself included): the groove
-/// moves smoothly across frames, so such a frame measured another notch.
+/// Valid frames that measured another notch than the sequence's groove,
+/// which moves smoothly across frames and keeps its side and width:
+/// 1. frames whose road side is that of the minority of the valid frames
+///    (the camera does not move relative to the tire; on a tie none);
+/// 2. of the rest, frames whose groove centre lies more than
+///    `max_groove_shift_px` from, or whose groove width differs by more
+///    than `max_groove_width_change_frac` × from, the median over the
+///    remaining frames within `twi_baseline_half_window` positions
+///    (itself included).
 fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> Vec<usize> {
-    let centre: Vec<Option<f64>> = frames
+    let valid = |f: &FrameMeasurement| f.valid && f.dp_px.is_some();
+    let count = |side: RoadSide| {
+        frames
+            .iter()
+            .filter(|f| valid(f) && f.road_side == Some(side))
+            .count()
+    };
+    let (top, bottom) = (count(RoadSide::Top), count(RoadSide::Bottom));
+    let minority = match top.cmp(&bottom) {
+        std::cmp::Ordering::Greater => Some(RoadSide::Bottom),
+        std::cmp::Ordering::Less => Some(RoadSide::Top),
+        std::cmp::Ordering::Equal => None,
+    };
+    let wrong_side = |f: &FrameMeasurement| minority.is_some() && f.road_side == minority;
+    // (centre, width) of the frames on the majority side.
+    let groove: Vec<Option<(f64, f64)>> = frames
         .iter()
         .map(|f| {
             f.groove_center_x_px
-                .filter(|_| f.valid && f.dp_px.is_some())
+                .zip(f.groove_width_px)
+                .filter(|_| valid(f) && !wrong_side(f))
         })
         .collect();
     let hw = config.twi_baseline_half_window;
     let n = frames.len();
+    let window_median = |i: usize, part: fn((f64, f64)) -> f64| {
+        let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+            .filter_map(|j| groove[j].map(part))
+            .collect();
+        median(&mut nb)
+    };
     (0..n)
         .filter(|&i| {
-            let Some(c) = centre[i] else { return false };
-            let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
-                .filter_map(|j| centre[j])
-                .collect();
-            median(&mut nb).is_some_and(|m| (c - m).abs() > config.max_groove_shift_px)
+            if valid(&frames[i]) && wrong_side(&frames[i]) {
+                return true;
+            }
+            let Some((c, w)) = groove[i] else {
+                return false;
+            };
+            let off_centre = window_median(i, |g| g.0)
+                .is_some_and(|m| (c - m).abs() > config.max_groove_shift_px);
+            let off_width = window_median(i, |g| g.1)
+                .is_some_and(|m| (w - m).abs() > config.max_groove_width_change_frac * m);
+            off_centre || off_width
         })
         .collect()
 }
 
-/// Frames of the running median of the plateau level.
 const PLATEAU_MEDIAN_FRAMES: usize = 5;
 
 /// Where the adjacent frames of a pass begin: walking outward from the pass
@@ -287,7 +324,8 @@ fn estimate_pass(
     let (from_before, from_after) = plateau_bounds(first, last, dp, is_twi, dp_min_px, config);
     let before: Vec<usize> = (0..=from_before).rev().filter(usable).take(k).collect();
     let after: Vec<usize> = (from_after..dp.len()).filter(usable).take(k).collect();
-    if before.len() < k || after.len() < k {
+    let least = config.twi_min_adjacent_frames.clamp(1, k.max(1));
+    if before.len() < least || after.len() < least {
         pass.reason = Some(SequenceReason::TwiCutOff);
         return pass;
     }

@@ -53,9 +53,28 @@ fn no_twi_means_no_estimate() {
 
 #[test]
 fn pass_at_the_sequence_start_is_cut_off() {
+    let frames = sequence(8, &[0], 20.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.twi_frames, vec![0]);
+    assert_eq!(est.depth_mm, None);
+    assert_eq!(est.reason, Some(SequenceReason::TwiCutOff));
+}
+
+#[test]
+fn one_adjacent_frame_on_a_side_is_enough_by_default() {
+    // Frame 0 before the dip, three after: estimated with the default of
+    // at least one a side, cut off when three are required.
     let frames = sequence(8, &[1], 20.0);
     let est = measure_sequence(&frames, &MeasureConfig::default());
     assert_eq!(est.twi_frames, vec![1]);
+    assert_eq!(est.passes[0].adjacent_frames, vec![0, 2, 3, 4], "{est:?}");
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 4.8).abs() < 0.1, "{d} {est:?}");
+    let strict = MeasureConfig {
+        twi_min_adjacent_frames: 3,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&frames, &strict);
     assert_eq!(est.depth_mm, None);
     assert_eq!(est.reason, Some(SequenceReason::TwiCutOff));
 }
@@ -110,6 +129,33 @@ fn implausible_depth_is_rejected() {
     let est = measure_sequence(&frames, &MeasureConfig::default());
     assert!(est.off_track_frames.is_empty(), "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::GrooveJump), "{est:?}");
+}
+
+#[test]
+fn frames_of_the_minority_road_side_or_another_width_are_off_track() {
+    use tireeye_measure::RoadSide;
+    let mut frames = fake(&[60., 60., 60., 60., 60., 45., 60., 60., 60., 60.]);
+    assert!(frames.iter().all(|f| f.road_side == Some(RoadSide::Top)));
+    // A notch read with the road on the other side (a gap between two
+    // bumps of the road), reading deep, and a narrow notch (a sipe, a
+    // lateral groove) on the groove's track: both would be false dips.
+    frames[2].road_side = Some(RoadSide::Bottom);
+    frames[2].dp_px = Some(30.0);
+    let width = frames[0].groove_width_px.unwrap();
+    frames[8].groove_width_px = Some(0.3 * width);
+    frames[8].dp_px = Some(20.0);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.off_track_frames, vec![2, 8], "{est:?}");
+    assert_eq!(est.twi_frames, vec![5], "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+    // Without the width test the narrow notch is a second, wrong pass.
+    let lax = MeasureConfig {
+        max_groove_width_change_frac: 10.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&frames, &lax);
+    assert_eq!(est.off_track_frames, vec![2], "{est:?}");
+    assert_eq!(est.twi_frames, vec![5, 8], "{est:?}");
 }
 
 #[test]
