@@ -113,13 +113,17 @@ impl ColumnPrefix {
             slot[y] = n_slots;
             n_slots += 1;
         }
-        let (mut s1, mut s2) = (vec![0u32; n_slots * w], vec![0u32; n_slots * w]);
+        // Appended in row order (slots are numbered in row order), so no
+        // zero-filling of the tables first.
+        let (mut s1, mut s2) = (
+            Vec::with_capacity(n_slots * w),
+            Vec::with_capacity(n_slots * w),
+        );
         let (mut a1, mut a2) = (vec![0u32; w], vec![0u32; w]);
         for (y, &at) in slot.iter().enumerate() {
             if at != usize::MAX {
-                let at = at * w;
-                s1[at..at + w].copy_from_slice(&a1);
-                s2[at..at + w].copy_from_slice(&a2);
+                s1.extend_from_slice(&a1);
+                s2.extend_from_slice(&a2);
             }
             if y < h {
                 for ((a1, a2), &v) in a1.iter_mut().zip(a2.iter_mut()).zip(image.row(y)) {
