@@ -21,7 +21,7 @@ use tireeye_measure::canny::{
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::locate_traced;
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::outline::boundary_map;
+use tireeye_measure::outline::{boundary_map, trace};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -35,7 +35,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 15] = [
+const STAGES: [&str; 16] = [
     "median3",
     "median5",
     "gauss",
@@ -48,6 +48,7 @@ const STAGES: [&str; 15] = [
     "adaptive",
     "curves",
     "outline_map",
+    "trace",
     "outline",
     "whole_curves",
     "whole",
@@ -109,6 +110,13 @@ fn main() {
         outline: OutlineMode::Curves,
         ..cfg.clone()
     };
+    let map = boundary_map(
+        &smooth,
+        op.half_width_px,
+        op.box_height_px,
+        op.noise_floor,
+        op.stride,
+    );
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
@@ -142,6 +150,7 @@ fn main() {
             op.noise_floor,
             op.stride,
         ))),
+        "trace" => drop(black_box((trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op), trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op)))),
         "outline" => drop(black_box(locate_traced(&smooth, &g, gp, op))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
         "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
