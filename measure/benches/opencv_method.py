@@ -108,13 +108,15 @@ DEFAULTS = {
     "twi_drop_frac": 0.1,
     "twi_baseline_half_window": 15,
     "twi_adjacent_frames": 3,
+    "twi_min_adjacent_frames": 1,
     "twi_merge_gap_frames": 1,
     "twi_recovery_frac": 0.5,  # unused: no recovery check in the paper
     "max_groove_shift_px": 40.0,  # unused: no groove-jump check in the paper
+    "max_groove_width_change_frac": 0.5,  # unused: no off-track check in the paper
     "twi_height_mm": 1.6,
     "max_depth_mm": 12.0,
 }
-UNUSED_KEYS = ("tread_model", "twi_recovery_frac", "max_groove_shift_px")
+UNUSED_KEYS = ("tread_model", "twi_recovery_frac", "max_groove_shift_px", "max_groove_width_change_frac")
 
 # Largest L2 Sobel (3×3) magnitude of an 8-bit image: 4·255·√2.
 MAX_STRENGTH = 4 * 255 * 2**0.5
@@ -486,7 +488,8 @@ def measure_sequence(frames, cfg):
              "dp_px": None, "h_twi_px": None, "depth_mm": None, "accepted": False, "reason": None}
         before = [j for j in valid if j < g[0] and j not in twi_set][-n_adj:]
         after = [j for j in valid if j > g[-1] and j not in twi_set][:n_adj]
-        if len(before) < n_adj or len(after) < n_adj:
+        least = min(max(int(cfg["twi_min_adjacent_frames"]), 1), n_adj)
+        if len(before) < least or len(after) < least:
             p["reason"] = "twi_cut_off"
             seq["passes"].append(p)
             continue

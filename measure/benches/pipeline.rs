@@ -16,8 +16,9 @@ use tireeye_measure::canny::{
     Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::locate;
+use tireeye_measure::groove::{locate, locate_traced};
 use tireeye_measure::median::{median3, median5};
+use tireeye_measure::outline::{Polarity, boundary_map, trace};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -91,6 +92,36 @@ fn bench(c: &mut Criterion) {
     let curves = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
     let gp = cfg.groove_params();
     group.bench_function("groove", |b| b.iter(|| locate(black_box(&curves), &g, gp)));
+    // The traced outline (the default `outline = "path"`): its map, the
+    // trace of both polarities, and the whole traced groove search.
+    let op = cfg.outline_params(img.height);
+    let map = boundary_map(
+        &smooth,
+        op.half_width_px,
+        op.box_height_px,
+        op.noise_floor,
+        op.stride,
+    );
+    group.bench_function("outline_map", |b| {
+        b.iter(|| {
+            boundary_map(
+                black_box(&smooth),
+                op.half_width_px,
+                op.box_height_px,
+                op.noise_floor,
+                op.stride,
+            )
+        })
+    });
+    group.bench_function("outline_trace", |b| {
+        b.iter(|| {
+            [Polarity::BrighterAbove, Polarity::BrighterBelow]
+                .map(|pol| trace(black_box(&map), pol, op))
+        })
+    });
+    group.bench_function("groove_traced", |b| {
+        b.iter(|| locate_traced(black_box(&smooth), &g, gp, op))
+    });
     let mut m = Measurer::new();
     let fm = m.measure(&img, &cfg);
     eprintln!(

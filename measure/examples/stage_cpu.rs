@@ -150,7 +150,10 @@ fn main() {
             op.noise_floor,
             op.stride,
         ))),
-        "trace" => drop(black_box((trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op), trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op)))),
+        "trace" => drop(black_box((
+            trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op),
+            trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op),
+        ))),
         "outline" => drop(black_box(locate_traced(&smooth, &g, gp, op))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
         "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
