@@ -240,6 +240,15 @@ fn tune_writes_a_measure_toml_that_measure_accepts() {
         toml_text.contains("intensity_lo") && toml_text.contains("median_size = 5"),
         "{toml_text}"
     );
+    // The default traced outline ignores the intensity range: the grid is
+    // the paper's edge curves, and the report gives the default's figures.
+    assert!(toml_text.contains("outline = \"curves\""), "{toml_text}");
+    let md = std::fs::read_to_string(out.join("tune.md")).unwrap();
+    assert!(
+        md.contains("outline = \"curves\"")
+            && md.contains("The base configuration measures with `outline = \"path\"`"),
+        "{md}"
+    );
     let mut c = bin();
     c.arg("measure")
         .arg(&data)
@@ -252,4 +261,5 @@ fn tune_writes_a_measure_toml_that_measure_accepts() {
     let results = json(&tmp.path().join("results.json"));
     assert_eq!(results["config"]["intensity_hi"], 0.02);
     assert_eq!(results["config"]["median_size"], 5);
+    assert_eq!(results["config"]["outline"], "curves");
 }

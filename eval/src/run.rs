@@ -15,7 +15,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use tireeye_measure::{MeasureConfig, Results, measure_dataset};
+use tireeye_measure::{MeasureConfig, OutlineMode, Results, measure_dataset};
 use tireeye_sim::dataset::{RenderRequest, frame_stem, render_dataset};
 use tireeye_sim::scenario::Scenario;
 
@@ -24,7 +24,7 @@ use crate::overlay::{FittedLine, OverlayLines, overlay_png_bytes};
 use crate::report::{
     OverlayImage, ScenarioRun, Timing, WrittenReport, summary_table, worst_sequences, write_report,
 };
-use crate::tune::{TuneCell, TuneReport, score, write_tune};
+use crate::tune::{TuneCell, TuneReport, score_in, write_tune};
 use crate::{EvalError, SequenceOutcome};
 
 /// Worst sequences per scenario drawn as overlays.
@@ -388,6 +388,22 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
         // prepare_dataset puts it under OUT/dataset/datasets/<name>.
         (dir, truth, scenario.name().to_owned())
     };
+    // The edge-intensity range steers only the paper's edge curves; the
+    // traced outline does not use the Canny edges (see crate::tune).
+    let grid_base = MeasureConfig {
+        outline: OutlineMode::Curves,
+        ..req.config.clone()
+    };
+    let reference = if req.config.outline == OutlineMode::Curves {
+        None
+    } else {
+        eprintln!(
+            "tune: the base configuration's traced outline does not use the edge-intensity range; \
+             the grid measures the paper's edge curves (outline = \"curves\"), the base configuration once for comparison"
+        );
+        let (results, _) = measure_for(&dataset, &truth, &req.config, req.progress)?;
+        Some(join_dataset(&name, &dataset, &truth, &results)?)
+    };
     let mut cells = Vec::new();
     let mut configs = Vec::new();
     for &median in &req.median_sizes {
@@ -396,7 +412,7 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
                 if lo >= hi {
                     continue;
                 }
-                let mut config = req.config.clone();
+                let mut config = grid_base.clone();
                 config.intensity_lo = lo;
                 config.intensity_hi = hi;
                 config.median_size = median;
@@ -419,7 +435,13 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
             "the tuning grid has no cell with intensity lo < hi".into(),
         ));
     }
-    let report = score(&cells)?;
+    let report = score_in(
+        &cells,
+        OutlineMode::Curves,
+        reference
+            .as_deref()
+            .map(|outcomes| (req.config.outline, outcomes)),
+    )?;
     let mut files = write_tune(&req.out, &report)?;
     let best_config = report.best.map(|i| configs[i].clone());
     if let Some(c) = &best_config {

@@ -3,6 +3,14 @@
 //! picks the best cell and writes a heatmap, a table and the winning
 //! settings as a TOML snippet.
 //!
+//! The edge-intensity range steers the adaptive Canny, whose edge curves
+//! are the paper's outline (`outline = "curves"`). The traced outline
+//! (`outline = "path"`, the measurement's default) does not use the Canny
+//! edges, so there the range would only change the thresholds reported:
+//! the grid is then measured with `outline = "curves"` and the report says
+//! so, with the base configuration's own figures beside the grid
+//! ([`TuneReport::reference`]).
+//!
 //! Rule for the best cell ([`pick_best`]): among cells with at least one
 //! estimate, keep those whose coverage is within [`COVERAGE_SLACK`] (5
 //! percentage points) of the highest coverage; of these, the lowest MAE
@@ -19,6 +27,7 @@ use crate::atomic::write_atomic;
 use crate::metrics::{ErrorStats, sequence_stats};
 use crate::plots::{self, HeatCell};
 use crate::{EvalError, SequenceOutcome};
+use tireeye_measure::OutlineMode;
 
 /// Coverage a cell may give up against the best coverage and still win on
 /// MAE: 5 percentage points.
@@ -59,6 +68,18 @@ pub struct BestSettings {
     pub edge_intensity_hi: f64,
     /// Median filter size, px.
     pub median_size: u32,
+    /// The outline mode the grid was measured with.
+    pub outline: OutlineMode,
+}
+
+/// The base configuration's figures on the same dataset, for comparison
+/// with a grid measured in another outline mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    /// The base configuration's outline mode.
+    pub outline: OutlineMode,
+    /// Its sequence-level figures.
+    pub stats: ErrorStats,
 }
 
 /// The scored grid.
@@ -68,10 +89,27 @@ pub struct TuneReport {
     pub cells: Vec<CellScore>,
     /// Index of the best cell in `cells`; `None` when no cell estimated anything.
     pub best: Option<usize>,
+    /// The outline mode every cell was measured with.
+    pub outline: OutlineMode,
+    /// The base configuration's figures, when the grid's outline mode is
+    /// not the base configuration's.
+    pub reference: Option<Reference>,
 }
 
-/// Scores every cell (validating its outcomes) and picks the best.
+/// Scores every cell (validating its outcomes) and picks the best; the
+/// cells were measured with `outline = "curves"` and no reference.
 pub fn score(cells: &[TuneCell]) -> Result<TuneReport, EvalError> {
+    score_in(cells, OutlineMode::Curves, None)
+}
+
+/// [`score`] for cells measured in outline mode `outline`, with the base
+/// configuration's outcomes `reference` (`(mode, outcomes)`) when it
+/// measured in another mode.
+pub fn score_in(
+    cells: &[TuneCell],
+    outline: OutlineMode,
+    reference: Option<(OutlineMode, &[SequenceOutcome])>,
+) -> Result<TuneReport, EvalError> {
     if cells.is_empty() {
         return Err(EvalError::Empty("tuning grid without cells"));
     }
@@ -97,9 +135,23 @@ pub fn score(cells: &[TuneCell]) -> Result<TuneReport, EvalError> {
         });
     }
     let best = pick_best(&scored);
+    let reference = match reference {
+        Some((mode, outcomes)) => {
+            for o in outcomes {
+                o.validate()?;
+            }
+            Some(Reference {
+                outline: mode,
+                stats: sequence_stats(outcomes),
+            })
+        }
+        None => None,
+    };
     Ok(TuneReport {
         cells: scored,
         best,
+        outline,
+        reference,
     })
 }
 
@@ -141,6 +193,7 @@ impl TuneReport {
                 edge_intensity_lo: c.lo,
                 edge_intensity_hi: c.hi,
                 median_size: c.median_size,
+                outline: self.outline,
             }
         })
     }
@@ -185,6 +238,27 @@ impl TuneReport {
         let p =
             |v: Option<f64>| v.map_or_else(|| "–".to_owned(), |v| format!("{:.1} %", 100.0 * v));
         let mut s = String::from("# tireeye tune\n\n");
+        let _ = writeln!(
+            s,
+            "Every cell measured with `outline = \"{}\"`.\n",
+            mode_name(self.outline)
+        );
+        if let Some(r) = &self.reference {
+            let _ = writeln!(
+                s,
+                "The base configuration measures with `outline = \"{}\"`, which does not use the \
+                 Canny edges, so the edge-intensity range would not change its outline; the grid \
+                 is the paper's edge curves instead. The base configuration on the same dataset: \
+                 {} sequences, coverage {}, MAE {} mm, RMSE {} mm, bias {} mm, P95 {} mm.\n",
+                mode_name(r.outline),
+                r.stats.n,
+                p(r.stats.coverage),
+                f(r.stats.mae),
+                f(r.stats.rmse),
+                f(r.stats.bias),
+                f(r.stats.p95_abs),
+            );
+        }
         s.push_str(
             "Best cell: among cells within 5 percentage points of the highest coverage, the lowest MAE \
              (ties: higher coverage, smaller median size, lo, hi).\n\n",
@@ -251,6 +325,14 @@ impl TuneReport {
     }
 }
 
+/// The name of an outline mode in measure.toml.
+fn mode_name(mode: OutlineMode) -> &'static str {
+    match mode {
+        OutlineMode::Curves => "curves",
+        OutlineMode::Path => "path",
+    }
+}
+
 /// Writes `OUT/tune.md`, `OUT/tune.csv`, `OUT/plots/tune-median-N.svg` per
 /// median size and `OUT/best.toml` (when a cell won). Returns the paths.
 pub fn write_tune(out: &Path, report: &TuneReport) -> Result<Vec<PathBuf>, EvalError> {
@@ -310,6 +392,38 @@ mod tests {
                 best.median_size
             ),
             (0.2, 0.4, 3)
+        );
+    }
+
+    #[test]
+    fn a_grid_in_another_outline_mode_reports_the_base_configuration() {
+        let cells = [
+            cell(0.1, 0.3, 5, 4, &[0.2; 4]),
+            cell(0.2, 0.3, 5, 4, &[0.1; 3]),
+        ];
+        let base: Vec<SequenceOutcome> = (0..4)
+            .map(|i| sequence("tune", i, 6.0, (i < 2).then_some(6.05)))
+            .collect();
+        let r = score_in(
+            &cells,
+            OutlineMode::Curves,
+            Some((OutlineMode::Path, &base)),
+        )
+        .unwrap();
+        let reference = r.reference.unwrap();
+        assert_eq!(reference.outline, OutlineMode::Path);
+        assert_eq!((reference.stats.n, reference.stats.estimated), (4, 2));
+        let md = r.markdown();
+        assert!(md.contains("measures with `outline = \"path\"`"), "{md}");
+        assert!(md.contains("coverage 50.0 %, MAE 0.050 mm"), "{md}");
+        let snippet = r.toml_snippet().unwrap().unwrap();
+        assert!(snippet.contains("outline = \"curves\""), "{snippet}");
+        // Without a reference the report does not claim one.
+        assert!(
+            !score(&cells)
+                .unwrap()
+                .markdown()
+                .contains("base configuration")
         );
     }
 
