@@ -139,6 +139,14 @@ fn bench(c: &mut Criterion) {
     group.bench_function("whole_pipeline_curves", |b| {
         b.iter(|| m.measure(black_box(&img), &cfg_curves))
     });
+    // The traced outline without the adaptive Canny it does not use.
+    let cfg_no_canny = MeasureConfig {
+        path_canny: false,
+        ..cfg.clone()
+    };
+    group.bench_function("whole_pipeline_path_no_canny", |b| {
+        b.iter(|| m.measure(black_box(&img), &cfg_no_canny))
+    });
 
     #[cfg(feature = "kornia-bench")]
     kornia(&mut group, &img, &med, &smooth);

@@ -35,7 +35,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 16] = [
+const STAGES: [&str; 17] = [
     "median3",
     "median5",
     "gauss",
@@ -52,6 +52,7 @@ const STAGES: [&str; 16] = [
     "outline",
     "whole_curves",
     "whole",
+    "whole_path_no_canny",
 ];
 
 /// CPU time of this thread in nanoseconds (first field of schedstat).
@@ -117,6 +118,10 @@ fn main() {
         op.noise_floor,
         op.stride,
     );
+    let cfg_no_canny = MeasureConfig {
+        path_canny: false,
+        ..cfg.clone()
+    };
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
@@ -157,6 +162,7 @@ fn main() {
         "outline" => drop(black_box(locate_traced(&smooth, &g, gp, op))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
         "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
+        "whole_path_no_canny" => drop(black_box(m.measure(&img, &cfg_no_canny))),
         _ => {}
     };
     if raw {

@@ -89,6 +89,14 @@ pub struct MeasureConfig {
     pub min_curve_px: usize,
     /// Outline selection: `"path"` (traced boundary) or `"curves"` (paper).
     pub outline: OutlineMode,
+    /// With `outline = "path"`, whether the adaptive Canny still runs. The
+    /// traced outline does not use its edges, so it then only reports
+    /// (thresholds, tries, edge intensity, the `edge_intensity_unreachable`
+    /// reason); `false` skips it and its Sobel over the whole frame — the
+    /// outline's refinement computes Sobel responses only next to the
+    /// traced paths, with the same values — about 5 ms less per 1080p
+    /// frame. Default `true`: every frame reports the paper's thresholds.
+    pub path_canny: bool,
     /// The outline's box sizes, grid and jump cost below are for an image
     /// this many rows high; a frame of another height scales them by
     /// `height / outline_scale_rows` (box sizes at least 1–2 pixels), since
@@ -198,6 +206,7 @@ impl Default for MeasureConfig {
             gap_px: 2,
             min_curve_px: 40,
             outline: OutlineMode::Path,
+            path_canny: true,
             outline_scale_rows: 1080,
             outline_half_width_px: 8,
             outline_box_height_px: 12,
@@ -315,6 +324,14 @@ impl MeasureConfig {
                 "max_groove_width_change_frac",
                 self.max_groove_width_change_frac.to_string(),
                 "above 0",
+            );
+        }
+        if self.require_intensity_in_range && self.outline == OutlineMode::Path && !self.path_canny
+        {
+            return bad(
+                "require_intensity_in_range",
+                "true".into(),
+                "false when outline = \"path\" and path_canny = false (no edge intensity is measured)",
             );
         }
         if self.max_tries == 0 {

@@ -9,7 +9,7 @@ use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{GrooveFailure, RoadSide, locate, locate_traced};
+use crate::groove::{GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
 use crate::image::GrayImage;
 use crate::median::median_filter;
 
@@ -53,7 +53,9 @@ pub struct FrameMeasurement {
     pub low_threshold: f64,
     /// Chosen high hysteresis threshold.
     pub high_threshold: f64,
-    /// Hysteresis runs of the adaptive search.
+    /// Hysteresis runs of the adaptive search; 0 (and thresholds, edge
+    /// intensity 0, `intensity_in_range` false) where it did not run
+    /// (`outline = "path"` with `path_canny = false`).
     pub tries: u32,
     /// Edge pixels / all pixels with the chosen thresholds.
     pub edge_intensity: f64,
@@ -113,29 +115,35 @@ impl Measurer {
         }
         let filtered = median_filter(image, config.median_size);
         let smoothed = gaussian_blur(&filtered, config.gaussian_sigma);
-        sobel_suppress_into(&smoothed, &mut self.gradients, &mut self.suppressed);
-        let chosen = adaptive::search(
-            &self.gradients,
-            &self.suppressed,
-            SearchParams {
-                lo: config.intensity_lo,
-                hi: config.intensity_hi,
-                ratio: config.low_high_ratio,
-                max_tries: config.max_tries,
-            },
-            &mut self.hysteresis,
-        );
         let mut m = FrameMeasurement::invalid(FrameReason::NoGroove);
-        m.low_threshold = chosen.low_threshold;
-        m.high_threshold = chosen.high_threshold;
-        m.tries = chosen.tries;
-        m.edge_intensity = chosen.edge_intensity;
-        m.intensity_in_range = chosen.in_range;
-        if config.require_intensity_in_range && !chosen.in_range {
-            m.reason = Some(FrameReason::EdgeIntensityUnreachable);
-            return m;
+        let canny = config.outline == OutlineMode::Curves || config.path_canny;
+        let mut in_range = true;
+        if canny {
+            sobel_suppress_into(&smoothed, &mut self.gradients, &mut self.suppressed);
+            let chosen = adaptive::search(
+                &self.gradients,
+                &self.suppressed,
+                SearchParams {
+                    lo: config.intensity_lo,
+                    hi: config.intensity_hi,
+                    ratio: config.low_high_ratio,
+                    max_tries: config.max_tries,
+                },
+                &mut self.hysteresis,
+            );
+            m.low_threshold = chosen.low_threshold;
+            m.high_threshold = chosen.high_threshold;
+            m.tries = chosen.tries;
+            m.edge_intensity = chosen.edge_intensity;
+            m.intensity_in_range = chosen.in_range;
+            in_range = chosen.in_range;
+            if config.require_intensity_in_range && !chosen.in_range {
+                m.reason = Some(FrameReason::EdgeIntensityUnreachable);
+                return m;
+            }
         }
         let params = config.groove_params();
+        let outline = config.outline_params(image.height);
         let located = match config.outline {
             OutlineMode::Curves => {
                 let curves = link(
@@ -147,12 +155,10 @@ impl Measurer {
                 m.curves = Some(curves.lengths.len());
                 locate(&curves, &self.gradients, params)
             }
-            OutlineMode::Path => locate_traced(
-                &smoothed,
-                &self.gradients,
-                params,
-                config.outline_params(image.height),
-            ),
+            OutlineMode::Path if canny => {
+                locate_traced(&smoothed, &self.gradients, params, outline)
+            }
+            OutlineMode::Path => locate_traced(&smoothed, &SobelAt(&smoothed), params, outline),
         };
         match located {
             Ok(g) => {
@@ -167,7 +173,7 @@ impl Measurer {
             }
             Err(GrooveFailure::CutOff) => m.reason = Some(FrameReason::GrooveCutOff),
             Err(GrooveFailure::NotFound) => {
-                m.reason = Some(if chosen.in_range {
+                m.reason = Some(if in_range {
                     FrameReason::NoGroove
                 } else {
                     FrameReason::EdgeIntensityUnreachable

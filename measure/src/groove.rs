@@ -116,6 +116,62 @@ struct OutlinePoint {
     strength: u32,
 }
 
+/// Sobel responses at single pixels (the conventions of [`crate::canny`]):
+/// from a frame's full [`Gradients`], or computed on demand from the
+/// smoothed image ([`SobelAt`]) where only a band around the traced
+/// outline is read.
+pub trait GradientAt {
+    /// Width and height in pixels.
+    fn size(&self) -> (usize, usize);
+    /// `(gx, gy)` at column `x`, row `y` (inside the image).
+    fn at(&self, x: usize, y: usize) -> (i32, i32);
+    /// `gx² + gy²` at column `x`, row `y`.
+    fn mag2(&self, x: usize, y: usize) -> u32 {
+        let (gx, gy) = self.at(x, y);
+        (gx * gx + gy * gy) as u32
+    }
+}
+
+impl GradientAt for Gradients {
+    fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    #[inline]
+    fn at(&self, x: usize, y: usize) -> (i32, i32) {
+        let i = y * self.width + x;
+        (i32::from(self.gx[i]), i32::from(self.gy[i]))
+    }
+
+    #[inline]
+    fn mag2(&self, x: usize, y: usize) -> u32 {
+        self.mag2[y * self.width + x]
+    }
+}
+
+/// The 3×3 Sobel of an image at single pixels, computed when asked, with
+/// [`crate::canny::sobel`]'s replicated borders: the same values.
+#[derive(Debug, Clone, Copy)]
+pub struct SobelAt<'a>(pub &'a GrayImage);
+
+impl GradientAt for SobelAt<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.0.width, self.0.height)
+    }
+
+    #[inline]
+    fn at(&self, x: usize, y: usize) -> (i32, i32) {
+        let img = self.0;
+        let (w, h) = (img.width, img.height);
+        let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        let (yu, yd) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        let p = |xx: usize, yy: usize| i32::from(img.get(xx, yy));
+        let gx = p(xr, yu) + 2 * p(xr, y) + p(xr, yd) - p(xl, yu) - 2 * p(xl, y) - p(xl, yd);
+        let gy = p(xl, yd) + 2 * p(x, yd) + p(xr, yd) - p(xl, yu) - 2 * p(x, yu) - p(xr, yu);
+        (gx, gy)
+    }
+}
+
 /// Locates the groove among the curve pixels.
 pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove, GrooveFailure> {
     let w = g.width;
@@ -137,7 +193,7 @@ pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove,
         let x = i % w;
         if cols[side][x].is_none_or(|o| m > o.strength) {
             cols[side][x] = Some(OutlinePoint {
-                y: subpixel_y(g, i),
+                y: subpixel_y(g, x, i / w),
                 strength: m,
             });
         }
@@ -178,14 +234,16 @@ fn first_groove<'a>(
 /// best path, refined per column to the Sobel ridge beside it, sub-pixel.
 /// Paths are tried best score first, each with the notch reaching down
 /// (road at the top) and up (road at the bottom), the side on which the
-/// brighter region lies first (the paper's darker tire).
+/// brighter region lies first (the paper's darker tire). `g` gives the
+/// Sobel responses of `smoothed`: the frame's [`Gradients`] when computed
+/// anyway, else [`SobelAt`] (only a band of rows around each path is read).
 pub fn locate_traced(
     smoothed: &GrayImage,
-    g: &Gradients,
+    g: &impl GradientAt,
     p: GrooveParams,
     op: OutlineParams,
 ) -> Result<Groove, GrooveFailure> {
-    let (w, h) = (g.width, g.height);
+    let (w, h) = g.size();
     if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
         return Err(GrooveFailure::NotFound);
     }
@@ -223,20 +281,19 @@ pub fn locate_traced(
 /// is a stronger edge than the outline next to it.
 fn refine_on_gradients(
     traced: &Traced,
-    g: &Gradients,
+    g: &impl GradientAt,
     polarity: Polarity,
     reach: usize,
 ) -> Vec<Option<OutlinePoint>> {
-    let (w, h) = (g.width, g.height);
+    let (w, h) = g.size();
     // gy = below − above: negative where it is darker below.
     let sign = match polarity {
         Polarity::BrighterAbove => -1,
         Polarity::BrighterBelow => 1,
     };
     let response = |y: usize, x: usize| {
-        let i = y * w + x;
-        let (gx, gy) = (i32::from(g.gx[i]).abs(), i32::from(g.gy[i]));
-        if gy.abs() >= 2 * gx {
+        let (gx, gy) = g.at(x, y);
+        if gy.abs() >= 2 * gx.abs() {
             (sign * gy).max(0)
         } else {
             0
@@ -271,14 +328,15 @@ fn refine_on_gradients(
             // the ridge next to either path row, the stronger one.
             let i0 = (x / stride).min(rows.len().saturating_sub(1));
             let i1 = (i0 + 1).min(rows.len().saturating_sub(1));
+            let (r0, r1) = (
+                rows.get(i0).copied().flatten(),
+                rows.get(i1).copied().flatten(),
+            );
+            // The same path row twice: one search.
+            let r1 = r1.filter(|&r| Some(r) != r0);
             let mut best: Option<(usize, i32)> = None;
-            for i in [i0, i1] {
-                if let Some(r) = rows
-                    .get(i)
-                    .copied()
-                    .flatten()
-                    .and_then(|yb| ridge(x, yb as usize))
-                {
+            for yb in [r0, r1].into_iter().flatten() {
+                if let Some(r) = ridge(x, yb as usize) {
                     // The later one on equal responses, as `max_by_key`.
                     if best.is_none_or(|b| r.1 >= b.1) {
                         best = Some(r);
@@ -286,28 +344,28 @@ fn refine_on_gradients(
                 }
             }
             let (y, _) = best?;
-            let i = y * w + x;
             Some(OutlinePoint {
-                y: subpixel_y(g, i),
-                strength: g.mag2[i],
+                y: subpixel_y(g, x, y),
+                strength: g.mag2(x, y),
             })
         })
         .collect()
 }
 
-/// Sub-pixel row of the strength maximum at pixel `i` along the column.
-fn subpixel_y(g: &Gradients, i: usize) -> f64 {
-    let w = g.width;
-    let y = (i / w) as f64;
-    if i < w || i + w >= g.mag2.len() {
-        return y;
+/// Sub-pixel row of the strength maximum at column `x`, row `y`, along
+/// the column.
+fn subpixel_y(g: &impl GradientAt, x: usize, y: usize) -> f64 {
+    let (_, h) = g.size();
+    if y == 0 || y + 1 >= h {
+        return y as f64;
     }
-    let (m0, mu, md) = (g.magnitude(i), g.magnitude(i - w), g.magnitude(i + w));
+    let m = |yy: usize| f64::from(g.mag2(x, yy)).sqrt();
+    let (m0, mu, md) = (m(y), m(y - 1), m(y + 1));
     let denom = mu - 2.0 * m0 + md;
     if denom >= 0.0 {
-        return y;
+        return y as f64;
     }
-    y + (0.5 * (mu - md) / denom).clamp(-0.5, 0.5)
+    y as f64 + (0.5 * (mu - md) / denom).clamp(-0.5, 0.5)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -536,6 +594,26 @@ fn closing(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// On-demand Sobel against the full-frame kernel, border pixels included.
+        #[test]
+        fn sobel_at_matches_the_frame_gradients(
+            w in 1usize..24, h in 1usize..24, data in proptest::collection::vec(any::<u8>(), 576)
+        ) {
+            let img = GrayImage::from_raw(w, h, data[..w * h].to_vec()).unwrap();
+            let full = crate::canny::sobel(&img);
+            let at = SobelAt(&img);
+            prop_assert_eq!(at.size(), full.size());
+            for y in 0..h {
+                for x in 0..w {
+                    prop_assert_eq!(at.at(x, y), full.at(x, y), "({}, {})", x, y);
+                    prop_assert_eq!(at.mag2(x, y), full.mag2(x, y));
+                }
+            }
+        }
+    }
 
     fn naive(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
         (0..v.len())

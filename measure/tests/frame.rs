@@ -233,22 +233,26 @@ fn adaptive_search_says_when_range_is_unreachable() {
     assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
 }
 
+/// A road whose texture's edges are stronger than the outline's.
+fn stony_road(seed: u64) -> Scene {
+    Scene {
+        tire_luma: 50.0,
+        road_luma: 75.0,
+        texture_amp: 30.0,
+        texture_cell: 5.0,
+        noise_sigma: 3.0,
+        seed,
+        ..Scene::basic()
+    }
+}
+
 #[test]
 fn stony_road_whose_stones_outshine_the_outline() {
     // Road mean 25 levels above the rubber, texture ±30 around it, so the
     // texture's edges are stronger than the outline's (as setup II's
     // asphalt: road 80 ± 15.5, rubber 57).
     for seed in [4, 5, 6] {
-        let s = Scene {
-            tire_luma: 50.0,
-            road_luma: 75.0,
-            texture_amp: 30.0,
-            texture_cell: 5.0,
-            noise_sigma: 3.0,
-            seed,
-            ..Scene::basic()
-        };
-        let dp = dp_of(&s);
+        let dp = dp_of(&stony_road(seed));
         assert!((dp - 60.0).abs() < 0.5, "seed {seed}: dp {dp}");
     }
 }
@@ -265,4 +269,28 @@ fn lit_tire_against_a_dark_road() {
     let m = measure_frame(&s.draw(), &MeasureConfig::default());
     assert_eq!(m.road_side, Some(RoadSide::Top), "{m:?}");
     assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
+}
+
+#[test]
+fn traced_outline_without_the_canny_gives_the_same_groove() {
+    // The traced outline reads Sobel responses only beside its paths:
+    // skipping the full-frame Canny (path_canny = false) changes nothing
+    // but the report of thresholds and tries.
+    let img = stony_road(7).draw();
+    let with = measure_frame(&img, &MeasureConfig::default());
+    let without_cfg = MeasureConfig {
+        path_canny: false,
+        ..MeasureConfig::default()
+    };
+    let without = measure_frame(&img, &without_cfg);
+    assert!(with.valid && with.tries > 0, "{with:?}");
+    assert!(without.valid && without.tries == 0, "{without:?}");
+    assert_eq!(without.dp_px, with.dp_px);
+    assert_eq!(without.tread_line, with.tread_line);
+    assert_eq!(without.floor_line, with.floor_line);
+    assert!((without.dp_px.unwrap() - 60.0).abs() < 0.5, "{without:?}");
+    // A flat frame without the Canny: no groove, and the reason does not
+    // claim an edge intensity that was never measured.
+    let flat = measure_frame(&GrayImage::filled(320, 240, 90), &without_cfg);
+    assert_eq!(flat.reason, Some(FrameReason::NoGroove), "{flat:?}");
 }
