@@ -102,6 +102,32 @@ fn main() {
         at_least(16),
         at_least(32)
     );
+    // Fingerprint of every NMS output and of two hysteresis runs, to check
+    // that a faster kernel gives bit-identical results.
+    let fnv = |h: u64, v: u64| (h ^ v).wrapping_mul(0x0100_0000_01b3);
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for &k in &s.keep {
+        h = fnv(h, u64::from(k));
+    }
+    for (&c, &m) in s.candidates.iter().zip(&s.candidate_mag2) {
+        h = fnv(fnv(h, u64::from(c)), u64::from(m));
+    }
+    for &c in &s.hist {
+        h = fnv(h, u64::from(c));
+    }
+    h = fnv(h, s.weak as u64);
+    let mut edge_sums = Vec::new();
+    for (lo, hi) in [(50.0, 100.0), (3.0, 6.0)] {
+        let mut hy2 = Hysteresis::default();
+        hy2.run(&g, &s, lo, hi);
+        let mut e = hy2.edges.clone();
+        e.sort_unstable();
+        for &i in &e {
+            h = fnv(h, u64::from(i));
+        }
+        edge_sums.push(e.len());
+    }
+    println!("fingerprint {h:016x}, edges at 50/100 and 3/6: {edge_sums:?}");
     let op = cfg.outline_params(img.height);
     let gp = cfg.groove_params();
     let mut m = Measurer::new();

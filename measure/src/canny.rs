@@ -129,8 +129,10 @@ impl SobelRows {
             let dy = df[x] + 2 * df[x + 1] + df[x + 2];
             gx[x] = dx;
             gy[x] = dy;
-            let (dx, dy) = (i32::from(dx), i32::from(dy));
-            m2[x] = (dx * dx + dy * dy) as u32;
+            // |d| ≤ 1020: the masks are no-ops that tell LLVM the factors
+            // fit 15 bits, so the squares become `pmaddwd`, not `pmulld`.
+            let (ax, ay) = (i32::from(dx).abs() & 0x7FF, i32::from(dy).abs() & 0x7FF);
+            m2[x] = (ax * ax + ay * ay) as u32;
         }
     }
 }
@@ -206,12 +208,33 @@ const SUB_HISTS: usize = 4;
 /// product reaches bit 56 or collides with another.
 const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
 
-/// Per-row scratch of NMS: the row's survivors before they are appended.
+/// Bits of the per-pixel NMS code ([`classify_row`]): bit `d` (0..4, in
+/// the order horizontal, vertical, 45°, 135°) is set when the pixel is
+/// strictly stronger than its neighbour *before* it along direction `d`
+/// (lower raster index); [`CODE_STRONG`] when it is at least
+/// [`SEED_FLOOR`] strong; bits [`CODE_DIR_SHIFT`].. hold its own quantised
+/// direction `d`. Pixel `p` survives in direction `d` when its bit `d` is
+/// set and the bit `d` of the neighbour after it (`p + d`) is not — that
+/// neighbour is then not stronger than `p`, the "at least" half of the test
+/// — so each comparison of two neighbours is made once, not twice.
+const CODE_GREATER: u8 = 0b1111;
+
+/// Code bit: strength at least [`SEED_FLOOR`].
+const CODE_STRONG: u8 = 1 << 4;
+
+/// Code bits 5..7: the quantised direction, 0 = horizontal gradient
+/// (compare left/right), 1 = vertical, 2 = 45° (gx, gy of one sign), 3 = 135°.
+const CODE_DIR_SHIFT: u32 = 5;
+
+/// Per-row scratch of NMS: the codes of the last two rows, the keep row
+/// of strong survivors and the row's candidates before they are appended.
 #[derive(Debug)]
 struct NmsRows {
+    codes: [Vec<u8>; 2],
+    strong: Vec<u8>,
     idx: Vec<u32>,
     mag: Vec<u32>,
-    strong: Vec<u8>,
+    bins: Vec<u16>,
     hist: Vec<u32>,
 }
 
@@ -237,63 +260,102 @@ impl NmsRows {
             s.keep.fill(0);
         }
         Self {
+            codes: [vec![0; w], vec![0; w]],
+            strong: vec![0; w],
             idx: vec![0; w],
             mag: vec![0; w],
-            strong: vec![0; w],
+            bins: vec![0; w],
             hist: vec![0; SUB_HISTS * HIST_BINS],
         }
     }
 
-    /// NMS of interior row `y` of `g` (rows `y − 1..=y + 1` computed) into `s`.
+    /// Codes of row `y ≥ 1` of `g` (rows `y − 1` and `y` computed).
+    #[inline(always)]
+    fn classify(&mut self, g: &Gradients, y: usize) {
+        let w = g.width;
+        let (up, cur) = (&g.mag2[(y - 1) * w..y * w], &g.mag2[y * w..(y + 1) * w]);
+        let (gx, gy) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
+        classify_row(up, cur, gx, gy, &mut self.codes[y % 2][..w]);
+    }
+
+    /// NMS of interior row `y` (codes of rows `y` and `y + 1` made) into `s`.
     #[inline(always)]
     fn row(&mut self, g: &Gradients, y: usize, s: &mut Suppressed) {
         let w = g.width;
-        let (up, cur, down) = (
-            &g.mag2[(y - 1) * w..y * w],
-            &g.mag2[y * w..(y + 1) * w],
-            &g.mag2[(y + 1) * w..(y + 2) * w],
-        );
-        let (gxr, gyr) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
+        let cur = &g.mag2[y * w..(y + 1) * w];
         let keep = &mut s.keep[y * w..(y + 1) * w];
-        // Candidates: the survivors at least SEED_FLOOR strong.
         let strong = &mut self.strong[..w];
-        suppress_row(up, cur, down, gxr, gyr, keep, strong);
-        keep[0] = 0;
-        keep[w - 1] = 0;
-        strong[0] = 0;
-        strong[w - 1] = 0;
-        let survivors: usize = keep.iter().map(|&k| usize::from(k)).sum();
-        // Survivors by bit mask: 8 keep bytes (0/1) fold into 8 bits with one
-        // multiplication, 64 pixels into one word, whose set bits are then
+        let [c0, c1] = &self.codes;
+        let (here, below) = if y % 2 == 0 { (c0, c1) } else { (c1, c0) };
+        suppress_row(&here[..w], &below[..w], keep, strong);
+        // Survivors: sums of at most 255 bytes in u8 (they vectorise).
+        let survivors: usize = keep
+            .chunks(255)
+            .map(|c| usize::from(c.iter().fold(0u8, |a, &k| a.wrapping_add(k))))
+            .sum();
+        // Candidates by bit mask: 8 strong bytes (0/1) fold into 8 bits with
+        // one multiplication, 64 pixels into one word, whose set bits are then
         // visited in order (one unpredictable loop exit per 64 pixels).
         // Local row buffers and counter: pushing to the Vecs directly keeps
         // their lengths in memory, a store-to-load chain per survivor.
         let row = (y * w) as u32;
         let (idx, mag) = (&mut self.idx[..w], &mut self.mag[..w]);
-        let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
         let mut n = 0usize;
-        for x0 in (0..w).step_by(64) {
-            let word = &strong[x0..(x0 + 64).min(w)];
-            let mut bits = 0u64;
-            let mut chunks = word.chunks_exact(8);
-            for (j, chunk) in (&mut chunks).enumerate() {
+        let mut blocks = strong.chunks_exact(64);
+        let mut x0 = 0;
+        for block in &mut blocks {
+            let word = |j: usize| {
                 let mut bytes = [0u8; 8];
-                bytes.copy_from_slice(chunk);
-                let b = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
-                bits |= b << (8 * j);
+                bytes.copy_from_slice(&block[8 * j..8 * j + 8]);
+                u64::from_le_bytes(bytes)
+            };
+            let words = [
+                word(0),
+                word(1),
+                word(2),
+                word(3),
+                word(4),
+                word(5),
+                word(6),
+                word(7),
+            ];
+            // Most blocks hold no candidate: one test skips them.
+            if words.iter().fold(0, |a, &v| a | v) != 0 {
+                let pack = |j: usize| (words[j].wrapping_mul(BYTE_BITS) >> 56) << (8 * j);
+                let mut bits =
+                    pack(0) | pack(1) | pack(2) | pack(3) | pack(4) | pack(5) | pack(6) | pack(7);
+                while bits != 0 {
+                    let x = x0 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    idx[n] = row + x as u32;
+                    mag[n] = cur[x];
+                    n += 1;
+                }
             }
-            let tail = word.len() - chunks.remainder().len();
-            for (j, &b) in chunks.remainder().iter().enumerate() {
-                bits |= u64::from(b) << (tail + j);
-            }
-            while bits != 0 {
-                let x = x0 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                idx[n] = row + x as u32;
-                mag[n] = cur[x];
-                hist[(n % SUB_HISTS) * HIST_BINS + strength_bin(cur[x])] += 1;
+            x0 += 64;
+        }
+        for (j, &b) in blocks.remainder().iter().enumerate() {
+            if b != 0 {
+                idx[n] = row + (x0 + j) as u32;
+                mag[n] = cur[x0 + j];
                 n += 1;
             }
+        }
+        // Histogram: the bins of the row's candidates in one vectorised
+        // pass, then the counts.
+        let bins = &mut self.bins[..n];
+        for (b, &m) in bins.iter_mut().zip(&mag[..n]) {
+            *b = strength_bin(m) as u16;
+        }
+        let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
+        let mut runs = bins.chunks_exact(SUB_HISTS);
+        for run in &mut runs {
+            for (j, &b) in run.iter().enumerate() {
+                hist[j * HIST_BINS + usize::from(b)] += 1;
+            }
+        }
+        for &b in runs.remainder() {
+            hist[usize::from(b)] += 1;
         }
         s.candidates.extend_from_slice(&idx[..n]);
         s.candidate_mag2.extend_from_slice(&mag[..n]);
@@ -332,8 +394,11 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     let (w, h) = (g.width, g.height);
     let mut rows = NmsRows::new(s, w, h);
     if w >= 3 && h >= 3 {
-        for y in 1..h - 1 {
-            rows.row(g, y, s);
+        for y in 1..h {
+            rows.classify(g, y);
+            if y >= 2 {
+                rows.row(g, y - 1, s);
+            }
         }
     }
     rows.finish(s);
@@ -371,9 +436,13 @@ pub(crate) fn sobel_suppress_into_portable(
     let mut nms = NmsRows::new(s, w, h);
     if w > 0 && h > 0 {
         let mut sobel = SobelRows::new(w);
+        let nms_rows = w >= 3 && h >= 3;
         for y in 0..h {
             sobel.row(image, y, g);
-            if y >= 2 && w >= 3 {
+            if y >= 1 && nms_rows {
+                nms.classify(g, y);
+            }
+            if y >= 2 && nms_rows {
                 nms.row(g, y - 1, s);
             }
         }
@@ -396,48 +465,78 @@ fn strength_bin(m2: u32) -> usize {
     b.min(HIST_BINS as i32 - 1) as usize
 }
 
-/// NMS of one row (interior columns), branch-free so that it vectorises:
-/// each of the four directions' tests is made on every pixel and the one
-/// of the pixel's quantised direction is kept. Strengths are below 2^31,
-/// so the comparisons are plain signed ones. `keep` gets 1 for every
-/// survivor, `strong` 1 for those at least [`SEED_FLOOR`] strong.
+/// NMS codes of one row ([`CODE_GREATER`] and the bits after it), branch-free so
+/// that it vectorises: `up` and `cur` are the strengths of the row above
+/// and of the row, `gx`, `gy` the row's gradients. Strengths are below
+/// 2^31, so the comparisons are plain signed ones. In the two border
+/// columns only the bits that interior pixels read are made.
 #[inline(always)]
-fn suppress_row(
-    up: &[u32],
-    cur: &[u32],
-    down: &[u32],
-    gx: &[i16],
-    gy: &[i16],
-    keep: &mut [u8],
-    strong: &mut [u8],
-) {
+fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]) {
     let w = cur.len();
-    let (up, down, gx, gy) = (&up[..w], &down[..w], &gx[..w], &gy[..w]);
-    let (keep, strong) = (&mut keep[..w], &mut strong[..w]);
+    let (up, gx, gy, code) = (&up[..w], &gx[..w], &gy[..w], &mut code[..w]);
+    let n = |v: u32| v as i32;
+    // All in 32-bit lanes, narrowed once at the end: a test `a > b` is the
+    // sign of `b − a` (no overflow below 2^31), as a mask −1 or 0 — written
+    // so rather than as `bool`s, which LLVM narrows to bytes one by one at
+    // a higher cost than the tests.
+    let gt = |a: i32, b: i32| b.wrapping_sub(a) >> 31;
     for x in 1..w - 1 {
-        let m = cur[x] as i32;
+        let m = n(cur[x]);
         let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
-        let (ax, ay) = (gxv.abs(), gyv.abs());
-        let sum = ay + ax;
-        let diff = ay - ax;
-        let two_ax2 = 2 * ax * ax;
-        let horizontal = sum * sum < two_ax2; // below 22.5°
-        let vertical = (diff > 0) & (diff * diff > two_ax2); // above 67.5°
-        let same_sign = (gxv ^ gyv) >= 0; // 45°, else 135°
-        let n = |v: u32| v as i32;
-        // "before" = lower raster index: strictly greater; "after": at least.
-        let keep_h = (m > n(cur[x - 1])) & (m >= n(cur[x + 1]));
-        let keep_v = (m > n(up[x])) & (m >= n(down[x]));
-        let keep_45 = (m > n(up[x - 1])) & (m >= n(down[x + 1]));
-        let keep_135 = (m > n(up[x + 1])) & (m >= n(down[x - 1]));
-        let diagonal = !horizontal & !vertical;
-        let k = (horizontal & keep_h)
-            | (vertical & keep_v)
-            | (diagonal & same_sign & keep_45)
-            | (diagonal & !same_sign & keep_135);
-        keep[x] = u8::from(k & (m > 0));
-        strong[x] = u8::from(k & (m >= SEED_FLOOR2 as i32));
+        // |g| ≤ 1020: the masks are no-ops that tell LLVM the factors fit
+        // 15 bits, so the products become `pmaddwd` instead of `pmulld`.
+        let (ax, ay) = (gxv.abs() & 0x7FF, gyv.abs() & 0x7FF);
+        let s = ax + ay;
+        // With m = ax² + ay²: (ax+ay)² < 2ax² ⇔ 2·ay·(ax+ay) < m, and
+        // (ax+ay)² < 2ay² ⇔ 2·ax·(ax+ay) < m (the tests of the module doc;
+        // at most one holds, as their sum would give 2·ax·ay < 0).
+        let horizontal = gt(m, 2 * (ay * s)); // below 22.5°
+        let vertical = gt(m, 2 * (ax * s)); // above 67.5°
+        let diagonal = !(horizontal | vertical);
+        let anti = (gxv ^ gyv) >> 31; // 135°, else 45°
+        let dir = ((vertical | (diagonal & anti)) & (1 << CODE_DIR_SHIFT))
+            | (diagonal & (2 << CODE_DIR_SHIFT));
+        let c = (gt(m, n(cur[x - 1])) & 1)
+            | (gt(m, n(up[x])) & 2)
+            | (gt(m, n(up[x - 1])) & 4)
+            | (gt(m, n(up[x + 1])) & 8)
+            | (gt(m, SEED_FLOOR2 as i32 - 1) & i32::from(CODE_STRONG))
+            | dir;
+        code[x] = c as u8;
     }
+    let (first, last) = (n(cur[0]), n(cur[w - 1]));
+    code[0] = (u8::from(first > n(up[0])) << 1) | (u8::from(first > n(up[1])) << 3);
+    code[w - 1] = u8::from(last > n(cur[w - 2]))
+        | (u8::from(last > n(up[w - 1])) << 1)
+        | (u8::from(last > n(up[w - 2])) << 2);
+}
+
+/// NMS of one row from the codes of the row (`here`) and the row below,
+/// in byte lanes: `keep` gets 1 for every survivor, `strong` 1 for those
+/// at least [`SEED_FLOOR`] strong; the border columns get 0. A survivor's
+/// strength is greater than its neighbour before it, so it is above 0.
+#[inline(always)]
+fn suppress_row(here: &[u8], below: &[u8], keep: &mut [u8], strong: &mut [u8]) {
+    let w = here.len();
+    let (below, keep, strong) = (&below[..w], &mut keep[..w], &mut strong[..w]);
+    for x in 1..w - 1 {
+        let c = here[x];
+        // Bit d set: the neighbour after the pixel along d is stronger.
+        let after = (here[x + 1] & 1) | (below[x] & 2) | (below[x + 1] & 4) | (below[x - 1] & 8);
+        let passed = c & !after & CODE_GREATER;
+        let dir = c >> CODE_DIR_SHIFT;
+        let own = (u8::from(dir == 0) & 1)
+            | (u8::from(dir == 1) << 1)
+            | (u8::from(dir == 2) << 2)
+            | (u8::from(dir == 3) << 3);
+        let k = u8::from(passed & own != 0);
+        keep[x] = k;
+        strong[x] = k & (c >> 4);
+    }
+    keep[0] = 0;
+    keep[w - 1] = 0;
+    strong[0] = 0;
+    strong[w - 1] = 0;
 }
 
 /// Non-maximum suppression of `g`.
@@ -658,8 +757,10 @@ mod tests {
     }
 
     fn arb_smooth_image() -> impl Strategy<Value = GrayImage> {
-        // Random blocks, so there are real edges and some exact ties.
-        (3usize..40, 3usize..30, 1usize..6).prop_flat_map(|(w, h, cell)| {
+        // Random blocks, so there are real edges and some exact ties; rows
+        // wider than 64 pixels, so that NMS collects whole 64-pixel words
+        // as well as the partial word at the end of a row.
+        (3usize..160, 3usize..24, 1usize..6).prop_flat_map(|(w, h, cell)| {
             prop::collection::vec(any::<u8>(), w.div_ceil(cell) * h.div_ceil(cell)).prop_map(
                 move |cells| {
                     let cw = w.div_ceil(cell);
