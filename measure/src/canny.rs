@@ -20,6 +20,17 @@
 //! (it suppresses only when strictly smaller): the documented tie
 //! difference. Hysteresis follows all 8 neighbours (imageproc follows 6 of
 //! them and misses the up and up-right ones).
+//!
+//! Implementation: Sobel and NMS stream over the rows. NMS first gives
+//! each pixel a code byte — per direction, whether it is stronger than its
+//! neighbour before it; whether it is at least [`SEED_FLOOR`] strong; its
+//! quantised direction — from its own row and the row above, and then
+//! decides a row from its codes and those of the row below: the "at least
+//! the neighbour after it" half is the negation of that neighbour's own
+//! "stronger than the one before it" bit, so each pair of neighbours is
+//! compared once. The direction tests above are evaluated as
+//! `2|gy|(|gx|+|gy|) < m²` and `2|gx|(|gx|+|gy|) < m²`, the same tests
+//! with `m² = gx² + gy²` substituted.
 
 use crate::image::GrayImage;
 
@@ -226,8 +237,9 @@ const CODE_STRONG: u8 = 1 << 4;
 /// (compare left/right), 1 = vertical, 2 = 45° (gx, gy of one sign), 3 = 135°.
 const CODE_DIR_SHIFT: u32 = 5;
 
-/// Per-row scratch of NMS: the codes of the last two rows, the keep row
-/// of strong survivors and the row's candidates before they are appended.
+/// Per-row scratch of NMS: the codes of the last two rows, the row's flags
+/// of strong survivors, and its candidates and their bins before they are
+/// appended.
 #[derive(Debug)]
 struct NmsRows {
     codes: [Vec<u8>; 2],
@@ -286,7 +298,11 @@ impl NmsRows {
         let keep = &mut s.keep[y * w..(y + 1) * w];
         let strong = &mut self.strong[..w];
         let [c0, c1] = &self.codes;
-        let (here, below) = if y % 2 == 0 { (c0, c1) } else { (c1, c0) };
+        let (here, below) = if y.is_multiple_of(2) {
+            (c0, c1)
+        } else {
+            (c1, c0)
+        };
         suppress_row(&here[..w], &below[..w], keep, strong);
         // Survivors: sums of at most 255 bytes in u8 (they vectorise).
         let survivors: usize = keep
@@ -486,12 +502,12 @@ fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]
         // |g| ≤ 1020: the masks are no-ops that tell LLVM the factors fit
         // 15 bits, so the products become `pmaddwd` instead of `pmulld`.
         let (ax, ay) = (gxv.abs() & 0x7FF, gyv.abs() & 0x7FF);
-        let s = ax + ay;
+        let s2 = 2 * (ax + ay); // < 2^15 as well
         // With m = ax² + ay²: (ax+ay)² < 2ax² ⇔ 2·ay·(ax+ay) < m, and
         // (ax+ay)² < 2ay² ⇔ 2·ax·(ax+ay) < m (the tests of the module doc;
         // at most one holds, as their sum would give 2·ax·ay < 0).
-        let horizontal = gt(m, 2 * (ay * s)); // below 22.5°
-        let vertical = gt(m, 2 * (ax * s)); // above 67.5°
+        let horizontal = gt(m, ay * s2); // below 22.5°
+        let vertical = gt(m, ax * s2); // above 67.5°
         let diagonal = !(horizontal | vertical);
         let anti = (gxv ^ gyv) >> 31; // 135°, else 45°
         let dir = ((vertical | (diagonal & anti)) & (1 << CODE_DIR_SHIFT))
