@@ -228,8 +228,8 @@ const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
 /// the order horizontal, vertical, 45°, 135°) is set when the pixel is
 /// strictly stronger than its neighbour *before* it along direction `d`
 /// (lower raster index); [`CODE_STRONG`] when it is at least
-/// [`SEED_FLOOR`] strong; bits [`CODE_DIR_SHIFT`].. hold its own quantised
-/// direction `d`. Pixel `p` survives in direction `d` when its bit `d` is
+/// [`SEED_FLOOR`] strong; [`CODE_HORIZONTAL`], [`CODE_VERTICAL`] and
+/// [`CODE_ANTI`] give its own quantised direction `d`. Pixel `p` survives in direction `d` when its bit `d` is
 /// set and the bit `d` of the neighbour after it (`p + d`) is not — that
 /// neighbour is then not stronger than `p`, the "at least" half of the test
 /// — so each comparison of two neighbours is made once, not twice.
@@ -238,9 +238,15 @@ const CODE_GREATER: u8 = 0b1111;
 /// Code bit: strength at least [`SEED_FLOOR`].
 const CODE_STRONG: u8 = 1 << 4;
 
-/// Code bits 5..7: the quantised direction, 0 = horizontal gradient
-/// (compare left/right), 1 = vertical, 2 = 45° (gx, gy of one sign), 3 = 135°.
-const CODE_DIR_SHIFT: u32 = 5;
+/// Code bit: the gradient is within 22.5° of horizontal (compare left and right).
+const CODE_HORIZONTAL: u8 = 1 << 5;
+
+/// Code bit: the gradient is within 22.5° of vertical (compare up and down).
+const CODE_VERTICAL: u8 = 1 << 6;
+
+/// Code bit: gx and gy have opposite signs (135° when neither of the two
+/// above is set, else 45°).
+const CODE_ANTI: u8 = 1 << 7;
 
 /// Per-row scratch of NMS: the codes of the last two rows, the row's flags
 /// of strong survivors, and its candidates and their bins before they are
@@ -513,16 +519,15 @@ fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]
         // at most one holds, as their sum would give 2·ax·ay < 0).
         let horizontal = gt(m, ay * s2); // below 22.5°
         let vertical = gt(m, ax * s2); // above 67.5°
-        let diagonal = !(horizontal | vertical);
         let anti = (gxv ^ gyv) >> 31; // 135°, else 45°
-        let dir = ((vertical | (diagonal & anti)) & (1 << CODE_DIR_SHIFT))
-            | (diagonal & (2 << CODE_DIR_SHIFT));
         let c = (gt(m, n(cur[x - 1])) & 1)
             | (gt(m, n(up[x])) & 2)
             | (gt(m, n(up[x - 1])) & 4)
             | (gt(m, n(up[x + 1])) & 8)
             | (gt(m, SEED_FLOOR2 as i32 - 1) & i32::from(CODE_STRONG))
-            | dir;
+            | (horizontal & i32::from(CODE_HORIZONTAL))
+            | (vertical & i32::from(CODE_VERTICAL))
+            | (anti & i32::from(CODE_ANTI));
         code[x] = c as u8;
     }
     let (first, last) = (n(cur[0]), n(cur[w - 1]));
@@ -545,11 +550,16 @@ fn suppress_row(here: &[u8], below: &[u8], keep: &mut [u8], strong: &mut [u8]) {
         // Bit d set: the neighbour after the pixel along d is stronger.
         let after = (here[x + 1] & 1) | (below[x] & 2) | (below[x + 1] & 4) | (below[x - 1] & 8);
         let passed = c & !after & CODE_GREATER;
-        let dir = c >> CODE_DIR_SHIFT;
-        let own = (u8::from(dir == 0) & 1)
-            | (u8::from(dir == 1) << 1)
-            | (u8::from(dir == 2) << 2)
-            | (u8::from(dir == 3) << 3);
+        // The pixel's own direction as one of the four bits.
+        let (h, v) = (c & CODE_HORIZONTAL != 0, c & CODE_VERTICAL != 0);
+        let diagonal = if c & CODE_ANTI != 0 { 8 } else { 4 };
+        let own = if h {
+            1
+        } else if v {
+            2
+        } else {
+            diagonal
+        };
         let k = u8::from(passed & own != 0);
         keep[x] = k;
         strong[x] = k & (c >> 4);
