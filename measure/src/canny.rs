@@ -248,6 +248,37 @@ const CODE_VERTICAL: u8 = 1 << 6;
 /// above is set, else 45°).
 const CODE_ANTI: u8 = 1 << 7;
 
+/// `SET_BITS[b]`: the positions (0..8) of the set bits of `b`, ascending,
+/// one per byte from the lowest; the bytes after them are 0.
+const SET_BITS: [u64; 256] = {
+    let mut table = [0u64; 256];
+    let mut b = 0;
+    while b < 256 {
+        let (mut bit, mut k) = (0, 0);
+        while bit < 8 {
+            if b & (1 << bit) != 0 {
+                table[b] |= (bit as u64) << (8 * k);
+                k += 1;
+            }
+            bit += 1;
+        }
+        b += 1;
+    }
+    table
+};
+
+/// `SET_COUNT[b]`: the number of set bits of `b` (a table rather than
+/// `count_ones`, which without the `popcnt` feature is a dozen instructions).
+const SET_COUNT: [u8; 256] = {
+    let mut table = [0u8; 256];
+    let mut b = 0;
+    while b < 256 {
+        table[b] = (b as u32).count_ones() as u8;
+        b += 1;
+    }
+    table
+};
+
 /// Per-row scratch of NMS: the codes of the last two rows, the row's flags
 /// of strong survivors, and its candidates and their bins before they are
 /// appended.
@@ -285,7 +316,8 @@ impl NmsRows {
         Self {
             codes: [vec![0; w], vec![0; w]],
             strong: vec![0; w],
-            idx: vec![0; w],
+            // 8 more: a word's candidates are written 8 at a time.
+            idx: vec![0; w + 8],
             mag: vec![0; w],
             bins: vec![0; w],
             hist: vec![0; SUB_HISTS * HIST_BINS],
@@ -320,13 +352,13 @@ impl NmsRows {
             .chunks(255)
             .map(|c| usize::from(c.iter().fold(0u8, |a, &k| a.wrapping_add(k))))
             .sum();
-        // Candidates by bit mask: 8 strong bytes (0/1) fold into 8 bits with
-        // one multiplication, 64 pixels into one word, whose set bits are then
-        // visited in order (one unpredictable loop exit per 64 pixels).
-        // Local row buffers and counter: pushing to the Vecs directly keeps
-        // their lengths in memory, a store-to-load chain per survivor.
+        // Candidates, branch-free within a 64-pixel block: 8 strong bytes
+        // (0/1) fold into 8 bits with one multiplication, a table gives the
+        // positions of the set bits, all 8 are written and the count of
+        // those that are real advances the end (no unpredictable branch per
+        // candidate or per word; a test per block skips the empty ones).
         let row = (y * w) as u32;
-        let (idx, mag) = (&mut self.idx[..w], &mut self.mag[..w]);
+        let idx = &mut self.idx[..w + 8];
         let mut n = 0usize;
         let mut blocks = strong.chunks_exact(64);
         let mut x0 = 0;
@@ -348,30 +380,30 @@ impl NmsRows {
             ];
             // Most blocks hold no candidate: one test skips them.
             if words.iter().fold(0, |a, &v| a | v) != 0 {
-                let pack = |j: usize| (words[j].wrapping_mul(BYTE_BITS) >> 56) << (8 * j);
-                let mut bits =
-                    pack(0) | pack(1) | pack(2) | pack(3) | pack(4) | pack(5) | pack(6) | pack(7);
-                while bits != 0 {
-                    let x = x0 + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    idx[n] = row + x as u32;
-                    mag[n] = cur[x];
-                    n += 1;
+                for (j, &v) in words.iter().enumerate() {
+                    let bits = (v.wrapping_mul(BYTE_BITS) >> 56) as usize;
+                    let pos = SET_BITS[bits].to_le_bytes();
+                    let base = row + (x0 + 8 * j) as u32;
+                    for (o, &p) in idx[n..n + 8].iter_mut().zip(&pos) {
+                        *o = base + u32::from(p);
+                    }
+                    n += usize::from(SET_COUNT[bits]);
                 }
             }
             x0 += 64;
         }
         for (j, &b) in blocks.remainder().iter().enumerate() {
-            if b != 0 {
-                idx[n] = row + (x0 + j) as u32;
-                mag[n] = cur[x0 + j];
-                n += 1;
-            }
+            idx[n] = row + (x0 + j) as u32;
+            n += usize::from(b);
+        }
+        let mag = &mut self.mag[..n];
+        for (m, &i) in mag.iter_mut().zip(&idx[..n]) {
+            *m = cur[(i - row) as usize];
         }
         // Histogram: the bins of the row's candidates in one vectorised
         // pass, then the counts.
         let bins = &mut self.bins[..n];
-        for (b, &m) in bins.iter_mut().zip(&mag[..n]) {
+        for (b, &m) in bins.iter_mut().zip(&*mag) {
             *b = strength_bin(m) as u16;
         }
         let hist = &mut self.hist[..SUB_HISTS * HIST_BINS];
@@ -385,7 +417,7 @@ impl NmsRows {
             hist[usize::from(b)] += 1;
         }
         s.candidates.extend_from_slice(&idx[..n]);
-        s.candidate_mag2.extend_from_slice(&mag[..n]);
+        s.candidate_mag2.extend_from_slice(mag);
         s.weak += survivors - n;
     }
 
