@@ -923,6 +923,17 @@ mod tests {
     }
 
     #[test]
+    fn set_bit_tables_list_the_set_bits_in_order() {
+        for b in 0..256usize {
+            let naive: Vec<u8> = (0..8u8).filter(|&i| b & (1 << i) != 0).collect();
+            let bytes = SET_BITS[b].to_le_bytes();
+            assert_eq!(usize::from(SET_COUNT[b]), naive.len(), "count of {b:#010b}");
+            assert_eq!(&bytes[..naive.len()], &naive[..], "positions of {b:#010b}");
+            assert!(bytes[naive.len()..].iter().all(|&p| p == 0), "{b:#010b}");
+        }
+    }
+
+    #[test]
     fn flat_image_has_no_edges() {
         let img = GrayImage::filled(50, 40, 128);
         let e = canny_smoothed(&img, 1.0, 2.0);
