@@ -5,7 +5,9 @@
 //! quantised to [`WEIGHT_BITS`] bits with the rounding error folded into
 //! the centre tap so they sum to exactly `1 << WEIGHT_BITS`. Two passes,
 //! horizontal then vertical, each accumulating `u16` and rounding back to
-//! `u8`; borders replicate the edge pixels. The `u16` loops vectorise.
+//! `u8`; borders replicate the edge pixels. The `u16` loops vectorise; the
+//! kernel is symmetric, so each pair of taps costs one product
+//! (`w·(p + q)`, exact: a pair's weights sum to at most `1 << WEIGHT_BITS`).
 
 use crate::image::GrayImage;
 
@@ -74,25 +76,36 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
         padded[r..r + w].copy_from_slice(src);
         padded[..r].fill(src[0]);
         padded[r + w..].fill(src[w - 1]);
-        acc.fill(round);
-        for (t, &wt) in k.iter().enumerate() {
-            let s = &padded[t..t + w];
-            for (a, &p) in acc.iter_mut().zip(s) {
-                *a += wt * u16::from(p);
-            }
+        let centre = &padded[r..r + w];
+        let wc = k[r];
+        for (a, &p) in acc.iter_mut().zip(centre) {
+            *a = round + wc * u16::from(p);
+        }
+        // The kernel is symmetric: one product per pair of taps.
+        // (Weights read before the loops: `acc` could alias `k` for LLVM.)
+        for (t, &wt) in k[..r].iter().enumerate() {
+            pair_into(
+                &mut acc,
+                &padded[t..t + w],
+                &padded[2 * r - t..2 * r - t + w],
+                wt,
+            );
         }
         tmp.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
     }
     // Vertical pass into `out`.
     let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
-        acc.fill(round);
-        for (t, &wt) in k.iter().enumerate() {
+        let src = |t: usize| {
             let sy = (y + t).saturating_sub(r).min(h - 1);
-            let s = &tmp[sy * w..(sy + 1) * w];
-            for (a, &p) in acc.iter_mut().zip(s) {
-                *a += wt * u16::from(p);
-            }
+            &tmp[sy * w..(sy + 1) * w]
+        };
+        let wc = k[r];
+        for (a, &p) in acc.iter_mut().zip(src(r)) {
+            *a = round + wc * u16::from(p);
+        }
+        for (t, &wt) in k[..r].iter().enumerate() {
+            pair_into(&mut acc, src(t), src(2 * r - t), wt);
         }
         out.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
     }
@@ -100,6 +113,16 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
         width: w,
         height: h,
         data: out,
+    }
+}
+
+/// `acc += wt · (p + q)` element-wise over equal-length rows.
+#[inline(always)]
+fn pair_into(acc: &mut [u16], p: &[u8], q: &[u8], wt: u16) {
+    let n = acc.len();
+    let (p, q) = (&p[..n], &q[..n]);
+    for x in 0..n {
+        acc[x] += wt * (u16::from(p[x]) + u16::from(q[x]));
     }
 }
 
