@@ -135,19 +135,17 @@ impl SobelRows {
         let gx = &mut g.gx[y * w..(y + 1) * w];
         let gy = &mut g.gy[y * w..(y + 1) * w];
         let m2 = &mut g.mag2[y * w..(y + 1) * w];
-        // Two loops: the 16-bit one vectorises twice as wide as a loop that
-        // also makes the 32-bit squares.
+        // One loop: split into a 16-bit loop (twice as wide) and a loop for
+        // the squares it runs fewer instructions but is slower (it reads the
+        // gradients back).
         for x in 0..w {
-            gx[x] = sm[x + 2] - sm[x];
-            gy[x] = df[x] + 2 * df[x + 1] + df[x + 2];
-        }
-        for x in 0..w {
-            // |g| ≤ 1020: the masks are no-ops that tell LLVM the factors
+            let dx = sm[x + 2] - sm[x];
+            let dy = df[x] + 2 * df[x + 1] + df[x + 2];
+            gx[x] = dx;
+            gy[x] = dy;
+            // |d| ≤ 1020: the masks are no-ops that tell LLVM the factors
             // fit 15 bits, so the squares become `pmaddwd`, not `pmulld`.
-            let (ax, ay) = (
-                i32::from(gx[x]).abs() & 0x7FF,
-                i32::from(gy[x]).abs() & 0x7FF,
-            );
+            let (ax, ay) = (i32::from(dx).abs() & 0x7FF, i32::from(dy).abs() & 0x7FF);
             m2[x] = (ax * ax + ay * ay) as u32;
         }
     }
