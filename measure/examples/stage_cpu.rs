@@ -6,6 +6,9 @@
 //! `cargo run --release -p tireeye-measure --example stage_cpu -- [STAGE|all] [N]`
 //! prints `stage  ms/call` for STAGE (or every stage), batches of at least
 //! N calls and 0.2 s CPU.
+//! It first prints a fingerprint (FNV-1a hash) of the NMS output (keep map,
+//! candidates and their strengths, histogram, weak count) and of the edges
+//! of two hysteresis runs: a faster kernel must leave it unchanged.
 //! It also writes the frame to `target/bench-frame-1080p.png` for
 //! `benches/opencv_ref.py`. For `perf stat -e task-clock`, `STAGE N raw`
 //! runs STAGE N times without timing (subtract the `none` stage's setup).
