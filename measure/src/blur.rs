@@ -39,36 +39,61 @@ pub fn kernel(sigma: f64) -> Vec<u16> {
 }
 
 /// Gaussian blur with standard deviation `sigma` pixels (≤ 0: copy).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn gaussian_blur(image: &GrayImage, sigma: f64) -> GrayImage {
+    let mut out = GrayImage::filled(0, 0, 0);
+    gaussian_blur_into(image, sigma, &mut out, &mut Vec::new());
+    out
+}
+
+/// [`gaussian_blur`] into `out`, with `scratch` for the horizontal pass:
+/// both buffers are reused (no allocation when they already hold an image
+/// of this size).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+pub fn gaussian_blur_into(
+    image: &GrayImage,
+    sigma: f64,
+    out: &mut GrayImage,
+    scratch: &mut Vec<u8>,
+) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { gaussian_blur_avx2(image, sigma) };
+        return unsafe { gaussian_blur_avx2(image, sigma, out, scratch) };
     }
-    gaussian_blur_portable(image, sigma)
+    gaussian_blur_portable(image, sigma, out, scratch)
 }
 
 /// [`gaussian_blur`] compiled with AVX2 enabled (same code, wider vectors).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn gaussian_blur_avx2(image: &GrayImage, sigma: f64) -> GrayImage {
-    gaussian_blur_portable(image, sigma)
+fn gaussian_blur_avx2(image: &GrayImage, sigma: f64, out: &mut GrayImage, scratch: &mut Vec<u8>) {
+    gaussian_blur_portable(image, sigma, out, scratch)
 }
 
 /// [`gaussian_blur`] for any CPU (SSE2 on x86-64); always inlined into both builds.
 #[inline(always)]
-pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage {
+pub(crate) fn gaussian_blur_portable(
+    image: &GrayImage,
+    sigma: f64,
+    out: &mut GrayImage,
+    scratch: &mut Vec<u8>,
+) {
     let k = kernel(sigma);
+    out.width = image.width;
+    out.height = image.height;
+    out.data.clear();
     if k.len() == 1 || image.width == 0 || image.height == 0 {
-        return image.clone();
+        out.data.extend_from_slice(&image.data);
+        return;
     }
     let (w, h) = (image.width, image.height);
     let r = k.len() / 2;
     let round = 1u16 << (WEIGHT_BITS - 1);
     // Horizontal pass into `tmp`.
     // Output rows are appended (no zeroing pass over the whole image first).
-    let mut tmp = Vec::with_capacity(w * h);
+    let tmp = scratch;
+    tmp.clear();
+    tmp.reserve(w * h);
     let mut padded = vec![0u8; w + 2 * r];
     let mut acc = vec![0u16; w];
     for y in 0..h {
@@ -94,7 +119,8 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
         tmp.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
     }
     // Vertical pass into `out`.
-    let mut out = Vec::with_capacity(w * h);
+    let out = &mut out.data;
+    out.reserve(w * h);
     for y in 0..h {
         let src = |t: usize| {
             let sy = (y + t).saturating_sub(r).min(h - 1);
@@ -108,11 +134,6 @@ pub(crate) fn gaussian_blur_portable(image: &GrayImage, sigma: f64) -> GrayImage
             pair_into(&mut acc, src(t), src(2 * r - t), wt);
         }
         out.extend(acc.iter().map(|&a| (a >> WEIGHT_BITS) as u8));
-    }
-    GrayImage {
-        width: w,
-        height: h,
-        data: out,
     }
 }
 
@@ -208,7 +229,17 @@ mod tests {
         }
         #[test]
         fn portable_build_matches_naive(img in arb_image(), sigma in 0.3f64..3.0) {
-            prop_assert_eq!(gaussian_blur_portable(&img, sigma), naive_fixed(&img, sigma));
+            let mut out = GrayImage::filled(0, 0, 0);
+            gaussian_blur_portable(&img, sigma, &mut out, &mut Vec::new());
+            prop_assert_eq!(out, naive_fixed(&img, sigma));
+        }
+        /// Into buffers that held another image: their old contents never show.
+        #[test]
+        fn blur_into_used_buffers(img in arb_image(), other in arb_image(), sigma in 0.0f64..2.0) {
+            let (mut out, mut scratch) = (GrayImage::filled(0, 0, 0), Vec::new());
+            gaussian_blur_into(&other, sigma, &mut out, &mut scratch);
+            gaussian_blur_into(&img, sigma, &mut out, &mut scratch);
+            prop_assert_eq!(&out, &gaussian_blur(&img, sigma));
         }
         #[test]
         fn blur_is_close_to_float_gaussian(img in arb_image(), sigma in 0.8f64..2.5) {

@@ -4,14 +4,14 @@
 use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{self, SearchParams};
-use crate::blur::gaussian_blur;
+use crate::blur::gaussian_blur_into;
 use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
 use crate::groove::{GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
 use crate::image::GrayImage;
-use crate::median::median_filter;
+use crate::median::median_filter_into;
 
 /// Why a frame produced no measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -97,6 +97,12 @@ pub struct Measurer {
     pub suppressed: Suppressed,
     /// Hysteresis state: the last frame's edge map.
     pub hysteresis: Hysteresis,
+    /// The last frame after the median filter.
+    pub filtered: GrayImage,
+    /// The last frame after the median filter and the Gaussian.
+    pub smoothed: GrayImage,
+    /// The Gaussian's horizontal pass.
+    scratch: Vec<u8>,
 }
 
 impl Measurer {
@@ -110,16 +116,22 @@ impl Measurer {
         if image.width < 3 || image.height < 3 {
             return FrameMeasurement::invalid(FrameReason::TooSmall);
         }
-        if image.luma_stats().p99 < config.min_p99_luma {
+        if image.p99_below(config.min_p99_luma) {
             return FrameMeasurement::invalid(FrameReason::TooDark);
         }
-        let filtered = median_filter(image, config.median_size);
-        let smoothed = gaussian_blur(&filtered, config.gaussian_sigma);
+        median_filter_into(image, config.median_size, &mut self.filtered);
+        gaussian_blur_into(
+            &self.filtered,
+            config.gaussian_sigma,
+            &mut self.smoothed,
+            &mut self.scratch,
+        );
+        let smoothed = &self.smoothed;
         let mut m = FrameMeasurement::invalid(FrameReason::NoGroove);
         let canny = config.outline == OutlineMode::Curves || config.path_canny;
         let mut in_range = true;
         if canny {
-            sobel_suppress_into(&smoothed, &mut self.gradients, &mut self.suppressed);
+            sobel_suppress_into(smoothed, &mut self.gradients, &mut self.suppressed);
             let chosen = adaptive::search(
                 &self.gradients,
                 &self.suppressed,
@@ -156,9 +168,9 @@ impl Measurer {
                 locate(&curves, &self.gradients, params)
             }
             OutlineMode::Path if canny => {
-                locate_traced(&smoothed, &self.gradients, params, outline)
+                locate_traced(smoothed, &self.gradients, params, outline)
             }
-            OutlineMode::Path => locate_traced(&smoothed, &SobelAt(&smoothed), params, outline),
+            OutlineMode::Path => locate_traced(smoothed, &SobelAt(smoothed), params, outline),
         };
         match located {
             Ok(g) => {

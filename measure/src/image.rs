@@ -8,8 +8,9 @@ use std::path::Path;
 
 use crate::error::MeasureError;
 
-/// An 8-bit single-channel image, row-major without padding.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// An 8-bit single-channel image, row-major without padding (default:
+/// 0 × 0, e.g. a buffer to be filled by a `*_into` kernel).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct GrayImage {
     /// Width in pixels.
     pub width: usize,
@@ -80,7 +81,22 @@ impl GrayImage {
         Ok(Self::from_dynamic(&decoded))
     }
 
-    /// Mean luma and the 1st/99th percentile, for the "too dark" check.
+    /// Whether the 99th percentile of luma ([`LumaStats::p99`]) is below
+    /// `level`, without a histogram: the percentile is below `level`
+    /// exactly when at most `n − ceil(0.99·n)` pixels reach it (one
+    /// vectorised compare-and-count over the image).
+    pub fn p99_below(&self, level: u8) -> bool {
+        let n = self.data.len();
+        let at_or_above: usize = self
+            .data
+            .chunks(4096)
+            .map(|c| c.iter().map(|&v| usize::from(v >= level)).sum::<usize>())
+            .sum();
+        let rank = ((0.99 * n.max(1) as f64).ceil() as usize).max(1);
+        at_or_above <= n.max(1) - rank
+    }
+
+    /// Mean luma and the 1st/99th percentile.
     pub fn luma_stats(&self) -> LumaStats {
         // Four interleaved sub-histograms: runs of equal pixels would
         // otherwise serialise the increments of one counter (store to load).
@@ -147,6 +163,9 @@ mod tests {
             prop_assert_eq!(s.p99, sorted[rank(0.99)]);
             let mean = data.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
             prop_assert!((s.mean - mean).abs() < 1e-9);
+            for level in [0u8, 1, s.p99, s.p99.saturating_add(1), 12, 255] {
+                prop_assert_eq!(img.p99_below(level), s.p99 < level, "level {}", level);
+            }
         }
     }
 }

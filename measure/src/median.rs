@@ -21,11 +21,33 @@ const LANES: usize = 32;
 
 /// Applies a `size`×`size` median (`size` 3 or 5; 0 or 1 return a copy).
 pub fn median_filter(image: &GrayImage, size: usize) -> GrayImage {
+    let mut out = GrayImage::filled(0, 0, 0);
+    median_filter_into(image, size, &mut out);
+    out
+}
+
+/// [`median_filter`] into `out`, reusing its buffer (no allocation, and
+/// no clearing pass, when it already holds an image of the same size).
+pub fn median_filter_into(image: &GrayImage, size: usize, out: &mut GrayImage) {
+    out.width = image.width;
+    out.height = image.height;
     match size {
-        3 => median3(image),
-        5 => median5(image),
-        _ => image.clone(),
+        3 => median3_into(image, &mut out.data),
+        5 => median5_into(image, &mut out.data),
+        _ => {
+            out.data.clear();
+            out.data.extend_from_slice(&image.data);
+        }
     }
+}
+
+/// Sizes `buf` to `n` bytes; contents are left for the caller to overwrite.
+fn sized(buf: &mut Vec<u8>, n: usize) -> &mut [u8] {
+    if buf.len() != n {
+        buf.clear();
+        buf.resize(n, 0);
+    }
+    buf
 }
 
 /// A ring of `N` image rows padded with `pad` replicated pixels each side:
@@ -129,33 +151,44 @@ fn drop_extremes<const L: usize>(v: &mut [[u8; L]], lo: usize, hi: usize) {
 }
 
 /// 5×5 median.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn median5(image: &GrayImage) -> GrayImage {
+    let mut data = Vec::new();
+    median5_into(image, &mut data);
+    GrayImage {
+        width: image.width,
+        height: image.height,
+        data,
+    }
+}
+
+/// [`median5`] into `out` (resized to the image).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+fn median5_into(image: &GrayImage, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { median5_avx2(image) };
+        return unsafe { median5_avx2(image, out) };
     }
-    median5_portable(image)
+    median5_portable(image, out)
 }
 
 /// [`median5`] compiled with AVX2 enabled (same code, wider vectors).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn median5_avx2(image: &GrayImage) -> GrayImage {
-    median5_portable(image)
+fn median5_avx2(image: &GrayImage, out: &mut Vec<u8>) {
+    median5_portable(image, out)
 }
 
 /// [`median5`] for any CPU (SSE2 on x86-64); always inlined into both builds.
 #[inline(always)]
-pub(crate) fn median5_portable(image: &GrayImage) -> GrayImage {
+pub(crate) fn median5_portable(image: &GrayImage, out: &mut Vec<u8>) {
     let (w, h) = (image.width, image.height);
+    let out = sized(out, w * h);
     if w == 0 || h == 0 {
-        return image.clone();
+        return;
     }
     let mut padded = PaddedRows::<5>::new(w, 2);
     let pw = padded.pw;
-    let mut out = vec![0u8; w * h];
     // Column-sorted planes for the current output row: ranks 0..5 by x.
     let mut cols = vec![0u8; 5 * pw];
     for y in 0..h {
@@ -178,11 +211,6 @@ pub(crate) fn median5_portable(image: &GrayImage) -> GrayImage {
             median5_lanes::<1>(&planes, x0, &mut dst[x0..x0 + 1]);
             x0 += 1;
         }
-    }
-    GrayImage {
-        width: w,
-        height: h,
-        data: out,
     }
 }
 
@@ -281,32 +309,43 @@ fn median5_lanes<const L: usize>(planes: &[&[u8]; 5], x0: usize, dst: &mut [u8])
 }
 
 /// 3×3 median.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn median3(image: &GrayImage) -> GrayImage {
+    let mut data = Vec::new();
+    median3_into(image, &mut data);
+    GrayImage {
+        width: image.width,
+        height: image.height,
+        data,
+    }
+}
+
+/// [`median3`] into `out` (resized to the image).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+fn median3_into(image: &GrayImage, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { median3_avx2(image) };
+        return unsafe { median3_avx2(image, out) };
     }
-    median3_portable(image)
+    median3_portable(image, out)
 }
 
 /// [`median3`] compiled with AVX2 enabled (same code, wider vectors).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn median3_avx2(image: &GrayImage) -> GrayImage {
-    median3_portable(image)
+fn median3_avx2(image: &GrayImage, out: &mut Vec<u8>) {
+    median3_portable(image, out)
 }
 
 /// [`median3`] for any CPU (SSE2 on x86-64); always inlined into both builds.
 #[inline(always)]
-pub(crate) fn median3_portable(image: &GrayImage) -> GrayImage {
+pub(crate) fn median3_portable(image: &GrayImage, out: &mut Vec<u8>) {
     let (w, h) = (image.width, image.height);
+    let out = sized(out, w * h);
     if w == 0 || h == 0 {
-        return image.clone();
+        return;
     }
     let mut padded = PaddedRows::<3>::new(w, 1);
-    let mut out = vec![0u8; w * h];
     for y in 0..h {
         let rows = padded.window(image, y);
         let dst = &mut out[y * w..(y + 1) * w];
@@ -319,11 +358,6 @@ pub(crate) fn median3_portable(image: &GrayImage) -> GrayImage {
             median3_lanes::<1>(&rows, x0, &mut dst[x0..x0 + 1]);
             x0 += 1;
         }
-    }
-    GrayImage {
-        width: w,
-        height: h,
-        data: out,
     }
 }
 
@@ -399,8 +433,24 @@ mod tests {
         }
         #[test]
         fn portable_builds_match_naive(img in arb_image()) {
-            prop_assert_eq!(median5_portable(&img), naive_median(&img, 5));
-            prop_assert_eq!(median3_portable(&img), naive_median(&img, 3));
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            median5_portable(&img, &mut a);
+            median3_portable(&img, &mut b);
+            prop_assert_eq!(a, naive_median(&img, 5).data);
+            prop_assert_eq!(b, naive_median(&img, 3).data);
+        }
+        /// Into a buffer that held another image (bigger, then the same
+        /// size): the buffer's old contents never show.
+        #[test]
+        fn filter_into_a_used_buffer(img in arb_image(), other in arb_image()) {
+            for size in [3, 5, 1] {
+                let mut out = GrayImage::filled(other.width + 3, other.height + 1, 77);
+                median_filter_into(&other, size, &mut out);
+                median_filter_into(&img, size, &mut out);
+                prop_assert_eq!(&out, &median_filter(&img, size));
+                median_filter_into(&img, size, &mut out);
+                prop_assert_eq!(&out, &median_filter(&img, size));
+            }
         }
         #[test]
         fn median3_matches_naive(img in arb_image()) {
