@@ -87,10 +87,12 @@ impl GrayImage {
     /// vectorised compare-and-count over the image).
     pub fn p99_below(&self, level: u8) -> bool {
         let n = self.data.len();
+        // Counted in bytes over chunks of at most 255 pixels (a byte sum
+        // that cannot wrap), which vectorises to byte compares and adds.
         let at_or_above: usize = self
             .data
-            .chunks(4096)
-            .map(|c| c.iter().map(|&v| usize::from(v >= level)).sum::<usize>())
+            .chunks(255)
+            .map(|c| usize::from(c.iter().fold(0u8, |a, &v| a + u8::from(v >= level))))
             .sum();
         let rank = ((0.99 * n.max(1) as f64).ceil() as usize).max(1);
         at_or_above <= n.max(1) - rank
