@@ -357,8 +357,10 @@ fn render_sequence(
         path: partial.clone(),
         message: "the frame writer thread panicked".to_string(),
     })?;
-    result?;
+    // The writer's own error first: when it stopped early, the render
+    // loop's error is only "the frame writer stopped early".
     written?;
+    result?;
 
     let truth =
         serde_json::to_vec_pretty(&model.sequence_truth()?).map_err(|e| SimError::Dataset {
