@@ -167,9 +167,7 @@ impl Measurer {
                 m.curves = Some(curves.lengths.len());
                 locate(&curves, &self.gradients, params)
             }
-            OutlineMode::Path if canny => {
-                locate_traced(smoothed, &self.gradients, params, outline)
-            }
+            OutlineMode::Path if canny => locate_traced(smoothed, &self.gradients, params, outline),
             OutlineMode::Path => locate_traced(smoothed, &SobelAt(smoothed), params, outline),
         };
         match located {

@@ -29,9 +29,12 @@
 //! `max_groove_shift_px` between consecutive valid frames around it, when
 //! a frame around it reads more than `twi_recovery_frac · h_twi_px` above
 //! the adjacent dp (erratic: a TWI only lowers dp), or when the depth is
-//! not in `(0, max_depth_mm]`. The sequence estimate is
-//! the **median** of the accepted passes' depths (robust to one bad pass;
-//! equal to the mean for two), `h_twi_px` the median of their heights.
+//! not in `(0, max_depth_mm]`. The sequence estimate is the **median of
+//! the accepted passes' depths weighted by the frames in each pass's dip**
+//! (robust to one bad pass; with equal weights the plain median, the mean
+//! for two): a real TWI at walking speed dips over several frames, a
+//! misread frame on the groove's track that passed the off-track checks
+//! over one. `h_twi_px` is the weighted median of their heights.
 //!
 //! Frame positions here are indices into the slice given, in time order.
 
@@ -120,6 +123,26 @@ fn median(v: &mut [f64]) -> Option<f64> {
     })
 }
 
+/// The weighted median of `(value, weight)` pairs (positive weights): the
+/// smallest value at which the cumulative weight reaches half the total,
+/// or the mean of it and the next value when it reaches exactly half — so
+/// with equal weights the plain median. `None` when empty.
+fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let half = 0.5 * v.iter().map(|p| p.1).sum::<f64>();
+    let mut cum = 0.0;
+    for (k, &(value, weight)) in v.iter().enumerate() {
+        cum += weight;
+        if cum > half {
+            return Some(value);
+        }
+        if cum == half {
+            return Some(v.get(k + 1).map_or(value, |next| 0.5 * (value + next.0)));
+        }
+    }
+    v.last().map(|p| p.0)
+}
+
 /// Estimates the depth of one sequence from its frames in time order.
 pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
     let mut dp: Vec<Option<f64>> = frames
@@ -173,20 +196,18 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         est.passes
             .push(estimate_pass(&g, &dp, &is_twi, frames, config));
     }
-    let mut depths: Vec<f64> = est
-        .passes
-        .iter()
-        .filter(|p| p.accepted)
-        .filter_map(|p| p.depth_mm)
-        .collect();
-    let mut heights: Vec<f64> = est
-        .passes
-        .iter()
-        .filter(|p| p.accepted)
-        .filter_map(|p| p.h_twi_px)
-        .collect();
-    est.depth_mm = median(&mut depths);
-    est.h_twi_px = median(&mut heights);
+    // Each accepted pass weighs as many frames as its dip holds: a real
+    // TWI at walking speed dips over several frames, a misread frame on
+    // the groove's track over one.
+    let weighted = |value: fn(&PassEstimate) -> Option<f64>| -> Vec<(f64, f64)> {
+        est.passes
+            .iter()
+            .filter(|p| p.accepted)
+            .filter_map(|p| value(p).map(|v| (v, p.frames.len() as f64)))
+            .collect()
+    };
+    est.depth_mm = weighted_median(&mut weighted(|p| p.depth_mm));
+    est.h_twi_px = weighted_median(&mut weighted(|p| p.h_twi_px));
     if est.depth_mm.is_none() {
         est.reason = est.passes.iter().find_map(|p| p.reason);
     }
@@ -373,4 +394,35 @@ fn estimate_pass(
     };
     pass.accepted = pass.reason.is_none();
     pass
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Equal weights: the plain median; integer weights: the median of
+        /// each value repeated that many times.
+        #[test]
+        fn weighted_median_is_the_median_of_repeated_values(
+            pairs in proptest::collection::vec((-50i32..50, 1usize..5), 1..12)
+        ) {
+            let mut plain: Vec<f64> = pairs.iter().map(|p| f64::from(p.0)).collect();
+            let mut equal: Vec<(f64, f64)> = plain.iter().map(|&v| (v, 1.0)).collect();
+            prop_assert_eq!(weighted_median(&mut equal), median(&mut plain));
+            let mut repeated: Vec<f64> = pairs
+                .iter()
+                .flat_map(|&(v, w)| std::iter::repeat_n(f64::from(v), w))
+                .collect();
+            let mut weighted: Vec<(f64, f64)> =
+                pairs.iter().map(|&(v, w)| (f64::from(v), w as f64)).collect();
+            prop_assert_eq!(weighted_median(&mut weighted), median(&mut repeated));
+        }
+    }
+
+    #[test]
+    fn weighted_median_of_nothing() {
+        assert_eq!(weighted_median(&mut []), None);
+    }
 }

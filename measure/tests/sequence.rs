@@ -192,3 +192,20 @@ fn invalid_frames_only() {
     let est = measure_sequence(&frames, &MeasureConfig::default());
     assert_eq!(est.reason, Some(SequenceReason::NoValidFrames));
 }
+
+#[test]
+fn a_one_frame_dip_weighs_less_than_a_long_real_pass() {
+    // A slow wheel's real TWI dips over six frames to 45 (6.4 mm from 60);
+    // one misread frame on the track reads 25 (2.7 mm). The plain median of
+    // the two passes would be their mean, 4.6 mm.
+    let mut dps = vec![60.0; 40];
+    for d in &mut dps[10..16] {
+        *d = 45.0;
+    }
+    dps[30] = 25.0;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 2, "{est:?}");
+    assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+    assert_eq!(est.h_twi_px, Some(15.0), "{est:?}");
+}
