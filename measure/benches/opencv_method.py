@@ -155,6 +155,7 @@ IMAGE_EXTS = (".png", ".jpg", ".jpeg")
 # this is the paper's method.
 BEYOND_THE_PAPER = {
     "outline",
+    "path_canny",
     "outline_scale_rows",
     "outline_half_width_px",
     "outline_box_height_px",

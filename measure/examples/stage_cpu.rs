@@ -15,6 +15,10 @@
 
 #![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
 
+#[path = "common/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::thread_cpu_ns;
+
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::blur::gaussian_blur;
@@ -57,14 +61,6 @@ const STAGES: [&str; 17] = [
     "whole",
     "whole_path_no_canny",
 ];
-
-/// CPU time of this thread in nanoseconds (first field of schedstat).
-fn thread_cpu_ns() -> u64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(0)
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

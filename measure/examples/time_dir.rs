@@ -1,0 +1,71 @@
+//! Single-threaded measurement time per frame on a dataset's own frames,
+//! decoding excluded (the frames are decoded first): `time_dir DIR [N]`
+//! takes the first N frames (default 40) of `DIR/sequences/*/frames/` in
+//! order and prints the thread CPU ms per frame, mean over the frames and
+//! the minimum of 3 rounds, for the default configuration, for
+//! `path_canny = false` and for `outline = "curves"` (the paper's
+//! reading). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
+//! on the same dataset.
+
+#![allow(clippy::unwrap_used)] // reason: diagnostic tool, a panic is a failed run
+
+#[path = "common/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::thread_cpu_ns;
+
+use std::path::Path;
+use tireeye_measure::{GrayImage, MeasureConfig, Measurer, OutlineMode};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = Path::new(args.get(1).map(String::as_str).unwrap_or("."));
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(40);
+    let mut seqs: Vec<_> = std::fs::read_dir(dir.join("sequences"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    seqs.sort();
+    let mut files = Vec::new();
+    for s in seqs {
+        let mut f: Vec<_> = std::fs::read_dir(s.join("frames"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        f.sort();
+        files.extend(f);
+    }
+    files.truncate(n);
+    let frames: Vec<GrayImage> = files.iter().map(|f| GrayImage::load(f).unwrap()).collect();
+    let default = MeasureConfig::default();
+    let configs = [
+        ("default (path, path_canny = true)", default.clone()),
+        (
+            "path_canny = false",
+            MeasureConfig {
+                path_canny: false,
+                ..default.clone()
+            },
+        ),
+        (
+            "outline = curves (paper)",
+            MeasureConfig {
+                outline: OutlineMode::Curves,
+                ..default
+            },
+        ),
+    ];
+    println!("{} frames of {}", frames.len(), dir.display());
+    for (name, cfg) in &configs {
+        let mut m = Measurer::new();
+        let best = (0..3)
+            .map(|_| {
+                let t0 = thread_cpu_ns();
+                for f in &frames {
+                    std::hint::black_box(m.measure(f, cfg));
+                }
+                (thread_cpu_ns() - t0) as f64 / frames.len() as f64 / 1e6
+            })
+            .fold(f64::INFINITY, f64::min);
+        println!("{name:36} {best:6.2} ms/frame CPU");
+    }
+}
