@@ -41,9 +41,11 @@ pub struct Gradients {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// Horizontal Sobel response (right − left), ±1020.
+    /// Horizontal Sobel response (right − left), ±1020; empty after
+    /// [`sobel_suppress_into`], which keeps only `mag2`.
     pub gx: Vec<i16>,
-    /// Vertical Sobel response (below − above), ±1020.
+    /// Vertical Sobel response (below − above), ±1020; empty after
+    /// [`sobel_suppress_into`].
     pub gy: Vec<i16>,
     /// `gx² + gy²`.
     pub mag2: Vec<u32>,
@@ -109,11 +111,12 @@ impl SobelRows {
         }
     }
 
-    /// Sobel of image row `y` into row `y` of `g` (sized by [`size_gradients`]).
-    /// Separable and exact: `gx = S[x+1] − S[x−1]` with `S` the vertical
-    /// smoothing, `gy = D[x−1] + 2D[x] + D[x+1]` with `D` the vertical difference.
+    /// Sobel of image row `y` into the row slices `gx`, `gy`, `m2` (each
+    /// `width` long). Separable and exact: `gx = S[x+1] − S[x−1]` with `S`
+    /// the vertical smoothing, `gy = D[x−1] + 2D[x] + D[x+1]` with `D` the
+    /// vertical difference.
     #[inline(always)]
-    fn row(&mut self, image: &GrayImage, y: usize, g: &mut Gradients) {
+    fn row(&mut self, image: &GrayImage, y: usize, gx: &mut [i16], gy: &mut [i16], m2: &mut [u32]) {
         let (w, h) = (image.width, image.height);
         let (a, b, c) = (
             image.row(y.saturating_sub(1)),
@@ -132,9 +135,7 @@ impl SobelRows {
         df[0] = df[1];
         sm[w + 1] = sm[w];
         df[w + 1] = df[w];
-        let gx = &mut g.gx[y * w..(y + 1) * w];
-        let gy = &mut g.gy[y * w..(y + 1) * w];
-        let m2 = &mut g.mag2[y * w..(y + 1) * w];
+        let (gx, gy, m2) = (&mut gx[..w], &mut gy[..w], &mut m2[..w]);
         // One loop: split into a 16-bit loop (twice as wide) and a loop for
         // the squares it runs fewer instructions but is slower (it reads the
         // gradients back).
@@ -159,8 +160,16 @@ pub(crate) fn sobel_into_portable(image: &GrayImage, g: &mut Gradients) {
         return;
     }
     let mut rows = SobelRows::new(image.width);
+    let w = image.width;
     for y in 0..image.height {
-        rows.row(image, y, g);
+        let r = y * w..(y + 1) * w;
+        rows.row(
+            image,
+            y,
+            &mut g.gx[r.clone()],
+            &mut g.gy[r.clone()],
+            &mut g.mag2[r],
+        );
     }
 }
 
@@ -326,9 +335,16 @@ impl NmsRows {
     #[inline(always)]
     fn classify(&mut self, g: &Gradients, y: usize) {
         let w = g.width;
-        let (up, cur) = (&g.mag2[(y - 1) * w..y * w], &g.mag2[y * w..(y + 1) * w]);
         let (gx, gy) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
-        classify_row(up, cur, gx, gy, &mut self.codes[y % 2][..w]);
+        self.classify_with(&g.mag2, gx, gy, w, y);
+    }
+
+    /// [`Self::classify`] with row `y`'s gradients given as rows (`mag2`:
+    /// the whole frame's strengths, rows `y − 1` and `y` computed).
+    #[inline(always)]
+    fn classify_with(&mut self, mag2: &[u32], gx: &[i16], gy: &[i16], w: usize, y: usize) {
+        let (up, cur) = (&mag2[(y - 1) * w..y * w], &mag2[y * w..(y + 1) * w]);
+        classify_row(up, cur, &gx[..w], &gy[..w], &mut self.codes[y % 2][..w]);
     }
 
     /// NMS of interior row `y` (codes of rows `y` and `y + 1` made) into `s`.
@@ -462,9 +478,11 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
 }
 
 /// Sobel gradients and non-maximum suppression in one pass over the image:
-/// the same results as [`sobel_into`] then [`suppress_into`], but each row
-/// is suppressed right after the row below it got its gradients, while the
-/// three rows it reads are still in cache.
+/// the same `mag2` and NMS results as [`sobel_into`] then
+/// [`suppress_into`], but each row is suppressed right after the row below
+/// it got its gradients, while the three rows it reads are still in cache.
+/// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
+/// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
 #[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed) {
     #[cfg(target_arch = "x86_64")]
@@ -489,15 +507,23 @@ pub(crate) fn sobel_suppress_into_portable(
     s: &mut Suppressed,
 ) {
     let (w, h) = (image.width, image.height);
-    size_gradients(image, g);
+    // Only the strengths are kept for the whole frame (hysteresis reads
+    // them); each row's gx and gy are used by NMS right away, from one row
+    // buffer, which spares writing 8 bytes a pixel.
+    g.width = w;
+    g.height = h;
+    g.gx.clear();
+    g.gy.clear();
+    g.mag2.resize(w * h, 0);
     let mut nms = NmsRows::new(s, w, h);
     if w > 0 && h > 0 {
         let mut sobel = SobelRows::new(w);
+        let (mut gx, mut gy) = (vec![0i16; w], vec![0i16; w]);
         let nms_rows = w >= 3 && h >= 3;
         for y in 0..h {
-            sobel.row(image, y, g);
+            sobel.row(image, y, &mut gx, &mut gy, &mut g.mag2[y * w..(y + 1) * w]);
             if y >= 1 && nms_rows {
-                nms.classify(g, y);
+                nms.classify_with(&g.mag2, &gx, &gy, w, y);
             }
             if y >= 2 && nms_rows {
                 nms.row(g, y - 1, s);
@@ -864,8 +890,8 @@ mod tests {
             let (mut gp, mut sp) = (Gradients::default(), Suppressed::default());
             sobel_suppress_into_portable(&img, &mut gp, &mut sp);
             for (gg, ss) in [(&gf, &sf), (&gp, &sp)] {
-                prop_assert_eq!(&gg.gx, &g.gx);
-                prop_assert_eq!(&gg.gy, &g.gy);
+                prop_assert!(gg.gx.is_empty() && gg.gy.is_empty());
+                prop_assert_eq!((gg.width, gg.height), (g.width, g.height));
                 prop_assert_eq!(&gg.mag2, &g.mag2);
                 prop_assert_eq!(&ss.keep, &s.keep);
                 prop_assert_eq!(&ss.candidates, &s.candidates);

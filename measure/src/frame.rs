@@ -165,9 +165,10 @@ impl Measurer {
                     config.min_curve_px,
                 );
                 m.curves = Some(curves.lengths.len());
-                locate(&curves, &self.gradients, params)
+                locate(&curves, &SobelAt(smoothed), params)
             }
-            OutlineMode::Path if canny => locate_traced(smoothed, &self.gradients, params, outline),
+            // The fused Sobel keeps only the strengths: gradients at the
+            // pixels the search reads are computed there.
             OutlineMode::Path => locate_traced(smoothed, &SobelAt(smoothed), params, outline),
         };
         match located {

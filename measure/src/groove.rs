@@ -173,8 +173,14 @@ impl GradientAt for SobelAt<'_> {
 }
 
 /// Locates the groove among the curve pixels.
-pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove, GrooveFailure> {
-    let w = g.width;
+/// `g` gives the Sobel responses at the curve pixels: the frame's full
+/// [`Gradients`] ([`crate::canny::sobel_into`]) or [`SobelAt`].
+pub fn locate(
+    curves: &Curves,
+    g: &impl GradientAt,
+    p: GrooveParams,
+) -> Result<Groove, GrooveFailure> {
+    let (w, _) = g.size();
     if w == 0 || curves.pixels.is_empty() {
         return Err(GrooveFailure::NotFound);
     }
@@ -183,17 +189,17 @@ pub fn locate(curves: &Curves, g: &Gradients, p: GrooveParams) -> Result<Groove,
     let mut votes = [0u64; 2];
     for &pi in &curves.pixels {
         let i = pi as usize;
-        let (gx, gy) = (i32::from(g.gx[i]).abs(), i32::from(g.gy[i]));
-        if gy.abs() < 2 * gx || gy == 0 {
+        let (x, y) = (i % w, i / w);
+        let (gx, gy) = g.at(x, y);
+        if gy.abs() < 2 * gx.abs() || gy == 0 {
             continue;
         }
         let side = usize::from(gy > 0);
-        let m = g.mag2[i];
+        let m = g.mag2(x, y);
         votes[side] += u64::from(m).isqrt();
-        let x = i % w;
         if cols[side][x].is_none_or(|o| m > o.strength) {
             cols[side][x] = Some(OutlinePoint {
-                y: subpixel_y(g, x, i / w),
+                y: subpixel_y(g, x, y),
                 strength: m,
             });
         }
