@@ -130,6 +130,12 @@ pub trait GradientAt {
         let (gx, gy) = self.at(x, y);
         (gx * gx + gy * gy) as u32
     }
+
+    /// `(gx, gy)` of rows `y0..y1` of column `x` into `out` (cleared first).
+    fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
+        out.clear();
+        out.extend((y0..y1).map(|y| self.at(x, y)));
+    }
 }
 
 impl GradientAt for Gradients {
@@ -157,6 +163,33 @@ pub struct SobelAt<'a>(pub &'a GrayImage);
 impl GradientAt for SobelAt<'_> {
     fn size(&self) -> (usize, usize) {
         (self.0.width, self.0.height)
+    }
+
+    /// Down the column, from each image row's left, centre and right
+    /// pixel once (3 reads a row instead of 8): `gx` sums the rows'
+    /// `right − left` with weights 1, 2, 1, `gy` differences the rows'
+    /// `left + 2·centre + right` below and above.
+    fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
+        out.clear();
+        if y0 >= y1 {
+            return;
+        }
+        let img = self.0;
+        let (w, h) = (img.width, img.height);
+        let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        // (right − left, left + 2·centre + right) of row yy, clamped.
+        let row = |yy: usize| {
+            let r = img.row(yy.min(h - 1));
+            let (l, c, rr) = (i32::from(r[xl]), i32::from(r[x]), i32::from(r[xr]));
+            (rr - l, l + 2 * c + rr)
+        };
+        let mut above = row(y0.saturating_sub(1));
+        let mut here = row(y0);
+        for y in y0..y1 {
+            let below = row(y + 1);
+            out.push((above.0 + 2 * here.0 + below.0, below.1 - above.1));
+            (above, here) = (here, below);
+        }
     }
 
     #[inline]
@@ -297,8 +330,7 @@ fn refine_on_gradients(
         Polarity::BrighterAbove => -1,
         Polarity::BrighterBelow => 1,
     };
-    let response = |y: usize, x: usize| {
-        let (gx, gy) = g.at(x, y);
+    let response = |(gx, gy): (i32, i32)| {
         if gy.abs() >= 2 * gx.abs() {
             (sign * gy).max(0)
         } else {
@@ -306,7 +338,9 @@ fn refine_on_gradients(
         }
     };
     let (rows, stride) = (&traced.rows, traced.stride.max(1));
-    // Responses of rows lo − 1 ..= hi + 1 of the column being refined.
+    // Gradients and responses of rows lo − 1 ..= hi + 1 of the column
+    // being refined.
+    let mut grads: Vec<(i32, i32)> = Vec::with_capacity(2 * reach + 3);
     let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
     // The Sobel ridge within `reach` of row yb in column x: (row, response).
     let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
@@ -315,8 +349,9 @@ fn refine_on_gradients(
         if lo > hi {
             return None;
         }
+        g.column(x, lo - 1, hi + 2, &mut grads);
         resp.clear();
-        resp.extend((lo - 1..=hi + 1).map(|y| response(y, x)));
+        resp.extend(grads.iter().map(|&d| response(d)));
         // Local maxima: resp[i] is row lo − 1 + i.
         let is_peak = |i: usize| resp[i] > 0 && resp[i] >= resp[i - 1] && resp[i] > resp[i + 1];
         let peaks = || (1..resp.len() - 1).filter(|&i| is_peak(i));
@@ -602,6 +637,11 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// A column for start row `y0` (every column is visited over the rows).
+    fn x_of(y0: usize, w: usize) -> usize {
+        (y0 * 7) % w
+    }
+
     proptest! {
         /// On-demand Sobel against the full-frame kernel, border pixels included.
         #[test]
@@ -616,6 +656,13 @@ mod tests {
                 for x in 0..w {
                     prop_assert_eq!(at.at(x, y), full.at(x, y), "({}, {})", x, y);
                     prop_assert_eq!(at.mag2(x, y), full.mag2(x, y));
+                }
+                // Whole column runs, from every start row.
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for y0 in 0..h {
+                    at.column(x_of(y0, w), y0, h, &mut a);
+                    full.column(x_of(y0, w), y0, h, &mut b);
+                    prop_assert_eq!(&a, &b, "column {} from row {}", x_of(y0, w), y0);
                 }
             }
         }
