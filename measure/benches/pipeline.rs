@@ -18,7 +18,7 @@ use tireeye_measure::canny::{
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{locate, locate_traced};
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::outline::{Polarity, boundary_map, trace};
+use tireeye_measure::outline::{Polarity, trace};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -95,23 +95,9 @@ fn bench(c: &mut Criterion) {
     // The traced outline (the default `outline = "path"`): its map, the
     // trace of both polarities, and the whole traced groove search.
     let op = cfg.outline_params(img.height);
-    let map = boundary_map(
-        &smooth,
-        op.half_width_px,
-        op.box_height_px,
-        op.noise_floor,
-        op.stride,
-    );
+    let map = op.boundary_map(&smooth);
     group.bench_function("outline_map", |b| {
-        b.iter(|| {
-            boundary_map(
-                black_box(&smooth),
-                op.half_width_px,
-                op.box_height_px,
-                op.noise_floor,
-                op.stride,
-            )
-        })
+        b.iter(|| op.boundary_map(black_box(&smooth)))
     });
     group.bench_function("outline_trace", |b| {
         b.iter(|| {

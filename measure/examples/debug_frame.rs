@@ -6,7 +6,7 @@
 
 use tireeye_measure::curves::link;
 use tireeye_measure::image::GrayImage;
-use tireeye_measure::outline::{Polarity, boundary_map, trace};
+use tireeye_measure::outline::{Polarity, trace};
 use tireeye_measure::{MeasureConfig, Measurer};
 
 fn main() {
@@ -42,13 +42,7 @@ fn main() {
         cfg.gaussian_sigma,
     );
     let op = cfg.outline_params(gray.height);
-    let c = boundary_map(
-        &smoothed,
-        op.half_width_px,
-        op.box_height_px,
-        op.noise_floor,
-        op.stride,
-    );
+    let c = op.boundary_map(&smoothed);
 
     for (pol, colour) in [
         (Polarity::BrighterAbove, [255, 255, 0]),

@@ -28,7 +28,7 @@ use tireeye_measure::canny::{
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::locate_traced;
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::outline::{boundary_map, trace};
+use tireeye_measure::outline::trace;
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -136,13 +136,7 @@ fn main() {
         outline: OutlineMode::Curves,
         ..cfg.clone()
     };
-    let map = boundary_map(
-        &smooth,
-        op.half_width_px,
-        op.box_height_px,
-        op.noise_floor,
-        op.stride,
-    );
+    let map = op.boundary_map(&smooth);
     let cfg_no_canny = MeasureConfig {
         path_canny: false,
         ..cfg.clone()
@@ -173,13 +167,7 @@ fn main() {
             cfg.gap_px,
             cfg.min_curve_px,
         ))),
-        "outline_map" => drop(black_box(boundary_map(
-            &smooth,
-            op.half_width_px,
-            op.box_height_px,
-            op.noise_floor,
-            op.stride,
-        ))),
+        "outline_map" => drop(black_box(op.boundary_map(&smooth))),
         "trace" => drop(black_box((
             trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op),
             trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op),

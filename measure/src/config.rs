@@ -92,10 +92,11 @@ pub struct MeasureConfig {
     /// With `outline = "path"`, whether the adaptive Canny still runs. The
     /// traced outline does not use its edges, so it then only reports
     /// (thresholds, tries, edge intensity, the `edge_intensity_unreachable`
-    /// reason); `false` skips it and its Sobel over the whole frame — the
-    /// outline's refinement computes Sobel responses only next to the
-    /// traced paths, with the same values — about 5 ms less per 1080p
-    /// frame. Default `true`: every frame reports the paper's thresholds.
+    /// reason); `false` skips it and its Sobel over the whole frame (the
+    /// outline's refinement computes its Sobel responses next to the
+    /// traced paths either way), about 5 ms less per 1080p frame with the
+    /// same depths. Default `true`: every frame reports the paper's
+    /// thresholds.
     pub path_canny: bool,
     /// The outline's box sizes, grid and jump cost below are for an image
     /// this many rows high; a frame of another height scales them by

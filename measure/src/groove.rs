@@ -45,7 +45,7 @@ use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::image::GrayImage;
-use crate::outline::{OutlineParams, Polarity, Traced, boundary_map, trace};
+use crate::outline::{OutlineParams, Polarity, Traced, trace};
 use std::collections::VecDeque;
 
 /// Where the road is in the image.
@@ -138,6 +138,9 @@ pub trait GradientAt {
     }
 }
 
+/// From [`crate::canny::sobel_into`]'s full arrays (after
+/// [`crate::canny::sobel_suppress_into`], which keeps only `mag2`, read
+/// the gradients through [`SobelAt`] instead).
 impl GradientAt for Gradients {
     fn size(&self) -> (usize, usize) {
         (self.width, self.height)
@@ -286,13 +289,7 @@ pub fn locate_traced(
     if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
         return Err(GrooveFailure::NotFound);
     }
-    let map = boundary_map(
-        smoothed,
-        op.half_width_px,
-        op.box_height_px,
-        op.noise_floor,
-        op.stride,
-    );
+    let map = op.boundary_map(smoothed);
     let reach = op.box_height_px.div_ceil(2).max(op.stride + 1);
     let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
     for polarity in [Polarity::BrighterAbove, Polarity::BrighterBelow] {

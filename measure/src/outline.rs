@@ -53,6 +53,20 @@ pub struct OutlineParams {
     pub stride: usize,
 }
 
+impl OutlineParams {
+    /// The boundary map of `image` with these parameters' boxes, noise
+    /// floor and grid ([`boundary_map`]).
+    pub fn boundary_map(&self, image: &GrayImage) -> BoundaryMap {
+        boundary_map(
+            image,
+            self.half_width_px,
+            self.box_height_px,
+            self.noise_floor,
+            self.stride,
+        )
+    }
+}
+
 /// Which side of the boundary is brighter: the sign of the boundary map.
 /// The paper's tire is darker than the road; at dusk with an illuminator
 /// beside the camera the near tire is the brighter one, so both are traced.

@@ -549,8 +549,7 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
             road::DEFAULT_TEXEL_MM,
             params.seed,
         )?;
-        dirt::darken_road(&mut road, &mask, wet)?;
-        dirt::mark_wet_specular(&mut road, &mask, wet)?;
+        dirt::wet_road(&mut road, &mask, wet)?;
     }
     let mut statics = Vec::new();
     if params.arch {

@@ -751,19 +751,25 @@ mod tests {
         assert!(defocus(&img, &depth[1..], 300.0, &defocus_on()).is_err());
     }
 
-    #[test]
-    fn in_focus_edge_does_not_bleed_into_the_blurred_road() {
-        let (w, h) = (64u32, 32u32);
-        // Black in-focus tire on the left, white road at 400 mm on the right.
+    /// A black in-focus tire (100 mm) on the left half, a white road at
+    /// 400 mm on the right: the image and its depth map.
+    fn tire_beside_road(w: u32, h: u32) -> (LinearImage, Vec<f32>) {
         let mut img = LinearImage::filled(w, h, [1.0; 3]);
         for y in 0..h {
             for x in 0..w / 2 {
                 img.set(x, y, [0.0; 3]);
             }
         }
-        let depth: Vec<f32> = (0..w * h)
+        let depth = (0..w * h)
             .map(|i| if i % w < w / 2 { 100.0 } else { 400.0 })
             .collect();
+        (img, depth)
+    }
+
+    #[test]
+    fn in_focus_edge_does_not_bleed_into_the_blurred_road() {
+        let (w, h) = (64u32, 32u32);
+        let (img, depth) = tire_beside_road(w, h);
         let out = defocus(&img, &depth, 300.0, &defocus_on()).unwrap();
         for y in 0..h {
             assert_eq!(out.get(w / 2 - 1, y), [0.0; 3]);
@@ -845,15 +851,7 @@ mod tests {
         let (w, h) = (160u32, 48u32);
         // As above, road radius ≈ 18.5 px: the levels of radius 16 and 32
         // (4× and 8× coarser grids).
-        let mut img = LinearImage::filled(w, h, [1.0; 3]);
-        for y in 0..h {
-            for x in 0..w / 2 {
-                img.set(x, y, [0.0; 3]);
-            }
-        }
-        let depth: Vec<f32> = (0..w * h)
-            .map(|i| if i % w < w / 2 { 100.0 } else { 400.0 })
-            .collect();
+        let (img, depth) = tire_beside_road(w, h);
         let radius = blur_radius_map(&img, &depth, 2000.0, &defocus_on()).unwrap();
         assert!((radius[(w - 1) as usize] - 18.49).abs() < 0.01);
         let out = defocus(&img, &depth, 2000.0, &defocus_on()).unwrap();

@@ -14,9 +14,9 @@
 //!   0..1. Water filling the pores darkens a rough surface (internal
 //!   reflection in the film; wet asphalt reflects roughly half of its dry
 //!   diffuse light) and adds a specular film: [`WetConfig::albedo_factor`]
-//!   and [`WetConfig::specular`] per texel; [`darken_road`] applies the
-//!   first to a [`RoadTexture`], [`mark_wet_specular`] writes the second
-//!   into its alpha for the renderer's sun highlight.
+//!   and [`WetConfig::specular`] per texel; [`wet_road`] applies the
+//!   first to a [`RoadTexture`]'s colour and writes the second into its
+//!   alpha for the renderer's sun highlight.
 //! * **Stones in the groove** ([`place_stones`]): positions and sizes on a
 //!   main groove's floor in the tire frame, some at tire angles that pass
 //!   the camera's grazing line (where they disturb the groove-floor outline
@@ -310,8 +310,16 @@ pub fn wet_mask(
     })
 }
 
-/// The wet mask must cover the road texture texel for texel.
-fn check_mask_size(road: &RoadTexture, mask: &WetMask) -> Result<(), EffectError> {
+/// Wets a road texture by the mask, in one pass: darkens its RGB by the
+/// wet albedo factor per texel, and writes the patches' specular strength
+/// into its alpha, `255·(1 − specular(wetness))` (dry texels stay 255: the
+/// renderer adds the water film's sun highlight where it is lower). An
+/// error when the mask is not the texture's size.
+pub fn wet_road(
+    road: &mut RoadTexture,
+    mask: &WetMask,
+    cfg: &WetConfig,
+) -> Result<(), EffectError> {
     if road.width != mask.width || road.height != mask.height {
         return Err(EffectError::SizeMismatch {
             what: "wet mask",
@@ -321,36 +329,11 @@ fn check_mask_size(road: &RoadTexture, mask: &WetMask) -> Result<(), EffectError
             want_h: road.height,
         });
     }
-    Ok(())
-}
-
-/// Darkens a road texture's RGB by the wet albedo factor per texel (alpha
-/// untouched; the renderer takes the specular from the mask).
-pub fn darken_road(
-    road: &mut RoadTexture,
-    mask: &WetMask,
-    cfg: &WetConfig,
-) -> Result<(), EffectError> {
-    check_mask_size(road, mask)?;
     for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
         let k = cfg.albedo_factor(w);
         for c in &mut px[..3] {
             *c = (f32::from(*c) * k).round().clamp(0.0, 255.0) as u8;
         }
-    }
-    Ok(())
-}
-
-/// Writes the wet patches' specular strength into a road texture's alpha,
-/// `255·(1 − specular(wetness))` per texel (dry texels stay 255: the renderer
-/// adds the water film's sun highlight where it is lower).
-pub fn mark_wet_specular(
-    road: &mut RoadTexture,
-    mask: &WetMask,
-    cfg: &WetConfig,
-) -> Result<(), EffectError> {
-    check_mask_size(road, mask)?;
-    for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
         px[3] = (255.0 * (1.0 - cfg.specular(w))).round().clamp(0.0, 255.0) as u8;
     }
     Ok(())
@@ -885,16 +868,15 @@ mod tests {
             texel_mm: texel,
             rgba: vec![200; (w * h * 4) as usize],
         };
-        darken_road(&mut road, &m, &cfg).unwrap();
+        wet_road(&mut road, &m, &cfg).unwrap();
         for (px, &wv) in road.rgba.chunks_exact(4).zip(&m.wetness) {
             if wv == 1.0 {
-                assert_eq!(px, [100, 100, 100, 200]);
+                assert_eq!(px[..3], [100, 100, 100]);
             } else if wv == 0.0 {
-                assert_eq!(px, [200, 200, 200, 200]);
+                assert_eq!(px[..3], [200, 200, 200]);
             }
         }
         assert!((cfg.specular(1.0) - 1.0).abs() < 1e-6 && cfg.specular(0.0) == 0.0);
-        mark_wet_specular(&mut road, &m, &cfg).unwrap();
         for (px, &wv) in road.rgba.chunks_exact(4).zip(&m.wetness) {
             let expected = (255.0 * (1.0 - wv)).round() as u8;
             assert_eq!(px[3], expected);
@@ -906,8 +888,7 @@ mod tests {
             height: 2,
             wetness: vec![0.0; 4],
         };
-        assert!(darken_road(&mut road, &wrong, &cfg).is_err());
-        assert!(mark_wet_specular(&mut road, &wrong, &cfg).is_err());
+        assert!(wet_road(&mut road, &wrong, &cfg).is_err());
     }
 
     #[test]
