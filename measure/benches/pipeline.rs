@@ -11,12 +11,13 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
+use tireeye_measure::band::SmoothedBand;
 use tireeye_measure::blur::gaussian_blur;
 use tireeye_measure::canny::{
     Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::{locate, locate_traced};
+use tireeye_measure::groove::{SobelAt, locate, locate_traced, plan_refinement};
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::outline::{Polarity, trace};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
@@ -91,13 +92,19 @@ fn bench(c: &mut Criterion) {
     });
     let curves = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
     let gp = cfg.groove_params();
-    group.bench_function("groove", |b| b.iter(|| locate(black_box(&curves), &g, gp)));
-    // The traced outline (the default `outline = "path"`): its map, the
-    // trace of both polarities, and the whole traced groove search.
+    // `g` holds only strengths after the fused Sobel+NMS: the search reads
+    // its gradients on demand.
+    group.bench_function("groove", |b| {
+        b.iter(|| locate(black_box(&curves), &SobelAt(&smooth), gp))
+    });
+    // The traced outline (the default `outline = "path"`): its map (of
+    // the raw frame), the trace of both polarities, and the whole traced
+    // groove search, on the frame smoothed whole and with only the bands
+    // around the paths smoothed (`path_canny = false`, the default).
     let op = cfg.outline_params(img.height);
-    let map = op.boundary_map(&smooth);
+    let map = op.boundary_map(&img);
     group.bench_function("outline_map", |b| {
-        b.iter(|| op.boundary_map(black_box(&smooth)))
+        b.iter(|| op.boundary_map(black_box(&img)))
     });
     group.bench_function("outline_trace", |b| {
         b.iter(|| {
@@ -106,7 +113,24 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.bench_function("groove_traced", |b| {
-        b.iter(|| locate_traced(black_box(&smooth), &g, gp, op))
+        b.iter(|| locate_traced(black_box(&img), |_, _| SobelAt(&smooth), gp, op))
+    });
+    let smoothing = cfg.smoothing();
+    group.bench_function("groove_traced_band", |b| {
+        b.iter(|| {
+            locate_traced(
+                black_box(&img),
+                |path, reach| {
+                    let mut band = SmoothedBand::new(&img, smoothing);
+                    for (x, y0, y1) in plan_refinement(path, img.width, img.height, reach) {
+                        band.plan(x, y0, y1);
+                    }
+                    band
+                },
+                gp,
+                op,
+            )
+        })
     });
     let mut m = Measurer::new();
     let fm = m.measure(&img, &cfg);
@@ -125,13 +149,14 @@ fn bench(c: &mut Criterion) {
     group.bench_function("whole_pipeline_curves", |b| {
         b.iter(|| m.measure(black_box(&img), &cfg_curves))
     });
-    // The traced outline without the adaptive Canny it does not use.
-    let cfg_no_canny = MeasureConfig {
-        path_canny: false,
+    // The traced outline with the adaptive Canny it does not use (and the
+    // whole frame smoothed for it): `path_canny = true`.
+    let cfg_path_canny = MeasureConfig {
+        path_canny: true,
         ..cfg.clone()
     };
-    group.bench_function("whole_pipeline_path_no_canny", |b| {
-        b.iter(|| m.measure(black_box(&img), &cfg_no_canny))
+    group.bench_function("whole_pipeline_path_canny", |b| {
+        b.iter(|| m.measure(black_box(&img), &cfg_path_canny))
     });
 
     #[cfg(feature = "kornia-bench")]

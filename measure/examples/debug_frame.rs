@@ -36,13 +36,9 @@ fn main() {
         rgb[i..i + 3].copy_from_slice(&[0, 255, 0]);
     }
     // The traced outlines (road above: yellow, road below: magenta), on
-    // the same smoothed image the measurement traces.
-    let smoothed = tireeye_measure::blur::gaussian_blur(
-        &tireeye_measure::median::median_filter(&gray, cfg.median_size),
-        cfg.gaussian_sigma,
-    );
+    // the raw frame's map, as the measurement traces them.
     let op = cfg.outline_params(gray.height);
-    let c = op.boundary_map(&smoothed);
+    let c = op.boundary_map(&gray);
 
     for (pol, colour) in [
         (Polarity::BrighterAbove, [255, 255, 0]),

@@ -21,12 +21,13 @@ use cpu_time::thread_cpu_ns;
 
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
+use tireeye_measure::band::SmoothedBand;
 use tireeye_measure::blur::gaussian_blur;
 use tireeye_measure::canny::{
     Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::locate_traced;
+use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::outline::trace;
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
@@ -42,7 +43,7 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 17] = [
+const STAGES: [&str; 18] = [
     "median3",
     "median5",
     "gauss",
@@ -57,9 +58,10 @@ const STAGES: [&str; 17] = [
     "outline_map",
     "trace",
     "outline",
+    "outline_band",
     "whole_curves",
     "whole",
-    "whole_path_no_canny",
+    "whole_path_canny",
 ];
 
 fn main() {
@@ -136,11 +138,31 @@ fn main() {
         outline: OutlineMode::Curves,
         ..cfg.clone()
     };
-    let map = op.boundary_map(&smooth);
-    let cfg_no_canny = MeasureConfig {
-        path_canny: false,
+    let map = op.boundary_map(&img);
+    let cfg_path_canny = MeasureConfig {
+        path_canny: true,
         ..cfg.clone()
     };
+    // How much of the frame the bands around the two traced paths smooth.
+    let mut band_px = Vec::new();
+    for pol in [
+        tireeye_measure::outline::Polarity::BrighterAbove,
+        tireeye_measure::outline::Polarity::BrighterBelow,
+    ] {
+        if let Some(path) = trace(&map, pol, op) {
+            let mut band = SmoothedBand::new(&img, cfg.smoothing());
+            let reach = tireeye_measure::groove::refinement_reach(op);
+            for (x, y0, y1) in plan_refinement(&path, img.width, img.height, reach) {
+                band.plan(x, y0, y1);
+            }
+            let mut out = Vec::new();
+            for (x, y0, y1) in plan_refinement(&path, img.width, img.height, reach) {
+                tireeye_measure::groove::GradientAt::column(&band, x, y0, y1, &mut out);
+            }
+            band_px.push(band.smoothed_pixels() as f64 / (img.width * img.height) as f64);
+        }
+    }
+    println!("bands smooth {band_px:.3?} of the frame");
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
@@ -167,15 +189,32 @@ fn main() {
             cfg.gap_px,
             cfg.min_curve_px,
         ))),
-        "outline_map" => drop(black_box(op.boundary_map(&smooth))),
+        "outline_map" => drop(black_box(op.boundary_map(&img))),
         "trace" => drop(black_box((
             trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op),
             trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op),
         ))),
-        "outline" => drop(black_box(locate_traced(&smooth, &g, gp, op))),
+        "outline" => drop(black_box(locate_traced(
+            &img,
+            |_, _| SobelAt(&smooth),
+            gp,
+            op,
+        ))),
+        "outline_band" => drop(black_box(locate_traced(
+            &img,
+            |path, reach| {
+                let mut band = SmoothedBand::new(&img, cfg.smoothing());
+                for (x, y0, y1) in plan_refinement(path, img.width, img.height, reach) {
+                    band.plan(x, y0, y1);
+                }
+                band
+            },
+            gp,
+            op,
+        ))),
         "whole" => drop(black_box(m.measure(&img, &cfg))),
         "whole_curves" => drop(black_box(m.measure(&img, &cfg_curves))),
-        "whole_path_no_canny" => drop(black_box(m.measure(&img, &cfg_no_canny))),
+        "whole_path_canny" => drop(black_box(m.measure(&img, &cfg_path_canny))),
         _ => {}
     };
     if raw {

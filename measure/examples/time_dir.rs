@@ -3,7 +3,7 @@
 //! takes the first N frames (default 40) of `DIR/sequences/*/frames/` in
 //! order and prints the thread CPU ms per frame, mean over the frames and
 //! the minimum of 3 rounds, for the default configuration, for
-//! `path_canny = false` and for `outline = "curves"` (the paper's
+//! `path_canny = true` and for `outline = "curves"` (the paper's
 //! reading). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
 //! on the same dataset.
 
@@ -38,11 +38,11 @@ fn main() {
     let frames: Vec<GrayImage> = files.iter().map(|f| GrayImage::load(f).unwrap()).collect();
     let default = MeasureConfig::default();
     let configs = [
-        ("default (path, path_canny = true)", default.clone()),
+        ("default (path, path_canny = false)", default.clone()),
         (
-            "path_canny = false",
+            "path_canny = true",
             MeasureConfig {
-                path_canny: false,
+                path_canny: true,
                 ..default.clone()
             },
         ),

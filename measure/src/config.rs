@@ -92,11 +92,12 @@ pub struct MeasureConfig {
     /// With `outline = "path"`, whether the adaptive Canny still runs. The
     /// traced outline does not use its edges, so it then only reports
     /// (thresholds, tries, edge intensity, the `edge_intensity_unreachable`
-    /// reason); `false` skips it and its Sobel over the whole frame (the
-    /// outline's refinement computes its Sobel responses next to the
-    /// traced paths either way), about 5 ms less per 1080p frame with the
-    /// same depths. Default `true`: every frame reports the paper's
-    /// thresholds.
+    /// reason) and needs the whole frame smoothed. Default `false`: the
+    /// Canny is skipped, and the median and the Gaussian are computed only
+    /// in bands around the traced paths, where the refinement reads
+    /// ([`crate::band`]) — the same depths (the band's smoothing is the
+    /// whole frame's, exactly), about 9 ms less per 1080p frame; frames
+    /// report `tries` 0 and no thresholds.
     pub path_canny: bool,
     /// The outline's box sizes, grid and jump cost below are for an image
     /// this many rows high; a frame of another height scales them by
@@ -207,7 +208,7 @@ impl Default for MeasureConfig {
             gap_px: 2,
             min_curve_px: 40,
             outline: OutlineMode::Path,
-            path_canny: true,
+            path_canny: false,
             outline_scale_rows: 1080,
             outline_half_width_px: 8,
             outline_box_height_px: 12,
@@ -250,6 +251,14 @@ impl MeasureConfig {
             max_width_px: self.max_groove_width_px,
             flank_widths: self.tread_flank_widths,
             tread_model: self.tread_model,
+        }
+    }
+
+    /// The median and Gaussian before edge detection.
+    pub fn smoothing(&self) -> crate::band::Smoothing {
+        crate::band::Smoothing {
+            median_size: self.median_size,
+            sigma: self.gaussian_sigma,
         }
     }
 

@@ -4,14 +4,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{self, SearchParams};
-use crate::blur::gaussian_blur_into;
+use crate::band::SmoothedBand;
 use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
+use crate::groove::{GrooveFailure, RoadSide, SobelAt, locate, locate_traced, plan_refinement};
 use crate::image::GrayImage;
-use crate::median::median_filter_into;
 
 /// Why a frame produced no measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -97,9 +96,12 @@ pub struct Measurer {
     pub suppressed: Suppressed,
     /// Hysteresis state: the last frame's edge map.
     pub hysteresis: Hysteresis,
-    /// The last frame after the median filter.
+    /// The last frame after the median filter (not updated with
+    /// `outline = "path"` and `path_canny = false`, which smooths only
+    /// bands around the traced outline).
     pub filtered: GrayImage,
-    /// The last frame after the median filter and the Gaussian.
+    /// The last frame after the median filter and the Gaussian (as
+    /// `filtered`).
     pub smoothed: GrayImage,
     /// The Gaussian's horizontal pass.
     scratch: Vec<u8>,
@@ -119,16 +121,20 @@ impl Measurer {
         if image.p99_below(config.min_p99_luma) {
             return FrameMeasurement::invalid(FrameReason::TooDark);
         }
-        median_filter_into(image, config.median_size, &mut self.filtered);
-        gaussian_blur_into(
-            &self.filtered,
-            config.gaussian_sigma,
-            &mut self.smoothed,
-            &mut self.scratch,
-        );
-        let smoothed = &self.smoothed;
         let mut m = FrameMeasurement::invalid(FrameReason::NoGroove);
         let canny = config.outline == OutlineMode::Curves || config.path_canny;
+        let smoothing = config.smoothing();
+        if canny {
+            // Canny reads the whole frame smoothed; without it only the
+            // traced outline's bands are (`SmoothedBand`).
+            smoothing.apply_into(
+                image,
+                &mut self.filtered,
+                &mut self.smoothed,
+                &mut self.scratch,
+            );
+        }
+        let smoothed = &self.smoothed;
         let mut in_range = true;
         if canny {
             sobel_suppress_into(smoothed, &mut self.gradients, &mut self.suppressed);
@@ -169,7 +175,21 @@ impl Measurer {
             }
             // The fused Sobel keeps only the strengths: gradients at the
             // pixels the search reads are computed there.
-            OutlineMode::Path => locate_traced(smoothed, &SobelAt(smoothed), params, outline),
+            OutlineMode::Path if canny => {
+                locate_traced(image, |_, _| SobelAt(smoothed), params, outline)
+            }
+            OutlineMode::Path => locate_traced(
+                image,
+                |path, reach| {
+                    let mut band = SmoothedBand::new(image, smoothing);
+                    for (x, y0, y1) in plan_refinement(path, image.width, image.height, reach) {
+                        band.plan(x, y0, y1);
+                    }
+                    band
+                },
+                params,
+                outline,
+            ),
         };
         match located {
             Ok(g) => {

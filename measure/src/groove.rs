@@ -163,6 +163,26 @@ impl GradientAt for Gradients {
 #[derive(Debug, Clone, Copy)]
 pub struct SobelAt<'a>(pub &'a GrayImage);
 
+impl SobelAt<'_> {
+    /// The column sums of [`GradientAt::column`] for rows `y0 .. y0 +
+    /// out.len()` into `out`, from `row(y)` = (right − left, left +
+    /// 2·centre + right) of image row `y` (clamped into the image by
+    /// `row`; `y0 − 1` is asked for as `y0.saturating_sub(1)`).
+    pub(crate) fn column_from_rows(
+        row: impl Fn(usize) -> (i32, i32),
+        y0: usize,
+        out: &mut [(i32, i32)],
+    ) {
+        let mut above = row(y0.saturating_sub(1));
+        let mut here = row(y0);
+        for (y, o) in (y0..).zip(out.iter_mut()) {
+            let below = row(y + 1);
+            *o = (above.0 + 2 * here.0 + below.0, below.1 - above.1);
+            (above, here) = (here, below);
+        }
+    }
+}
+
 impl GradientAt for SobelAt<'_> {
     fn size(&self) -> (usize, usize) {
         (self.0.width, self.0.height)
@@ -186,13 +206,8 @@ impl GradientAt for SobelAt<'_> {
             let (l, c, rr) = (i32::from(r[xl]), i32::from(r[x]), i32::from(r[xr]));
             (rr - l, l + 2 * c + rr)
         };
-        let mut above = row(y0.saturating_sub(1));
-        let mut here = row(y0);
-        for y in y0..y1 {
-            let below = row(y + 1);
-            out.push((above.0 + 2 * here.0 + below.0, below.1 - above.1));
-            (above, here) = (here, below);
-        }
+        out.resize(y1 - y0, (0, 0));
+        Self::column_from_rows(row, y0, out);
     }
 
     #[inline]
@@ -277,24 +292,32 @@ fn first_groove<'a>(
 /// Paths are tried best score first, each with the notch reaching down
 /// (road at the top) and up (road at the bottom), the side on which the
 /// brighter region lies first (the paper's darker tire). `g` gives the
-/// Sobel responses of `smoothed`: the frame's [`Gradients`] when computed
-/// anyway, else [`SobelAt`] (only a band of rows around each path is read).
-pub fn locate_traced(
-    smoothed: &GrayImage,
-    g: &impl GradientAt,
+/// Sobel responses of the smoothed frame: `gradients(path, reach)` gives
+/// them for refining `path`, which reads only rows within `reach` (+2) of
+/// it ([`plan_refinement`] lists them) — [`SobelAt`] on the frame smoothed
+/// whole, or a [`crate::band::SmoothedBand`] that smooths only those rows.
+/// The boundary map is built on `image` as given (the raw frame: its box
+/// statistics need no smoothing, and a median would only narrow the
+/// road's texture that the map weighs).
+pub fn locate_traced<G: GradientAt>(
+    image: &GrayImage,
+    mut gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
 ) -> Result<Groove, GrooveFailure> {
-    let (w, h) = g.size();
-    if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
+    if image.width == 0 || image.height < 3 {
         return Err(GrooveFailure::NotFound);
     }
-    let map = op.boundary_map(smoothed);
-    let reach = op.box_height_px.div_ceil(2).max(op.stride + 1);
+    let map = op.boundary_map(image);
+    let reach = refinement_reach(op);
     let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
     for polarity in [Polarity::BrighterAbove, Polarity::BrighterBelow] {
         if let Some(t) = trace(&map, polarity, op) {
-            let cols = refine_on_gradients(&t, g, polarity, reach);
+            let g = gradients(&t, reach);
+            if g.size() != (image.width, image.height) {
+                return Err(GrooveFailure::NotFound);
+            }
+            let cols = refine_on_gradients(&t, &g, polarity, reach);
             traced.push((polarity, t.score, cols));
         }
     }
@@ -307,6 +330,53 @@ pub fn locate_traced(
         sides.map(|road| (cols.as_slice(), road))
     });
     first_groove(tries, p)
+}
+
+/// Rows either side of the traced path that the refinement searches.
+pub fn refinement_reach(op: OutlineParams) -> usize {
+    op.box_height_px.div_ceil(2).max(op.stride + 1)
+}
+
+/// The path rows that image column `x` is refined next to: those of the
+/// grid columns either side of it (between them, one may be across a
+/// groove wall), the second `None` when it is the same row.
+fn path_rows(rows: &[Option<u32>], stride: usize, x: usize) -> [Option<u32>; 2] {
+    let last = rows.len().saturating_sub(1);
+    let i0 = (x / stride.max(1)).min(last);
+    let i1 = (i0 + 1).min(last);
+    let (r0, r1) = (
+        rows.get(i0).copied().flatten(),
+        rows.get(i1).copied().flatten(),
+    );
+    [r0, r1.filter(|&r| Some(r) != r0)]
+}
+
+/// Rows `lo..=hi` of the ridge search next to path row `yb` (interior
+/// rows within `reach`), `None` when there are none.
+fn ridge_rows(yb: usize, reach: usize, h: usize) -> Option<(usize, usize)> {
+    let lo = yb.saturating_sub(reach).max(1);
+    let hi = (yb + reach).min(h.saturating_sub(2));
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// Every Sobel read of refining `traced` in a `width × height` frame
+/// with `reach` ([`locate_traced`]): `(x, y0, y1)`, rows `y0..y1` of column
+/// `x` (the ridge search's rows and their neighbours, which the local
+/// maxima and the sub-pixel fit read). A [`crate::band::SmoothedBand`]
+/// planned with them smooths each tile once.
+pub fn plan_refinement(
+    traced: &Traced,
+    width: usize,
+    height: usize,
+    reach: usize,
+) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+    (0..width).flat_map(move |x| {
+        path_rows(&traced.rows, traced.stride, x)
+            .into_iter()
+            .flatten()
+            .filter_map(move |yb| ridge_rows(yb as usize, reach, height))
+            .map(move |(lo, hi)| (x, lo - 1, hi + 2))
+    })
 }
 
 /// Per column, the Sobel ridge of the traced boundary: within `reach` rows
@@ -341,11 +411,7 @@ fn refine_on_gradients(
     let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
     // The Sobel ridge within `reach` of row yb in column x: (row, response).
     let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
-        let lo = yb.saturating_sub(reach).max(1);
-        let hi = (yb + reach).min(h - 2);
-        if lo > hi {
-            return None;
-        }
+        let (lo, hi) = ridge_rows(yb, reach, h)?;
         g.column(x, lo - 1, hi + 2, &mut grads);
         resp.clear();
         resp.extend(grads.iter().map(|&d| response(d)));
@@ -364,16 +430,8 @@ fn refine_on_gradients(
         .map(|x| {
             // Between two grid columns (one may be across a groove wall):
             // the ridge next to either path row, the stronger one.
-            let i0 = (x / stride).min(rows.len().saturating_sub(1));
-            let i1 = (i0 + 1).min(rows.len().saturating_sub(1));
-            let (r0, r1) = (
-                rows.get(i0).copied().flatten(),
-                rows.get(i1).copied().flatten(),
-            );
-            // The same path row twice: one search.
-            let r1 = r1.filter(|&r| Some(r) != r0);
             let mut best: Option<(usize, i32)> = None;
-            for yb in [r0, r1].into_iter().flatten() {
+            for yb in path_rows(rows, stride, x).into_iter().flatten() {
                 if let Some(r) = ridge(x, yb as usize) {
                     // The later one on equal responses, as `max_by_key`.
                     if best.is_none_or(|b| r.1 >= b.1) {

@@ -16,6 +16,7 @@
 //! coordinates, x right, y down.
 
 pub mod adaptive;
+pub mod band;
 pub mod blur;
 pub mod canny;
 pub mod config;

@@ -4,7 +4,9 @@
 
 mod common;
 use common::synth::Scene;
-use tireeye_measure::{FrameReason, GrayImage, MeasureConfig, RoadSide, measure_frame};
+use tireeye_measure::{
+    FrameReason, GrayImage, MeasureConfig, OutlineMode, RoadSide, measure_frame,
+};
 
 fn dp_of(scene: &Scene) -> f64 {
     let m = measure_frame(&scene.draw(), &MeasureConfig::default());
@@ -14,12 +16,26 @@ fn dp_of(scene: &Scene) -> f64 {
 
 #[test]
 fn flat_image_has_no_edges_and_no_groove() {
-    let m = measure_frame(&GrayImage::filled(300, 200, 128), &MeasureConfig::default());
-    assert!(!m.valid);
-    assert_eq!(m.dp_px, None);
-    assert_eq!(m.edge_intensity, 0.0);
-    assert!(!m.intensity_in_range);
-    assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
+    let flat = GrayImage::filled(300, 200, 128);
+    // With the adaptive Canny (the paper's curves, or the traced outline
+    // asked to run it): no edge pixel at any threshold.
+    for outline in [OutlineMode::Curves, OutlineMode::Path] {
+        let cfg = MeasureConfig {
+            outline,
+            path_canny: true,
+            ..MeasureConfig::default()
+        };
+        let m = measure_frame(&flat, &cfg);
+        assert!(!m.valid);
+        assert_eq!(m.dp_px, None);
+        assert_eq!(m.edge_intensity, 0.0);
+        assert!(!m.intensity_in_range);
+        assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
+    }
+    // The default traced outline without it: no groove.
+    let m = measure_frame(&flat, &MeasureConfig::default());
+    assert_eq!((m.valid, m.dp_px), (false, None));
+    assert_eq!(m.reason, Some(FrameReason::NoGroove));
 }
 
 #[test]
@@ -157,7 +173,11 @@ fn too_dark_frame_is_flagged() {
 
 #[test]
 fn adaptive_search_reaches_range_on_dark_bright_and_low_contrast() {
-    let cfg = MeasureConfig::default();
+    // The traced outline skips the Canny by default: ask for it.
+    let cfg = MeasureConfig {
+        path_canny: true,
+        ..MeasureConfig::default()
+    };
     let cases = [
         (
             "dark",
@@ -218,6 +238,7 @@ fn adaptive_search_says_when_range_is_unreachable() {
     let cfg = MeasureConfig {
         intensity_lo: 0.1,
         intensity_hi: 0.2,
+        path_canny: true,
         ..MeasureConfig::default()
     };
     let m = measure_frame(&s.draw(), &cfg);
@@ -274,14 +295,17 @@ fn lit_tire_against_a_dark_road() {
 #[test]
 fn traced_outline_without_the_canny_gives_the_same_groove() {
     // The traced outline reads Sobel responses only beside its paths:
-    // skipping the full-frame Canny (path_canny = false) changes nothing
-    // but the report of thresholds and tries.
+    // skipping the full-frame Canny (path_canny = false, the default, which
+    // also smooths only bands around the paths) changes nothing but the
+    // report of thresholds and tries.
     let img = stony_road(7).draw();
-    let with = measure_frame(&img, &MeasureConfig::default());
-    let without_cfg = MeasureConfig {
-        path_canny: false,
+    let with_cfg = MeasureConfig {
+        path_canny: true,
         ..MeasureConfig::default()
     };
+    let with = measure_frame(&img, &with_cfg);
+    let without_cfg = MeasureConfig::default();
+    assert!(!without_cfg.path_canny);
     let without = measure_frame(&img, &without_cfg);
     assert!(with.valid && with.tries > 0, "{with:?}");
     assert!(without.valid && without.tries == 0, "{without:?}");

@@ -1,0 +1,344 @@
+//! Smoothing where it is read: the frame's median and Gaussian computed
+//! only in column tiles around a traced outline.
+//!
+//! With `outline = "path"` and `path_canny = false`, nothing reads the
+//! smoothed frame but the outline's refinement ([`crate::groove`]), which
+//! reads Sobel responses a few rows either side of each traced path.
+//! Smoothing a whole 1080p frame costs ~3 ms; the band around a path is a
+//! few percent of the frame.
+//!
+//! The frame is cut into tiles of [`TILE_COLS`] columns. A tile holds the
+//! smoothed pixels of one span of rows, for its columns and one more on
+//! each side (the Sobel's neighbours): the span planned for it
+//! ([`SmoothedBand::plan`]), grown to whatever a read asks for beyond it
+//! (the tile is then smoothed again). Each tile is smoothed from a crop of
+//! the raw frame with a margin of the two filters' radii (`median_size /
+//! 2` + the Gaussian's `round(3σ)`) on every side that lies inside the
+//! image. Both filters replicate the image's borders, and a crop's edges
+//! at the image's edges are the image's own, so every stored pixel equals
+//! the whole frame's smoothing exactly, and the Sobel responses equal
+//! [`SobelAt`] on the smoothed frame (proptested).
+
+use std::cell::RefCell;
+
+use crate::blur::{gaussian_blur_into, kernel};
+use crate::groove::{GradientAt, SobelAt};
+use crate::image::GrayImage;
+use crate::median::median_filter_into;
+
+/// Columns per tile: wide enough that the margins (2 × 7 columns with the
+/// default 5×5 median and σ = 1.4) add little, narrow enough that a tile's
+/// row span follows a sloping outline.
+pub const TILE_COLS: usize = 64;
+
+/// The median and Gaussian of the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Smoothing {
+    /// Median size (3 or 5; otherwise none, as [`median_filter_into`]).
+    pub median_size: usize,
+    /// Gaussian σ in pixels (≤ 0: none).
+    pub sigma: f64,
+}
+
+impl Smoothing {
+    /// Rows and columns of raw frame a smoothed pixel depends on, each side.
+    fn radius(self) -> usize {
+        let median = if matches!(self.median_size, 3 | 5) {
+            self.median_size / 2
+        } else {
+            0
+        };
+        median + kernel(self.sigma).len() / 2
+    }
+
+    /// The whole frame smoothed (`median` and `out` reused, `scratch` for
+    /// the Gaussian).
+    pub fn apply_into(
+        self,
+        image: &GrayImage,
+        median: &mut GrayImage,
+        out: &mut GrayImage,
+        scratch: &mut Vec<u8>,
+    ) {
+        median_filter_into(image, self.median_size, median);
+        gaussian_blur_into(median, self.sigma, out, scratch);
+    }
+}
+
+/// One tile's smoothed crop.
+#[derive(Debug, Default)]
+struct Tile {
+    /// Planned row span `[lo, hi)` (not yet smoothed when beyond `rows`).
+    plan: Option<(usize, usize)>,
+    /// Smoothed row span `[lo, hi)` held in `pixels`.
+    rows: Option<(usize, usize)>,
+    /// The smoothed crop; its pixel (0, 0) is the frame's (`x0`, `y0`).
+    pixels: GrayImage,
+    x0: usize,
+    y0: usize,
+}
+
+/// Buffers of a tile's smoothing.
+#[derive(Debug, Default)]
+struct Scratch {
+    crop: GrayImage,
+    median: GrayImage,
+    blur: Vec<u8>,
+}
+
+/// The smoothed frame in tiles around a path, and its Sobel responses
+/// ([`GradientAt`]) at any pixel: those of [`SobelAt`] on the frame
+/// smoothed whole.
+#[derive(Debug)]
+pub struct SmoothedBand<'a> {
+    raw: &'a GrayImage,
+    smoothing: Smoothing,
+    radius: usize,
+    tiles: RefCell<Vec<Tile>>,
+    scratch: RefCell<Scratch>,
+}
+
+impl<'a> SmoothedBand<'a> {
+    /// A band of `raw` with no rows planned or smoothed yet.
+    pub fn new(raw: &'a GrayImage, smoothing: Smoothing) -> Self {
+        let n = raw.width.div_ceil(TILE_COLS);
+        Self {
+            raw,
+            smoothing,
+            radius: smoothing.radius(),
+            tiles: RefCell::new((0..n).map(|_| Tile::default()).collect()),
+            scratch: RefCell::new(Scratch::default()),
+        }
+    }
+
+    /// Plans the Sobel responses of rows `y0..y1` at column `x` (smoothed
+    /// rows `y0 − 1 ..= y1` with their neighbours): tiles are smoothed
+    /// once, at their first read, over everything planned for them.
+    pub fn plan(&mut self, x: usize, y0: usize, y1: usize) {
+        let (w, h) = (self.raw.width, self.raw.height);
+        if x >= w || y0 >= y1 || h == 0 {
+            return;
+        }
+        let span = (y0.saturating_sub(1), (y1 + 1).min(h));
+        let tile = &mut self.tiles.get_mut()[x / TILE_COLS];
+        tile.plan = Some(union(tile.plan, span));
+    }
+
+    /// Pixels smoothed so far (all tiles' crops, margins included): the
+    /// work done, against `width × height` for the whole frame.
+    pub fn smoothed_pixels(&self) -> usize {
+        self.tiles
+            .borrow()
+            .iter()
+            .filter(|t| t.rows.is_some())
+            .map(|t| t.pixels.data.len())
+            .sum()
+    }
+
+    /// Smoothed rows `lo..hi` (clamped into the frame) of tile `t`, held
+    /// after this call; returns nothing, the tile's crop is read by the caller.
+    fn ensure(&self, tiles: &mut [Tile], t: usize, lo: usize, hi: usize) {
+        let tile = &mut tiles[t];
+        if tile.rows.is_some_and(|(a, b)| a <= lo && hi <= b) {
+            return;
+        }
+        let want = union(tile.plan, (lo, hi));
+        let (lo, hi) = union(tile.rows, want);
+        let (w, h) = (self.raw.width, self.raw.height);
+        let m = self.radius;
+        // Stored columns: the tile's and one each side; rows lo..hi. The
+        // crop adds the filters' margin inside the frame.
+        let (c0, c1) = (
+            (t * TILE_COLS).saturating_sub(1),
+            ((t + 1) * TILE_COLS + 1).min(w),
+        );
+        let (x0, x1) = widen((c0.saturating_sub(m), (c1 + m).min(w)), w);
+        let (y0, y1) = (lo.saturating_sub(m), (hi + m).min(h));
+        let mut s = self.scratch.borrow_mut();
+        let Scratch { crop, median, blur } = &mut *s;
+        crop.width = x1 - x0;
+        crop.height = y1 - y0;
+        crop.data.clear();
+        for y in y0..y1 {
+            crop.data.extend_from_slice(&self.raw.row(y)[x0..x1]);
+        }
+        self.smoothing
+            .apply_into(crop, median, &mut tile.pixels, blur);
+        tile.rows = Some((lo, hi));
+        tile.plan = Some((lo, hi));
+        tile.x0 = x0;
+        tile.y0 = y0;
+    }
+}
+
+/// Column span `[x0, x1)` widened within `[0, w)` to a multiple of
+/// [`CROP_LANES`] columns where the frame allows (right first, then left):
+/// the median's vector loop then covers every column.
+fn widen((x0, x1): (usize, usize), w: usize) -> (usize, usize) {
+    let want = (x1 - x0).next_multiple_of(CROP_LANES).min(w);
+    let x1 = (x0 + want).min(w);
+    (x1 - want, x1)
+}
+
+/// The median's vector width in pixels ([`crate::median`]): a crop's
+/// columns beyond a multiple of it take the one-pixel path.
+const CROP_LANES: usize = 32;
+
+/// The smallest span holding both.
+fn union(a: Option<(usize, usize)>, b: (usize, usize)) -> (usize, usize) {
+    match a {
+        Some((lo, hi)) => (lo.min(b.0), hi.max(b.1)),
+        None => b,
+    }
+}
+
+impl GradientAt for SmoothedBand<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.raw.width, self.raw.height)
+    }
+
+    fn at(&self, x: usize, y: usize) -> (i32, i32) {
+        let mut one = [(0, 0)];
+        self.sobel_into(x, y, &mut one);
+        one[0]
+    }
+
+    fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
+        out.clear();
+        if y0 < y1 && y1 <= self.raw.height {
+            out.resize(y1 - y0, (0, 0));
+            self.sobel_into(x, y0, out);
+        }
+    }
+}
+
+impl SmoothedBand<'_> {
+    /// The Sobel responses of rows `y0 .. y0 + out.len()` of column `x`
+    /// into `out` (left as it is when they are not inside the frame).
+    fn sobel_into(&self, x: usize, y0: usize, out: &mut [(i32, i32)]) {
+        let h = self.raw.height;
+        let y1 = y0 + out.len();
+        if out.is_empty() || x >= self.raw.width || y1 > h {
+            return;
+        }
+        let t = x / TILE_COLS;
+        let mut tiles = self.tiles.borrow_mut();
+        self.ensure(&mut tiles, t, y0.saturating_sub(1), (y1 + 1).min(h));
+        // The Sobel of the crop's pixels, with the frame's replicated
+        // borders: clamp in frame coordinates, then read the crop.
+        let crop = Crop {
+            tile: &tiles[t],
+            frame_w: self.raw.width,
+            frame_h: h,
+        };
+        crop.column(x, y0, out);
+    }
+}
+
+/// A tile's crop seen in frame coordinates.
+struct Crop<'t> {
+    tile: &'t Tile,
+    frame_w: usize,
+    frame_h: usize,
+}
+
+impl Crop<'_> {
+    /// [`SobelAt::column`]'s sums on the crop's pixels, rows `y0 ..
+    /// y0 + out.len()`.
+    fn column(&self, x: usize, y0: usize, out: &mut [(i32, i32)]) {
+        let (w, h) = (self.frame_w, self.frame_h);
+        let p = &self.tile.pixels;
+        let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        let (cl, cc, cr) = (xl - self.tile.x0, x - self.tile.x0, xr - self.tile.x0);
+        let row = |yy: usize| {
+            let r = p.row(yy.min(h - 1) - self.tile.y0);
+            let (l, c, rr) = (i32::from(r[cl]), i32::from(r[cc]), i32::from(r[cr]));
+            (rr - l, l + 2 * c + rr)
+        };
+        SobelAt::column_from_rows(row, y0, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A frame with structure at every scale: a step, a gradient, noise.
+    fn frame(w: usize, h: usize, seed: u64) -> GrayImage {
+        let mut s = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                s = s
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let noise = (s >> 59) as i32 - 16;
+                let step = if y * 3 > h + x / 4 { 60 } else { 150 };
+                data.push((step + noise + (x as i32 % 7)).clamp(0, 255) as u8);
+            }
+        }
+        GrayImage::from_raw(w, h, data).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// Every response read from the band, planned or not, equals the
+        /// Sobel of the frame smoothed whole.
+        #[test]
+        fn band_equals_whole_frame_smoothing(
+            w in 3usize..200,
+            h in 3usize..90,
+            seed in any::<u64>(),
+            median_size in prop::sample::select(vec![0usize, 3, 5]),
+            sigma in prop::sample::select(vec![0.0f64, 0.8, 1.4, 2.2]),
+            plans in prop::collection::vec((0usize..200, 0usize..90, 1usize..30), 0..6),
+            reads in prop::collection::vec((0usize..200, 0usize..90, 1usize..30), 1..12),
+        ) {
+            let raw = frame(w, h, seed);
+            let smoothing = Smoothing { median_size, sigma };
+            let mut whole = GrayImage::default();
+            smoothing.apply_into(&raw, &mut GrayImage::default(), &mut whole, &mut Vec::new());
+            let reference = SobelAt(&whole);
+            let mut band = SmoothedBand::new(&raw, smoothing);
+            for &(x, y, n) in &plans {
+                band.plan(x % w, y % h, (y % h + n).min(h));
+            }
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            for &(x, y, n) in &reads {
+                let (x, y0) = (x % w, y % h);
+                let y1 = (y0 + n).min(h);
+                band.column(x, y0, y1, &mut got);
+                reference.column(x, y0, y1, &mut want);
+                prop_assert_eq!(&got, &want, "column {} rows {}..{}", x, y0, y1);
+                prop_assert_eq!(band.at(x, y0), reference.at(x, y0));
+                prop_assert_eq!(band.mag2(x, y0), reference.mag2(x, y0));
+            }
+        }
+    }
+
+    /// A band planned along a line smooths a small part of a large frame.
+    #[test]
+    fn band_smooths_a_small_part_of_the_frame() {
+        let raw = frame(1920, 400, 7);
+        let smoothing = Smoothing {
+            median_size: 5,
+            sigma: 1.4,
+        };
+        let mut band = SmoothedBand::new(&raw, smoothing);
+        for x in 0..raw.width {
+            band.plan(x, 190, 210);
+        }
+        let mut out = Vec::new();
+        for x in 0..raw.width {
+            band.column(x, 192, 208, &mut out);
+            assert_eq!(out.len(), 16);
+        }
+        let frac = band.smoothed_pixels() as f64 / (raw.width * raw.height) as f64;
+        assert!(
+            frac > 0.05 && frac < 0.15,
+            "smoothed {frac:.3} of the frame"
+        );
+    }
+}
