@@ -310,26 +310,32 @@ pub fn locate_traced<G: GradientAt>(
     }
     let map = op.boundary_map(image);
     let reach = refinement_reach(op);
-    let mut traced: Vec<(Polarity, f32, Vec<Option<OutlinePoint>>)> = Vec::new();
-    for polarity in [Polarity::BrighterAbove, Polarity::BrighterBelow] {
-        if let Some(t) = trace(&map, polarity, op) {
-            let g = gradients(&t, reach);
-            if g.size() != (image.width, image.height) {
-                return Err(GrooveFailure::NotFound);
-            }
-            let cols = refine_on_gradients(&t, &g, polarity, reach);
-            traced.push((polarity, t.score, cols));
+    let mut traced: Vec<(Polarity, Traced)> = [Polarity::BrighterAbove, Polarity::BrighterBelow]
+        .into_iter()
+        .filter_map(|polarity| trace(&map, polarity, op).map(|t| (polarity, t)))
+        .collect();
+    traced.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));
+    // Paths are refined one at a time, best first, a later one only when
+    // the earlier hold no groove on either road side: most frames refine
+    // (and smooth around) one path.
+    let mut failure = GrooveFailure::NotFound;
+    for (polarity, path) in &traced {
+        let g = gradients(path, reach);
+        if g.size() != (image.width, image.height) {
+            return Err(GrooveFailure::NotFound);
         }
-    }
-    traced.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let tries = traced.iter().flat_map(|(polarity, _, cols)| {
+        let cols = refine_on_gradients(path, &g, *polarity, reach);
         let sides = match polarity {
             Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
             Polarity::BrighterBelow => [RoadSide::Bottom, RoadSide::Top],
         };
-        sides.map(|road| (cols.as_slice(), road))
-    });
-    first_groove(tries, p)
+        match first_groove(sides.map(|road| (cols.as_slice(), road)), p) {
+            Ok(groove) => return Ok(groove),
+            Err(GrooveFailure::CutOff) => failure = GrooveFailure::CutOff,
+            Err(GrooveFailure::NotFound) => {}
+        }
+    }
+    Err(failure)
 }
 
 /// Rows either side of the traced path that the refinement searches.
