@@ -233,9 +233,20 @@ pub fn boundary_map(
         needed[(y + k).min(h)] = true;
     }
     let prefix = ColumnPrefix::new(image, &needed);
+    // Each grid column's window of image columns, and its width.
+    let windows: Vec<(usize, usize)> = (0..cols)
+        .map(|i| {
+            let x = i * stride;
+            (x.saturating_sub(half_width), (x + half_width + 1).min(w))
+        })
+        .collect();
+    let n_cols: Vec<f64> = windows.iter().map(|&(x0, x1)| (x1 - x0) as f64).collect();
     // Running sums along the row of the two boxes' column sums (exact
     // u32, see ColumnPrefix): entry x holds columns 0..x.
     let mut run = vec![[0u64; 4]; w + 1];
+    // The boxes' window sums per grid column (s and q above, s and q
+    // below), one array each so that the arithmetic below vectorises.
+    let mut sums: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0f64; cols]);
     let (mut ratio, mut den, mut sign) = (vec![0f32; cols], vec![0f32; cols], vec![0f32; cols]);
     for j in 0..rows {
         let y = j * stride;
@@ -252,51 +263,70 @@ pub fn boundary_map(
             acc[3] += u64::from(b2[x].wrapping_sub(m2[x]));
             run[x + 1] = acc;
         }
-        let (rows_a, rows_b) = ((y - ya) as f64, (yb - y) as f64);
-        // First the variance ratio whose logarithm is the gain (for equal
-        // halves; the clipped rows' weighted gain as that ratio too), then
-        // the logarithms of the whole row in one vectorisable loop.
-        for (i, ((r, den), sg)) in ratio
-            .iter_mut()
-            .zip(den.iter_mut())
-            .zip(sign.iter_mut())
-            .enumerate()
-        {
-            let x = i * stride;
-            let (x0, x1) = (x.saturating_sub(half_width), (x + half_width + 1).min(w));
+        // Window sums (below 2^63: signed conversions, one instruction).
+        for (i, &(x0, x1)) in windows.iter().enumerate() {
             let (r0, r1) = (run[x0], run[x1]);
-            let d = |c: usize| (r1[c] - r0[c]) as f64;
-            let n_cols = (x1 - x0) as f64;
-            let a = BoxSums {
-                n: n_cols * rows_a,
-                s: d(0),
-                q: d(1),
-            };
-            let b = BoxSums {
-                n: n_cols * rows_b,
-                s: d(2),
-                q: d(3),
-            };
-            let both = BoxSums {
-                n: a.n + b.n,
-                s: a.s + b.s,
-                q: a.q + b.q,
-            };
-            *r = if a.n == b.n {
-                // (v + f)² / ((va + f)(vb + f)) times n⁴ (n pixels per half):
-                // one division, left to the vectorised loop below.
-                let fn2 = f * a.n * a.n;
+            for (c, sum) in sums.iter_mut().enumerate() {
+                sum[i] = (r1[c] - r0[c]) as i64 as f64;
+            }
+        }
+        let (rows_a, rows_b) = ((y - ya) as f64, (yb - y) as f64);
+        let [sa, qa, sb, qb] = &sums;
+        // First the variance ratio whose logarithm is the gain, then the
+        // logarithms of the whole row in one vectorisable loop.
+        if ya + k == y && y + k == yb {
+            // Equal halves of n pixels: (v + f)² / ((va + f)(vb + f)) times
+            // n⁴ — one division, left to the logarithms' loop. Branch-free
+            // over the grid columns, so that it vectorises.
+            for i in 0..cols {
+                let n = n_cols[i] * rows_a;
+                let a = BoxSums {
+                    n,
+                    s: sa[i],
+                    q: qa[i],
+                };
+                let b = BoxSums {
+                    n,
+                    s: sb[i],
+                    q: qb[i],
+                };
+                let both = BoxSums {
+                    n: n + n,
+                    s: a.s + b.s,
+                    q: a.q + b.q,
+                };
+                let fn2 = f * n * n;
                 let num = 0.25 * both.n2_var() + fn2;
-                *den = ((a.n2_var() + fn2) * (b.n2_var() + fn2)) as f32;
-                (num * num) as f32
-            } else {
+                den[i] = ((a.n2_var() + fn2) * (b.n2_var() + fn2)) as f32;
+                ratio[i] = (num * num) as f32;
+                // Brighter above: the mean of a above that of b.
+                sign[i] = if a.s >= b.s { 1.0 } else { -1.0 };
+            }
+        } else {
+            // Boxes clipped by the image's top or bottom: halves weighted
+            // by their pixel counts, the gain given as the same ratio.
+            for i in 0..cols {
+                let a = BoxSums {
+                    n: n_cols[i] * rows_a,
+                    s: sa[i],
+                    q: qa[i],
+                };
+                let b = BoxSums {
+                    n: n_cols[i] * rows_b,
+                    s: sb[i],
+                    q: qb[i],
+                };
+                let both = BoxSums {
+                    n: a.n + b.n,
+                    s: a.s + b.s,
+                    q: a.q + b.q,
+                };
                 let (va, vb, v) = (a.var(), b.var(), both.var());
                 let g = (v + f).ln() - (a.n * (va + f).ln() + b.n * (vb + f).ln()) / both.n;
-                *den = 1.0;
-                (2.0 * g).exp() as f32
-            };
-            // Brighter above: the mean of a above that of b.
-            *sg = if a.s * b.n >= b.s * a.n { 1.0 } else { -1.0 };
+                den[i] = 1.0;
+                ratio[i] = (2.0 * g).exp() as f32;
+                sign[i] = if a.s * b.n >= b.s * a.n { 1.0 } else { -1.0 };
+            }
         }
         let out = &mut gain[j * cols..(j + 1) * cols];
         for (((o, &r), &d), &sg) in out.iter_mut().zip(&ratio).zip(&den).zip(&sign) {
