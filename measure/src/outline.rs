@@ -367,6 +367,20 @@ fn max(a: f32, b: f32) -> f32 {
     if a > b { a } else { b }
 }
 
+/// The largest value of `col` (−∞ when empty), in 8 lanes so that it
+/// vectorises (a float maximum is order-free here: the map holds no NaN).
+fn column_max(col: &[f32]) -> f32 {
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    let mut chunks = col.chunks_exact(8);
+    for chunk in &mut chunks {
+        for (l, &v) in lanes.iter_mut().zip(chunk) {
+            *l = max(*l, v);
+        }
+    }
+    let rest = chunks.remainder().iter().copied();
+    lanes.into_iter().chain(rest).fold(f32::NEG_INFINITY, max)
+}
+
 /// Traces the best outline path through the boundary map `map` for the
 /// given polarity. Each grid column stands for `stride` image columns, so
 /// its reward counts `stride` times and a jump's per-row cost is per image
@@ -431,7 +445,7 @@ pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<
                 cur[y] = best_into(stay, y) + rw[y];
             }
         }
-        let best_prev = prev.iter().copied().fold(f32::NEG_INFINITY, max);
+        let best_prev = column_max(prev);
         // No outline in this column: stay without one, or leave the path.
         none[x] = max(none[x - 1], best_prev - kappa);
     }
@@ -462,10 +476,15 @@ pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<
                         best = (prev[yy], Some(yy));
                     }
                 }
-                for (yy, &v) in prev.iter().enumerate() {
-                    let jumped = v - kappa - lambda * yy.abs_diff(y) as f32;
-                    if jumped > best.0 {
-                        best = (jumped, Some(yy));
+                // A jump costs at least κ: none beats the best step of at
+                // most one row unless the column's best value minus κ does
+                // (most columns: the scan is skipped, the result the same).
+                if column_max(prev) - kappa > best.0 {
+                    for (yy, &v) in prev.iter().enumerate() {
+                        let jumped = v - kappa - lambda * yy.abs_diff(y) as f32;
+                        if jumped > best.0 {
+                            best = (jumped, Some(yy));
+                        }
                     }
                 }
                 if none[x - 1] - kappa > best.0 {
