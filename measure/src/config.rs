@@ -175,6 +175,14 @@ pub struct MeasureConfig {
     pub twi_plateau_tol_frac: f64,
     /// TWI frames separated by at most this many other frames form one pass.
     pub twi_merge_gap_frames: usize,
+    /// A pass is split in two at a frame whose dp rises above the
+    /// shallower of the dips before and after it by more than this
+    /// fraction of that dip's height (dp recovers between two dips: a
+    /// misread frame or two beside the real TWI). Default 0.3: on the
+    /// rendered sun sweep a two-frame misread joined to a real dip rises
+    /// 0.7 of the dip's height between them, the frames inside real dips
+    /// scatter by under 0.1 of it.
+    pub twi_split_rise_frac: f64,
     /// A pass is rejected when dp before and after it differ by more than
     /// this fraction of the TWI height in pixels (the dip did not recover).
     pub twi_recovery_frac: f64,
@@ -186,6 +194,21 @@ pub struct MeasureConfig {
     /// Default 0.5: the width at mid-depth varies by up to ~±20 % between
     /// frames on the rendered setups (wear, TWI, lateral grooves beside it).
     pub max_groove_width_change_frac: f64,
+    /// A pass whose TWI height `h_twi_px` is less than this many robust
+    /// standard deviations of dp's frame-to-frame scatter around it
+    /// (`1.4826 · median |step| / √2` over the frames within
+    /// `twi_baseline_half_window`) is rejected (`dip_within_noise`): the
+    /// notch measured has no stable floor. Default 5: on the rendered sun
+    /// sweep the false dips of shoulder notches read at 110–360 px are
+    /// 0.5–1.8 of their scatter; real dips on setups I, II and the sun
+    /// sweep 11 or more.
+    pub twi_min_dip_noise_ratio: f64,
+    /// A pass whose adjacent dp differs from the median dp of the
+    /// sequence's usable frames by more than this fraction of it is
+    /// rejected (`adjacent_disagrees`): the frames around it read another
+    /// notch. Default 0.25 (a TWI dip is ~20–35 % of the groove depth and
+    /// the adjacent frames lie past its ramps).
+    pub twi_adjacent_max_dev_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -230,9 +253,12 @@ impl Default for MeasureConfig {
             twi_min_adjacent_frames: 1,
             twi_plateau_tol_frac: 0.1,
             twi_merge_gap_frames: 1,
+            twi_split_rise_frac: 0.3,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
             max_groove_width_change_frac: 0.5,
+            twi_min_dip_noise_ratio: 5.0,
+            twi_adjacent_max_dev_frac: 0.25,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -406,6 +432,27 @@ impl MeasureConfig {
                     self.outline_jump_cost, self.outline_jump_cost_per_px
                 ),
                 "non-negative costs",
+            );
+        }
+        if self.twi_split_rise_frac.is_nan() || self.twi_split_rise_frac <= 0.0 {
+            return bad(
+                "twi_split_rise_frac",
+                self.twi_split_rise_frac.to_string(),
+                "above 0",
+            );
+        }
+        if self.twi_min_dip_noise_ratio.is_nan() || self.twi_min_dip_noise_ratio < 0.0 {
+            return bad(
+                "twi_min_dip_noise_ratio",
+                self.twi_min_dip_noise_ratio.to_string(),
+                "0 or more",
+            );
+        }
+        if self.twi_adjacent_max_dev_frac.is_nan() || self.twi_adjacent_max_dev_frac <= 0.0 {
+            return bad(
+                "twi_adjacent_max_dev_frac",
+                self.twi_adjacent_max_dev_frac.to_string(),
+                "above 0",
             );
         }
         if self.twi_height_mm.is_nan() || self.twi_height_mm <= 0.0 {

@@ -64,6 +64,18 @@ pub enum SequenceReason {
     ErraticDp,
     /// The depth is beyond what is physically possible.
     ImplausibleDepth,
+    /// The pass's lowest frame is its first or last and the frame beyond
+    /// it was not measured or measured another notch: the dip's floor may
+    /// lie in frames that were not read, and its ramp is not its floor.
+    DipFloorUnseen,
+    /// The dip is not clear of the frame-to-frame scatter of dp around
+    /// the pass (fewer than `twi_min_dip_noise_ratio` robust standard
+    /// deviations deep): another notch read with an unstable floor.
+    DipWithinNoise,
+    /// The adjacent dp differs from the sequence's median dp by more than
+    /// `twi_adjacent_max_dev_frac` of it: the frames around the pass read
+    /// another notch than the rest of the sequence.
+    AdjacentDisagrees,
 }
 
 /// The estimate of one TWI pass.
@@ -81,6 +93,12 @@ pub struct PassEstimate {
     pub dp_px: Option<f64>,
     /// `dp − dp_min`, pixels.
     pub h_twi_px: Option<f64>,
+    /// Frame-to-frame scatter of dp within `twi_baseline_half_window` of
+    /// the pass, pixels: a robust standard deviation from the steps
+    /// between consecutive frames (the scatter that `h_twi_px` must stand
+    /// clear of).
+    #[serde(default)]
+    pub dp_noise_px: Option<f64>,
     /// Depth from this pass, mm (also when rejected, for diagnosis).
     pub depth_mm: Option<f64>,
     /// Whether the pass counts towards the estimate.
@@ -169,14 +187,21 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
     }
     let n = frames.len();
     let hw = config.twi_baseline_half_window;
-    let is_twi: Vec<bool> = (0..n)
+    // Per frame the median dp of its neighbours (itself left out).
+    let baseline: Vec<Option<f64>> = (0..n)
         .map(|i| {
-            let Some(d) = dp[i] else { return false };
             let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
                 .filter(|&j| j != i)
                 .filter_map(|j| dp[j])
                 .collect();
-            median(&mut nb).is_some_and(|m| d < (1.0 - config.twi_drop_frac) * m)
+            median(&mut nb)
+        })
+        .collect();
+    let is_twi: Vec<bool> = (0..n)
+        .map(|i| {
+            dp[i]
+                .zip(baseline[i])
+                .is_some_and(|(d, m)| d < (1.0 - config.twi_drop_frac) * m)
         })
         .collect();
     est.twi_frames = (0..n).filter(|&i| is_twi[i]).collect();
@@ -184,7 +209,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         est.reason = Some(SequenceReason::NoTwi);
         return est;
     }
-    // Group into passes.
+    // Group into passes, then split where dp recovers between two dips.
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for &i in &est.twi_frames {
         match groups.last_mut() {
@@ -192,9 +217,21 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
             _ => groups.push(vec![i]),
         }
     }
+    let mut passes: Vec<Vec<usize>> = Vec::new();
     for g in groups {
-        est.passes
-            .push(estimate_pass(&g, &dp, &is_twi, frames, config));
+        split_at_recoveries(g, &dp, &baseline, config, &mut passes);
+    }
+    let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
+    let track_median_px = median(&mut track);
+    for g in passes {
+        est.passes.push(estimate_pass(
+            &g,
+            &dp,
+            &is_twi,
+            frames,
+            track_median_px,
+            config,
+        ));
     }
     // Each accepted pass weighs as many frames as its dip holds: a real
     // TWI at walking speed dips over several frames, a misread frame on
@@ -272,6 +309,73 @@ fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> Vec<usize> 
         .collect()
 }
 
+/// Splits a group of TWI frames (positions in time order) into passes
+/// where dp recovers between two dips: at the frame `k` inside the group
+/// whose dp rises furthest above the shallower of the lowest dp before it
+/// and the lowest dp after it — by more than `twi_split_rise_frac` of that
+/// shallower dip's height below `k`'s baseline — the frames before `k`
+/// form one pass, `k` and the frames after it another (each split again).
+/// A real TWI ramps down, plateaus and ramps up once; a misread frame or
+/// two beside it (another notch, a shadow edge read as the floor) are a
+/// second dip that the merge gap would otherwise join to it, whose floor
+/// would become the pass's `dp_min`. As separate passes the misread one
+/// weighs only its frames in the estimate.
+fn split_at_recoveries(
+    g: Vec<usize>,
+    dp: &[Option<f64>],
+    baseline: &[Option<f64>],
+    config: &MeasureConfig,
+    out: &mut Vec<Vec<usize>>,
+) {
+    let (first, last) = (g[0], g[g.len() - 1]);
+    let lowest = |it: &mut dyn Iterator<Item = &usize>| {
+        it.filter_map(|&i| dp[i]).fold(f64::INFINITY, f64::min)
+    };
+    let mut best: Option<(usize, f64)> = None;
+    for k in first + 1..=last {
+        let (Some(d), Some(base)) = (dp[k], baseline[k]) else {
+            continue;
+        };
+        let before = lowest(&mut g.iter().filter(|&&i| i < k));
+        let after = lowest(&mut g.iter().filter(|&&i| i > k));
+        let shallower = before.max(after);
+        if !shallower.is_finite() || base <= shallower {
+            continue;
+        }
+        let rise = (d - shallower) / (base - shallower);
+        if rise > config.twi_split_rise_frac && best.is_none_or(|b| rise > b.1) {
+            best = Some((k, rise));
+        }
+    }
+    match best {
+        Some((k, _)) => {
+            let (left, right): (Vec<usize>, Vec<usize>) = g.into_iter().partition(|&i| i < k);
+            for part in [left, right] {
+                if !part.is_empty() {
+                    split_at_recoveries(part, dp, baseline, config, out);
+                }
+            }
+        }
+        None => out.push(g),
+    }
+}
+
+/// The frame-to-frame scatter of dp: the robust standard deviation of
+/// one frame's dp from the steps between consecutive measured frames,
+/// `1.4826 · median |dp[i+1] − dp[i]| / √2` (a step is the difference of
+/// two independent errors; ramps and the dip's edges are a few steps and
+/// do not move the median). `None` without two consecutive measured frames.
+fn step_sigma(dp: &[Option<f64>]) -> Option<f64> {
+    let mut steps: Vec<f64> = dp
+        .windows(2)
+        .filter_map(|w| w[0].zip(w[1]).map(|(a, b)| (b - a).abs()))
+        .collect();
+    median(&mut steps).map(|m| MAD_TO_SIGMA * m / std::f64::consts::SQRT_2)
+}
+
+/// The MAD of normally distributed values × this is their standard deviation.
+const MAD_TO_SIGMA: f64 = 1.4826;
+
 const PLATEAU_MEDIAN_FRAMES: usize = 5;
 
 /// Where the adjacent frames of a pass begin: walking outward from the pass
@@ -321,19 +425,22 @@ fn estimate_pass(
     dp: &[Option<f64>],
     is_twi: &[bool],
     frames: &[FrameMeasurement],
+    track_median_px: Option<f64>,
     config: &MeasureConfig,
 ) -> PassEstimate {
     let (first, last) = (g[0], g[g.len() - 1]);
-    let dp_min_px = g
+    // The lowest frame (the first of equal ones).
+    let (lowest_at, dp_min_px) = g
         .iter()
-        .filter_map(|&i| dp[i])
-        .fold(f64::INFINITY, f64::min);
+        .filter_map(|&i| dp[i].map(|d| (i, d)))
+        .fold((first, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
     let mut pass = PassEstimate {
         frames: g.to_vec(),
         adjacent_frames: Vec::new(),
         dp_min_px,
         dp_px: None,
         h_twi_px: None,
+        dp_noise_px: None,
         depth_mm: None,
         accepted: false,
         reason: None,
@@ -381,8 +488,27 @@ fn estimate_pass(
     let erratic = (span_lo..=span_hi)
         .filter_map(|i| dp[i])
         .any(|d| d > dp_adj + config.twi_recovery_frac * h);
+    // The frame-to-frame scatter of dp around the pass.
+    let n = dp.len();
+    let hw = config.twi_baseline_half_window;
+    let noise = step_sigma(&dp[first.saturating_sub(hw)..(last + hw + 1).min(n)]);
+    pass.dp_noise_px = noise;
+    let within_noise = noise.is_some_and(|s| h < config.twi_min_dip_noise_ratio * s);
+    // The lowest frame at the pass's edge, next to a frame that was not
+    // measured or is off track: the dip may go on, deeper, there.
+    let unread = |i: usize| dp[i].is_none();
+    let floor_unseen = (lowest_at == first && first > 0 && unread(first - 1))
+        || (lowest_at == last && last + 1 < n && unread(last + 1));
+    let disagrees =
+        track_median_px.is_some_and(|m| (dp_adj - m).abs() > config.twi_adjacent_max_dev_frac * m);
     pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {
         Some(SequenceReason::ImplausibleDepth)
+    } else if floor_unseen {
+        Some(SequenceReason::DipFloorUnseen)
+    } else if disagrees {
+        Some(SequenceReason::AdjacentDisagrees)
+    } else if within_noise {
+        Some(SequenceReason::DipWithinNoise)
     } else if (dp_b - dp_a).abs() > config.twi_recovery_frac * h {
         Some(SequenceReason::DipDoesNotRecover)
     } else if jump {

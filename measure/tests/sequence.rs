@@ -209,3 +209,204 @@ fn a_one_frame_dip_weighs_less_than_a_long_real_pass() {
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
     assert_eq!(est.h_twi_px, Some(15.0), "{est:?}");
 }
+
+/// A slow wheel's TWI on a 41.5 px groove (the rendered sun sweep's
+/// sequence 18): ramps down to 31.7 over frames 15–19 and back by 26; two
+/// frames before it (12, 13) misread another notch at 5.5 px, one frame
+/// (14) apart from the dip, so the merge gap joins them to it.
+fn misread_beside_a_slow_dip() -> Vec<f64> {
+    let mut dps = vec![41.5; 48];
+    dps[12] = 5.7;
+    dps[13] = 5.5;
+    let dip = [
+        38.6, 35.5, 33.4, 32.6, 31.8, 31.7, 31.8, 31.7, 32.7, 34.1, 36.5, 38.6, 41.4,
+    ];
+    dps[14..14 + dip.len()].copy_from_slice(&dip);
+    dps
+}
+
+#[test]
+fn a_misread_beside_the_dip_is_split_off_and_does_not_set_dp_min() {
+    let est = measure_sequence(
+        &fake(&misread_beside_a_slow_dip()),
+        &MeasureConfig::default(),
+    );
+    // Two passes: the misread (2 frames) and the real dip (10 frames).
+    let firsts: Vec<usize> = est.passes.iter().map(|p| p.frames[0]).collect();
+    assert_eq!(firsts, vec![12, 15], "{est:?}");
+    assert_eq!(est.passes[1].dp_min_px, 31.7, "{est:?}");
+    // The real dip's depth, not the misread's 1.85 mm.
+    let want = 1.6 * 41.5 / (41.5 - 31.7);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - want).abs() < 1e-9, "{d} {est:?}");
+    // Joined (the split off), the misread's floor is the pass's dp_min.
+    let joined = MeasureConfig {
+        twi_split_rise_frac: 100.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&misread_beside_a_slow_dip()), &joined);
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert!(est.depth_mm.unwrap() < 2.0, "{est:?}");
+}
+
+#[test]
+fn noise_inside_a_real_dip_does_not_split_it() {
+    // One frame in the dip reads 3 px high (just above the TWI threshold,
+    // joined by the merge gap): 0.2 of the dip's height, one pass.
+    let mut dps = misread_beside_a_slow_dip();
+    dps[12] = 41.5;
+    dps[13] = 41.5;
+    dps[19] = 34.7;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert!(est.passes[0].accepted, "{est:?}");
+    assert_eq!(est.passes[0].dp_min_px, 31.7, "{est:?}");
+}
+
+/// The rendered sun sweep's sequence 10: the frames at the dip's floor
+/// (15–20) read another notch or none; the two ramp frames left (14, 21)
+/// are each a one-frame "pass" 9–11 mm deep.
+fn dip_floor_not_read() -> Vec<tireeye_measure::FrameMeasurement> {
+    let mut dps = vec![63.6; 48];
+    dps[13] = 58.0;
+    dps[14] = 52.4;
+    dps[21] = 54.1;
+    dps[22] = 58.6;
+    let mut frames = fake(&dps);
+    for f in &mut frames[15..21] {
+        f.valid = false;
+        f.dp_px = None;
+    }
+    frames
+}
+
+#[test]
+fn ramp_frames_beside_unread_frames_are_not_the_dip() {
+    let est = measure_sequence(&dip_floor_not_read(), &MeasureConfig::default());
+    assert_eq!(est.twi_frames, vec![14, 21], "{est:?}");
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
+    assert!(
+        est.passes
+            .iter()
+            .all(|p| p.reason == Some(SequenceReason::DipFloorUnseen)),
+        "{est:?}"
+    );
+    // The same with the floor frames off track (another notch measured).
+    let mut frames = dip_floor_not_read();
+    let good = frames[0].clone();
+    for f in &mut frames[15..21] {
+        *f = tireeye_measure::FrameMeasurement {
+            dp_px: Some(8.0),
+            groove_center_x_px: good.groove_center_x_px.map(|c| c - 300.0),
+            ..good.clone()
+        };
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(
+        est.off_track_frames,
+        (15..21).collect::<Vec<_>>(),
+        "{est:?}"
+    );
+    assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
+}
+
+#[test]
+fn unread_frames_inside_a_dip_beside_its_floor_are_fine() {
+    // The lowest frame lies inside the pass: its floor was read.
+    let mut dps = vec![60.0; 30];
+    let dip = [52.0, 48.0, 45.0, 45.0, 45.0, 48.0, 52.0];
+    dps[10..17].copy_from_slice(&dip);
+    let mut frames = fake(&dps);
+    frames[13].valid = false;
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+}
+
+/// Another notch read all along (the rendered sun sweep's sequence 4: a
+/// shoulder notch at ~205 px whose floor edge scatters by ±12 px), with one
+/// frame 30 px low: an 11 mm "pass".
+fn erratic_notch() -> Vec<f64> {
+    (0..48)
+        .map(|i| {
+            if i == 26 {
+                175.0
+            } else {
+                205.0 + 12.0 * (2.3 * i as f64).sin()
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_dip_within_the_scatter_of_dp_is_rejected() {
+    let est = measure_sequence(&fake(&erratic_notch()), &MeasureConfig::default());
+    assert_eq!(est.twi_frames, vec![26], "{est:?}");
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::DipWithinNoise), "{est:?}");
+    let noise = est.passes[0].dp_noise_px.unwrap();
+    assert!(noise > 6.0 && noise < 30.0, "{noise}");
+    // Without the check, the scatter passes every other test.
+    let lax = MeasureConfig {
+        twi_min_dip_noise_ratio: 0.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&erratic_notch()), &lax);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!(d > 9.0, "{d}");
+}
+
+#[test]
+fn adjacent_frames_reading_another_notch_than_the_track_are_rejected() {
+    // The groove reads 60 px; frames 36–47 read another notch at 90 px
+    // (same centre and width), with a dip to 70 among them: 7.2 mm.
+    let mut dps = vec![60.0; 48];
+    for d in &mut dps[36..] {
+        *d = 90.0;
+    }
+    dps[42] = 70.0;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let pass = est
+        .passes
+        .iter()
+        .find(|p| p.frames == vec![42])
+        .unwrap_or_else(|| panic!("{est:?}"));
+    assert_eq!(pass.dp_px, Some(90.0), "{est:?}");
+    assert_eq!(
+        pass.reason,
+        Some(SequenceReason::AdjacentDisagrees),
+        "{est:?}"
+    );
+    assert_eq!(est.depth_mm, None, "{est:?}");
+}
+
+#[test]
+fn new_sequence_keys_are_validated_by_name() {
+    for (key, cfg) in [
+        (
+            "twi_split_rise_frac",
+            MeasureConfig {
+                twi_split_rise_frac: 0.0,
+                ..MeasureConfig::default()
+            },
+        ),
+        (
+            "twi_min_dip_noise_ratio",
+            MeasureConfig {
+                twi_min_dip_noise_ratio: f64::NAN,
+                ..MeasureConfig::default()
+            },
+        ),
+        (
+            "twi_adjacent_max_dev_frac",
+            MeasureConfig {
+                twi_adjacent_max_dev_frac: -1.0,
+                ..MeasureConfig::default()
+            },
+        ),
+    ] {
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains(key), "{key}: {err}");
+    }
+}
