@@ -183,6 +183,15 @@ pub struct MeasureConfig {
     /// 0.7 of the dip's height between them, the frames inside real dips
     /// scatter by under 0.1 of it.
     pub twi_split_rise_frac: f64,
+    /// When a pass's lowest frame borders a frame that was not measured
+    /// or is off track, its floor counts as seen only if the last step of
+    /// dp into it is at most this fraction of the TWI height (or half the
+    /// step before it); otherwise the pass is rejected
+    /// (`dip_floor_unseen`). Default 0.25: on the rendered sun sweep ramps
+    /// cut by unread floor frames fall by 0.47–0.58 of the height in their
+    /// last step, at full speed; on setup II real floors beside misread
+    /// frames are reached with steps of 0.04–0.21.
+    pub twi_floor_step_frac: f64,
     /// A pass is rejected when dp before and after it differ by more than
     /// this fraction of the TWI height in pixels (the dip did not recover).
     pub twi_recovery_frac: f64,
@@ -254,6 +263,7 @@ impl Default for MeasureConfig {
             twi_plateau_tol_frac: 0.1,
             twi_merge_gap_frames: 1,
             twi_split_rise_frac: 0.3,
+            twi_floor_step_frac: 0.25,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
             max_groove_width_change_frac: 0.5,
@@ -439,6 +449,13 @@ impl MeasureConfig {
                 "twi_split_rise_frac",
                 self.twi_split_rise_frac.to_string(),
                 "above 0",
+            );
+        }
+        if !(self.twi_floor_step_frac >= 0.0 && self.twi_floor_step_frac <= 1.0) {
+            return bad(
+                "twi_floor_step_frac",
+                self.twi_floor_step_frac.to_string(),
+                "in [0, 1]",
             );
         }
         if self.twi_min_dip_noise_ratio.is_nan() || self.twi_min_dip_noise_ratio < 0.0 {

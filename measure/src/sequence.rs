@@ -64,9 +64,10 @@ pub enum SequenceReason {
     ErraticDp,
     /// The depth is beyond what is physically possible.
     ImplausibleDepth,
-    /// The pass's lowest frame is its first or last and the frame beyond
-    /// it was not measured or measured another notch: the dip's floor may
-    /// lie in frames that were not read, and its ramp is not its floor.
+    /// The pass's lowest frame is its first or last, the frame beyond it
+    /// was not measured or measured another notch, and dp was still
+    /// falling steeply into it: the dip's floor may lie in frames that
+    /// were not read, and its ramp is not its floor.
     DipFloorUnseen,
     /// The dip is not clear of the frame-to-frame scatter of dp around
     /// the pass (fewer than `twi_min_dip_noise_ratio` robust standard
@@ -376,6 +377,39 @@ fn step_sigma(dp: &[Option<f64>]) -> Option<f64> {
 /// The MAD of normally distributed values × this is their standard deviation.
 const MAD_TO_SIGMA: f64 = 1.4826;
 
+/// Whether the descent into the lowest frame `at` of a pass, seen from
+/// the side away from an unread frame (`forward`: the frames after `at`),
+/// has flattened: the last step into it is at most `twi_floor_step_frac`
+/// of the TWI height `h_px`, or at most [`FLATTENED_STEP_RATIO`] of the
+/// step before. A ramp that is still falling at full speed into the
+/// unread frames has not reached the floor. False when the two frames
+/// beside it on that side were not both measured.
+fn descent_flattened(
+    dp: &[Option<f64>],
+    at: usize,
+    forward: bool,
+    h_px: f64,
+    config: &MeasureConfig,
+) -> bool {
+    let step = |k: usize| {
+        if forward {
+            at.checked_add(k).filter(|&i| i < dp.len())
+        } else {
+            at.checked_sub(k)
+        }
+        .and_then(|i| dp[i])
+    };
+    let (Some(d0), Some(d1), Some(d2)) = (step(0), step(1), step(2)) else {
+        return false;
+    };
+    let (last, before) = (d1 - d0, d2 - d1);
+    last <= config.twi_floor_step_frac * h_px || last <= FLATTENED_STEP_RATIO * before
+}
+
+/// A descent has flattened when its last step is at most this fraction
+/// of the one before (it decelerates onto the floor).
+const FLATTENED_STEP_RATIO: f64 = 0.5;
+
 const PLATEAU_MEDIAN_FRAMES: usize = 5;
 
 /// Where the adjacent frames of a pass begin: walking outward from the pass
@@ -495,10 +529,17 @@ fn estimate_pass(
     pass.dp_noise_px = noise;
     let within_noise = noise.is_some_and(|s| h < config.twi_min_dip_noise_ratio * s);
     // The lowest frame at the pass's edge, next to a frame that was not
-    // measured or is off track: the dip may go on, deeper, there.
+    // measured or is off track, on a descent that has not flattened: the
+    // dip may go on, deeper, there.
     let unread = |i: usize| dp[i].is_none();
-    let floor_unseen = (lowest_at == first && first > 0 && unread(first - 1))
-        || (lowest_at == last && last + 1 < n && unread(last + 1));
+    let unread_before = lowest_at == first && first > 0 && unread(first - 1);
+    let unread_after = lowest_at == last && last + 1 < n && unread(last + 1);
+    let floor_unseen = match (unread_before, unread_after) {
+        (false, false) => false,
+        (true, true) => true,
+        // Walk away from the unread frame: forward when it is before the pass.
+        (before, _) => !descent_flattened(dp, lowest_at, before, h, config),
+    };
     let disagrees =
         track_median_px.is_some_and(|m| (dp_adj - m).abs() > config.twi_adjacent_max_dev_frac * m);
     pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {

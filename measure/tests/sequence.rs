@@ -410,3 +410,29 @@ fn new_sequence_keys_are_validated_by_name() {
         assert!(err.contains(key), "{key}: {err}");
     }
 }
+
+#[test]
+fn a_floor_reached_beside_unread_frames_counts() {
+    // The rendered setup II sequence 6: the ramp down (11–14) was misread
+    // or not read; frames 15–19 ramp up from a floor of 17.7 that the
+    // descent has reached (its last step 0.7 px of a 17 px dip).
+    let mut dps = vec![34.7; 40];
+    let dip = [17.7, 18.4, 21.3, 23.8, 28.5];
+    dps[15..20].copy_from_slice(&dip);
+    let mut frames = fake(&dps);
+    for f in &mut frames[11..15] {
+        f.valid = false;
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert!(est.passes[0].accepted, "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 34.7 / (34.7 - 17.7)), "{est:?}");
+    // A ramp still falling at full speed there is not its floor.
+    let mut steep = frames.clone();
+    // 6 px steps (0.26 of the 22.7 px dip) all the way down.
+    steep[15].dp_px = Some(12.0);
+    steep[16].dp_px = Some(18.0);
+    steep[17].dp_px = Some(24.0);
+    let est = measure_sequence(&steep, &MeasureConfig::default());
+    assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
+}
