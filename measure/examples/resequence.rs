@@ -28,6 +28,7 @@ fn main() {
             "reason": est.reason,
             "passes": est.passes,
             "off_track_frames": est.off_track_frames,
+            "switched_frames": est.switched_frames,
         });
         println!("{line}");
     }

@@ -198,6 +198,12 @@ pub struct MeasureConfig {
     /// A pass is rejected when the groove centre moves by more than this
     /// many pixels between consecutive frames around it.
     pub max_groove_shift_px: f64,
+    /// Whether the sequence's track is found among every groove the frames
+    /// hold (measured and alternatives) and frames off it are read from an
+    /// alternative on it (`sequence::select_track`). Default true: on the
+    /// rendered setup III sequences the groove is measured first in under
+    /// a third of the frames and is an alternative in most of the rest.
+    pub track_from_alternatives: bool,
     /// A frame whose groove width differs from the running median width
     /// by more than this fraction of it is off track (another notch).
     /// Default 0.5: the width at mid-depth varies by up to ~±20 % between
@@ -266,6 +272,7 @@ impl Default for MeasureConfig {
             twi_floor_step_frac: 0.25,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
+            track_from_alternatives: true,
             max_groove_width_change_frac: 0.5,
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,

@@ -14,7 +14,7 @@ use crate::config::MeasureConfig;
 use crate::error::MeasureError;
 use crate::frame::{FrameMeasurement, Measurer};
 use crate::image::GrayImage;
-use crate::sequence::{PassEstimate, SequenceReason, measure_sequence};
+use crate::sequence::{PassEstimate, SequenceReason, measure_sequence, select_track};
 
 /// Image file extensions read, lower case.
 const EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
@@ -49,6 +49,11 @@ pub struct SequenceResult {
     /// Frame indices of valid frames left out as off the groove's track.
     #[serde(default)]
     pub off_track_frames: Vec<u64>,
+    /// Frame indices of valid frames read from an alternative groove on
+    /// the sequence's track (their `dp_px` and groove are that reading;
+    /// the groove measured first is among their `alternatives`).
+    #[serde(default)]
+    pub switched_frames: Vec<u64>,
     /// Frames measured, in index order.
     pub frames: Vec<FrameResult>,
 }
@@ -240,8 +245,14 @@ pub fn measure_dataset(
     let sequences = ids
         .into_iter()
         .zip(per_seq)
-        .map(|(id, frames)| {
+        .map(|(id, mut frames)| {
             let fm: Vec<FrameMeasurement> = frames.iter().map(|f| f.measurement.clone()).collect();
+            // Each frame as read on the sequence's track (the same
+            // selection `measure_sequence` makes, so it switches nothing more).
+            let (fm, switched) = select_track(&fm, config);
+            for (f, m) in frames.iter_mut().zip(&fm) {
+                f.measurement = m.clone();
+            }
             let est = measure_sequence(&fm, config);
             let to_index = |pos: usize| frames[pos].index;
             let passes = est
@@ -265,6 +276,7 @@ pub fn measure_dataset(
                 h_twi_px: est.h_twi_px,
                 passes,
                 off_track_frames: est.off_track_frames.iter().map(|&i| to_index(i)).collect(),
+                switched_frames: switched.iter().map(|&i| to_index(i)).collect(),
                 frames,
             }
         })

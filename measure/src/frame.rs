@@ -9,7 +9,7 @@ use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
+use crate::groove::{Groove, GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
 use crate::image::GrayImage;
 use crate::median::median_filter_into;
 
@@ -61,6 +61,12 @@ pub struct FrameMeasurement {
     pub edge_intensity: f64,
     /// Whether the edge intensity is in the target range.
     pub intensity_in_range: bool,
+    /// Other grooves the frame holds (other notches, the other road side,
+    /// the other traced path), in the order tried, at most
+    /// [`MAX_ALTERNATIVES`]: the sequence may take one of them where the
+    /// groove measured lies off the sequence's track.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<GrooveAlternative>,
     /// Curves kept after linking and short-curve removal; `None` with
     /// `outline = "path"`, which locates the groove on the traced outline
     /// and so does not link the edges (1.3 ms of a 1080p frame saved).
@@ -83,7 +89,42 @@ impl FrameMeasurement {
             tries: 0,
             edge_intensity: 0.0,
             intensity_in_range: false,
+            alternatives: Vec::new(),
             curves: None,
+        }
+    }
+}
+
+/// Most alternatives kept per frame (results.json stays small; a frame
+/// rarely holds more than four notches of groove size).
+pub const MAX_ALTERNATIVES: usize = 8;
+
+/// Another groove found in a frame (see [`FrameMeasurement::alternatives`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GrooveAlternative {
+    /// Tread-to-floor distance, pixels (as [`FrameMeasurement::dp_px`]).
+    pub dp_px: f64,
+    /// Groove centre column, pixels.
+    pub groove_center_x_px: f64,
+    /// Groove width between the walls, pixels.
+    pub groove_width_px: f64,
+    /// Where the road is.
+    pub road_side: RoadSide,
+    /// Tread line.
+    pub tread_line: Line,
+    /// Floor line.
+    pub floor_line: Line,
+}
+
+impl From<&Groove> for GrooveAlternative {
+    fn from(g: &Groove) -> Self {
+        Self {
+            dp_px: g.dp_px,
+            groove_center_x_px: g.center_x_px,
+            groove_width_px: g.width_px,
+            road_side: g.road_side,
+            tread_line: g.tread_line,
+            floor_line: g.floor_line,
         }
     }
 }
@@ -172,7 +213,13 @@ impl Measurer {
             OutlineMode::Path => locate_traced(smoothed, &SobelAt(smoothed), params, outline),
         };
         match located {
-            Ok(g) => {
+            Ok(grooves) => {
+                let g = grooves[0];
+                m.alternatives = grooves[1..]
+                    .iter()
+                    .take(MAX_ALTERNATIVES)
+                    .map(GrooveAlternative::from)
+                    .collect();
                 m.valid = true;
                 m.reason = None;
                 m.dp_px = Some(g.dp_px);

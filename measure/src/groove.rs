@@ -208,14 +208,14 @@ impl GradientAt for SobelAt<'_> {
     }
 }
 
-/// Locates the groove among the curve pixels.
-/// `g` gives the Sobel responses at the curve pixels: the frame's full
+/// Locates the groove among the curve pixels: the groove measured first,
+/// then the other candidates (see [`all_grooves`]). `g` gives the Sobel responses at the curve pixels: the frame's full
 /// [`Gradients`] ([`crate::canny::sobel_into`]) or [`SobelAt`].
 pub fn locate(
     curves: &Curves,
     g: &impl GradientAt,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     let (w, _) = g.size();
     if w == 0 || curves.pixels.is_empty() {
         return Err(GrooveFailure::NotFound);
@@ -248,27 +248,35 @@ pub fn locate(
             RoadSide::Bottom
         }
     };
-    first_groove(
+    all_grooves(
         [first, 1 - first].map(|side| (cols[side].as_slice(), road(side))),
         p,
     )
 }
 
-/// The first of the (outline, road side) tries that holds a groove; else
-/// `CutOff` when any try's deepest notch was cut off, `NotFound` otherwise.
-fn first_groove<'a>(
+/// Every groove of the (outline, road side) tries, in try order and, per
+/// try, deepest candidate first: the first is the groove measured (the
+/// first try's that holds one), the rest are the frame's alternatives.
+/// `CutOff` when none holds a groove and any try's deepest notch was cut
+/// off, `NotFound` otherwise.
+fn all_grooves<'a>(
     tries: impl IntoIterator<Item = (&'a [Option<OutlinePoint>], RoadSide)>,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
+    let mut found: Vec<Groove> = Vec::new();
     let mut best_err = GrooveFailure::NotFound;
     for (cols, road) in tries {
         match locate_side(cols, road, p) {
-            Ok(groove) => return Ok(groove),
+            Ok(grooves) => found.extend(grooves),
             Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
             Err(GrooveFailure::NotFound) => {}
         }
     }
-    Err(best_err)
+    if found.is_empty() {
+        Err(best_err)
+    } else {
+        Ok(found)
+    }
 }
 
 /// Locates the groove on the traced outline ([`crate::outline`]) of the
@@ -284,7 +292,7 @@ pub fn locate_traced(
     g: &impl GradientAt,
     p: GrooveParams,
     op: OutlineParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     let (w, h) = g.size();
     if w == 0 || h < 3 || smoothed.width != w || smoothed.height != h {
         return Err(GrooveFailure::NotFound);
@@ -306,7 +314,7 @@ pub fn locate_traced(
         };
         sides.map(|road| (cols.as_slice(), road))
     });
-    first_groove(tries, p)
+    all_grooves(tries, p)
 }
 
 /// Per column, the Sobel ridge of the traced boundary: within `reach` rows
@@ -413,11 +421,12 @@ enum Class {
     Other,
 }
 
+/// The measurable candidates of one (outline, road side) try, deepest first.
 fn locate_side(
     col: &[Option<OutlinePoint>],
     road: RoadSide,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     let w = col.len();
     // Positive depths point into the tire.
     let into_tire = if road == RoadSide::Top { 1.0 } else { -1.0 };
@@ -571,8 +580,9 @@ fn locate_side(
             road_side: road,
         })
     };
-    if let Some(g) = order.into_iter().find_map(measure) {
-        return Ok(g);
+    let found: Vec<Groove> = order.into_iter().filter_map(measure).collect();
+    if !found.is_empty() {
+        return Ok(found);
     }
     Err(if cands.iter().any(|c| c.cut) {
         GrooveFailure::CutOff

@@ -34,7 +34,9 @@ pub use config::{MeasureConfig, Method, OutlineMode, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
 pub use fit::Line;
-pub use frame::{FrameMeasurement, FrameReason, Measurer, measure_frame};
+pub use frame::{FrameMeasurement, FrameReason, GrooveAlternative, Measurer, measure_frame};
 pub use groove::RoadSide;
 pub use image::GrayImage;
-pub use sequence::{PassEstimate, SequenceEstimate, SequenceReason, measure_sequence};
+pub use sequence::{
+    PassEstimate, SequenceEstimate, SequenceReason, measure_sequence, select_track,
+};

@@ -41,7 +41,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{MeasureConfig, Method};
-use crate::frame::FrameMeasurement;
+use crate::frame::{FrameMeasurement, GrooveAlternative};
 use crate::groove::RoadSide;
 
 /// Why a sequence or a TWI pass gave no depth.
@@ -127,6 +127,10 @@ pub struct SequenceEstimate {
     /// track (another notch was measured: the groove occluded by dirt, a
     /// lateral groove, a stone).
     pub off_track_frames: Vec<usize>,
+    /// Valid frames whose groove lay off the track and that were read from
+    /// an alternative on it instead ([`select_track`]).
+    #[serde(default)]
+    pub switched_frames: Vec<usize>,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -162,8 +166,131 @@ fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
     v.last().map(|p| p.0)
 }
 
-/// Estimates the depth of one sequence from its frames in time order.
+/// The sequence's groove track and, per frame, the reading on it: the
+/// frames (in time order) with each valid frame whose groove lies off the
+/// track but which holds an alternative on it
+/// ([`FrameMeasurement::alternatives`]) switched to that alternative (the
+/// groove measured first becomes an alternative), and the positions of
+/// the switched frames. The track is the (road side, groove centre) that
+/// most frames hold a groove at — measured or alternative, centre within
+/// `max_groove_shift_px`, width within `max_groove_width_change_frac` of
+/// the track's median width — ties going to the track more frames
+/// measured first. The camera does not move relative to the tire, so the
+/// groove is at about the same place in every frame, while the notch a
+/// frame measures first (the first traced path and road side holding a
+/// U) changes with the light: under the wheel-arch shadow of setup III it
+/// is a shoulder notch or a shadow edge in most frames, and the groove is
+/// an alternative. With `track_from_alternatives = false`, the frames as
+/// given.
+pub fn select_track(
+    frames: &[FrameMeasurement],
+    config: &MeasureConfig,
+) -> (Vec<FrameMeasurement>, Vec<usize>) {
+    let mut out = frames.to_vec();
+    if !config.track_from_alternatives {
+        return (out, Vec::new());
+    }
+    // Per frame its grooves (road side, centre, width): the measured one
+    // first, then the alternatives.
+    let candidates = |f: &FrameMeasurement| -> Vec<(RoadSide, f64, f64)> {
+        let mut v = Vec::new();
+        if let (true, Some(side), Some(c), Some(w)) = (
+            f.valid && f.dp_px.is_some(),
+            f.road_side,
+            f.groove_center_x_px,
+            f.groove_width_px,
+        ) {
+            v.push((side, c, w));
+            v.extend(
+                f.alternatives
+                    .iter()
+                    .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px)),
+            );
+        }
+        v
+    };
+    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let shift = config.max_groove_shift_px;
+    let near =
+        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
+    // Each candidate seeds a track; its support is (frames holding a
+    // candidate near it, frames measuring one near it first).
+    let mut best: Option<((usize, usize), RoadSide, f64)> = None;
+    for cands in &all {
+        for &(side, c, _) in cands {
+            let support = all.iter().fold((0, 0), |(any, first), cs| {
+                (
+                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
+                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
+                )
+            });
+            if best.is_none_or(|b| support > b.0) {
+                best = Some((support, side, c));
+            }
+        }
+    }
+    let Some((_, side, seed)) = best else {
+        return (out, Vec::new());
+    };
+    // The track: median centre and width of the candidates near the seed.
+    let near_seed: Vec<(f64, f64)> = all
+        .iter()
+        .flatten()
+        .filter(|a| near(a, side, seed))
+        .map(|a| (a.1, a.2))
+        .collect();
+    let (Some(centre), Some(width)) = (
+        median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>()),
+        median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>()),
+    ) else {
+        return (out, Vec::new());
+    };
+    let on_track = |a: &(RoadSide, f64, f64)| {
+        near(a, side, centre) && (a.2 - width).abs() <= config.max_groove_width_change_frac * width
+    };
+    let mut switched = Vec::new();
+    for (i, cands) in all.iter().enumerate() {
+        if cands.is_empty() || on_track(&cands[0]) {
+            continue;
+        }
+        // The alternative on the track nearest its centre.
+        let Some(k) = (1..cands.len())
+            .filter(|&k| on_track(&cands[k]))
+            .min_by(|&a, &b| {
+                (cands[a].1 - centre)
+                    .abs()
+                    .total_cmp(&(cands[b].1 - centre).abs())
+            })
+        else {
+            continue;
+        };
+        let f = &mut out[i];
+        let alt = f.alternatives[k - 1];
+        let measured = GrooveAlternative {
+            dp_px: f.dp_px.unwrap_or(f64::NAN),
+            groove_center_x_px: cands[0].1,
+            groove_width_px: cands[0].2,
+            road_side: cands[0].0,
+            tread_line: f.tread_line.unwrap_or(alt.tread_line),
+            floor_line: f.floor_line.unwrap_or(alt.floor_line),
+        };
+        f.alternatives[k - 1] = measured;
+        f.dp_px = Some(alt.dp_px);
+        f.groove_center_x_px = Some(alt.groove_center_x_px);
+        f.groove_width_px = Some(alt.groove_width_px);
+        f.road_side = Some(alt.road_side);
+        f.tread_line = Some(alt.tread_line);
+        f.floor_line = Some(alt.floor_line);
+        switched.push(i);
+    }
+    (out, switched)
+}
+
+/// Estimates the depth of one sequence from its frames in time order
+/// (after [`select_track`]).
 pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
+    let (frames, switched) = select_track(frames, config);
+    let frames = frames.as_slice();
     let mut dp: Vec<Option<f64>> = frames
         .iter()
         .map(|f| if f.valid { f.dp_px } else { None })
@@ -181,6 +308,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         passes: Vec::new(),
         valid_frames,
         off_track_frames,
+        switched_frames: switched,
     };
     if valid_frames == 0 {
         est.reason = Some(SequenceReason::NoValidFrames);

@@ -294,3 +294,46 @@ fn traced_outline_without_the_canny_gives_the_same_groove() {
     let flat = measure_frame(&GrayImage::filled(320, 240, 90), &without_cfg);
     assert_eq!(flat.reason, Some(FrameReason::NoGroove), "{flat:?}");
 }
+
+#[test]
+fn a_second_notch_is_kept_as_an_alternative() {
+    // An 800 px wide frame: the drawn 60 px groove at x = 400 and, drawn
+    // alike (same noise), a 30 px deep, 40 px wide notch at x = 150,
+    // merged (the road is the brighter side): the deeper is measured, the
+    // other is an alternative with its own dp.
+    let wide = Scene {
+        width: 800,
+        groove_x: 400.0,
+        ..Scene::basic()
+    };
+    let second = Scene {
+        groove_x: 150.0,
+        groove_w: 40.0,
+        depth_px: 30.0,
+        ..wide.clone()
+    }
+    .draw();
+    let mut img = wide.draw();
+    for (p, q) in img.data.iter_mut().zip(&second.data) {
+        *p = (*p).max(*q);
+    }
+    let m = measure_frame(&img, &MeasureConfig::default());
+    assert!(m.valid, "{m:?}");
+    assert!((m.groove_center_x_px.unwrap() - 400.0).abs() < 3.0, "{m:?}");
+    let alt = m
+        .alternatives
+        .iter()
+        .find(|a| (a.groove_center_x_px - 150.0).abs() < 4.0)
+        .unwrap_or_else(|| panic!("{m:?}"));
+    assert_eq!(alt.road_side, RoadSide::Top);
+    assert!((alt.dp_px - 30.0).abs() < 1.0, "{alt:?}");
+    // Without the painted notch, no alternative holds a groove there.
+    let plain = measure_frame(&wide.draw(), &MeasureConfig::default());
+    assert!(
+        plain
+            .alternatives
+            .iter()
+            .all(|a| (a.groove_center_x_px - 150.0).abs() > 20.0),
+        "{plain:?}"
+    );
+}

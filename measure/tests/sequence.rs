@@ -436,3 +436,84 @@ fn a_floor_reached_beside_unread_frames_counts() {
     let est = measure_sequence(&steep, &MeasureConfig::default());
     assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
 }
+
+/// 40 frames of the groove (dp 60, a TWI dip to 45 over frames 18–22);
+/// in two frames of three the frame measures another notch first (road
+/// below, 500 px to the right, 20 px wide, dp 12) and holds the groove as
+/// an alternative.
+fn groove_mostly_an_alternative() -> Vec<tireeye_measure::FrameMeasurement> {
+    use tireeye_measure::{GrooveAlternative, RoadSide};
+    let mut dps = vec![60.0; 40];
+    for d in &mut dps[18..23] {
+        *d = 45.0;
+    }
+    let mut frames = fake(&dps);
+    for (i, f) in frames.iter_mut().enumerate() {
+        let groove = GrooveAlternative {
+            dp_px: f.dp_px.unwrap(),
+            groove_center_x_px: f.groove_center_x_px.unwrap(),
+            groove_width_px: f.groove_width_px.unwrap(),
+            road_side: f.road_side.unwrap(),
+            tread_line: f.tread_line.unwrap(),
+            floor_line: f.floor_line.unwrap(),
+        };
+        if i % 3 != 0 {
+            f.dp_px = Some(12.0);
+            f.groove_center_x_px = Some(groove.groove_center_x_px + 500.0);
+            f.groove_width_px = Some(20.0);
+            f.road_side = Some(RoadSide::Bottom);
+            f.alternatives = vec![groove];
+        }
+    }
+    frames
+}
+
+#[test]
+fn the_track_is_found_among_the_alternatives() {
+    use tireeye_measure::select_track;
+    let frames = groove_mostly_an_alternative();
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let want: Vec<usize> = (0..40).filter(|i| i % 3 != 0).collect();
+    assert_eq!(est.switched_frames, want, "{est:?}");
+    assert!(est.off_track_frames.is_empty(), "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+    // The selection is settled: once made, it switches nothing more, and
+    // the groove measured first is kept among the alternatives.
+    let (selected, switched) = select_track(&frames, &MeasureConfig::default());
+    assert_eq!(switched, want);
+    assert!(selected[1].alternatives.iter().any(|a| a.dp_px == 12.0));
+    let (again, none) = select_track(&selected, &MeasureConfig::default());
+    assert!(none.is_empty());
+    assert_eq!(again, selected);
+    // From the measured grooves alone the groove is the minority's road
+    // side, the other notch has no dip: no estimate.
+    let first_only = MeasureConfig {
+        track_from_alternatives: false,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&frames, &first_only);
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
+}
+
+#[test]
+fn a_track_measured_first_keeps_its_frames() {
+    // The groove is measured first in every frame but three, which hold
+    // another notch as an alternative: nothing switches to that notch.
+    use tireeye_measure::GrooveAlternative;
+    let mut frames = fake(&[60.0; 20]);
+    let f0 = frames[0].clone();
+    for f in &mut frames[5..8] {
+        f.alternatives = vec![GrooveAlternative {
+            dp_px: 30.0,
+            groove_center_x_px: f0.groove_center_x_px.unwrap() - 150.0,
+            groove_width_px: 40.0,
+            road_side: f0.road_side.unwrap(),
+            tread_line: f0.tread_line.unwrap(),
+            floor_line: f0.floor_line.unwrap(),
+        }];
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert!(est.switched_frames.is_empty(), "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
+}
