@@ -171,11 +171,13 @@ fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
 /// track but which holds an alternative on it
 /// ([`FrameMeasurement::alternatives`]) switched to that alternative (the
 /// groove measured first becomes an alternative), and the positions of
-/// the switched frames. The track is the (road side, groove centre) that
-/// most frames hold a groove at — measured or alternative, centre within
-/// `max_groove_shift_px`, width within `max_groove_width_change_frac` of
-/// the track's median width — ties going to the track more frames
-/// measured first. The camera does not move relative to the tire, so the
+/// the switched frames. The track is a (road side, groove centre): the
+/// one most frames measure first where that is more than half the
+/// measured frames, else the one most frames hold a groove at, measured
+/// or alternative (ties to the one more frames measure first); a groove
+/// is on it with its centre within `max_groove_shift_px` and its width
+/// within `max_groove_width_change_frac` of the track's median width.
+/// The camera does not move relative to the tire, so the
 /// groove is at about the same place in every frame, while the notch a
 /// frame measures first (the first traced path and road side holding a
 /// U) changes with the light: under the wheel-arch shadow of setup III it
@@ -215,7 +217,7 @@ pub fn select_track(
         |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
     // Each candidate seeds a track; its support is (frames holding a
     // candidate near it, frames measuring one near it first).
-    let mut best: Option<((usize, usize), RoadSide, f64)> = None;
+    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
     for cands in &all {
         for &(side, c, _) in cands {
             let support = all.iter().fold((0, 0), |(any, first), cs| {
@@ -224,11 +226,20 @@ pub fn select_track(
                     first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
                 )
             });
-            if best.is_none_or(|b| support > b.0) {
-                best = Some((support, side, c));
-            }
+            seeds.push((support, side, c));
         }
     }
+    // The track most frames measure first, where that is most of the
+    // measured frames (a static notch — the wheel arch, the car body —
+    // that every frame holds must not outvote a groove measured first
+    // and missed in a few frames); else the track most frames hold.
+    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
+    let by_first = seeds
+        .iter()
+        .max_by_key(|s| (s.0.1, s.0.0))
+        .copied()
+        .filter(|s| 2 * s.0.1 > measured);
+    let best = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied());
     let Some((_, side, seed)) = best else {
         return (out, Vec::new());
     };

@@ -439,8 +439,9 @@ fn a_floor_reached_beside_unread_frames_counts() {
 
 /// 40 frames of the groove (dp 60, a TWI dip to 45 over frames 18–22);
 /// in two frames of three the frame measures another notch first (road
-/// below, 500 px to the right, 20 px wide, dp 12) and holds the groove as
-/// an alternative.
+/// below, 20 px wide, dp 12, at one of five places 90 px apart: shadow
+/// edges that move with the light, as on setup III) and holds the groove
+/// as an alternative.
 fn groove_mostly_an_alternative() -> Vec<tireeye_measure::FrameMeasurement> {
     use tireeye_measure::{GrooveAlternative, RoadSide};
     let mut dps = vec![60.0; 40];
@@ -459,7 +460,7 @@ fn groove_mostly_an_alternative() -> Vec<tireeye_measure::FrameMeasurement> {
         };
         if i % 3 != 0 {
             f.dp_px = Some(12.0);
-            f.groove_center_x_px = Some(groove.groove_center_x_px + 500.0);
+            f.groove_center_x_px = Some(groove.groove_center_x_px + 200.0 + 90.0 * (i % 5) as f64);
             f.groove_width_px = Some(20.0);
             f.road_side = Some(RoadSide::Bottom);
             f.alternatives = vec![groove];
@@ -516,4 +517,44 @@ fn a_track_measured_first_keeps_its_frames() {
     let est = measure_sequence(&frames, &MeasureConfig::default());
     assert!(est.switched_frames.is_empty(), "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
+}
+
+#[test]
+fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
+    // The rendered sun sweep's sequence 11: every frame holds a static
+    // notch (road below, dp 71.7, the same in every frame) as an
+    // alternative; the groove is measured first in every frame but the
+    // three deepest of its TWI dip, where it is not found at all. The
+    // static notch is held by more frames, the groove measured first by
+    // most: the groove is the track.
+    use tireeye_measure::{GrooveAlternative, RoadSide};
+    let mut dps = vec![49.0; 48];
+    let dip = [45.0, 40.0, 37.0, 36.0, 36.0, 36.0, 37.0, 40.0, 45.0];
+    dps[20..29].copy_from_slice(&dip);
+    let mut frames = fake(&dps);
+    let f0 = frames[0].clone();
+    let notch = GrooveAlternative {
+        dp_px: 71.7,
+        groove_center_x_px: f0.groove_center_x_px.unwrap() + 600.0,
+        groove_width_px: 27.0,
+        road_side: RoadSide::Bottom,
+        tread_line: f0.tread_line.unwrap(),
+        floor_line: f0.floor_line.unwrap(),
+    };
+    for f in &mut frames {
+        f.alternatives = vec![notch];
+    }
+    for f in &mut frames[23..26] {
+        // Only the static notch is found.
+        f.dp_px = Some(notch.dp_px);
+        f.groove_center_x_px = Some(notch.groove_center_x_px);
+        f.groove_width_px = Some(notch.groove_width_px);
+        f.road_side = Some(notch.road_side);
+        f.alternatives.clear();
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert!(est.switched_frames.is_empty(), "{est:?}");
+    assert_eq!(est.off_track_frames, vec![23, 24, 25], "{est:?}");
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 1.6 * 49.0 / 12.0).abs() < 1e-9, "{d}");
 }
