@@ -37,6 +37,12 @@
 //!    columns, leaving out `wall_margin_frac` of the width beside each wall.
 //! 5. `dp_px` = distance between the two lines at the groove's centre column,
 //!    measured perpendicular to them (vertical distance × cos(angle)).
+//!
+//! Every (outline, road side) try is measured, and every candidate of it
+//! whose ribs and floor fit: the first try's deepest is the frame's
+//! groove, the others are returned after it (the frame's alternatives,
+//! from which the sequence may take the groove's track; see
+//! [`crate::sequence::select_track`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -209,8 +215,9 @@ impl GradientAt for SobelAt<'_> {
 }
 
 /// Locates the groove among the curve pixels: the groove measured first,
-/// then the other candidates (see [`all_grooves`]). `g` gives the Sobel responses at the curve pixels: the frame's full
-/// [`Gradients`] ([`crate::canny::sobel_into`]) or [`SobelAt`].
+/// then the other candidates of every try. `g` gives the Sobel responses
+/// at the curve pixels: the frame's full [`Gradients`]
+/// ([`crate::canny::sobel_into`]) or [`SobelAt`].
 pub fn locate(
     curves: &Curves,
     g: &impl GradientAt,
@@ -284,8 +291,9 @@ fn all_grooves<'a>(
 /// best path, refined per column to the Sobel ridge beside it, sub-pixel.
 /// Paths are tried best score first, each with the notch reaching down
 /// (road at the top) and up (road at the bottom), the side on which the
-/// brighter region lies first (the paper's darker tire). `g` gives the
-/// Sobel responses of `smoothed`: the frame's [`Gradients`] when computed
+/// brighter region lies first (the paper's darker tire); the first try's
+/// deepest groove comes first, then every other groove of every try. `g`
+/// gives the Sobel responses of `smoothed`: the frame's [`Gradients`] when computed
 /// anyway, else [`SobelAt`] (only a band of rows around each path is read).
 pub fn locate_traced(
     smoothed: &GrayImage,
