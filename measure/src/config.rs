@@ -176,17 +176,55 @@ pub struct MeasureConfig {
     pub twi_plateau_tol_frac: f64,
     /// TWI frames separated by at most this many other frames form one pass.
     pub twi_merge_gap_frames: usize,
+    /// A pass is split in two at a frame whose dp rises above the
+    /// shallower of the dips before and after it by more than this
+    /// fraction of that dip's height (dp recovers between two dips: a
+    /// misread frame or two beside the real TWI). Default 0.3: on the
+    /// rendered sun sweep a two-frame misread joined to a real dip rises
+    /// 0.7 of the dip's height between them, the frames inside real dips
+    /// scatter by under 0.1 of it.
+    pub twi_split_rise_frac: f64,
+    /// When a pass's lowest frame borders a frame that was not measured
+    /// or is off track, its floor counts as seen only if the last step of
+    /// dp into it is at most this fraction of the TWI height (or half the
+    /// step before it); otherwise the pass is rejected
+    /// (`dip_floor_unseen`). Default 0.25: on the rendered sun sweep ramps
+    /// cut by unread floor frames fall by 0.47–0.58 of the height in their
+    /// last step, at full speed; on setup II real floors beside misread
+    /// frames are reached with steps of 0.04–0.21.
+    pub twi_floor_step_frac: f64,
     /// A pass is rejected when dp before and after it differ by more than
     /// this fraction of the TWI height in pixels (the dip did not recover).
     pub twi_recovery_frac: f64,
     /// A pass is rejected when the groove centre moves by more than this
     /// many pixels between consecutive frames around it.
     pub max_groove_shift_px: f64,
+    /// Whether the sequence's track is found among every groove the frames
+    /// hold (measured and alternatives) and frames off it are read from an
+    /// alternative on it (`sequence::select_track`). Default true: on the
+    /// rendered setup III sequences the groove is measured first in under
+    /// a third of the frames and is an alternative in most of the rest.
+    pub track_from_alternatives: bool,
     /// A frame whose groove width differs from the running median width
     /// by more than this fraction of it is off track (another notch).
     /// Default 0.5: the width at mid-depth varies by up to ~±20 % between
     /// frames on the rendered setups (wear, TWI, lateral grooves beside it).
     pub max_groove_width_change_frac: f64,
+    /// A pass whose TWI height `h_twi_px` is less than this many robust
+    /// standard deviations of dp's frame-to-frame scatter around it
+    /// (`1.4826 · median |step| / √2` over the frames within
+    /// `twi_baseline_half_window`) is rejected (`dip_within_noise`): the
+    /// notch measured has no stable floor. Default 5: on the rendered sun
+    /// sweep the false dips of shoulder notches read at 110–360 px are
+    /// 0.5–1.8 of their scatter; real dips on setups I, II and the sun
+    /// sweep 11 or more.
+    pub twi_min_dip_noise_ratio: f64,
+    /// A pass whose adjacent dp differs from the median dp of the
+    /// sequence's usable frames by more than this fraction of it is
+    /// rejected (`adjacent_disagrees`): the frames around it read another
+    /// notch. Default 0.25 (a TWI dip is ~20–35 % of the groove depth and
+    /// the adjacent frames lie past its ramps).
+    pub twi_adjacent_max_dev_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -231,9 +269,14 @@ impl Default for MeasureConfig {
             twi_min_adjacent_frames: 1,
             twi_plateau_tol_frac: 0.1,
             twi_merge_gap_frames: 1,
+            twi_split_rise_frac: 0.3,
+            twi_floor_step_frac: 0.25,
             twi_recovery_frac: 0.5,
             max_groove_shift_px: 40.0,
+            track_from_alternatives: true,
             max_groove_width_change_frac: 0.5,
+            twi_min_dip_noise_ratio: 5.0,
+            twi_adjacent_max_dev_frac: 0.25,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -415,6 +458,34 @@ impl MeasureConfig {
                     self.outline_jump_cost, self.outline_jump_cost_per_px
                 ),
                 "non-negative costs",
+            );
+        }
+        if self.twi_split_rise_frac.is_nan() || self.twi_split_rise_frac <= 0.0 {
+            return bad(
+                "twi_split_rise_frac",
+                self.twi_split_rise_frac.to_string(),
+                "above 0",
+            );
+        }
+        if !(self.twi_floor_step_frac >= 0.0 && self.twi_floor_step_frac <= 1.0) {
+            return bad(
+                "twi_floor_step_frac",
+                self.twi_floor_step_frac.to_string(),
+                "in [0, 1]",
+            );
+        }
+        if self.twi_min_dip_noise_ratio.is_nan() || self.twi_min_dip_noise_ratio < 0.0 {
+            return bad(
+                "twi_min_dip_noise_ratio",
+                self.twi_min_dip_noise_ratio.to_string(),
+                "0 or more",
+            );
+        }
+        if self.twi_adjacent_max_dev_frac.is_nan() || self.twi_adjacent_max_dev_frac <= 0.0 {
+            return bad(
+                "twi_adjacent_max_dev_frac",
+                self.twi_adjacent_max_dev_frac.to_string(),
+                "above 0",
             );
         }
         if self.twi_height_mm.is_nan() || self.twi_height_mm <= 0.0 {

@@ -37,6 +37,12 @@
 //!    columns, leaving out `wall_margin_frac` of the width beside each wall.
 //! 5. `dp_px` = distance between the two lines at the groove's centre column,
 //!    measured perpendicular to them (vertical distance × cos(angle)).
+//!
+//! Every (outline, road side) try is measured, and every candidate of it
+//! whose ribs and floor fit: the first try's deepest is the frame's
+//! groove, the others are returned after it (the frame's alternatives,
+//! from which the sequence may take the groove's track; see
+//! [`crate::sequence::select_track`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -223,14 +229,15 @@ impl GradientAt for SobelAt<'_> {
     }
 }
 
-/// Locates the groove among the curve pixels.
-/// `g` gives the Sobel responses at the curve pixels: the frame's full
-/// [`Gradients`] ([`crate::canny::sobel_into`]) or [`SobelAt`].
+/// Locates the groove among the curve pixels: the groove measured first,
+/// then the other candidates of every try. `g` gives the Sobel responses
+/// at the curve pixels: the frame's full [`Gradients`]
+/// ([`crate::canny::sobel_into`]) or [`SobelAt`].
 pub fn locate(
     curves: &Curves,
     g: &impl GradientAt,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     let (w, _) = g.size();
     if w == 0 || curves.pixels.is_empty() {
         return Err(GrooveFailure::NotFound);
@@ -263,27 +270,35 @@ pub fn locate(
             RoadSide::Bottom
         }
     };
-    first_groove(
+    all_grooves(
         [first, 1 - first].map(|side| (cols[side].as_slice(), road(side))),
         p,
     )
 }
 
-/// The first of the (outline, road side) tries that holds a groove; else
-/// `CutOff` when any try's deepest notch was cut off, `NotFound` otherwise.
-fn first_groove<'a>(
+/// Every groove of the (outline, road side) tries, in try order and, per
+/// try, deepest candidate first: the first is the groove measured (the
+/// first try's that holds one), the rest are the frame's alternatives.
+/// `CutOff` when none holds a groove and any try's deepest notch was cut
+/// off, `NotFound` otherwise.
+fn all_grooves<'a>(
     tries: impl IntoIterator<Item = (&'a [Option<OutlinePoint>], RoadSide)>,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
+    let mut found: Vec<Groove> = Vec::new();
     let mut best_err = GrooveFailure::NotFound;
     for (cols, road) in tries {
         match locate_side(cols, road, p) {
-            Ok(groove) => return Ok(groove),
+            Ok(grooves) => found.extend(grooves),
             Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
             Err(GrooveFailure::NotFound) => {}
         }
     }
-    Err(best_err)
+    if found.is_empty() {
+        Err(best_err)
+    } else {
+        Ok(found)
+    }
 }
 
 /// Locates the groove on the traced outline ([`crate::outline`]) of the
@@ -291,20 +306,20 @@ fn first_groove<'a>(
 /// best path, refined per column to the Sobel ridge beside it, sub-pixel.
 /// Paths are tried best score first, each with the notch reaching down
 /// (road at the top) and up (road at the bottom), the side on which the
-/// brighter region lies first (the paper's darker tire). `g` gives the
-/// Sobel responses of the smoothed frame: `gradients(path, reach)` gives
-/// them for refining `path`, which reads only rows within `reach` (+2) of
-/// it ([`plan_refinement`] lists them) — [`SobelAt`] on the frame smoothed
+/// brighter region lies first (the paper's darker tire); the first try's
+/// deepest groove comes first, then every other groove of every try.
+/// `gradients(path, reach)` gives the Sobel responses of the smoothed frame
+/// for refining `path`, which reads only rows within `reach` (+2) of it
+/// ([`plan_refinement`] lists them) — [`SobelAt`] on the frame smoothed
 /// whole, or a [`crate::band::SmoothedBand`] that smooths only those rows.
 /// The boundary map is built on `image` as given (the raw frame: its box
-/// statistics need no smoothing, and a median would only narrow the
-/// road's texture that the map weighs).
+/// statistics need no smoothing).
 pub fn locate_traced<G: GradientAt>(
     image: &GrayImage,
     mut gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     if image.width == 0 || image.height < 3 {
         return Err(GrooveFailure::NotFound);
     }
@@ -315,27 +330,24 @@ pub fn locate_traced<G: GradientAt>(
         .filter_map(|polarity| trace(&map, polarity, op).map(|t| (polarity, t)))
         .collect();
     traced.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));
-    // Paths are refined one at a time, best first, a later one only when
-    // the earlier hold no groove on either road side: most frames refine
-    // (and smooth around) one path.
-    let mut failure = GrooveFailure::NotFound;
+    // Every path is refined (the later ones' grooves are the frame's
+    // alternatives), best score first.
+    let mut refined = Vec::with_capacity(traced.len());
     for (polarity, path) in &traced {
         let g = gradients(path, reach);
         if g.size() != (image.width, image.height) {
             return Err(GrooveFailure::NotFound);
         }
-        let cols = refine_on_gradients(path, &g, *polarity, reach);
+        refined.push((*polarity, refine_on_gradients(path, &g, *polarity, reach)));
+    }
+    let tries = refined.iter().flat_map(|(polarity, cols)| {
         let sides = match polarity {
             Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
             Polarity::BrighterBelow => [RoadSide::Bottom, RoadSide::Top],
         };
-        match first_groove(sides.map(|road| (cols.as_slice(), road)), p) {
-            Ok(groove) => return Ok(groove),
-            Err(GrooveFailure::CutOff) => failure = GrooveFailure::CutOff,
-            Err(GrooveFailure::NotFound) => {}
-        }
-    }
-    Err(failure)
+        sides.map(|road| (cols.as_slice(), road))
+    });
+    all_grooves(tries, p)
 }
 
 /// Rows either side of the traced path that the refinement searches.
@@ -477,11 +489,12 @@ enum Class {
     Other,
 }
 
+/// The measurable candidates of one (outline, road side) try, deepest first.
 fn locate_side(
     col: &[Option<OutlinePoint>],
     road: RoadSide,
     p: GrooveParams,
-) -> Result<Groove, GrooveFailure> {
+) -> Result<Vec<Groove>, GrooveFailure> {
     let w = col.len();
     // Positive depths point into the tire.
     let into_tire = if road == RoadSide::Top { 1.0 } else { -1.0 };
@@ -635,8 +648,9 @@ fn locate_side(
             road_side: road,
         })
     };
-    if let Some(g) = order.into_iter().find_map(measure) {
-        return Ok(g);
+    let found: Vec<Groove> = order.into_iter().filter_map(measure).collect();
+    if !found.is_empty() {
+        return Ok(found);
     }
     Err(if cands.iter().any(|c| c.cut) {
         GrooveFailure::CutOff

@@ -41,7 +41,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{MeasureConfig, Method};
-use crate::frame::FrameMeasurement;
+use crate::frame::{FrameMeasurement, GrooveAlternative};
 use crate::groove::RoadSide;
 
 /// Why a sequence or a TWI pass gave no depth.
@@ -64,6 +64,19 @@ pub enum SequenceReason {
     ErraticDp,
     /// The depth is beyond what is physically possible.
     ImplausibleDepth,
+    /// The pass's lowest frame is its first or last, the frame beyond it
+    /// was not measured or measured another notch, and dp was still
+    /// falling steeply into it: the dip's floor may lie in frames that
+    /// were not read, and its ramp is not its floor.
+    DipFloorUnseen,
+    /// The dip is not clear of the frame-to-frame scatter of dp around
+    /// the pass (fewer than `twi_min_dip_noise_ratio` robust standard
+    /// deviations deep): another notch read with an unstable floor.
+    DipWithinNoise,
+    /// The adjacent dp differs from the sequence's median dp by more than
+    /// `twi_adjacent_max_dev_frac` of it: the frames around the pass read
+    /// another notch than the rest of the sequence.
+    AdjacentDisagrees,
 }
 
 /// The estimate of one TWI pass.
@@ -81,6 +94,12 @@ pub struct PassEstimate {
     pub dp_px: Option<f64>,
     /// `dp − dp_min`, pixels.
     pub h_twi_px: Option<f64>,
+    /// Frame-to-frame scatter of dp within `twi_baseline_half_window` of
+    /// the pass, pixels: a robust standard deviation from the steps
+    /// between consecutive frames (the scatter that `h_twi_px` must stand
+    /// clear of).
+    #[serde(default)]
+    pub dp_noise_px: Option<f64>,
     /// Depth from this pass, mm (also when rejected, for diagnosis).
     pub depth_mm: Option<f64>,
     /// Whether the pass counts towards the estimate.
@@ -108,6 +127,10 @@ pub struct SequenceEstimate {
     /// track (another notch was measured: the groove occluded by dirt, a
     /// lateral groove, a stone).
     pub off_track_frames: Vec<usize>,
+    /// Valid frames whose groove lay off the track and that were read from
+    /// an alternative on it instead ([`select_track`]).
+    #[serde(default)]
+    pub switched_frames: Vec<usize>,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -143,8 +166,142 @@ fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
     v.last().map(|p| p.0)
 }
 
-/// Estimates the depth of one sequence from its frames in time order.
+/// The sequence's groove track and, per frame, the reading on it: the
+/// frames (in time order) with each valid frame whose groove lies off the
+/// track but which holds an alternative on it
+/// ([`FrameMeasurement::alternatives`]) switched to that alternative (the
+/// groove measured first becomes an alternative), and the positions of
+/// the switched frames. The track is a (road side, groove centre): the
+/// one most frames measure first where that is more than half the
+/// measured frames, else the one most frames hold a groove at, measured
+/// or alternative (ties to the one more frames measure first); a groove
+/// is on it with its centre within `max_groove_shift_px` and its width
+/// within `max_groove_width_change_frac` of the track's median width.
+/// The camera does not move relative to the tire, so the
+/// groove is at about the same place in every frame, while the notch a
+/// frame measures first (the first traced path and road side holding a
+/// U) changes with the light: under the wheel-arch shadow of setup III it
+/// is a shoulder notch or a shadow edge in most frames, and the groove is
+/// an alternative. With `track_from_alternatives = false`, the frames as
+/// given.
+pub fn select_track(
+    frames: &[FrameMeasurement],
+    config: &MeasureConfig,
+) -> (Vec<FrameMeasurement>, Vec<usize>) {
+    let mut out = frames.to_vec();
+    if !config.track_from_alternatives {
+        return (out, Vec::new());
+    }
+    // Per frame its grooves (road side, centre, width): the measured one
+    // first, then the alternatives.
+    let candidates = |f: &FrameMeasurement| -> Vec<(RoadSide, f64, f64)> {
+        let mut v = Vec::new();
+        if let (true, Some(side), Some(c), Some(w)) = (
+            f.valid && f.dp_px.is_some(),
+            f.road_side,
+            f.groove_center_x_px,
+            f.groove_width_px,
+        ) {
+            v.push((side, c, w));
+            v.extend(
+                f.alternatives
+                    .iter()
+                    .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px)),
+            );
+        }
+        v
+    };
+    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let shift = config.max_groove_shift_px;
+    let near =
+        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
+    // Each candidate seeds a track; its support is (frames holding a
+    // candidate near it, frames measuring one near it first).
+    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
+    for cands in &all {
+        for &(side, c, _) in cands {
+            let support = all.iter().fold((0, 0), |(any, first), cs| {
+                (
+                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
+                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
+                )
+            });
+            seeds.push((support, side, c));
+        }
+    }
+    // The track most frames measure first, where that is most of the
+    // measured frames (a static notch — the wheel arch, the car body —
+    // that every frame holds must not outvote a groove measured first
+    // and missed in a few frames); else the track most frames hold.
+    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
+    let by_first = seeds
+        .iter()
+        .max_by_key(|s| (s.0.1, s.0.0))
+        .copied()
+        .filter(|s| 2 * s.0.1 > measured);
+    let best = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied());
+    let Some((_, side, seed)) = best else {
+        return (out, Vec::new());
+    };
+    // The track: median centre and width of the candidates near the seed.
+    let near_seed: Vec<(f64, f64)> = all
+        .iter()
+        .flatten()
+        .filter(|a| near(a, side, seed))
+        .map(|a| (a.1, a.2))
+        .collect();
+    let (Some(centre), Some(width)) = (
+        median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>()),
+        median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>()),
+    ) else {
+        return (out, Vec::new());
+    };
+    let on_track = |a: &(RoadSide, f64, f64)| {
+        near(a, side, centre) && (a.2 - width).abs() <= config.max_groove_width_change_frac * width
+    };
+    let mut switched = Vec::new();
+    for (i, cands) in all.iter().enumerate() {
+        if cands.is_empty() || on_track(&cands[0]) {
+            continue;
+        }
+        // The alternative on the track nearest its centre.
+        let Some(k) = (1..cands.len())
+            .filter(|&k| on_track(&cands[k]))
+            .min_by(|&a, &b| {
+                (cands[a].1 - centre)
+                    .abs()
+                    .total_cmp(&(cands[b].1 - centre).abs())
+            })
+        else {
+            continue;
+        };
+        let f = &mut out[i];
+        let alt = f.alternatives[k - 1];
+        let measured = GrooveAlternative {
+            dp_px: f.dp_px.unwrap_or(f64::NAN),
+            groove_center_x_px: cands[0].1,
+            groove_width_px: cands[0].2,
+            road_side: cands[0].0,
+            tread_line: f.tread_line.unwrap_or(alt.tread_line),
+            floor_line: f.floor_line.unwrap_or(alt.floor_line),
+        };
+        f.alternatives[k - 1] = measured;
+        f.dp_px = Some(alt.dp_px);
+        f.groove_center_x_px = Some(alt.groove_center_x_px);
+        f.groove_width_px = Some(alt.groove_width_px);
+        f.road_side = Some(alt.road_side);
+        f.tread_line = Some(alt.tread_line);
+        f.floor_line = Some(alt.floor_line);
+        switched.push(i);
+    }
+    (out, switched)
+}
+
+/// Estimates the depth of one sequence from its frames in time order
+/// (after [`select_track`]).
 pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
+    let (frames, switched) = select_track(frames, config);
+    let frames = frames.as_slice();
     let mut dp: Vec<Option<f64>> = frames
         .iter()
         .map(|f| if f.valid { f.dp_px } else { None })
@@ -162,6 +319,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         passes: Vec::new(),
         valid_frames,
         off_track_frames,
+        switched_frames: switched,
     };
     if valid_frames == 0 {
         est.reason = Some(SequenceReason::NoValidFrames);
@@ -169,14 +327,21 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
     }
     let n = frames.len();
     let hw = config.twi_baseline_half_window;
-    let is_twi: Vec<bool> = (0..n)
+    // Per frame the median dp of its neighbours (itself left out).
+    let baseline: Vec<Option<f64>> = (0..n)
         .map(|i| {
-            let Some(d) = dp[i] else { return false };
             let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
                 .filter(|&j| j != i)
                 .filter_map(|j| dp[j])
                 .collect();
-            median(&mut nb).is_some_and(|m| d < (1.0 - config.twi_drop_frac) * m)
+            median(&mut nb)
+        })
+        .collect();
+    let is_twi: Vec<bool> = (0..n)
+        .map(|i| {
+            dp[i]
+                .zip(baseline[i])
+                .is_some_and(|(d, m)| d < (1.0 - config.twi_drop_frac) * m)
         })
         .collect();
     est.twi_frames = (0..n).filter(|&i| is_twi[i]).collect();
@@ -184,7 +349,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
         est.reason = Some(SequenceReason::NoTwi);
         return est;
     }
-    // Group into passes.
+    // Group into passes, then split where dp recovers between two dips.
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for &i in &est.twi_frames {
         match groups.last_mut() {
@@ -192,9 +357,21 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
             _ => groups.push(vec![i]),
         }
     }
+    let mut passes: Vec<Vec<usize>> = Vec::new();
     for g in groups {
-        est.passes
-            .push(estimate_pass(&g, &dp, &is_twi, frames, config));
+        split_at_recoveries(g, &dp, &baseline, config, &mut passes);
+    }
+    let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
+    let track_median_px = median(&mut track);
+    for g in passes {
+        est.passes.push(estimate_pass(
+            &g,
+            &dp,
+            &is_twi,
+            frames,
+            track_median_px,
+            config,
+        ));
     }
     // Each accepted pass weighs as many frames as its dip holds: a real
     // TWI at walking speed dips over several frames, a misread frame on
@@ -272,6 +449,106 @@ fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> Vec<usize> 
         .collect()
 }
 
+/// Splits a group of TWI frames (positions in time order) into passes
+/// where dp recovers between two dips: at the frame `k` inside the group
+/// whose dp rises furthest above the shallower of the lowest dp before it
+/// and the lowest dp after it — by more than `twi_split_rise_frac` of that
+/// shallower dip's height below `k`'s baseline — the frames before `k`
+/// form one pass, `k` and the frames after it another (each split again).
+/// A real TWI ramps down, plateaus and ramps up once; a misread frame or
+/// two beside it (another notch, a shadow edge read as the floor) are a
+/// second dip that the merge gap would otherwise join to it, whose floor
+/// would become the pass's `dp_min`. As separate passes the misread one
+/// weighs only its frames in the estimate.
+fn split_at_recoveries(
+    g: Vec<usize>,
+    dp: &[Option<f64>],
+    baseline: &[Option<f64>],
+    config: &MeasureConfig,
+    out: &mut Vec<Vec<usize>>,
+) {
+    let (first, last) = (g[0], g[g.len() - 1]);
+    let lowest = |it: &mut dyn Iterator<Item = &usize>| {
+        it.filter_map(|&i| dp[i]).fold(f64::INFINITY, f64::min)
+    };
+    let mut best: Option<(usize, f64)> = None;
+    for k in first + 1..=last {
+        let (Some(d), Some(base)) = (dp[k], baseline[k]) else {
+            continue;
+        };
+        let before = lowest(&mut g.iter().filter(|&&i| i < k));
+        let after = lowest(&mut g.iter().filter(|&&i| i > k));
+        let shallower = before.max(after);
+        if !shallower.is_finite() || base <= shallower {
+            continue;
+        }
+        let rise = (d - shallower) / (base - shallower);
+        if rise > config.twi_split_rise_frac && best.is_none_or(|b| rise > b.1) {
+            best = Some((k, rise));
+        }
+    }
+    match best {
+        Some((k, _)) => {
+            let (left, right): (Vec<usize>, Vec<usize>) = g.into_iter().partition(|&i| i < k);
+            for part in [left, right] {
+                if !part.is_empty() {
+                    split_at_recoveries(part, dp, baseline, config, out);
+                }
+            }
+        }
+        None => out.push(g),
+    }
+}
+
+/// The frame-to-frame scatter of dp: the robust standard deviation of
+/// one frame's dp from the steps between consecutive measured frames,
+/// `1.4826 · median |dp[i+1] − dp[i]| / √2` (a step is the difference of
+/// two independent errors; ramps and the dip's edges are a few steps and
+/// do not move the median). `None` without two consecutive measured frames.
+fn step_sigma(dp: &[Option<f64>]) -> Option<f64> {
+    let mut steps: Vec<f64> = dp
+        .windows(2)
+        .filter_map(|w| w[0].zip(w[1]).map(|(a, b)| (b - a).abs()))
+        .collect();
+    median(&mut steps).map(|m| MAD_TO_SIGMA * m / std::f64::consts::SQRT_2)
+}
+
+/// The MAD of normally distributed values × this is their standard deviation.
+const MAD_TO_SIGMA: f64 = 1.4826;
+
+/// Whether the descent into the lowest frame `at` of a pass, seen from
+/// the side away from an unread frame (`forward`: the frames after `at`),
+/// has flattened: the last step into it is at most `twi_floor_step_frac`
+/// of the TWI height `h_px`, or at most [`FLATTENED_STEP_RATIO`] of the
+/// step before. A ramp that is still falling at full speed into the
+/// unread frames has not reached the floor. False when the two frames
+/// beside it on that side were not both measured.
+fn descent_flattened(
+    dp: &[Option<f64>],
+    at: usize,
+    forward: bool,
+    h_px: f64,
+    config: &MeasureConfig,
+) -> bool {
+    let step = |k: usize| {
+        if forward {
+            at.checked_add(k).filter(|&i| i < dp.len())
+        } else {
+            at.checked_sub(k)
+        }
+        .and_then(|i| dp[i])
+    };
+    let (Some(d0), Some(d1), Some(d2)) = (step(0), step(1), step(2)) else {
+        return false;
+    };
+    let (last, before) = (d1 - d0, d2 - d1);
+    last <= config.twi_floor_step_frac * h_px || last <= FLATTENED_STEP_RATIO * before
+}
+
+/// A descent has flattened when its last step is at most this fraction
+/// of the one before (it decelerates onto the floor).
+const FLATTENED_STEP_RATIO: f64 = 0.5;
+
 const PLATEAU_MEDIAN_FRAMES: usize = 5;
 
 /// Where the adjacent frames of a pass begin: walking outward from the pass
@@ -321,19 +598,22 @@ fn estimate_pass(
     dp: &[Option<f64>],
     is_twi: &[bool],
     frames: &[FrameMeasurement],
+    track_median_px: Option<f64>,
     config: &MeasureConfig,
 ) -> PassEstimate {
     let (first, last) = (g[0], g[g.len() - 1]);
-    let dp_min_px = g
+    // The lowest frame (the first of equal ones).
+    let (lowest_at, dp_min_px) = g
         .iter()
-        .filter_map(|&i| dp[i])
-        .fold(f64::INFINITY, f64::min);
+        .filter_map(|&i| dp[i].map(|d| (i, d)))
+        .fold((first, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
     let mut pass = PassEstimate {
         frames: g.to_vec(),
         adjacent_frames: Vec::new(),
         dp_min_px,
         dp_px: None,
         h_twi_px: None,
+        dp_noise_px: None,
         depth_mm: None,
         accepted: false,
         reason: None,
@@ -381,8 +661,34 @@ fn estimate_pass(
     let erratic = (span_lo..=span_hi)
         .filter_map(|i| dp[i])
         .any(|d| d > dp_adj + config.twi_recovery_frac * h);
+    // The frame-to-frame scatter of dp around the pass.
+    let n = dp.len();
+    let hw = config.twi_baseline_half_window;
+    let noise = step_sigma(&dp[first.saturating_sub(hw)..(last + hw + 1).min(n)]);
+    pass.dp_noise_px = noise;
+    let within_noise = noise.is_some_and(|s| h < config.twi_min_dip_noise_ratio * s);
+    // The lowest frame at the pass's edge, next to a frame that was not
+    // measured or is off track, on a descent that has not flattened: the
+    // dip may go on, deeper, there.
+    let unread = |i: usize| dp[i].is_none();
+    let unread_before = lowest_at == first && first > 0 && unread(first - 1);
+    let unread_after = lowest_at == last && last + 1 < n && unread(last + 1);
+    let floor_unseen = match (unread_before, unread_after) {
+        (false, false) => false,
+        (true, true) => true,
+        // Walk away from the unread frame: forward when it is before the pass.
+        (before, _) => !descent_flattened(dp, lowest_at, before, h, config),
+    };
+    let disagrees =
+        track_median_px.is_some_and(|m| (dp_adj - m).abs() > config.twi_adjacent_max_dev_frac * m);
     pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {
         Some(SequenceReason::ImplausibleDepth)
+    } else if floor_unseen {
+        Some(SequenceReason::DipFloorUnseen)
+    } else if disagrees {
+        Some(SequenceReason::AdjacentDisagrees)
+    } else if within_noise {
+        Some(SequenceReason::DipWithinNoise)
     } else if (dp_b - dp_a).abs() > config.twi_recovery_frac * h {
         Some(SequenceReason::DipDoesNotRecover)
     } else if jump {
