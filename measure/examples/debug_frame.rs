@@ -36,9 +36,19 @@ fn main() {
         rgb[i..i + 3].copy_from_slice(&[0, 255, 0]);
     }
     // The traced outlines (road above: yellow, road below: magenta), on
-    // the raw frame's map, as the measurement traces them.
+    // the map of the frame the measurement traces (`outline_map_smoothing`).
     let op = cfg.outline_params(gray.height);
-    let c = op.boundary_map(&gray);
+    let map_input = match cfg.outline_map_smoothing {
+        tireeye_measure::MapSmoothing::None => gray.clone(),
+        tireeye_measure::MapSmoothing::Gaussian => {
+            tireeye_measure::blur::gaussian_blur(&gray, cfg.gaussian_sigma)
+        }
+        tireeye_measure::MapSmoothing::Full => tireeye_measure::blur::gaussian_blur(
+            &tireeye_measure::median::median_filter(&gray, cfg.median_size),
+            cfg.gaussian_sigma,
+        ),
+    };
+    let c = op.boundary_map(&map_input);
 
     for (pol, colour) in [
         (Polarity::BrighterAbove, [255, 255, 0]),

@@ -4,7 +4,8 @@
 //! order and prints the thread CPU ms per frame, mean over the frames and
 //! the minimum of 3 rounds, for the default configuration, for
 //! `path_canny = true` and for `outline = "curves"` (the paper's
-//! reading). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
+//! reading; `time_dir DIR N default [measure.toml]`: the default, or the
+//! given configuration, only). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
 //! on the same dataset.
 
 #![allow(clippy::unwrap_used)] // reason: diagnostic tool, a panic is a failed run
@@ -36,7 +37,11 @@ fn main() {
     }
     files.truncate(n);
     let frames: Vec<GrayImage> = files.iter().map(|f| GrayImage::load(f).unwrap()).collect();
-    let default = MeasureConfig::default();
+    // A fourth argument: a measure.toml to take as the default.
+    let default = match args.get(4) {
+        Some(path) => MeasureConfig::load(Path::new(path)).unwrap(),
+        None => MeasureConfig::default(),
+    };
     let configs = [
         ("default (path, path_canny = false)", default.clone()),
         (
@@ -54,8 +59,11 @@ fn main() {
             },
         ),
     ];
+    // A third argument `default` times the default configuration only
+    // (for profiling it alone).
+    let only_default = args.get(3).is_some_and(|a| a == "default");
     println!("{} frames of {}", frames.len(), dir.display());
-    for (name, cfg) in &configs {
+    for (name, cfg) in configs.iter().take(if only_default { 1 } else { 3 }) {
         let mut m = Measurer::new();
         let best = (0..3)
             .map(|_| {

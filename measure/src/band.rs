@@ -65,15 +65,24 @@ impl Smoothing {
     }
 }
 
-/// One tile's smoothed crop.
+/// One tile's planned and smoothed row spans.
 #[derive(Debug, Default)]
 struct Tile {
-    /// Planned row span `[lo, hi)` (not yet smoothed when beyond `rows`).
-    plan: Option<(usize, usize)>,
-    /// Smoothed row span `[lo, hi)` held in `pixels`.
-    rows: Option<(usize, usize)>,
+    /// Planned row intervals `[lo, hi)`, merged into `spans` at the
+    /// tile's next read.
+    planned: Vec<(usize, usize)>,
+    /// Row spans, each smoothed at its first read (a sloping or jumping
+    /// path gives several: smoothing the rows between them would cost more).
+    spans: Vec<Span>,
+}
+
+/// A span of rows `[lo, hi)` of a tile, and its smoothed crop once read.
+#[derive(Debug)]
+struct Span {
+    lo: usize,
+    hi: usize,
     /// The smoothed crop; its pixel (0, 0) is the frame's (`x0`, `y0`).
-    pixels: GrayImage,
+    pixels: Option<GrayImage>,
     x0: usize,
     y0: usize,
 }
@@ -112,38 +121,76 @@ impl<'a> SmoothedBand<'a> {
     }
 
     /// Plans the Sobel responses of rows `y0..y1` at column `x` (smoothed
-    /// rows `y0 − 1 ..= y1` with their neighbours): tiles are smoothed
-    /// once, at their first read, over everything planned for them.
+    /// rows `y0 − 1 ..= y1` with their neighbours): a tile's planned rows
+    /// are merged into spans and each span is smoothed once, at its first read.
     pub fn plan(&mut self, x: usize, y0: usize, y1: usize) {
         let (w, h) = (self.raw.width, self.raw.height);
         if x >= w || y0 >= y1 || h == 0 {
             return;
         }
         let span = (y0.saturating_sub(1), (y1 + 1).min(h));
-        let tile = &mut self.tiles.get_mut()[x / TILE_COLS];
-        tile.plan = Some(union(tile.plan, span));
+        self.tiles.get_mut()[x / TILE_COLS].planned.push(span);
     }
 
-    /// Pixels smoothed so far (all tiles' crops, margins included): the
+    /// Pixels smoothed so far (all spans' crops, margins included): the
     /// work done, against `width × height` for the whole frame.
     pub fn smoothed_pixels(&self) -> usize {
         self.tiles
             .borrow()
             .iter()
-            .filter(|t| t.rows.is_some())
-            .map(|t| t.pixels.data.len())
+            .flat_map(|t| &t.spans)
+            .filter_map(|s| s.pixels.as_ref())
+            .map(|p| p.data.len())
             .sum()
     }
 
-    /// Smoothed rows `lo..hi` (clamped into the frame) of tile `t`, held
-    /// after this call; returns nothing, the tile's crop is read by the caller.
-    fn ensure(&self, tiles: &mut [Tile], t: usize, lo: usize, hi: usize) {
+    /// The index of a span of tile `t` holding rows `lo..hi` (within the
+    /// frame) smoothed: planned rows are merged into spans first (intervals
+    /// less than the filters' two margins apart share one), and rows no
+    /// span holds get a span of their own.
+    fn ensure(&self, tiles: &mut [Tile], t: usize, lo: usize, hi: usize) -> usize {
         let tile = &mut tiles[t];
-        if tile.rows.is_some_and(|(a, b)| a <= lo && hi <= b) {
-            return;
+        if !tile.planned.is_empty() {
+            let mut planned = std::mem::take(&mut tile.planned);
+            planned.sort_unstable();
+            let gap = 2 * self.radius;
+            let mut merged: Vec<(usize, usize)> = Vec::new();
+            for (a, b) in planned {
+                match merged.last_mut() {
+                    Some(last) if a <= last.1 + gap => last.1 = last.1.max(b),
+                    _ => merged.push((a, b)),
+                }
+            }
+            tile.spans.extend(merged.into_iter().map(|(lo, hi)| Span {
+                lo,
+                hi,
+                pixels: None,
+                x0: 0,
+                y0: 0,
+            }));
         }
-        let want = union(tile.plan, (lo, hi));
-        let (lo, hi) = union(tile.rows, want);
+        let i = match tile.spans.iter().position(|s| s.lo <= lo && hi <= s.hi) {
+            Some(i) => i,
+            None => {
+                tile.spans.push(Span {
+                    lo,
+                    hi,
+                    pixels: None,
+                    x0: 0,
+                    y0: 0,
+                });
+                tile.spans.len() - 1
+            }
+        };
+        let span = &mut tile.spans[i];
+        if span.pixels.is_none() {
+            self.smooth(t, span);
+        }
+        i
+    }
+
+    /// Smooths `span` of tile `t` from a crop of the raw frame.
+    fn smooth(&self, t: usize, span: &mut Span) {
         let (w, h) = (self.raw.width, self.raw.height);
         let m = self.radius;
         // Stored columns: the tile's and one each side; rows lo..hi. The
@@ -153,7 +200,7 @@ impl<'a> SmoothedBand<'a> {
             ((t + 1) * TILE_COLS + 1).min(w),
         );
         let (x0, x1) = widen((c0.saturating_sub(m), (c1 + m).min(w)), w);
-        let (y0, y1) = (lo.saturating_sub(m), (hi + m).min(h));
+        let (y0, y1) = (span.lo.saturating_sub(m), (span.hi + m).min(h));
         let mut s = self.scratch.borrow_mut();
         let Scratch { crop, median, blur } = &mut *s;
         crop.width = x1 - x0;
@@ -162,12 +209,11 @@ impl<'a> SmoothedBand<'a> {
         for y in y0..y1 {
             crop.data.extend_from_slice(&self.raw.row(y)[x0..x1]);
         }
-        self.smoothing
-            .apply_into(crop, median, &mut tile.pixels, blur);
-        tile.rows = Some((lo, hi));
-        tile.plan = Some((lo, hi));
-        tile.x0 = x0;
-        tile.y0 = y0;
+        let mut pixels = GrayImage::default();
+        self.smoothing.apply_into(crop, median, &mut pixels, blur);
+        span.pixels = Some(pixels);
+        span.x0 = x0;
+        span.y0 = y0;
     }
 }
 
@@ -183,14 +229,6 @@ fn widen((x0, x1): (usize, usize), w: usize) -> (usize, usize) {
 /// The median's vector width in pixels ([`crate::median`]): a crop's
 /// columns beyond a multiple of it take the one-pixel path.
 const CROP_LANES: usize = 32;
-
-/// The smallest span holding both.
-fn union(a: Option<(usize, usize)>, b: (usize, usize)) -> (usize, usize) {
-    match a {
-        Some((lo, hi)) => (lo.min(b.0), hi.max(b.1)),
-        None => b,
-    }
-}
 
 impl GradientAt for SmoothedBand<'_> {
     fn size(&self) -> (usize, usize) {
@@ -223,11 +261,17 @@ impl SmoothedBand<'_> {
         }
         let t = x / TILE_COLS;
         let mut tiles = self.tiles.borrow_mut();
-        self.ensure(&mut tiles, t, y0.saturating_sub(1), (y1 + 1).min(h));
+        let i = self.ensure(&mut tiles, t, y0.saturating_sub(1), (y1 + 1).min(h));
+        let span = &tiles[t].spans[i];
+        let Some(pixels) = span.pixels.as_ref() else {
+            return;
+        };
         // The Sobel of the crop's pixels, with the frame's replicated
         // borders: clamp in frame coordinates, then read the crop.
         let crop = Crop {
-            tile: &tiles[t],
+            pixels,
+            x0: span.x0,
+            y0: span.y0,
             frame_w: self.raw.width,
             frame_h: h,
         };
@@ -235,9 +279,11 @@ impl SmoothedBand<'_> {
     }
 }
 
-/// A tile's crop seen in frame coordinates.
+/// A span's smoothed crop seen in frame coordinates.
 struct Crop<'t> {
-    tile: &'t Tile,
+    pixels: &'t GrayImage,
+    x0: usize,
+    y0: usize,
     frame_w: usize,
     frame_h: usize,
 }
@@ -247,11 +293,11 @@ impl Crop<'_> {
     /// y0 + out.len()`.
     fn column(&self, x: usize, y0: usize, out: &mut [(i32, i32)]) {
         let (w, h) = (self.frame_w, self.frame_h);
-        let p = &self.tile.pixels;
+        let p = self.pixels;
         let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
-        let (cl, cc, cr) = (xl - self.tile.x0, x - self.tile.x0, xr - self.tile.x0);
+        let (cl, cc, cr) = (xl - self.x0, x - self.x0, xr - self.x0);
         let row = |yy: usize| {
-            let r = p.row(yy.min(h - 1) - self.tile.y0);
+            let r = p.row(yy.min(h - 1) - self.y0);
             let (l, c, rr) = (i32::from(r[cl]), i32::from(r[cc]), i32::from(r[cr]));
             (rr - l, l + 2 * c + rr)
         };

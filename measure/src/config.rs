@@ -36,6 +36,26 @@ pub enum TreadModel {
     Parabola,
 }
 
+/// What the traced outline's boundary map is computed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MapSmoothing {
+    /// The raw frame: cheapest; sensor noise then weighs in every box's
+    /// variance and dims the texture contrast the map scores (on the sun
+    /// sweep a false TWI pass came through, −3.8 mm).
+    None,
+    /// The frame after the Gaussian (`gaussian_sigma`) only, the
+    /// refinement's smoothing in bands (on setup II one sequence 0.62 mm
+    /// off, MAE 0.124 mm against 0.073; no faster than `full` on real
+    /// frames, whose two paths' bands cover much of the frame).
+    Gaussian,
+    /// The frame after the median and the Gaussian (the Canny's input):
+    /// the whole frame is smoothed, and the refinement reads it directly.
+    /// Default: the most accurate (no estimate > 1 mm off on the sun sweep).
+    #[default]
+    Full,
+}
+
 /// How the outline points per column are chosen for the groove search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -92,13 +112,17 @@ pub struct MeasureConfig {
     /// With `outline = "path"`, whether the adaptive Canny still runs. The
     /// traced outline does not use its edges, so it then only reports
     /// (thresholds, tries, edge intensity, the `edge_intensity_unreachable`
-    /// reason) and needs the whole frame smoothed. Default `false`: the
-    /// Canny is skipped, and the median and the Gaussian are computed only
-    /// in bands around the traced paths, where the refinement reads
-    /// ([`crate::band`]) — the same depths (the band's smoothing is the
-    /// whole frame's, exactly), about 9 ms less per 1080p frame; frames
-    /// report `tries` 0 and no thresholds.
+    /// reason). Default `false`: the Canny is skipped (the same depths,
+    /// about 4 ms less per 1080p frame); frames report `tries` 0 and no
+    /// thresholds. With `outline_map_smoothing` other than `"full"` the
+    /// median and the Gaussian are then computed only in bands around the
+    /// traced paths, where the refinement reads ([`crate::band`]; exactly
+    /// the whole frame's smoothing).
     pub path_canny: bool,
+    /// With `outline = "path"`: the frame the boundary map is computed on
+    /// (`"none"`: raw, `"gaussian"`, `"full"`: median + Gaussian; see
+    /// [`MapSmoothing`]). Default `"full"`.
+    pub outline_map_smoothing: MapSmoothing,
     /// The outline's box sizes, grid and jump cost below are for an image
     /// this many rows high; a frame of another height scales them by
     /// `height / outline_scale_rows` (box sizes at least 1–2 pixels), since
@@ -247,6 +271,7 @@ impl Default for MeasureConfig {
             min_curve_px: 40,
             outline: OutlineMode::Path,
             path_canny: false,
+            outline_map_smoothing: MapSmoothing::Full,
             outline_scale_rows: 1080,
             outline_half_width_px: 8,
             outline_box_height_px: 12,

@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{self, SearchParams};
 use crate::band::SmoothedBand;
+use crate::blur::gaussian_blur_into;
 use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
-use crate::config::{MeasureConfig, OutlineMode};
+use crate::config::{MapSmoothing, MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
 use crate::groove::{
@@ -146,6 +147,9 @@ pub struct Measurer {
     /// The last frame after the median filter and the Gaussian (as
     /// `filtered`).
     pub smoothed: GrayImage,
+    /// The last frame after the Gaussian alone: the boundary map's input
+    /// with `outline_map_smoothing = "gaussian"`.
+    pub map_input: GrayImage,
     /// The Gaussian's horizontal pass.
     scratch: Vec<u8>,
 }
@@ -167,9 +171,21 @@ impl Measurer {
         let mut m = FrameMeasurement::invalid(FrameReason::NoGroove);
         let canny = config.outline == OutlineMode::Curves || config.path_canny;
         let smoothing = config.smoothing();
-        if canny {
-            // Canny reads the whole frame smoothed; without it only the
-            // traced outline's bands are (`SmoothedBand`).
+        let path = config.outline == OutlineMode::Path;
+        let map_smoothing = config.outline_map_smoothing;
+        // Canny (and a map of the fully smoothed frame) read the whole
+        // frame smoothed; otherwise only the traced outline's bands are
+        // (`SmoothedBand`).
+        let whole = canny || (path && map_smoothing == MapSmoothing::Full);
+        if path && map_smoothing == MapSmoothing::Gaussian {
+            gaussian_blur_into(
+                image,
+                config.gaussian_sigma,
+                &mut self.map_input,
+                &mut self.scratch,
+            );
+        }
+        if whole {
             smoothing.apply_into(
                 image,
                 &mut self.filtered,
@@ -218,11 +234,22 @@ impl Measurer {
             }
             // The fused Sobel keeps only the strengths: gradients at the
             // pixels the search reads are computed there.
-            OutlineMode::Path if canny => {
-                locate_traced(image, |_, _| SobelAt(smoothed), params, outline)
-            }
+            OutlineMode::Path if whole => locate_traced(
+                match config.outline_map_smoothing {
+                    MapSmoothing::None => image,
+                    MapSmoothing::Gaussian => &self.map_input,
+                    MapSmoothing::Full => smoothed,
+                },
+                |_, _| SobelAt(smoothed),
+                params,
+                outline,
+            ),
             OutlineMode::Path => locate_traced(
-                image,
+                match config.outline_map_smoothing {
+                    MapSmoothing::None => image,
+                    MapSmoothing::Gaussian => &self.map_input,
+                    MapSmoothing::Full => smoothed,
+                },
                 |path, reach| {
                     let mut band = SmoothedBand::new(image, smoothing);
                     for (x, y0, y1) in plan_refinement(path, image.width, image.height, reach) {

@@ -31,7 +31,7 @@ pub mod median;
 pub mod outline;
 pub mod sequence;
 
-pub use config::{MeasureConfig, Method, OutlineMode, TreadModel};
+pub use config::{MapSmoothing, MeasureConfig, Method, OutlineMode, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
 pub use fit::Line;

@@ -5,7 +5,7 @@
 mod common;
 use common::synth::Scene;
 use tireeye_measure::{
-    FrameReason, GrayImage, MeasureConfig, OutlineMode, RoadSide, measure_frame,
+    FrameReason, GrayImage, MapSmoothing, MeasureConfig, OutlineMode, RoadSide, measure_frame,
 };
 
 fn dp_of(scene: &Scene) -> f64 {
@@ -360,4 +360,28 @@ fn a_second_notch_is_kept_as_an_alternative() {
             .all(|a| (a.groove_center_x_px - 150.0).abs() > 20.0),
         "{plain:?}"
     );
+}
+
+#[test]
+fn band_smoothing_gives_the_frame_smoothings_groove() {
+    // With a boundary map of the raw or Gaussian frame and no Canny, the
+    // refinement smooths only bands around the paths (`band`): the same
+    // groove as with the whole frame smoothed for the Canny.
+    let img = stony_road(11).draw();
+    for map in [MapSmoothing::None, MapSmoothing::Gaussian] {
+        let banded = MeasureConfig {
+            outline_map_smoothing: map,
+            ..MeasureConfig::default()
+        };
+        let whole = MeasureConfig {
+            path_canny: true,
+            ..banded.clone()
+        };
+        let (b, w) = (measure_frame(&img, &banded), measure_frame(&img, &whole));
+        assert!(b.valid && b.tries == 0 && w.tries > 0, "{map:?}: {b:?}");
+        assert_eq!(b.dp_px, w.dp_px, "{map:?}");
+        assert_eq!(b.tread_line, w.tread_line, "{map:?}");
+        assert_eq!(b.alternatives, w.alternatives, "{map:?}");
+        assert!((b.dp_px.unwrap() - 60.0).abs() < 0.5, "{map:?}: {b:?}");
+    }
 }
