@@ -164,7 +164,13 @@ BEYOND_THE_PAPER = {
     "outline_jump_cost_per_px",
     "outline_min_gain",
     "outline_stride_px",
+    "outline_map_smoothing",
     "twi_plateau_tol_frac",
+    "twi_split_rise_frac",
+    "twi_floor_step_frac",
+    "twi_min_dip_noise_ratio",
+    "twi_adjacent_max_dev_frac",
+    "track_from_alternatives",
 }
 
 

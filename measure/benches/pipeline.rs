@@ -98,13 +98,14 @@ fn bench(c: &mut Criterion) {
         b.iter(|| locate(black_box(&curves), &SobelAt(&smooth), gp))
     });
     // The traced outline (the default `outline = "path"`): its map (of
-    // the raw frame), the trace of both polarities, and the whole traced
-    // groove search, on the frame smoothed whole and with only the bands
-    // around the paths smoothed (`path_canny = false`, the default).
+    // the smoothed frame, `outline_map_smoothing = "full"`), the trace of
+    // both polarities, and the whole traced groove search; and with the
+    // raw frame's map and only the bands around the paths smoothed
+    // (`outline_map_smoothing = "none"`).
     let op = cfg.outline_params(img.height);
-    let map = op.boundary_map(&img);
+    let map = op.boundary_map(&smooth);
     group.bench_function("outline_map", |b| {
-        b.iter(|| op.boundary_map(black_box(&img)))
+        b.iter(|| op.boundary_map(black_box(&smooth)))
     });
     group.bench_function("outline_trace", |b| {
         b.iter(|| {
@@ -113,7 +114,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.bench_function("groove_traced", |b| {
-        b.iter(|| locate_traced(black_box(&img), |_, _| SobelAt(&smooth), gp, op))
+        b.iter(|| locate_traced(black_box(&smooth), |_, _| SobelAt(&smooth), gp, op))
     });
     let smoothing = cfg.smoothing();
     group.bench_function("groove_traced_band", |b| {

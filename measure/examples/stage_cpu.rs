@@ -138,7 +138,7 @@ fn main() {
         outline: OutlineMode::Curves,
         ..cfg.clone()
     };
-    let map = op.boundary_map(&img);
+    let map = op.boundary_map(&smooth);
     let cfg_path_canny = MeasureConfig {
         path_canny: true,
         ..cfg.clone()
@@ -189,13 +189,13 @@ fn main() {
             cfg.gap_px,
             cfg.min_curve_px,
         ))),
-        "outline_map" => drop(black_box(op.boundary_map(&img))),
+        "outline_map" => drop(black_box(op.boundary_map(&smooth))),
         "trace" => drop(black_box((
             trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op),
             trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op),
         ))),
         "outline" => drop(black_box(locate_traced(
-            &img,
+            &smooth,
             |_, _| SobelAt(&smooth),
             gp,
             op,
