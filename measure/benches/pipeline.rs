@@ -136,7 +136,7 @@ fn bench(c: &mut Criterion) {
     let mut m = Measurer::new();
     let fm = m.measure(&img, &cfg);
     eprintln!(
-        "whole pipeline result: dp_px {:?} (drawn 140), {} tries, intensity {:.4}",
+        "whole pipeline result: dp_px {:?} (drawn 140), {} tries, intensity {:?}",
         fm.dp_px, fm.tries, fm.edge_intensity
     );
     group.bench_function("whole_pipeline", |b| {

@@ -113,8 +113,8 @@ pub struct MeasureConfig {
     /// traced outline does not use its edges, so it then only reports
     /// (thresholds, tries, edge intensity, the `edge_intensity_unreachable`
     /// reason). Default `false`: the Canny is skipped (the same depths,
-    /// about 4 ms less per 1080p frame); frames report `tries` 0 and no
-    /// thresholds. With `outline_map_smoothing` other than `"full"` the
+    /// about 4 ms less per 1080p frame); frames report `tries` 0 and null
+    /// thresholds and edge intensity. With `outline_map_smoothing` other than `"full"` the
     /// median and the Gaussian are then computed only in bands around the
     /// traced paths, where the refinement reads ([`crate::band`]; exactly
     /// the whole frame's smoothing).

@@ -51,16 +51,19 @@ pub struct FrameMeasurement {
     pub groove_width_px: Option<f64>,
     /// Where the road is.
     pub road_side: Option<RoadSide>,
-    /// Chosen low hysteresis threshold (L2 Sobel strength).
-    pub low_threshold: f64,
-    /// Chosen high hysteresis threshold.
-    pub high_threshold: f64,
-    /// Hysteresis runs of the adaptive search; 0 (and thresholds, edge
-    /// intensity 0, `intensity_in_range` false) where it did not run
-    /// (`outline = "path"` with `path_canny = false`).
+    /// Chosen low hysteresis threshold (L2 Sobel strength); `None` (null)
+    /// where the adaptive Canny did not run (`outline = "path"` with
+    /// `path_canny = false`, the default: the traced outline does not use
+    /// its edges).
+    pub low_threshold: Option<f64>,
+    /// Chosen high hysteresis threshold (`None` as `low_threshold`).
+    pub high_threshold: Option<f64>,
+    /// Hysteresis runs of the adaptive search; 0 (and `intensity_in_range`
+    /// false) where it did not run.
     pub tries: u32,
-    /// Edge pixels / all pixels with the chosen thresholds.
-    pub edge_intensity: f64,
+    /// Edge pixels / all pixels with the chosen thresholds (`None` as
+    /// `low_threshold`).
+    pub edge_intensity: Option<f64>,
     /// Whether the edge intensity is in the target range.
     pub intensity_in_range: bool,
     /// Other grooves the frame holds (other notches, the other road side,
@@ -86,10 +89,10 @@ impl FrameMeasurement {
             groove_center_x_px: None,
             groove_width_px: None,
             road_side: None,
-            low_threshold: 0.0,
-            high_threshold: 0.0,
+            low_threshold: None,
+            high_threshold: None,
             tries: 0,
-            edge_intensity: 0.0,
+            edge_intensity: None,
             intensity_in_range: false,
             alternatives: Vec::new(),
             curves: None,
@@ -208,10 +211,10 @@ impl Measurer {
                 },
                 &mut self.hysteresis,
             );
-            m.low_threshold = chosen.low_threshold;
-            m.high_threshold = chosen.high_threshold;
+            m.low_threshold = Some(chosen.low_threshold);
+            m.high_threshold = Some(chosen.high_threshold);
             m.tries = chosen.tries;
-            m.edge_intensity = chosen.edge_intensity;
+            m.edge_intensity = Some(chosen.edge_intensity);
             m.intensity_in_range = chosen.in_range;
             in_range = chosen.in_range;
             if config.require_intensity_in_range && !chosen.in_range {

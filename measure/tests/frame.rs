@@ -28,7 +28,7 @@ fn flat_image_has_no_edges_and_no_groove() {
         let m = measure_frame(&flat, &cfg);
         assert!(!m.valid);
         assert_eq!(m.dp_px, None);
-        assert_eq!(m.edge_intensity, 0.0);
+        assert_eq!(m.edge_intensity, Some(0.0));
         assert!(!m.intensity_in_range);
         assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
     }
@@ -219,7 +219,8 @@ fn adaptive_search_reaches_range_on_dark_bright_and_low_contrast() {
         let m = measure_frame(&s.draw(), &cfg);
         assert!(m.intensity_in_range, "{name}: {m:?}");
         assert!(
-            m.edge_intensity >= cfg.intensity_lo && m.edge_intensity <= cfg.intensity_hi,
+            m.edge_intensity
+                .is_some_and(|e| e >= cfg.intensity_lo && e <= cfg.intensity_hi),
             "{name}"
         );
         assert!(m.tries >= 1 && m.tries <= cfg.max_tries, "{name}");
@@ -243,7 +244,7 @@ fn adaptive_search_says_when_range_is_unreachable() {
     };
     let m = measure_frame(&s.draw(), &cfg);
     assert!(!m.intensity_in_range, "{m:?}");
-    assert!(m.edge_intensity < 0.1);
+    assert!(m.edge_intensity.is_some_and(|e| e < 0.1));
     // It still measures with the closest thresholds, unless asked not to.
     assert!(m.valid && (m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
     let strict = MeasureConfig {
@@ -309,6 +310,12 @@ fn traced_outline_without_the_canny_gives_the_same_groove() {
     let without = measure_frame(&img, &without_cfg);
     assert!(with.valid && with.tries > 0, "{with:?}");
     assert!(without.valid && without.tries == 0, "{without:?}");
+    // No thresholds were chosen: null, not a number.
+    assert_eq!(
+        (without.low_threshold, without.edge_intensity),
+        (None, None)
+    );
+    assert!(with.low_threshold.is_some() && with.edge_intensity.is_some());
     assert_eq!(without.dp_px, with.dp_px);
     assert_eq!(without.tread_line, with.tread_line);
     assert_eq!(without.floor_line, with.floor_line);
