@@ -17,7 +17,7 @@ use tireeye_measure::canny::{
     Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
-use tireeye_measure::groove::{SobelAt, locate, locate_traced, plan_refinement};
+use tireeye_measure::groove::{SobelAt, locate, locate_traced};
 use tireeye_measure::median::{median3, median5};
 use tireeye_measure::outline::{Polarity, trace};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
@@ -121,13 +121,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             locate_traced(
                 black_box(&img),
-                |path, reach| {
-                    let mut band = SmoothedBand::new(&img, smoothing);
-                    for (x, y0, y1) in plan_refinement(path, img.width, img.height, reach) {
-                        band.plan(x, y0, y1);
-                    }
-                    band
-                },
+                |path, reach| SmoothedBand::around(&img, smoothing, path, reach),
                 gp,
                 op,
             )

@@ -150,11 +150,8 @@ fn main() {
         tireeye_measure::outline::Polarity::BrighterBelow,
     ] {
         if let Some(path) = trace(&map, pol, op) {
-            let mut band = SmoothedBand::new(&img, cfg.smoothing());
             let reach = tireeye_measure::groove::refinement_reach(op);
-            for (x, y0, y1) in plan_refinement(&path, img.width, img.height, reach) {
-                band.plan(x, y0, y1);
-            }
+            let band = SmoothedBand::around(&img, cfg.smoothing(), &path, reach);
             let mut out = Vec::new();
             for (x, y0, y1) in plan_refinement(&path, img.width, img.height, reach) {
                 tireeye_measure::groove::GradientAt::column(&band, x, y0, y1, &mut out);
@@ -202,13 +199,7 @@ fn main() {
         ))),
         "outline_band" => drop(black_box(locate_traced(
             &img,
-            |path, reach| {
-                let mut band = SmoothedBand::new(&img, cfg.smoothing());
-                for (x, y0, y1) in plan_refinement(path, img.width, img.height, reach) {
-                    band.plan(x, y0, y1);
-                }
-                band
-            },
+            |path, reach| SmoothedBand::around(&img, cfg.smoothing(), path, reach),
             gp,
             op,
         ))),

@@ -22,9 +22,10 @@
 use std::cell::RefCell;
 
 use crate::blur::{gaussian_blur_into, kernel};
-use crate::groove::{GradientAt, SobelAt};
+use crate::groove::{GradientAt, SobelAt, plan_refinement};
 use crate::image::GrayImage;
 use crate::median::median_filter_into;
+use crate::outline::Traced;
 
 /// Columns per tile: wide enough that the margins (2 × 7 columns with the
 /// default 5×5 median and σ = 1.4) add little, narrow enough that a tile's
@@ -118,6 +119,17 @@ impl<'a> SmoothedBand<'a> {
             tiles: RefCell::new((0..n).map(|_| Tile::default()).collect()),
             scratch: RefCell::new(Scratch::default()),
         }
+    }
+
+    /// A band of `raw` planned for refining `path` with `reach`
+    /// ([`crate::groove::plan_refinement`]): what
+    /// [`crate::groove::locate_traced`] is given to read a path's gradients.
+    pub fn around(raw: &'a GrayImage, smoothing: Smoothing, path: &Traced, reach: usize) -> Self {
+        let mut band = Self::new(raw, smoothing);
+        for (x, y0, y1) in plan_refinement(path, raw.width, raw.height, reach) {
+            band.plan(x, y0, y1);
+        }
+        band
     }
 
     /// Plans the Sobel responses of rows `y0..y1` at column `x` (smoothed

@@ -10,9 +10,7 @@ use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MapSmoothing, MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{
-    Groove, GrooveFailure, RoadSide, SobelAt, locate, locate_traced, plan_refinement,
-};
+use crate::groove::{Groove, GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
 use crate::image::GrayImage;
 
 /// Why a frame produced no measurement.
@@ -121,6 +119,36 @@ pub struct GrooveAlternative {
     pub floor_line: Line,
 }
 
+impl FrameMeasurement {
+    /// The groove the frame reads, in an alternative's fields; `None`
+    /// when it has none.
+    pub fn reading(&self) -> Option<GrooveAlternative> {
+        if !self.valid {
+            return None;
+        }
+        Some(GrooveAlternative {
+            dp_px: self.dp_px?,
+            groove_center_x_px: self.groove_center_x_px?,
+            groove_width_px: self.groove_width_px?,
+            road_side: self.road_side?,
+            tread_line: self.tread_line?,
+            floor_line: self.floor_line?,
+        })
+    }
+
+    /// Makes `g` the groove the frame reads (and the frame valid).
+    pub(crate) fn set_reading(&mut self, g: GrooveAlternative) {
+        self.valid = true;
+        self.reason = None;
+        self.dp_px = Some(g.dp_px);
+        self.groove_center_x_px = Some(g.groove_center_x_px);
+        self.groove_width_px = Some(g.groove_width_px);
+        self.road_side = Some(g.road_side);
+        self.tread_line = Some(g.tread_line);
+        self.floor_line = Some(g.floor_line);
+    }
+}
+
 impl From<&Groove> for GrooveAlternative {
     fn from(g: &Groove) -> Self {
         Self {
@@ -222,6 +250,11 @@ impl Measurer {
                 return m;
             }
         }
+        let map_image = match map_smoothing {
+            MapSmoothing::None => image,
+            MapSmoothing::Gaussian => &self.map_input,
+            MapSmoothing::Full => smoothed,
+        };
         let params = config.groove_params();
         let outline = config.outline_params(image.height);
         let located = match config.outline {
@@ -237,49 +270,23 @@ impl Measurer {
             }
             // The fused Sobel keeps only the strengths: gradients at the
             // pixels the search reads are computed there.
-            OutlineMode::Path if whole => locate_traced(
-                match config.outline_map_smoothing {
-                    MapSmoothing::None => image,
-                    MapSmoothing::Gaussian => &self.map_input,
-                    MapSmoothing::Full => smoothed,
-                },
-                |_, _| SobelAt(smoothed),
-                params,
-                outline,
-            ),
+            OutlineMode::Path if whole => {
+                locate_traced(map_image, |_, _| SobelAt(smoothed), params, outline)
+            }
             OutlineMode::Path => locate_traced(
-                match config.outline_map_smoothing {
-                    MapSmoothing::None => image,
-                    MapSmoothing::Gaussian => &self.map_input,
-                    MapSmoothing::Full => smoothed,
-                },
-                |path, reach| {
-                    let mut band = SmoothedBand::new(image, smoothing);
-                    for (x, y0, y1) in plan_refinement(path, image.width, image.height, reach) {
-                        band.plan(x, y0, y1);
-                    }
-                    band
-                },
+                map_image,
+                |path, reach| SmoothedBand::around(image, smoothing, path, reach),
                 params,
                 outline,
             ),
         };
         match located {
             Ok(grooves) => {
-                let g = grooves[0];
-                m.alternatives = grooves[1..]
-                    .iter()
-                    .take(MAX_ALTERNATIVES)
-                    .map(GrooveAlternative::from)
-                    .collect();
-                m.valid = true;
-                m.reason = None;
-                m.dp_px = Some(g.dp_px);
-                m.tread_line = Some(g.tread_line);
-                m.floor_line = Some(g.floor_line);
-                m.groove_center_x_px = Some(g.center_x_px);
-                m.groove_width_px = Some(g.width_px);
-                m.road_side = Some(g.road_side);
+                let mut read = grooves.iter().map(GrooveAlternative::from);
+                if let Some(first) = read.next() {
+                    m.set_reading(first);
+                }
+                m.alternatives = read.take(MAX_ALTERNATIVES).collect();
             }
             Err(GrooveFailure::CutOff) => m.reason = Some(FrameReason::GrooveCutOff),
             Err(GrooveFailure::NotFound) => {

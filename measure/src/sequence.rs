@@ -41,7 +41,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{MeasureConfig, Method};
-use crate::frame::{FrameMeasurement, GrooveAlternative};
+use crate::frame::FrameMeasurement;
 use crate::groove::RoadSide;
 
 /// Why a sequence or a TWI pass gave no depth.
@@ -195,21 +195,13 @@ pub fn select_track(
     // Per frame its grooves (road side, centre, width): the measured one
     // first, then the alternatives.
     let candidates = |f: &FrameMeasurement| -> Vec<(RoadSide, f64, f64)> {
-        let mut v = Vec::new();
-        if let (true, Some(side), Some(c), Some(w)) = (
-            f.valid && f.dp_px.is_some(),
-            f.road_side,
-            f.groove_center_x_px,
-            f.groove_width_px,
-        ) {
-            v.push((side, c, w));
-            v.extend(
-                f.alternatives
-                    .iter()
-                    .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px)),
-            );
+        match f.reading() {
+            Some(read) => std::iter::once(&read)
+                .chain(&f.alternatives)
+                .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px))
+                .collect(),
+            None => Vec::new(),
         }
-        v
     };
     let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
     let shift = config.max_groove_shift_px;
@@ -276,22 +268,12 @@ pub fn select_track(
             continue;
         };
         let f = &mut out[i];
-        let alt = f.alternatives[k - 1];
-        let measured = GrooveAlternative {
-            dp_px: f.dp_px.unwrap_or(f64::NAN),
-            groove_center_x_px: cands[0].1,
-            groove_width_px: cands[0].2,
-            road_side: cands[0].0,
-            tread_line: f.tread_line.unwrap_or(alt.tread_line),
-            floor_line: f.floor_line.unwrap_or(alt.floor_line),
+        let Some(measured) = f.reading() else {
+            continue;
         };
-        f.alternatives[k - 1] = measured;
-        f.dp_px = Some(alt.dp_px);
-        f.groove_center_x_px = Some(alt.groove_center_x_px);
-        f.groove_width_px = Some(alt.groove_width_px);
-        f.road_side = Some(alt.road_side);
-        f.tread_line = Some(alt.tread_line);
-        f.floor_line = Some(alt.floor_line);
+        // The alternative becomes the reading, the reading an alternative.
+        let alt = std::mem::replace(&mut f.alternatives[k - 1], measured);
+        f.set_reading(alt);
         switched.push(i);
     }
     (out, switched)
