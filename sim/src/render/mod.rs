@@ -2081,18 +2081,31 @@ impl Renderer {
             .ok_or(RenderError::NothingInFlight)?;
         let slot = &mut self.slots[slot_index];
         let submission = slot.submission.take();
-        self.ctx
-            .device
-            .poll(wgpu::PollType::Wait {
-                submission_index: submission,
-                timeout: None,
-            })
-            .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let state = slot
-            .mapped
-            .lock()
-            .map_err(|_| RenderError::Gpu("map flag poisoned".into()))?
-            .take();
+        let take_state = |slot: &Slot| -> Result<Option<Result<(), String>>, RenderError> {
+            Ok(slot
+                .mapped
+                .lock()
+                .map_err(|_| RenderError::Gpu("map flag poisoned".into()))?
+                .take())
+        };
+        let wait = |submission_index| {
+            self.ctx
+                .device
+                .poll(wgpu::PollType::Wait {
+                    submission_index,
+                    timeout: None,
+                })
+                .map_err(|e| RenderError::Gpu(e.to_string()))
+        };
+        wait(submission)?;
+        let mut state = take_state(slot)?;
+        if state.is_none() {
+            // The map callback can still be pending once the submission is
+            // done (seen on lavapipe under load): wait for all work, which
+            // runs the pending callbacks, and look again.
+            wait(None)?;
+            state = take_state(slot)?;
+        }
         match state {
             Some(Ok(())) => {}
             Some(Err(e)) => return Err(RenderError::Gpu(format!("readback mapping failed: {e}"))),
