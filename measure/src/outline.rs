@@ -103,62 +103,121 @@ pub struct BoundaryMap {
     pub gain: Vec<f32>,
 }
 
-/// Column prefix sums of `v` and `v²` down to the rows the map's boxes
-/// start or end at, and the slot of each such row (`usize::MAX` elsewhere).
-///
-/// The sums wrap modulo 2³²: a difference of two of them is exact as long
-/// as the true sum it stands for is below 2³² (a column of a box, up to
-/// 66 051 rows).
-struct ColumnPrefix {
-    width: usize,
+/// Box sums at the rows the map's boxes start or end at: for each such
+/// row `y` and grid column `i`, the sums of `v` and `v²` over the image
+/// rows `0..y` and the grid column's window of image columns (exact
+/// integers held in `f64`, see [`WindowPrefix::new`]). A box's sums are
+/// the difference of two of them, exact as well.
+struct WindowPrefix {
+    cols: usize,
     slot: Vec<usize>,
-    s1: Vec<u32>,
-    s2: Vec<u32>,
+    s1: Vec<f64>,
+    s2: Vec<f64>,
 }
 
-impl ColumnPrefix {
-    /// Prefix sums of `image` at the rows in `needed` (`height + 1` flags:
-    /// row `y` holds the sums over rows `0..y`).
-    fn new(image: &GrayImage, needed: &[bool]) -> Self {
+/// A per-column running sum of squares: `u32` where the image is short
+/// enough that a column's sum cannot reach 2³² (the common case, twice as
+/// many lanes), `u64` otherwise.
+trait SquareSum: Copy + Default {
+    fn add_square(self, v: u8) -> Self;
+    fn widen(self) -> u64;
+}
+
+impl SquareSum for u32 {
+    #[inline(always)]
+    fn add_square(self, v: u8) -> Self {
+        self + u32::from(v) * u32::from(v)
+    }
+    #[inline(always)]
+    fn widen(self) -> u64 {
+        u64::from(self)
+    }
+}
+
+impl SquareSum for u64 {
+    #[inline(always)]
+    fn add_square(self, v: u8) -> Self {
+        self + u64::from(v) * u64::from(v)
+    }
+    #[inline(always)]
+    fn widen(self) -> u64 {
+        self
+    }
+}
+
+impl WindowPrefix {
+    /// The sums at the rows in `needed` (`height + 1` flags: row `y` stands
+    /// for image rows `0..y`) over the column `windows` (`[x0, x1)` each).
+    ///
+    /// One pass down the image keeps per-column running sums (`v` in
+    /// `u32`: exact below 2²⁴ rows; `v²` in `u32` below 66 051 rows, else
+    /// `u64`); at each needed row a running sum along the row (`u64`)
+    /// gives every window's sums as one difference. The sums of a window
+    /// stay below 2⁵³, exactly representable in `f64`, for windows of up
+    /// to 2⁵³ / 255² ≈ 1.4·10¹¹ pixels.
+    #[inline(always)]
+    fn new(image: &GrayImage, needed: &[bool], windows: &[(usize, usize)]) -> Self {
+        const U32_ROWS: usize = (u32::MAX / (255 * 255)) as usize;
+        if image.height < U32_ROWS {
+            Self::with::<u32>(image, needed, windows)
+        } else {
+            Self::with::<u64>(image, needed, windows)
+        }
+    }
+
+    #[inline(always)]
+    fn with<Q: SquareSum>(image: &GrayImage, needed: &[bool], windows: &[(usize, usize)]) -> Self {
         let (w, h) = (image.width, image.height);
+        let cols = windows.len();
         let mut slot = vec![usize::MAX; h + 1];
         let mut n_slots = 0;
         for (y, _) in needed.iter().enumerate().filter(|(_, n)| **n) {
             slot[y] = n_slots;
             n_slots += 1;
         }
-        // Appended in row order (slots are numbered in row order), so no
-        // zero-filling of the tables first.
         let (mut s1, mut s2) = (
-            Vec::with_capacity(n_slots * w),
-            Vec::with_capacity(n_slots * w),
+            Vec::with_capacity(n_slots * cols),
+            Vec::with_capacity(n_slots * cols),
         );
-        let (mut a1, mut a2) = (vec![0u32; w], vec![0u32; w]);
+        let (mut a1, mut a2) = (vec![0u32; w], vec![Q::default(); w]);
+        let (mut run1, mut run2) = (vec![0u64; w + 1], vec![0u64; w + 1]);
         for (y, &at) in slot.iter().enumerate() {
             if at != usize::MAX {
-                s1.extend_from_slice(&a1);
-                s2.extend_from_slice(&a2);
+                let (mut r1, mut r2) = (0u64, 0u64);
+                let (o1, o2) = (&mut run1[1..=w], &mut run2[1..=w]);
+                let (c1, c2) = (&a1[..w], &a2[..w]);
+                for x in 0..w {
+                    r1 += u64::from(c1[x]);
+                    r2 += c2[x].widen();
+                    o1[x] = r1;
+                    o2[x] = r2;
+                }
+                // Below 2^63: signed conversions, one instruction each.
+                s1.extend(
+                    windows
+                        .iter()
+                        .map(|&(x0, x1)| (run1[x1] - run1[x0]) as i64 as f64),
+                );
+                s2.extend(
+                    windows
+                        .iter()
+                        .map(|&(x0, x1)| (run2[x1] - run2[x0]) as i64 as f64),
+                );
             }
             if y < h {
                 for ((a1, a2), &v) in a1.iter_mut().zip(a2.iter_mut()).zip(image.row(y)) {
-                    let v = u32::from(v);
-                    *a1 = a1.wrapping_add(v);
-                    *a2 = a2.wrapping_add(v * v);
+                    *a1 += u32::from(v);
+                    *a2 = a2.add_square(v);
                 }
             }
         }
-        Self {
-            width: w,
-            slot,
-            s1,
-            s2,
-        }
+        Self { cols, slot, s1, s2 }
     }
 
-    /// The prefix rows at image row `y` (which must be one of the needed rows).
-    fn at(&self, y: usize) -> (&[u32], &[u32]) {
-        let at = self.slot[y] * self.width;
-        (&self.s1[at..at + self.width], &self.s2[at..at + self.width])
+    /// The window sums at image row `y` (which must be one of the needed rows).
+    fn at(&self, y: usize) -> (&[f64], &[f64]) {
+        let at = self.slot[y] * self.cols;
+        (&self.s1[at..at + self.cols], &self.s2[at..at + self.cols])
     }
 }
 
@@ -173,10 +232,12 @@ struct BoxSums {
 impl BoxSums {
     /// `n² ·` variance, exact in f64 for boxes of up to 2¹⁸ pixels of
     /// 8-bit values (`n·q` and `s²` below 2⁵³).
+    #[inline(always)]
     fn n2_var(self) -> f64 {
         (self.n * self.q - self.s * self.s).max(0.0)
     }
 
+    #[inline(always)]
     fn var(self) -> f64 {
         self.n2_var() / (self.n * self.n)
     }
@@ -199,12 +260,44 @@ impl BoxSums {
 ///
 /// Evaluated on every `stride`-th column and row without a full-resolution
 /// summed-area table: one pass down the image keeps per-column running
-/// sums of `v` and `v²` and stores them only at the rows where boxes start
-/// or end; each grid row then takes its boxes' column sums as differences
-/// of two stored rows and their windows as differences of a running sum
-/// along the row. All sums are exact integers (the variances too: `n·q −
+/// sums of `v` and `v²`, and at the rows where boxes start or end sums
+/// them over each grid column's window ([`WindowPrefix`]); a box's sums
+/// are then the difference of two such rows, for all grid columns in one
+/// vectorised loop. All sums are exact integers (the variances too: `n·q −
 /// s²`), so the map equals its definition up to the final logarithm.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn boundary_map(
+    image: &GrayImage,
+    half_width: usize,
+    box_height: usize,
+    noise_floor: f32,
+    stride: usize,
+) -> BoundaryMap {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { boundary_map_avx2(image, half_width, box_height, noise_floor, stride) };
+    }
+    boundary_map_portable(image, half_width, box_height, noise_floor, stride)
+}
+
+/// [`boundary_map`] compiled with AVX2 enabled (same code, wider vectors;
+/// SSE2 has no 32-bit multiply for the column sums of squares).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn boundary_map_avx2(
+    image: &GrayImage,
+    half_width: usize,
+    box_height: usize,
+    noise_floor: f32,
+    stride: usize,
+) -> BoundaryMap {
+    boundary_map_portable(image, half_width, box_height, noise_floor, stride)
+}
+
+/// [`boundary_map`] for any CPU; always inlined into both builds.
+#[inline(always)]
+fn boundary_map_portable(
     image: &GrayImage,
     half_width: usize,
     box_height: usize,
@@ -232,7 +325,6 @@ pub fn boundary_map(
         needed[y] = true;
         needed[(y + k).min(h)] = true;
     }
-    let prefix = ColumnPrefix::new(image, &needed);
     // Each grid column's window of image columns, and its width.
     let windows: Vec<(usize, usize)> = (0..cols)
         .map(|i| {
@@ -241,11 +333,9 @@ pub fn boundary_map(
         })
         .collect();
     let n_cols: Vec<f64> = windows.iter().map(|&(x0, x1)| (x1 - x0) as f64).collect();
-    // Running sums along the row of the two boxes' column sums (exact
-    // u32, see ColumnPrefix): entry x holds columns 0..x.
-    let mut run = vec![[0u64; 4]; w + 1];
-    // The boxes' window sums per grid column (s and q above, s and q
-    // below), one array each so that the arithmetic below vectorises.
+    let prefix = WindowPrefix::new(image, &needed, &windows);
+    // The boxes' sums per grid column (s and q above, s and q below), one
+    // array each so that the arithmetic below vectorises.
     let mut sums: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0f64; cols]);
     let (mut ratio, mut den, mut sign) = (vec![0f32; cols], vec![0f32; cols], vec![0f32; cols]);
     for j in 0..rows {
@@ -255,19 +345,12 @@ pub fn boundary_map(
             continue;
         }
         let ((t1, t2), (m1, m2), (b1, b2)) = (prefix.at(ya), prefix.at(y), prefix.at(yb));
-        let mut acc = [0u64; 4];
-        for x in 0..w {
-            acc[0] += u64::from(m1[x].wrapping_sub(t1[x]));
-            acc[1] += u64::from(m2[x].wrapping_sub(t2[x]));
-            acc[2] += u64::from(b1[x].wrapping_sub(m1[x]));
-            acc[3] += u64::from(b2[x].wrapping_sub(m2[x]));
-            run[x + 1] = acc;
-        }
-        // Window sums (below 2^63: signed conversions, one instruction).
-        for (i, &(x0, x1)) in windows.iter().enumerate() {
-            let (r0, r1) = (run[x0], run[x1]);
-            for (c, sum) in sums.iter_mut().enumerate() {
-                sum[i] = (r1[c] - r0[c]) as i64 as f64;
+        for (out, (hi, lo)) in sums
+            .iter_mut()
+            .zip([(m1, t1), (m2, t2), (b1, m1), (b2, m2)])
+        {
+            for ((o, &hi), &lo) in out.iter_mut().zip(hi).zip(lo) {
+                *o = hi - lo;
             }
         }
         let (rows_a, rows_b) = ((y - ya) as f64, (yb - y) as f64);
@@ -608,6 +691,28 @@ mod tests {
                     prop_assert!((a - b).abs() < 1e-4, "grid ({}, {}): {} vs {}", i, j, a, b);
                 }
             }
+        }
+    }
+
+    /// The wide build for tall images (`u64` sums of squares) gives the
+    /// same sums as the narrow one.
+    #[test]
+    fn window_prefix_wide_equals_narrow() {
+        let img = xorshift_image(37, 29, 7);
+        let needed: Vec<bool> = (0..=img.height).map(|y| y % 3 != 1).collect();
+        let windows = [(0, 5), (3, 20), (10, 37), (36, 37)];
+        let narrow = WindowPrefix::with::<u32>(&img, &needed, &windows);
+        let wide = WindowPrefix::with::<u64>(&img, &needed, &windows);
+        assert_eq!((&narrow.s1, &narrow.s2), (&wide.s1, &wide.s2));
+        // And the sums are those of their definition.
+        let (s1, s2) = narrow.at(27);
+        for (i, &(x0, x1)) in windows.iter().enumerate() {
+            let px = (0..27).flat_map(|y| (x0..x1).map(move |x| (x, y)));
+            let (a, b) = px.fold((0.0, 0.0), |(a, b), (x, y)| {
+                let v = f64::from(img.get(x, y));
+                (a + v, b + v * v)
+            });
+            assert_eq!((s1[i], s2[i]), (a, b), "window {i}");
         }
     }
 
