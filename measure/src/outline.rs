@@ -123,27 +123,22 @@ trait SquareSum: Copy + Default {
     fn widen(self) -> u64;
 }
 
-impl SquareSum for u32 {
-    #[inline(always)]
-    fn add_square(self, v: u8) -> Self {
-        self + u32::from(v) * u32::from(v)
-    }
-    #[inline(always)]
-    fn widen(self) -> u64 {
-        u64::from(self)
-    }
+/// The two widths' implementations (the same code).
+macro_rules! square_sum {
+    ($($t:ty),*) => {$(
+        impl SquareSum for $t {
+            #[inline(always)]
+            fn add_square(self, v: u8) -> Self {
+                self + <$t>::from(v) * <$t>::from(v)
+            }
+            #[inline(always)]
+            fn widen(self) -> u64 {
+                u64::from(self)
+            }
+        }
+    )*};
 }
-
-impl SquareSum for u64 {
-    #[inline(always)]
-    fn add_square(self, v: u8) -> Self {
-        self + u64::from(v) * u64::from(v)
-    }
-    #[inline(always)]
-    fn widen(self) -> u64 {
-        self
-    }
-}
+square_sum!(u32, u64);
 
 impl WindowPrefix {
     /// The sums at the rows in `needed` (`height + 1` flags: row `y` stands
