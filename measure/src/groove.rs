@@ -52,7 +52,6 @@ use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::image::GrayImage;
 use crate::outline::{OutlineParams, Polarity, Traced, trace};
-use std::collections::VecDeque;
 
 /// Where the road is in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -661,30 +660,43 @@ fn locate_side(
 
 /// Sliding-window extremum over the present values: for each x, the
 /// minimum (`max = false`) or maximum of `v[x − r ..= x + r]` (clipped to
-/// the profile), `None` where the window holds no value. Monotone deque,
-/// O(n).
+/// the profile), `None` where the window holds no value. Van Herk / Gil &
+/// Werman: in blocks of `2r + 1` columns of the profile padded by `r`
+/// absent values each side, a running extremum from each block's start and
+/// one from its end; a window spans at most two blocks, so its extremum is
+/// that of the second block's running value at the window's end and the
+/// first block's at its start. Three comparisons a column, whatever `r`.
+/// Absent values are the extremum's identity (±∞), so the profile must
+/// hold no infinite or NaN value (depths are finite).
 fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
-    let n = v.len();
-    let better = |a: f64, b: f64| if max { a >= b } else { a <= b };
-    let mut out = vec![None; n];
-    let mut dq: VecDeque<(usize, f64)> = VecDeque::new();
-    let mut next = 0;
-    for (x, o) in out.iter_mut().enumerate() {
-        while next < n && next <= x + r {
-            if let Some(val) = v[next] {
-                while dq.back().is_some_and(|&(_, b)| better(val, b)) {
-                    dq.pop_back();
-                }
-                dq.push_back((next, val));
-            }
-            next += 1;
+    let (n, len) = (v.len(), 2 * r + 1);
+    let absent = if max {
+        f64::NEG_INFINITY
+    } else {
+        f64::INFINITY
+    };
+    let pick = |a: f64, b: f64| if (a >= b) == max { a } else { b };
+    let padded: Vec<f64> = std::iter::repeat_n(absent, r)
+        .chain(v.iter().map(|o| o.unwrap_or(absent)))
+        .chain(std::iter::repeat_n(absent, r))
+        .collect();
+    let (mut from_start, mut from_end) = (padded.clone(), padded.clone());
+    for block in from_start.chunks_mut(len) {
+        for i in 1..block.len() {
+            block[i] = pick(block[i - 1], block[i]);
         }
-        while dq.front().is_some_and(|&(i, _)| i + r < x) {
-            dq.pop_front();
-        }
-        *o = dq.front().map(|&(_, val)| val);
     }
-    out
+    for block in from_end.chunks_mut(len) {
+        for i in (0..block.len() - 1).rev() {
+            block[i] = pick(block[i + 1], block[i]);
+        }
+    }
+    (0..n)
+        .map(|x| {
+            let e = pick(from_end[x], from_start[x + 2 * r]);
+            (e != absent).then_some(e)
+        })
+        .collect()
 }
 
 /// Morphological opening (erosion, then dilation) of the depth profile with
@@ -763,6 +775,18 @@ mod tests {
         for r in [0, 1, 4, 30, 300] {
             assert_eq!(sliding_extremum(&v, r, false), naive(&v, r, false), "r {r}");
             assert_eq!(sliding_extremum(&v, r, true), naive(&v, r, true), "r {r}");
+        }
+    }
+
+    proptest! {
+        /// Profiles with runs of absent columns (windows that hold none).
+        #[test]
+        fn sliding_extremum_matches_naive_on_gappy_profiles(
+            v in prop::collection::vec(prop::option::weighted(0.6, -50.0f64..50.0), 0..120),
+            r in 0usize..20,
+        ) {
+            prop_assert_eq!(sliding_extremum(&v, r, false), naive(&v, r, false));
+            prop_assert_eq!(sliding_extremum(&v, r, true), naive(&v, r, true));
         }
     }
 
