@@ -19,7 +19,7 @@ use tireeye_measure::canny::{
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate, locate_traced};
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::outline::{Polarity, trace};
+use tireeye_measure::outline::trace_both;
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -108,10 +108,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| op.boundary_map(black_box(&smooth)))
     });
     group.bench_function("outline_trace", |b| {
-        b.iter(|| {
-            [Polarity::BrighterAbove, Polarity::BrighterBelow]
-                .map(|pol| trace(black_box(&map), pol, op))
-        })
+        b.iter(|| trace_both(black_box(&map), op))
     });
     group.bench_function("groove_traced", |b| {
         b.iter(|| locate_traced(black_box(&smooth), |_, _| SobelAt(&smooth), gp, op))

@@ -29,7 +29,7 @@ use tireeye_measure::canny::{
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
 use tireeye_measure::median::{median3, median5};
-use tireeye_measure::outline::trace;
+use tireeye_measure::outline::{trace, trace_both};
 use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -187,10 +187,7 @@ fn main() {
             cfg.min_curve_px,
         ))),
         "outline_map" => drop(black_box(op.boundary_map(&smooth))),
-        "trace" => drop(black_box((
-            trace(&map, tireeye_measure::outline::Polarity::BrighterAbove, op),
-            trace(&map, tireeye_measure::outline::Polarity::BrighterBelow, op),
-        ))),
+        "trace" => drop(black_box(trace_both(&map, op))),
         "outline" => drop(black_box(locate_traced(
             &smooth,
             |_, _| SobelAt(&smooth),

@@ -51,7 +51,7 @@ use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::image::GrayImage;
-use crate::outline::{OutlineParams, Polarity, Traced, trace};
+use crate::outline::{OutlineParams, Polarity, Traced, trace_both};
 
 /// Where the road is in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -326,7 +326,8 @@ pub fn locate_traced<G: GradientAt>(
     let reach = refinement_reach(op);
     let mut traced: Vec<(Polarity, Traced)> = [Polarity::BrighterAbove, Polarity::BrighterBelow]
         .into_iter()
-        .filter_map(|polarity| trace(&map, polarity, op).map(|t| (polarity, t)))
+        .zip(trace_both(&map, op))
+        .filter_map(|(polarity, t)| Some((polarity, t?)))
         .collect();
     traced.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));
     // Every path is refined (the later ones' grooves are the frame's

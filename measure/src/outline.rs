@@ -447,6 +447,7 @@ fn max(a: f32, b: f32) -> f32 {
 
 /// The largest value of `col` (−∞ when empty), in 8 lanes so that it
 /// vectorises (a float maximum is order-free here: the map holds no NaN).
+#[inline(always)]
 fn column_max(col: &[f32]) -> f32 {
     let mut lanes = [f32::NEG_INFINITY; 8];
     let mut chunks = col.chunks_exact(8);
@@ -460,57 +461,142 @@ fn column_max(col: &[f32]) -> f32 {
 }
 
 /// Traces the best outline path through the boundary map `map` for the
-/// given polarity. Each grid column stands for `stride` image columns, so
-/// its reward counts `stride` times and a jump's per-row cost is per image
-/// row: the objective is that of the full-resolution map, sampled. `None`
-/// when the map is empty.
+/// given polarity ([`trace_both`], the one asked for).
+pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
+    let [above, below] = trace_both(map, p);
+    match polarity {
+        Polarity::BrighterAbove => above,
+        Polarity::BrighterBelow => below,
+    }
+}
+
+/// The best outline paths through the boundary map `map` for both
+/// polarities: `[brighter above, brighter below]`. Each grid column stands
+/// for `stride` image columns, so its reward counts `stride` times and a
+/// jump's per-row cost is per image row: the objective is that of the
+/// full-resolution map, sampled. `None` when the map is empty.
 ///
 /// The forward pass keeps only values, every column's (no back pointers),
-/// in branch-free loops; the path is then recovered backwards by asking,
-/// column by column, which predecessor gives the value the forward pass
-/// found (O(height) per column, for one path only).
-pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
-    let (width, height, stride) = (map.cols, map.rows, map.stride);
-    let c = &map.gain;
-    if width == 0 || height == 0 || c.len() != width * height {
-        return None;
+/// in branch-free loops, for both polarities at once: the best jump into
+/// each row is a chain of dependent steps down (and up) the column, and
+/// the two polarities' chains side by side take the time of one. The
+/// paths are then recovered backwards by asking, column by column, which
+/// predecessor gives the value the forward pass found (O(height) per
+/// column, for one path per polarity). Each polarity's values are those a
+/// pass for it alone would compute (the same operations in the same order).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+pub fn trace_both(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { trace_both_avx2(map, p) };
     }
-    let h = height;
-    let sign = match polarity {
-        Polarity::BrighterAbove => 1.0,
-        Polarity::BrighterBelow => -1.0,
-    };
+    trace_both_portable(map, p)
+}
+
+/// [`trace_both`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn trace_both_avx2(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
+    trace_both_portable(map, p)
+}
+
+/// [`trace_both`] for any CPU; always inlined into both builds.
+#[inline(always)]
+fn trace_both_portable(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
+    let (width, h, stride) = (map.cols, map.rows, map.stride);
+    let c = &map.gain;
+    if width == 0 || h == 0 || c.len() != width * h {
+        return [None, None];
+    }
     let weight = stride as f32;
     let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px * weight, p.min_gain);
-    // Rewards column-major, as the pass reads them.
-    let mut reward = vec![0f32; width * h];
-    for (y, row) in c.chunks_exact(width).enumerate() {
-        for (x, &g) in row.iter().enumerate() {
-            reward[x * h + y] = weight * ((sign * g).max(0.0) - floor);
+    // The map column-major, as the pass reads it: transposed in bands of
+    // rows, so that each column's writes are contiguous.
+    const BAND_ROWS: usize = 16;
+    let mut gain = vec![0f32; width * h];
+    for (band, rows) in c.chunks(BAND_ROWS * width).enumerate() {
+        let y0 = band * BAND_ROWS;
+        let n = rows.len() / width;
+        for x in 0..width {
+            let out = &mut gain[x * h + y0..x * h + y0 + n];
+            for (dy, o) in out.iter_mut().enumerate() {
+                *o = rows[dy * width + x];
+            }
         }
     }
-    // val[x·h + y]: best score of a path ending in row y of column x;
-    // none[x]: best score of one whose column x holds no outline.
-    let mut val = vec![0f32; width * h];
-    val[..h].copy_from_slice(&reward[..h]);
-    let mut none = vec![0f32; width];
-    let (mut fwd, mut bwd) = (vec![0f32; h], vec![0f32; h]);
+    let mut passes = [1.0f32, -1.0].map(|sign| {
+        let reward: Vec<f32> = gain
+            .iter()
+            .map(|&g| weight * ((sign * g).max(0.0) - floor))
+            .collect();
+        // val[x·h + y]: best score of a path ending in row y of column x;
+        // none[x]: best score of one whose column x holds no outline;
+        // col_max[x]: the largest of column x's values.
+        let mut val = vec![0f32; width * h];
+        val[..h].copy_from_slice(&reward[..h]);
+        Pass {
+            reward,
+            val,
+            none: vec![0f32; width],
+            col_max: vec![f32::NEG_INFINITY; width],
+            fwd: vec![0f32; h],
+            bwd: vec![0f32; h],
+        }
+    });
     for x in 1..width {
-        let (done, rest) = val.split_at_mut(x * h);
-        let prev = &done[(x - 1) * h..];
-        let cur = &mut rest[..h];
-        let rw = &reward[x * h..(x + 1) * h];
         // Best jump into each row: max over y' of prev[y'] − λ|y − y'|,
         // a forward and a backward max-scan (1-D distance transform).
-        // Both scans in one loop: two independent dependency chains.
-        fwd[0] = prev[0];
-        bwd[h - 1] = prev[h - 1];
+        // Both scans of both polarities in one loop: four independent
+        // dependency chains.
+        let [a, b] = &mut passes;
+        let (pa, pb) = (&a.val[(x - 1) * h..x * h], &b.val[(x - 1) * h..x * h]);
+        let (fa, ba, fb, bb) = (
+            &mut a.fwd[..h],
+            &mut a.bwd[..h],
+            &mut b.fwd[..h],
+            &mut b.bwd[..h],
+        );
+        // The running values in registers, not reloaded from the arrays.
+        let (mut f0, mut f1, mut b0, mut b1) = (pa[0], pb[0], pa[h - 1], pb[h - 1]);
+        (fa[0], fb[0], ba[h - 1], bb[h - 1]) = (f0, f1, b0, b1);
         for y in 1..h {
-            fwd[y] = max(prev[y], fwd[y - 1] - lambda);
+            f0 = max(pa[y], f0 - lambda);
+            f1 = max(pb[y], f1 - lambda);
+            (fa[y], fb[y]) = (f0, f1);
             let z = h - 1 - y;
-            bwd[z] = max(prev[z], bwd[z + 1] - lambda);
+            b0 = max(pa[z], b0 - lambda);
+            b1 = max(pb[z], b1 - lambda);
+            (ba[z], bb[z]) = (b0, b1);
         }
-        let entry = none[x - 1] - kappa;
+        for pass in &mut passes {
+            pass.column(x, h, kappa);
+        }
+    }
+    passes.map(|pass| pass.recover(width, h, stride, kappa, lambda))
+}
+
+/// One polarity's forward pass of [`trace_both`].
+struct Pass {
+    reward: Vec<f32>,
+    val: Vec<f32>,
+    none: Vec<f32>,
+    col_max: Vec<f32>,
+    fwd: Vec<f32>,
+    bwd: Vec<f32>,
+}
+
+impl Pass {
+    /// Column `x`'s values from column `x − 1`'s and the jump scans
+    /// (`fwd`, `bwd`) over them.
+    #[inline(always)]
+    fn column(&mut self, x: usize, h: usize, kappa: f32) {
+        let (done, rest) = self.val.split_at_mut(x * h);
+        let prev = &done[(x - 1) * h..];
+        let cur = &mut rest[..h];
+        let rw = &self.reward[x * h..(x + 1) * h];
+        let (fwd, bwd) = (&self.fwd, &self.bwd);
+        let entry = self.none[x - 1] - kappa;
         // Steps of at most one row are free; a jump costs κ on top.
         let best_into = |stay: f32, y: usize| max(max(stay, max(fwd[y], bwd[y]) - kappa), entry);
         if h == 1 {
@@ -524,64 +610,78 @@ pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<
             }
         }
         let best_prev = column_max(prev);
+        self.col_max[x - 1] = best_prev;
         // No outline in this column: stay without one, or leave the path.
-        none[x] = max(none[x - 1], best_prev - kappa);
+        self.none[x] = max(self.none[x - 1], best_prev - kappa);
     }
-    // Best end state (no outline on ties), then backwards.
-    let column = |x: usize| &val[x * h..(x + 1) * h];
-    let argmax = |col: &[f32]| {
-        col.iter().enumerate().fold(
-            (0, f32::NEG_INFINITY),
-            |b, (y, &v)| if v > b.1 { (y, v) } else { b },
-        )
-    };
-    let (end_y, end_v) = argmax(column(width - 1));
-    let (mut state, score) = if end_v > none[width - 1] {
-        (Some(end_y), end_v)
-    } else {
-        (None, none[width - 1])
-    };
-    let mut rows = vec![None; width];
-    for x in (1..width).rev() {
-        let prev = column(x - 1);
-        state = match state {
-            Some(y) => {
-                rows[x] = Some((y * stride) as u32);
-                // The predecessor of (x, y) that gives the best value.
-                let mut best = (prev[y], Some(y));
-                for yy in [y.wrapping_sub(1), y + 1] {
-                    if yy < h && prev[yy] > best.0 {
-                        best = (prev[yy], Some(yy));
-                    }
-                }
-                // A jump costs at least κ: none beats the best step of at
-                // most one row unless the column's best value minus κ does
-                // (most columns: the scan is skipped, the result the same).
-                if column_max(prev) - kappa > best.0 {
-                    for (yy, &v) in prev.iter().enumerate() {
-                        let jumped = v - kappa - lambda * yy.abs_diff(y) as f32;
-                        if jumped > best.0 {
-                            best = (jumped, Some(yy));
+
+    /// The path the values lead to, backwards from the best end state.
+    fn recover(
+        &self,
+        width: usize,
+        h: usize,
+        stride: usize,
+        kappa: f32,
+        lambda: f32,
+    ) -> Option<Traced> {
+        let (val, none) = (&self.val, &self.none);
+        let column = |x: usize| &val[x * h..(x + 1) * h];
+        let argmax = |col: &[f32]| {
+            col.iter().enumerate().fold(
+                (0, f32::NEG_INFINITY),
+                |b, (y, &v)| if v > b.1 { (y, v) } else { b },
+            )
+        };
+        // Best end state (no outline on ties), then backwards.
+        let (end_y, end_v) = argmax(column(width - 1));
+        let (mut state, score) = if end_v > none[width - 1] {
+            (Some(end_y), end_v)
+        } else {
+            (None, none[width - 1])
+        };
+        let mut rows = vec![None; width];
+        for x in (1..width).rev() {
+            let prev = column(x - 1);
+            state = match state {
+                Some(y) => {
+                    rows[x] = Some((y * stride) as u32);
+                    // The predecessor of (x, y) that gives the best value.
+                    let mut best = (prev[y], Some(y));
+                    for yy in [y.wrapping_sub(1), y + 1] {
+                        if yy < h && prev[yy] > best.0 {
+                            best = (prev[yy], Some(yy));
                         }
                     }
+                    // A jump costs at least κ: none beats the best step of
+                    // at most one row unless the column's best value minus
+                    // κ does (most columns: the scan is skipped, the result
+                    // the same).
+                    if self.col_max[x - 1] - kappa > best.0 {
+                        for (yy, &v) in prev.iter().enumerate() {
+                            let jumped = v - kappa - lambda * yy.abs_diff(y) as f32;
+                            if jumped > best.0 {
+                                best = (jumped, Some(yy));
+                            }
+                        }
+                    }
+                    if none[x - 1] - kappa > best.0 {
+                        best = (none[x - 1] - kappa, None);
+                    }
+                    best.1
                 }
-                if none[x - 1] - kappa > best.0 {
-                    best = (none[x - 1] - kappa, None);
+                None => {
+                    let (py, pv) = argmax(prev);
+                    (pv - kappa > none[x - 1]).then_some(py)
                 }
-                best.1
-            }
-            None => {
-                let (py, pv) = argmax(prev);
-                (pv - kappa > none[x - 1]).then_some(py)
-            }
-        };
+            };
+        }
+        rows[0] = state.map(|y| (y * stride) as u32);
+        Some(Traced {
+            rows,
+            stride,
+            score,
+        })
     }
-    rows[0] = state.map(|y| (y * stride) as u32);
-    Some(Traced {
-        rows,
-        stride,
-        score,
-    })
 }
 
 #[cfg(test)]
