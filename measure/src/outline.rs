@@ -187,17 +187,8 @@ impl WindowPrefix {
                     o1[x] = r1;
                     o2[x] = r2;
                 }
-                // Below 2^63: signed conversions, one instruction each.
-                s1.extend(
-                    windows
-                        .iter()
-                        .map(|&(x0, x1)| (run1[x1] - run1[x0]) as i64 as f64),
-                );
-                s2.extend(
-                    windows
-                        .iter()
-                        .map(|&(x0, x1)| (run2[x1] - run2[x0]) as i64 as f64),
-                );
+                s1.extend(windows.iter().map(|&(x0, x1)| exact_f64(run1[x1] - run1[x0])));
+                s2.extend(windows.iter().map(|&(x0, x1)| exact_f64(run2[x1] - run2[x0])));
             }
             if y < h {
                 for ((a1, a2), &v) in a1.iter_mut().zip(a2.iter_mut()).zip(image.row(y)) {
@@ -214,6 +205,18 @@ impl WindowPrefix {
         let at = self.slot[y] * self.cols;
         (&self.s1[at..at + self.cols], &self.s2[at..at + self.cols])
     }
+}
+
+/// `v` as `f64`, exactly, for `v` below 2⁵² (a window's sums: below
+/// 2⁵² for any image of fewer than 2⁵² / 255² ≈ 6.9·10¹⁰ pixels): the bits
+/// of 2⁵² + v, less 2⁵². Unlike `cvtsi2sd`, which writes half a register and
+/// so waits for its previous value, this is an integer OR and a float
+/// subtraction, free of a chain from one window to the next.
+#[inline(always)]
+fn exact_f64(v: u64) -> f64 {
+    /// The bit pattern of 2⁵² as `f64`.
+    const TWO_52_BITS: u64 = 0x4330_0000_0000_0000;
+    f64::from_bits(v | TWO_52_BITS) - f64::from_bits(TWO_52_BITS)
 }
 
 /// Sums of `v` and `v²` of one box.
