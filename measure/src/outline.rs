@@ -103,18 +103,6 @@ pub struct BoundaryMap {
     pub gain: Vec<f32>,
 }
 
-/// Box sums at the rows the map's boxes start or end at: for each such
-/// row `y` and grid column `i`, the sums of `v` and `v²` over the image
-/// rows `0..y` and the grid column's window of image columns (exact
-/// integers held in `f64`, see [`WindowPrefix::new`]). A box's sums are
-/// the difference of two of them, exact as well.
-struct WindowPrefix {
-    cols: usize,
-    slot: Vec<usize>,
-    s1: Vec<f64>,
-    s2: Vec<f64>,
-}
-
 /// A per-column running sum of squares: `u32` where the image is short
 /// enough that a column's sum cannot reach 2³² (the common case, twice as
 /// many lanes), `u64` otherwise.
@@ -140,70 +128,87 @@ macro_rules! square_sum {
 }
 square_sum!(u32, u64);
 
-impl WindowPrefix {
-    /// The sums at the rows in `needed` (`height + 1` flags: row `y` stands
-    /// for image rows `0..y`) over the column `windows` (`[x0, x1)` each).
-    ///
-    /// One pass down the image keeps per-column running sums (`v` in
-    /// `u32`: exact below 2²⁴ rows; `v²` in `u32` below 66 051 rows, else
-    /// `u64`); at each needed row a running sum along the row (`u64`)
-    /// gives every window's sums as one difference. The sums of a window
-    /// stay below 2⁵³, exactly representable in `f64`, for windows of up
-    /// to 2⁵³ / 255² ≈ 1.4·10¹¹ pixels.
+/// Window sums at the rows in `needed` (`height + 1` flags: row `y`
+/// stands for image rows `0..y`): at each such row, in order
+/// ([`WindowSums::next_row`]), the sums of `v` and `v²` over the image
+/// rows `0..y` and each of the column `windows` (`[x0, x1)` each), exact
+/// integers held in `f64`. A box's sums are the difference of two such
+/// rows, exact as well.
+///
+/// One pass down the image keeps per-column running sums (`v` in `u32`:
+/// exact below 2²⁴ rows; `v²` in `u32` below 66 051 rows, else `u64`); at
+/// each needed row a running sum along the row (`u64`) gives every
+/// window's sums as one difference (below 2⁵², see [`exact_f64`]).
+struct WindowSums<'a, Q> {
+    image: &'a GrayImage,
+    needed: &'a [bool],
+    windows: &'a [(usize, usize)],
+    /// The next image row to add to the column sums.
+    y: usize,
+    s1: Vec<f64>,
+    s2: Vec<f64>,
+    a1: Vec<u32>,
+    a2: Vec<Q>,
+    run1: Vec<u64>,
+    run2: Vec<u64>,
+}
+
+impl<'a, Q: SquareSum> WindowSums<'a, Q> {
     #[inline(always)]
-    fn new(image: &GrayImage, needed: &[bool], windows: &[(usize, usize)]) -> Self {
-        const U32_ROWS: usize = (u32::MAX / (255 * 255)) as usize;
-        if image.height < U32_ROWS {
-            Self::with::<u32>(image, needed, windows)
-        } else {
-            Self::with::<u64>(image, needed, windows)
+    fn new(image: &'a GrayImage, needed: &'a [bool], windows: &'a [(usize, usize)]) -> Self {
+        let w = image.width;
+        Self {
+            image,
+            needed,
+            windows,
+            y: 0,
+            s1: vec![0f64; windows.len()],
+            s2: vec![0f64; windows.len()],
+            a1: vec![0u32; w],
+            a2: vec![Q::default(); w],
+            run1: vec![0u64; w + 1],
+            run2: vec![0u64; w + 1],
         }
     }
 
+    /// The next needed row `y`, its window sums in `s1` and `s2`; `None`
+    /// after the last.
     #[inline(always)]
-    fn with<Q: SquareSum>(image: &GrayImage, needed: &[bool], windows: &[(usize, usize)]) -> Self {
-        let (w, h) = (image.width, image.height);
-        let cols = windows.len();
-        let mut slot = vec![usize::MAX; h + 1];
-        let mut n_slots = 0;
-        for (y, _) in needed.iter().enumerate().filter(|(_, n)| **n) {
-            slot[y] = n_slots;
-            n_slots += 1;
-        }
-        let (mut s1, mut s2) = (
-            Vec::with_capacity(n_slots * cols),
-            Vec::with_capacity(n_slots * cols),
-        );
-        let (mut a1, mut a2) = (vec![0u32; w], vec![Q::default(); w]);
-        let (mut run1, mut run2) = (vec![0u64; w + 1], vec![0u64; w + 1]);
-        for (y, &at) in slot.iter().enumerate() {
-            if at != usize::MAX {
+    fn next_row(&mut self) -> Option<usize> {
+        let (w, h) = (self.image.width, self.image.height);
+        while self.y <= h {
+            let y = self.y;
+            let at = self.needed.get(y).copied().unwrap_or(false);
+            if at {
                 let (mut r1, mut r2) = (0u64, 0u64);
-                let (o1, o2) = (&mut run1[1..=w], &mut run2[1..=w]);
-                let (c1, c2) = (&a1[..w], &a2[..w]);
+                let (o1, o2) = (&mut self.run1[1..=w], &mut self.run2[1..=w]);
+                let (c1, c2) = (&self.a1[..w], &self.a2[..w]);
                 for x in 0..w {
                     r1 += u64::from(c1[x]);
                     r2 += c2[x].widen();
                     o1[x] = r1;
                     o2[x] = r2;
                 }
-                s1.extend(windows.iter().map(|&(x0, x1)| exact_f64(run1[x1] - run1[x0])));
-                s2.extend(windows.iter().map(|&(x0, x1)| exact_f64(run2[x1] - run2[x0])));
+                let (run1, run2) = (&self.run1, &self.run2);
+                let outs = self.s1.iter_mut().zip(self.s2.iter_mut());
+                for ((o1, o2), &(x0, x1)) in outs.zip(self.windows) {
+                    *o1 = exact_f64(run1[x1] - run1[x0]);
+                    *o2 = exact_f64(run2[x1] - run2[x0]);
+                }
             }
             if y < h {
-                for ((a1, a2), &v) in a1.iter_mut().zip(a2.iter_mut()).zip(image.row(y)) {
+                let row = self.image.row(y);
+                for ((a1, a2), &v) in self.a1.iter_mut().zip(self.a2.iter_mut()).zip(row) {
                     *a1 += u32::from(v);
                     *a2 = a2.add_square(v);
                 }
             }
+            self.y += 1;
+            if at {
+                return Some(y);
+            }
         }
-        Self { cols, slot, s1, s2 }
-    }
-
-    /// The window sums at image row `y` (which must be one of the needed rows).
-    fn at(&self, y: usize) -> (&[f64], &[f64]) {
-        let at = self.slot[y] * self.cols;
-        (&self.s1[at..at + self.cols], &self.s2[at..at + self.cols])
+        None
     }
 }
 
@@ -259,7 +264,7 @@ impl BoxSums {
 /// Evaluated on every `stride`-th column and row without a full-resolution
 /// summed-area table: one pass down the image keeps per-column running
 /// sums of `v` and `v²`, and at the rows where boxes start or end sums
-/// them over each grid column's window ([`WindowPrefix`]); a box's sums
+/// them over each grid column's window ([`window_sums`]); a box's sums
 /// are then the difference of two such rows, for all grid columns in one
 /// vectorised loop. All sums are exact integers (the variances too: `n·q −
 /// s²`), so the map equals its definition up to the final logarithm.
@@ -331,94 +336,256 @@ fn boundary_map_portable(
         })
         .collect();
     let n_cols: Vec<f64> = windows.iter().map(|&(x0, x1)| (x1 - x0) as f64).collect();
-    let prefix = WindowPrefix::new(image, &needed, &windows);
-    // The boxes' sums per grid column (s and q above, s and q below), one
-    // array each so that the arithmetic below vectorises.
-    let mut sums: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0f64; cols]);
-    let (mut ratio, mut den, mut sign) = (vec![0f32; cols], vec![0f32; cols], vec![0f32; cols]);
-    for j in 0..rows {
-        let y = j * stride;
-        let (ya, yb) = (y.saturating_sub(k), (y + k).min(h));
-        if ya == y || yb == y {
-            continue;
-        }
-        let ((t1, t2), (m1, m2), (b1, b2)) = (prefix.at(ya), prefix.at(y), prefix.at(yb));
-        for (out, (hi, lo)) in sums
-            .iter_mut()
-            .zip([(m1, t1), (m2, t2), (b1, m1), (b2, m2)])
-        {
-            for ((o, &hi), &lo) in out.iter_mut().zip(hi).zip(lo) {
-                *o = hi - lo;
-            }
-        }
-        let (rows_a, rows_b) = ((y - ya) as f64, (yb - y) as f64);
-        let [sa, qa, sb, qb] = &sums;
-        // First the variance ratio whose logarithm is the gain, then the
-        // logarithms of the whole row in one vectorisable loop.
-        if ya + k == y && y + k == yb {
-            // Equal halves of n pixels: (v + f)² / ((va + f)(vb + f)) times
-            // n⁴ — one division, left to the logarithms' loop. Branch-free
-            // over the grid columns, so that it vectorises.
-            for i in 0..cols {
-                let n = n_cols[i] * rows_a;
-                let a = BoxSums {
-                    n,
-                    s: sa[i],
-                    q: qa[i],
-                };
-                let b = BoxSums {
-                    n,
-                    s: sb[i],
-                    q: qb[i],
-                };
-                let both = BoxSums {
-                    n: n + n,
-                    s: a.s + b.s,
-                    q: a.q + b.q,
-                };
-                let fn2 = f * n * n;
-                let num = 0.25 * both.n2_var() + fn2;
-                den[i] = ((a.n2_var() + fn2) * (b.n2_var() + fn2)) as f32;
-                ratio[i] = (num * num) as f32;
-                // Brighter above: the mean of a above that of b.
-                sign[i] = if a.s >= b.s { 1.0 } else { -1.0 };
-            }
-        } else {
-            // Boxes clipped by the image's top or bottom: halves weighted
-            // by their pixel counts, the gain given as the same ratio.
-            for i in 0..cols {
-                let a = BoxSums {
-                    n: n_cols[i] * rows_a,
-                    s: sa[i],
-                    q: qa[i],
-                };
-                let b = BoxSums {
-                    n: n_cols[i] * rows_b,
-                    s: sb[i],
-                    q: qb[i],
-                };
-                let both = BoxSums {
-                    n: a.n + b.n,
-                    s: a.s + b.s,
-                    q: a.q + b.q,
-                };
-                let (va, vb, v) = (a.var(), b.var(), both.var());
-                let g = (v + f).ln() - (a.n * (va + f).ln() + b.n * (vb + f).ln()) / both.n;
-                den[i] = 1.0;
-                ratio[i] = (2.0 * g).exp() as f32;
-                sign[i] = if a.s * b.n >= b.s * a.n { 1.0 } else { -1.0 };
-            }
-        }
-        let out = &mut gain[j * cols..(j + 1) * cols];
-        for (((o, &r), &d), &sg) in out.iter_mut().zip(&ratio).zip(&den).zip(&sign) {
-            *o = max(0.5 * ln_positive(r / d), 0.0) * sg;
-        }
+    // The grid rows whose boxes lie inside the image (the others keep a
+    // gain of 0), with the rows their boxes start, split and end at.
+    let grid_rows: Vec<(usize, [usize; 3])> = (0..rows)
+        .map(|j| {
+            let y = j * stride;
+            (j, [y.saturating_sub(k), y, (y + k).min(h)])
+        })
+        .filter(|&(_, [ya, y, yb])| ya < y && y < yb)
+        .collect();
+    // Only the needed rows' window sums that a grid row still reads are
+    // kept, in a ring: the sums of all of them would be megabytes, freshly
+    // allocated (and page-faulted) every frame.
+    let mut slot = vec![usize::MAX; h + 1];
+    for (n, (y, _)) in needed.iter().enumerate().filter(|(_, n)| **n).enumerate() {
+        slot[y] = n;
+    }
+    let ring_len = grid_rows
+        .iter()
+        .map(|&(_, [ya, _, yb])| slot[yb] - slot[ya] + 1)
+        .max()
+        .unwrap_or(1);
+    let mut ring: Vec<[Vec<f64>; 2]> = (0..ring_len)
+        .map(|_| [vec![0f64; cols], vec![0f64; cols]])
+        .collect();
+    let mut scratch = RowScratch::new(cols);
+    const U32_ROWS: usize = (u32::MAX / (255 * 255)) as usize;
+    let fixed = (&grid_rows[..], &slot[..], k, f, &n_cols[..]);
+    if h < U32_ROWS {
+        let sums = WindowSums::<u32>::new(image, &needed, &windows);
+        map_rows(sums, fixed, &mut ring, &mut scratch, &mut gain);
+    } else {
+        let sums = WindowSums::<u64>::new(image, &needed, &windows);
+        map_rows(sums, fixed, &mut ring, &mut scratch, &mut gain);
     }
     BoundaryMap {
         cols,
         rows,
         stride,
         gain,
+    }
+}
+
+/// The map's grid rows from the window sums, each as soon as the last
+/// row its boxes read is summed; the sums a grid row still reads are kept
+/// in `ring` (indexed by the needed row's number modulo its length).
+#[inline(always)]
+#[allow(clippy::type_complexity)] // reason: the map's fixed parameters, passed through once
+fn map_rows<Q: SquareSum>(
+    mut sums: WindowSums<'_, Q>,
+    (grid_rows, slot, k, f, n_cols): (&[(usize, [usize; 3])], &[usize], usize, f64, &[f64]),
+    ring: &mut [[Vec<f64>; 2]],
+    scratch: &mut RowScratch,
+    gain: &mut [f32],
+) {
+    let (ring_len, cols) = (ring.len(), n_cols.len());
+    let mut next = grid_rows.iter().peekable();
+    while let Some(y) = sums.next_row() {
+        let [r1, r2] = &mut ring[slot[y] % ring_len];
+        r1.copy_from_slice(&sums.s1);
+        r2.copy_from_slice(&sums.s2);
+        // Grid rows are in order of the row their boxes end at.
+        while let Some(&&(j, [ya, ym, yb])) = next.peek() {
+            if yb > y {
+                break;
+            }
+            next.next();
+            let at = |yy: usize| {
+                let [a, b] = &ring[slot[yy] % ring_len];
+                (a.as_slice(), b.as_slice())
+            };
+            gain_row(
+                [at(ya), at(ym), at(yb)],
+                (ym - ya, yb - ym, k),
+                n_cols,
+                f,
+                scratch,
+                &mut gain[j * cols..(j + 1) * cols],
+            );
+        }
+    }
+}
+
+/// Per-grid-column scratch of one map row ([`gain_row`]).
+struct RowScratch {
+    /// The boxes' sums per grid column (s and q above, s and q below), one
+    /// array each so that the arithmetic vectorises.
+    sums: [Vec<f64>; 4],
+    ratio: Vec<f32>,
+    den: Vec<f32>,
+    sign: Vec<f32>,
+}
+
+impl RowScratch {
+    fn new(cols: usize) -> Self {
+        Self {
+            sums: std::array::from_fn(|_| vec![0f64; cols]),
+            ratio: vec![0f32; cols],
+            den: vec![0f32; cols],
+            sign: vec![0f32; cols],
+        }
+    }
+}
+
+/// One grid row of the [`boundary_map`] into `out`, from the window sums
+/// (`s1`, `s2`) at the rows its boxes start, split and end at, `(rows
+/// above, rows below, box height)`, and each grid column's window width.
+/// Its own AVX2 build, a function of its own: its arrays are then separate
+/// parameters, which the compiler knows do not overlap, so that its loops
+/// vectorise.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+fn gain_row(
+    at: [(&[f64], &[f64]); 3],
+    rows: (usize, usize, usize),
+    n_cols: &[f64],
+    f: f64,
+    scratch: &mut RowScratch,
+    out: &mut [f32],
+) {
+    let RowScratch {
+        sums,
+        ratio,
+        den,
+        sign,
+    } = scratch;
+    let [sa, qa, sb, qb] = sums;
+    let row = RowBuffers {
+        sums: [sa, qa, sb, qb],
+        ratio,
+        den,
+        sign,
+        out,
+    };
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2, checked just above.
+        return unsafe { gain_row_avx2(at, rows, n_cols, f, row) };
+    }
+    gain_row_portable(at, rows, n_cols, f, row)
+}
+
+/// The arrays [`gain_row`] writes, each its own slice.
+struct RowBuffers<'a> {
+    sums: [&'a mut [f64]; 4],
+    ratio: &'a mut [f32],
+    den: &'a mut [f32],
+    sign: &'a mut [f32],
+    out: &'a mut [f32],
+}
+
+/// [`gain_row`] compiled with AVX2 enabled (same code, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gain_row_avx2(
+    at: [(&[f64], &[f64]); 3],
+    rows: (usize, usize, usize),
+    n_cols: &[f64],
+    f: f64,
+    row: RowBuffers<'_>,
+) {
+    gain_row_portable(at, rows, n_cols, f, row)
+}
+
+/// [`gain_row`] for any CPU; always inlined into both builds.
+#[inline(always)]
+fn gain_row_portable(
+    [(t1, t2), (m1, m2), (b1, b2)]: [(&[f64], &[f64]); 3],
+    (rows_a, rows_b, k): (usize, usize, usize),
+    n_cols: &[f64],
+    f: f64,
+    RowBuffers {
+        sums,
+        ratio,
+        den,
+        sign,
+        out,
+    }: RowBuffers<'_>,
+) {
+    let [sa, qa, sb, qb] = sums;
+    for (out, (hi, lo)) in [&mut *sa, &mut *qa, &mut *sb, &mut *qb].into_iter().zip([
+        (m1, t1),
+        (m2, t2),
+        (b1, m1),
+        (b2, m2),
+    ]) {
+        for ((o, &hi), &lo) in out.iter_mut().zip(hi).zip(lo) {
+            *o = hi - lo;
+        }
+    }
+    let cols = out.len();
+    let (sa, qa, sb, qb) = (&*sa, &*qa, &*sb, &*qb);
+    // First the variance ratio whose logarithm is the gain, then the
+    // logarithms of the whole row in one vectorisable loop.
+    if rows_a == k && rows_b == k {
+        let rows_a = rows_a as f64;
+        // Equal halves of n pixels: (v + f)² / ((va + f)(vb + f)) times
+        // n⁴ — one division, left to the logarithms' loop. Branch-free
+        // over the grid columns, so that it vectorises.
+        for i in 0..cols {
+            let n = n_cols[i] * rows_a;
+            let a = BoxSums {
+                n,
+                s: sa[i],
+                q: qa[i],
+            };
+            let b = BoxSums {
+                n,
+                s: sb[i],
+                q: qb[i],
+            };
+            let both = BoxSums {
+                n: n + n,
+                s: a.s + b.s,
+                q: a.q + b.q,
+            };
+            let fn2 = f * n * n;
+            let num = 0.25 * both.n2_var() + fn2;
+            den[i] = ((a.n2_var() + fn2) * (b.n2_var() + fn2)) as f32;
+            ratio[i] = (num * num) as f32;
+            // Brighter above: the mean of a above that of b.
+            sign[i] = if a.s >= b.s { 1.0 } else { -1.0 };
+        }
+    } else {
+        let (rows_a, rows_b) = (rows_a as f64, rows_b as f64);
+        // Boxes clipped by the image's top or bottom: halves weighted
+        // by their pixel counts, the gain given as the same ratio.
+        for i in 0..cols {
+            let a = BoxSums {
+                n: n_cols[i] * rows_a,
+                s: sa[i],
+                q: qa[i],
+            };
+            let b = BoxSums {
+                n: n_cols[i] * rows_b,
+                s: sb[i],
+                q: qb[i],
+            };
+            let both = BoxSums {
+                n: a.n + b.n,
+                s: a.s + b.s,
+                q: a.q + b.q,
+            };
+            let (va, vb, v) = (a.var(), b.var(), both.var());
+            let g = (v + f).ln() - (a.n * (va + f).ln() + b.n * (vb + f).ln()) / both.n;
+            den[i] = 1.0;
+            ratio[i] = (2.0 * g).exp() as f32;
+            sign[i] = if a.s * b.n >= b.s * a.n { 1.0 } else { -1.0 };
+        }
+    }
+    for (((o, &r), &d), &sg) in out.iter_mut().zip(&*ratio).zip(&*den).zip(&*sign) {
+        *o = max(0.5 * ln_positive(r / d), 0.0) * sg;
     }
 }
 
@@ -793,24 +960,41 @@ mod tests {
     }
 
     /// The wide build for tall images (`u64` sums of squares) gives the
-    /// same sums as the narrow one.
+    /// same sums as the narrow one, and they are those of the definition.
     #[test]
-    fn window_prefix_wide_equals_narrow() {
+    fn window_sums_wide_equals_narrow_and_definition() {
         let img = xorshift_image(37, 29, 7);
         let needed: Vec<bool> = (0..=img.height).map(|y| y % 3 != 1).collect();
         let windows = [(0, 5), (3, 20), (10, 37), (36, 37)];
-        let narrow = WindowPrefix::with::<u32>(&img, &needed, &windows);
-        let wide = WindowPrefix::with::<u64>(&img, &needed, &windows);
-        assert_eq!((&narrow.s1, &narrow.s2), (&wide.s1, &wide.s2));
-        // And the sums are those of their definition.
-        let (s1, s2) = narrow.at(27);
-        for (i, &(x0, x1)) in windows.iter().enumerate() {
-            let px = (0..27).flat_map(|y| (x0..x1).map(move |x| (x, y)));
-            let (a, b) = px.fold((0.0, 0.0), |(a, b), (x, y)| {
-                let v = f64::from(img.get(x, y));
-                (a + v, b + v * v)
-            });
-            assert_eq!((s1[i], s2[i]), (a, b), "window {i}");
+        let collect = |wide: bool| {
+            let mut rows = Vec::new();
+            if wide {
+                let mut sums = WindowSums::<u64>::new(&img, &needed, &windows);
+                while let Some(y) = sums.next_row() {
+                    rows.push((y, sums.s1.clone(), sums.s2.clone()));
+                }
+            } else {
+                let mut sums = WindowSums::<u32>::new(&img, &needed, &windows);
+                while let Some(y) = sums.next_row() {
+                    rows.push((y, sums.s1.clone(), sums.s2.clone()));
+                }
+            }
+            rows
+        };
+        let narrow = collect(false);
+        assert_eq!(narrow, collect(true));
+        let ys: Vec<usize> = narrow.iter().map(|r| r.0).collect();
+        let want: Vec<usize> = (0..=img.height).filter(|y| needed[*y]).collect();
+        assert_eq!(ys, want);
+        for (y, s1, s2) in &narrow {
+            for (i, &(x0, x1)) in windows.iter().enumerate() {
+                let px = (0..*y).flat_map(|yy| (x0..x1).map(move |x| (x, yy)));
+                let (a, b) = px.fold((0.0, 0.0), |(a, b), (x, yy)| {
+                    let v = f64::from(img.get(x, yy));
+                    (a + v, b + v * v)
+                });
+                assert_eq!((s1[i], s2[i]), (a, b), "row {y}, window {i}");
+            }
         }
     }
 
