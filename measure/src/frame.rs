@@ -10,7 +10,9 @@ use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MapSmoothing, MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{Groove, GrooveFailure, RoadSide, SobelAt, locate, locate_traced};
+use crate::groove::{
+    Groove, GrooveFailure, OutlineBuffers, RoadSide, SobelAt, locate, locate_traced_in,
+};
 use crate::image::GrayImage;
 
 /// Why a frame produced no measurement.
@@ -183,6 +185,8 @@ pub struct Measurer {
     pub map_input: GrayImage,
     /// The Gaussian's horizontal pass.
     scratch: Vec<u8>,
+    /// The traced outline's boundary map and trace arrays.
+    outline: OutlineBuffers,
 }
 
 impl Measurer {
@@ -270,14 +274,19 @@ impl Measurer {
             }
             // The fused Sobel keeps only the strengths: gradients at the
             // pixels the search reads are computed there.
-            OutlineMode::Path if whole => {
-                locate_traced(map_image, |_, _| SobelAt(smoothed), params, outline)
-            }
-            OutlineMode::Path => locate_traced(
+            OutlineMode::Path if whole => locate_traced_in(
+                map_image,
+                |_, _| SobelAt(smoothed),
+                params,
+                outline,
+                &mut self.outline,
+            ),
+            OutlineMode::Path => locate_traced_in(
                 map_image,
                 |path, reach| SmoothedBand::around(image, smoothing, path, reach),
                 params,
                 outline,
+                &mut self.outline,
             ),
         };
         match located {

@@ -51,7 +51,7 @@ use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::image::GrayImage;
-use crate::outline::{OutlineParams, Polarity, Traced, trace_both};
+use crate::outline::{BoundaryMap, OutlineParams, Polarity, TraceBuffers, Traced, trace_both_in};
 
 /// Where the road is in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -315,18 +315,39 @@ fn all_grooves<'a>(
 /// statistics need no smoothing).
 pub fn locate_traced<G: GradientAt>(
     image: &GrayImage,
+    gradients: impl FnMut(&Traced, usize) -> G,
+    p: GrooveParams,
+    op: OutlineParams,
+) -> Result<Vec<Groove>, GrooveFailure> {
+    locate_traced_in(image, gradients, p, op, &mut OutlineBuffers::default())
+}
+
+/// The boundary map and the trace's arrays of [`locate_traced`], kept
+/// between frames (megabytes at 1080p: fresh ones each frame cost a page
+/// fault per 4 kB).
+#[derive(Debug, Default)]
+pub struct OutlineBuffers {
+    /// The last frame's boundary map.
+    pub map: BoundaryMap,
+    trace: TraceBuffers,
+}
+
+/// [`locate_traced`] in `buffers`.
+pub fn locate_traced_in<G: GradientAt>(
+    image: &GrayImage,
     mut gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
+    buffers: &mut OutlineBuffers,
 ) -> Result<Vec<Groove>, GrooveFailure> {
     if image.width == 0 || image.height < 3 {
         return Err(GrooveFailure::NotFound);
     }
-    let map = op.boundary_map(image);
+    op.boundary_map_into(image, &mut buffers.map);
     let reach = refinement_reach(op);
     let mut traced: Vec<(Polarity, Traced)> = [Polarity::BrighterAbove, Polarity::BrighterBelow]
         .into_iter()
-        .zip(trace_both(&map, op))
+        .zip(trace_both_in(&buffers.map, op, &mut buffers.trace))
         .filter_map(|(polarity, t)| Some((polarity, t?)))
         .collect();
     traced.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));

@@ -57,12 +57,22 @@ impl OutlineParams {
     /// The boundary map of `image` with these parameters' boxes, noise
     /// floor and grid ([`boundary_map`]).
     pub fn boundary_map(&self, image: &GrayImage) -> BoundaryMap {
-        boundary_map(
+        let mut map = BoundaryMap::default();
+        self.boundary_map_into(image, &mut map);
+        map
+    }
+
+    /// [`Self::boundary_map`] into `map`, reusing its buffer.
+    pub fn boundary_map_into(&self, image: &GrayImage, map: &mut BoundaryMap) {
+        boundary_map_into(
             image,
-            self.half_width_px,
-            self.box_height_px,
-            self.noise_floor,
-            self.stride,
+            (
+                self.half_width_px,
+                self.box_height_px,
+                self.noise_floor,
+                self.stride,
+            ),
+            map,
         )
     }
 }
@@ -91,7 +101,7 @@ pub struct Traced {
 }
 
 /// The boundary map on a grid of every `stride`-th column and row.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct BoundaryMap {
     /// Grid columns (`ceil(width / stride)`); grid column `i` is image column `i · stride`.
     pub cols: usize,
@@ -268,7 +278,6 @@ impl BoxSums {
 /// are then the difference of two such rows, for all grid columns in one
 /// vectorised loop. All sums are exact integers (the variances too: `n·q −
 /// s²`), so the map equals its definition up to the final logarithm.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn boundary_map(
     image: &GrayImage,
     half_width: usize,
@@ -276,48 +285,56 @@ pub fn boundary_map(
     noise_floor: f32,
     stride: usize,
 ) -> BoundaryMap {
+    let mut map = BoundaryMap::default();
+    boundary_map_into(
+        image,
+        (half_width, box_height, noise_floor, stride),
+        &mut map,
+    );
+    map
+}
+
+/// [`boundary_map`] into `map` (its gain buffer reused: megabytes at
+/// 1080p, which fresh each frame cost a page fault per 4 kB), with the
+/// parameters `(half_width, box_height, noise_floor, stride)`.
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+pub fn boundary_map_into(
+    image: &GrayImage,
+    params: (usize, usize, f32, usize),
+    map: &mut BoundaryMap,
+) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { boundary_map_avx2(image, half_width, box_height, noise_floor, stride) };
+        return unsafe { boundary_map_avx2(image, params, map) };
     }
-    boundary_map_portable(image, half_width, box_height, noise_floor, stride)
+    boundary_map_portable(image, params, map)
 }
 
-/// [`boundary_map`] compiled with AVX2 enabled (same code, wider vectors;
-/// SSE2 has no 32-bit multiply for the column sums of squares).
+/// [`boundary_map_into`] compiled with AVX2 enabled (same code, wider
+/// vectors; SSE2 has no 32-bit multiply for the column sums of squares).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn boundary_map_avx2(
-    image: &GrayImage,
-    half_width: usize,
-    box_height: usize,
-    noise_floor: f32,
-    stride: usize,
-) -> BoundaryMap {
-    boundary_map_portable(image, half_width, box_height, noise_floor, stride)
+fn boundary_map_avx2(image: &GrayImage, params: (usize, usize, f32, usize), map: &mut BoundaryMap) {
+    boundary_map_portable(image, params, map)
 }
 
-/// [`boundary_map`] for any CPU; always inlined into both builds.
+/// [`boundary_map_into`] for any CPU; always inlined into both builds.
 #[inline(always)]
 fn boundary_map_portable(
     image: &GrayImage,
-    half_width: usize,
-    box_height: usize,
-    noise_floor: f32,
-    stride: usize,
-) -> BoundaryMap {
+    (half_width, box_height, noise_floor, stride): (usize, usize, f32, usize),
+    map: &mut BoundaryMap,
+) {
     let (w, h) = (image.width, image.height);
     let stride = stride.max(1);
     let (cols, rows) = (w.div_ceil(stride), h.div_ceil(stride));
-    let mut gain = vec![0f32; cols * rows];
+    map.cols = cols;
+    map.rows = rows;
+    map.stride = stride;
+    let gain = sized(&mut map.gain, cols * rows);
     if w == 0 || h == 0 {
-        return BoundaryMap {
-            cols,
-            rows,
-            stride,
-            gain,
-        };
+        return;
     }
     let k = box_height.max(1);
     let f = f64::from(noise_floor.max(1e-3));
@@ -345,6 +362,18 @@ fn boundary_map_portable(
         })
         .filter(|&(_, [ya, y, yb])| ya < y && y < yb)
         .collect();
+    // Rows whose boxes leave the image have a gain of 0.
+    let mut computed = vec![false; rows];
+    for &(j, _) in &grid_rows {
+        computed[j] = true;
+    }
+    for (row, _) in gain
+        .chunks_exact_mut(cols)
+        .zip(&computed)
+        .filter(|(_, c)| !**c)
+    {
+        row.fill(0.0);
+    }
     // Only the needed rows' window sums that a grid row still reads are
     // kept, in a ring: the sums of all of them would be megabytes, freshly
     // allocated (and page-faulted) every frame.
@@ -365,16 +394,10 @@ fn boundary_map_portable(
     let fixed = (&grid_rows[..], &slot[..], k, f, &n_cols[..]);
     if h < U32_ROWS {
         let sums = WindowSums::<u32>::new(image, &needed, &windows);
-        map_rows(sums, fixed, &mut ring, &mut scratch, &mut gain);
+        map_rows(sums, fixed, &mut ring, &mut scratch, gain);
     } else {
         let sums = WindowSums::<u64>::new(image, &needed, &windows);
-        map_rows(sums, fixed, &mut ring, &mut scratch, &mut gain);
-    }
-    BoundaryMap {
-        cols,
-        rows,
-        stride,
-        gain,
+        map_rows(sums, fixed, &mut ring, &mut scratch, gain);
     }
 }
 
@@ -654,26 +677,64 @@ pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<
 /// predecessor gives the value the forward pass found (O(height) per
 /// column, for one path per polarity). Each polarity's values are those a
 /// pass for it alone would compute (the same operations in the same order).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
 pub fn trace_both(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
+    trace_both_in(map, p, &mut TraceBuffers::default())
+}
+
+/// The arrays of [`trace_both`]'s forward pass (megabytes at 1080p), kept
+/// between frames: fresh ones each frame cost a page fault per 4 kB.
+#[derive(Debug, Default)]
+pub struct TraceBuffers {
+    /// The map, column-major.
+    gain: Vec<f32>,
+    /// Each polarity's pass.
+    passes: [Pass; 2],
+}
+
+/// [`trace_both`] in `buffers` (resized as needed; every value the pass
+/// reads is written first, so they are not cleared).
+#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+pub fn trace_both_in(
+    map: &BoundaryMap,
+    p: OutlineParams,
+    buffers: &mut TraceBuffers,
+) -> [Option<Traced>; 2] {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { trace_both_avx2(map, p) };
+        return unsafe { trace_both_avx2(map, p, buffers) };
     }
-    trace_both_portable(map, p)
+    trace_both_portable(map, p, buffers)
 }
 
-/// [`trace_both`] compiled with AVX2 enabled (same code, wider vectors).
+/// [`trace_both_in`] compiled with AVX2 enabled (same code, wider vectors).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn trace_both_avx2(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
-    trace_both_portable(map, p)
+fn trace_both_avx2(
+    map: &BoundaryMap,
+    p: OutlineParams,
+    buffers: &mut TraceBuffers,
+) -> [Option<Traced>; 2] {
+    trace_both_portable(map, p, buffers)
 }
 
-/// [`trace_both`] for any CPU; always inlined into both builds.
+/// `v` resized to `n` values; contents are left for the caller to
+/// overwrite (no clearing pass when it already holds `n`).
+fn sized(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if v.len() != n {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+    v
+}
+
+/// [`trace_both_in`] for any CPU; always inlined into both builds.
 #[inline(always)]
-fn trace_both_portable(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
+fn trace_both_portable(
+    map: &BoundaryMap,
+    p: OutlineParams,
+    buffers: &mut TraceBuffers,
+) -> [Option<Traced>; 2] {
     let (width, h, stride) = (map.cols, map.rows, map.stride);
     let c = &map.gain;
     if width == 0 || h == 0 || c.len() != width * h {
@@ -684,7 +745,8 @@ fn trace_both_portable(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 
     // The map column-major, as the pass reads it: transposed in bands of
     // rows, so that each column's writes are contiguous.
     const BAND_ROWS: usize = 16;
-    let mut gain = vec![0f32; width * h];
+    let TraceBuffers { gain, passes } = buffers;
+    let gain = sized(gain, width * h);
     for (band, rows) in c.chunks(BAND_ROWS * width).enumerate() {
         let y0 = band * BAND_ROWS;
         let n = rows.len() / width;
@@ -695,31 +757,27 @@ fn trace_both_portable(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 
             }
         }
     }
-    let mut passes = [1.0f32, -1.0].map(|sign| {
-        let reward: Vec<f32> = gain
-            .iter()
-            .map(|&g| weight * ((sign * g).max(0.0) - floor))
-            .collect();
-        // val[x·h + y]: best score of a path ending in row y of column x;
-        // none[x]: best score of one whose column x holds no outline;
-        // col_max[x]: the largest of column x's values.
-        let mut val = vec![0f32; width * h];
-        val[..h].copy_from_slice(&reward[..h]);
-        Pass {
-            reward,
-            val,
-            none: vec![0f32; width],
-            col_max: vec![f32::NEG_INFINITY; width],
-            fwd: vec![0f32; h],
-            bwd: vec![0f32; h],
+    for (pass, sign) in passes.iter_mut().zip([1.0f32, -1.0]) {
+        let reward = sized(&mut pass.reward, width * h);
+        for (r, &g) in reward.iter_mut().zip(&*gain) {
+            *r = weight * ((sign * g).max(0.0) - floor);
         }
-    });
+        // val[x·h + y]: best score of a path ending in row y of column x
+        // (each column written before it is read); none[x]: best score of
+        // one whose column x holds no outline; col_max[x]: the largest of
+        // column x's values.
+        sized(&mut pass.val, width * h)[..h].copy_from_slice(&reward[..h]);
+        sized(&mut pass.none, width)[0] = 0.0;
+        sized(&mut pass.col_max, width);
+        sized(&mut pass.fwd, h);
+        sized(&mut pass.bwd, h);
+    }
     for x in 1..width {
         // Best jump into each row: max over y' of prev[y'] − λ|y − y'|,
         // a forward and a backward max-scan (1-D distance transform).
         // Both scans of both polarities in one loop: four independent
         // dependency chains.
-        let [a, b] = &mut passes;
+        let [a, b] = &mut *passes;
         let (pa, pb) = (&a.val[(x - 1) * h..x * h], &b.val[(x - 1) * h..x * h]);
         let (fa, ba, fb, bb) = (
             &mut a.fwd[..h],
@@ -739,14 +797,15 @@ fn trace_both_portable(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 
             b1 = max(pb[z], b1 - lambda);
             (ba[z], bb[z]) = (b0, b1);
         }
-        for pass in &mut passes {
+        for pass in passes.iter_mut() {
             pass.column(x, h, kappa);
         }
     }
-    passes.map(|pass| pass.recover(width, h, stride, kappa, lambda))
+    [0, 1].map(|k| passes[k].recover(width, h, stride, kappa, lambda))
 }
 
 /// One polarity's forward pass of [`trace_both`].
+#[derive(Debug, Default)]
 struct Pass {
     reward: Vec<f32>,
     val: Vec<f32>,
