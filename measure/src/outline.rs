@@ -638,6 +638,35 @@ fn max(a: f32, b: f32) -> f32 {
     if a > b { a } else { b }
 }
 
+/// One column of a trace pass: the best value ending in each row, from
+/// the previous column's (`prev`), the best jumps into each row (`fwd`,
+/// `bwd`), the value of entering from no outline and the jump cost
+/// (`(entry, kappa)`), and the column's rewards. The arrays as parameters
+/// of their own, which the compiler knows do not overlap (fields of one
+/// struct it cannot tell apart), so that the loop vectorises.
+#[inline(always)]
+fn column_values(
+    prev: &[f32],
+    cur: &mut [f32],
+    rw: &[f32],
+    (fwd, bwd): (&[f32], &[f32]),
+    (entry, kappa): (f32, f32),
+) {
+    let h = cur.len();
+    // Steps of at most one row are free; a jump costs κ on top.
+    let best_into = |stay: f32, y: usize| max(max(stay, max(fwd[y], bwd[y]) - kappa), entry);
+    if h == 1 {
+        cur[0] = best_into(prev[0], 0) + rw[0];
+    } else {
+        cur[0] = best_into(max(prev[0], prev[1]), 0) + rw[0];
+        cur[h - 1] = best_into(max(prev[h - 1], prev[h - 2]), h - 1) + rw[h - 1];
+        for y in 1..h - 1 {
+            let stay = max(max(prev[y], prev[y - 1]), prev[y + 1]);
+            cur[y] = best_into(stay, y) + rw[y];
+        }
+    }
+}
+
 /// The largest value of `col` (−∞ when empty), in 8 lanes so that it
 /// vectorises (a float maximum is order-free here: the map holds no NaN).
 #[inline(always)]
@@ -685,7 +714,7 @@ pub fn trace_both(map: &BoundaryMap, p: OutlineParams) -> [Option<Traced>; 2] {
 /// between frames: fresh ones each frame cost a page fault per 4 kB.
 #[derive(Debug, Default)]
 pub struct TraceBuffers {
-    /// The map, column-major.
+    /// The current column of the map.
     gain: Vec<f32>,
     /// Each polarity's pass.
     passes: [Pass; 2],
@@ -742,37 +771,39 @@ fn trace_both_portable(
     }
     let weight = stride as f32;
     let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px * weight, p.min_gain);
-    // The map column-major, as the pass reads it: transposed in bands of
-    // rows, so that each column's writes are contiguous.
-    const BAND_ROWS: usize = 16;
     let TraceBuffers { gain, passes } = buffers;
-    let gain = sized(gain, width * h);
-    for (band, rows) in c.chunks(BAND_ROWS * width).enumerate() {
-        let y0 = band * BAND_ROWS;
-        let n = rows.len() / width;
-        for x in 0..width {
-            let out = &mut gain[x * h + y0..x * h + y0 + n];
-            for (dy, o) in out.iter_mut().enumerate() {
-                *o = rows[dy * width + x];
+    // One column of the map at a time, gathered down the row-major map (a
+    // column's rows share their cache lines with the next column's), and
+    // its rewards per polarity.
+    let gain = sized(gain, h);
+    let column_rewards = |x: usize, gain: &mut [f32], passes: &mut [Pass; 2]| {
+        for (g, row) in gain.iter_mut().zip(c.chunks_exact(width)) {
+            *g = row[x];
+        }
+        for (pass, sign) in passes.iter_mut().zip([1.0f32, -1.0]) {
+            for (r, &g) in pass.reward.iter_mut().zip(&*gain) {
+                *r = weight * ((sign * g).max(0.0) - floor);
             }
         }
-    }
-    for (pass, sign) in passes.iter_mut().zip([1.0f32, -1.0]) {
-        let reward = sized(&mut pass.reward, width * h);
-        for (r, &g) in reward.iter_mut().zip(&*gain) {
-            *r = weight * ((sign * g).max(0.0) - floor);
-        }
+    };
+    for pass in passes.iter_mut() {
         // val[x·h + y]: best score of a path ending in row y of column x
         // (each column written before it is read); none[x]: best score of
         // one whose column x holds no outline; col_max[x]: the largest of
-        // column x's values.
-        sized(&mut pass.val, width * h)[..h].copy_from_slice(&reward[..h]);
+        // column x's values; reward: the current column's.
+        sized(&mut pass.reward, h);
+        sized(&mut pass.val, width * h);
         sized(&mut pass.none, width)[0] = 0.0;
         sized(&mut pass.col_max, width);
         sized(&mut pass.fwd, h);
         sized(&mut pass.bwd, h);
     }
+    column_rewards(0, gain, passes);
+    for pass in passes.iter_mut() {
+        pass.val[..h].copy_from_slice(&pass.reward);
+    }
     for x in 1..width {
+        column_rewards(x, gain, passes);
         // Best jump into each row: max over y' of prev[y'] − λ|y − y'|,
         // a forward and a backward max-scan (1-D distance transform).
         // Both scans of both polarities in one loop: four independent
@@ -822,22 +853,15 @@ impl Pass {
     fn column(&mut self, x: usize, h: usize, kappa: f32) {
         let (done, rest) = self.val.split_at_mut(x * h);
         let prev = &done[(x - 1) * h..];
-        let cur = &mut rest[..h];
-        let rw = &self.reward[x * h..(x + 1) * h];
-        let (fwd, bwd) = (&self.fwd, &self.bwd);
+        let rw = &self.reward[..h];
         let entry = self.none[x - 1] - kappa;
-        // Steps of at most one row are free; a jump costs κ on top.
-        let best_into = |stay: f32, y: usize| max(max(stay, max(fwd[y], bwd[y]) - kappa), entry);
-        if h == 1 {
-            cur[0] = best_into(prev[0], 0) + rw[0];
-        } else {
-            cur[0] = best_into(max(prev[0], prev[1]), 0) + rw[0];
-            cur[h - 1] = best_into(max(prev[h - 1], prev[h - 2]), h - 1) + rw[h - 1];
-            for y in 1..h - 1 {
-                let stay = max(max(prev[y], prev[y - 1]), prev[y + 1]);
-                cur[y] = best_into(stay, y) + rw[y];
-            }
-        }
+        column_values(
+            prev,
+            &mut rest[..h],
+            rw,
+            (&self.fwd, &self.bwd),
+            (entry, kappa),
+        );
         let best_prev = column_max(prev);
         self.col_max[x - 1] = best_prev;
         // No outline in this column: stay without one, or leave the path.
