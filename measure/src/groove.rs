@@ -448,8 +448,10 @@ fn refine_on_gradients(
     // being refined.
     let mut grads: Vec<(i32, i32)> = Vec::with_capacity(2 * reach + 3);
     let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
-    // The Sobel ridge within `reach` of row yb in column x: (row, response).
-    let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32)> {
+    // The Sobel ridge within `reach` of row yb in column x: (row,
+    // response, the strengths `gx² + gy²` of the rows above, at and below
+    // it, from the column just read).
+    let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32, [u32; 3])> {
         let (lo, hi) = ridge_rows(yb, reach, h)?;
         g.column(x, lo - 1, hi + 2, &mut grads);
         resp.clear();
@@ -460,16 +462,23 @@ fn refine_on_gradients(
         let strongest = peaks().map(|i| resp[i]).max()?;
         // The boundary at the top of row yb lies at yb − 0.5.
         let dist = |i: usize| ((lo - 1 + i) as f64 - (yb as f64 - 0.5)).abs();
+        let mag2 = |(gx, gy): (i32, i32)| (gx * gx + gy * gy) as u32;
         peaks()
             .filter(|&i| 2 * resp[i] >= strongest)
             .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
-            .map(|i| (lo - 1 + i, resp[i]))
+            .map(|i| {
+                (
+                    lo - 1 + i,
+                    resp[i],
+                    [-1isize, 0, 1].map(|d| mag2(grads[i.wrapping_add_signed(d)])),
+                )
+            })
     };
     (0..w)
         .map(|x| {
             // Between two grid columns (one may be across a groove wall):
             // the ridge next to either path row, the stronger one.
-            let mut best: Option<(usize, i32)> = None;
+            let mut best: Option<(usize, i32, [u32; 3])> = None;
             for yb in path_rows(rows, stride, x).into_iter().flatten() {
                 if let Some(r) = ridge(x, yb as usize) {
                     // The later one on equal responses, as `max_by_key`.
@@ -478,10 +487,12 @@ fn refine_on_gradients(
                     }
                 }
             }
-            let (y, _) = best?;
+            // Ridge rows are interior (ridge_rows), so the strengths either
+            // side are those subpixel_y reads.
+            let (y, _, m) = best?;
             Some(OutlinePoint {
-                y: subpixel_y(g, x, y),
-                strength: g.mag2(x, y),
+                y: subpixel_from(y, m),
+                strength: m[1],
             })
         })
         .collect()
@@ -494,8 +505,13 @@ fn subpixel_y(g: &impl GradientAt, x: usize, y: usize) -> f64 {
     if y == 0 || y + 1 >= h {
         return y as f64;
     }
-    let m = |yy: usize| f64::from(g.mag2(x, yy)).sqrt();
-    let (m0, mu, md) = (m(y), m(y - 1), m(y + 1));
+    subpixel_from(y, [y - 1, y, y + 1].map(|yy| g.mag2(x, yy)))
+}
+
+/// [`subpixel_y`] from the strengths `gx² + gy²` of rows `y − 1`, `y`,
+/// `y + 1`: the vertex of the parabola through their square roots.
+fn subpixel_from(y: usize, m2: [u32; 3]) -> f64 {
+    let [mu, m0, md] = m2.map(|m| f64::from(m).sqrt());
     let denom = mu - 2.0 * m0 + md;
     if denom >= 0.0 {
         return y as f64;
