@@ -22,15 +22,15 @@ use cpu_time::thread_cpu_ns;
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::band::SmoothedBand;
-use tireeye_measure::blur::gaussian_blur;
+use tireeye_measure::blur::{gaussian_blur, gaussian_blur_into};
 use tireeye_measure::canny::{
     Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
-use tireeye_measure::median::{median3, median5};
+use tireeye_measure::median::{median_filter_into, median3, median5};
 use tireeye_measure::outline::trace;
-use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
+use tireeye_measure::{GrayImage, MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
 #[allow(unused_imports)]
@@ -43,10 +43,13 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 18] = [
+const STAGES: [&str; 21] = [
     "median3",
+    "median3_into",
     "median5",
+    "median5_into",
     "gauss",
+    "gauss_into",
     "sobel",
     "nms",
     "sobel_nms",
@@ -160,10 +163,20 @@ fn main() {
         }
     }
     println!("bands smooth {band_px:.3?} of the frame");
+    let (mut reused, mut reused_scratch) = (GrayImage::default(), Vec::new());
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
+        // Into buffers reused from call to call, as the pipeline does.
+        "median3_into" => median_filter_into(black_box(&img), 3, &mut reused),
+        "median5_into" => median_filter_into(black_box(&img), 5, &mut reused),
         "gauss" => drop(black_box(gaussian_blur(&med, cfg.gaussian_sigma))),
+        "gauss_into" => gaussian_blur_into(
+            black_box(&med),
+            cfg.gaussian_sigma,
+            &mut reused,
+            &mut reused_scratch,
+        ),
         "sobel" => sobel_into(&smooth, &mut g),
         "nms" => suppress_into(&g, &mut s),
         "sobel_nms" => sobel_suppress_into(&smooth, &mut g, &mut s),

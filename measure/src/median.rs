@@ -130,14 +130,6 @@ fn sort5<const L: usize>(v: &mut [[u8; L]], o: usize) {
     }
 }
 
-/// Sorts `v[o..o+3]` lane-wise.
-#[inline(always)]
-fn sort3<const L: usize>(v: &mut [[u8; L]], o: usize) {
-    cx(v, o, o + 1);
-    cx(v, o + 1, o + 2);
-    cx(v, o, o + 1);
-}
-
 /// Drops the minimum and maximum of `v[lo..hi]` lane-wise: afterwards
 /// `v[lo]` holds the minima and `v[hi-1]` the maxima.
 #[inline(always)]
@@ -320,64 +312,235 @@ pub fn median3(image: &GrayImage) -> GrayImage {
 }
 
 /// [`median3`] into `out` (resized to the image).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
 fn median3_into(image: &GrayImage, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { median3_avx2(image, out) };
+    {
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
+            return unsafe { median3_avx512(image, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the running CPU supports AVX2, checked just above.
+            return unsafe { median3_avx2(image, out) };
+        }
     }
     median3_portable(image, out)
 }
 
-/// [`median3`] compiled with AVX2 enabled (same code, wider vectors).
+/// [`median3`] compiled with AVX-512 BW enabled, 64 pixels a vector.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512bw")]
+fn median3_avx512(image: &GrayImage, out: &mut Vec<u8>) {
+    median3_lanes_of::<64>(image, out)
+}
+
+/// [`median3`] compiled with AVX2 enabled, 32 pixels a vector.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn median3_avx2(image: &GrayImage, out: &mut Vec<u8>) {
-    median3_portable(image, out)
+    median3_lanes_of::<32>(image, out)
 }
 
-/// [`median3`] for any CPU (SSE2 on x86-64); always inlined into both builds.
-#[inline(always)]
+/// [`median3`] for any CPU (SSE2 on x86-64), 16 pixels a vector.
 pub(crate) fn median3_portable(image: &GrayImage, out: &mut Vec<u8>) {
+    median3_lanes_of::<16>(image, out)
+}
+
+/// Runs `$pair(y, row_y, row_y_plus_1)` for y = 0, 2, 4, … to fill `$out`
+/// with `$h` rows of `$w` pixels (the second row is scratch when
+/// `y + 1 == h`). A buffer already of the right size is written in place;
+/// otherwise rows are appended, so a fresh buffer is never zeroed first.
+/// (A macro, not a function taking a closure: the closure would not be
+/// inlined into, nor compiled with, the caller's target features.)
+macro_rules! fill_row_pairs {
+    ($out:expr, $w:expr, $h:expr, $pair:expr) => {{
+        let (out, w, h): (&mut Vec<u8>, usize, usize) = ($out, $w, $h);
+        if out.len() == w * h {
+            let mut spare = vec![0u8; if h % 2 == 1 { w } else { 0 }];
+            let mut rows = out.chunks_exact_mut(2 * w);
+            for (i, pair) in rows.by_ref().enumerate() {
+                let (r0, r1) = pair.split_at_mut(w);
+                $pair(2 * i, r0, r1);
+            }
+            let last = rows.into_remainder();
+            if !last.is_empty() {
+                $pair(h - 1, last, &mut spare);
+            }
+        } else {
+            out.clear();
+            out.reserve_exact(w * h);
+            let mut pair = vec![0u8; 2 * w];
+            for y in (0..h).step_by(2) {
+                let (r0, r1) = pair.split_at_mut(w);
+                $pair(y, r0, r1);
+                out.extend_from_slice(if y + 1 < h { &pair[..] } else { &pair[..w] });
+            }
+        }
+    }};
+}
+
+/// The 3×3 median with vectors of `L` pixels: output rows in pairs
+/// `y, y+1` from the (clamped) rows `y−1 ..= y+2`, read in place.
+#[inline(always)]
+fn median3_lanes_of<const L: usize>(image: &GrayImage, out: &mut Vec<u8>) {
     let (w, h) = (image.width, image.height);
-    let out = sized(out, w * h);
     if w == 0 || h == 0 {
+        out.clear();
         return;
     }
-    let mut padded = PaddedRows::<3>::new(w, 1);
-    for y in 0..h {
-        let rows = padded.window(image, y);
-        let dst = &mut out[y * w..(y + 1) * w];
-        let mut x0 = 0;
-        while x0 + LANES <= w {
-            median3_lanes::<LANES>(&rows, x0, &mut dst[x0..x0 + LANES]);
-            x0 += LANES;
-        }
-        while x0 < w {
-            median3_lanes::<1>(&rows, x0, &mut dst[x0..x0 + 1]);
-            x0 += 1;
-        }
-    }
+    fill_row_pairs!(out, w, h, |y, d0, d1| median3_row_pair::<L>(
+        image, y, d0, d1
+    ));
 }
 
+/// Output rows `y` (into `d0`) and `y + 1` (into `d1`), from the image
+/// rows `y − 1 ..= y + 2` (clamped).
 #[inline(always)]
-fn median3_lanes<const L: usize>(rows: &[&[u8]; 3], x0: usize, dst: &mut [u8]) {
-    // v[dx*3 + k] = row k of column x0 + dx; sort each column.
-    let mut v = [[0u8; L]; 9];
-    for dx in 0..3 {
-        for k in 0..3 {
-            v[dx * 3 + k].copy_from_slice(&rows[k][x0 + dx..x0 + dx + L]);
+fn median3_row_pair<const L: usize>(image: &GrayImage, y: usize, d0: &mut [u8], d1: &mut [u8]) {
+    let (w, h) = (image.width, image.height);
+    let rows = [
+        image.row(y.saturating_sub(1)),
+        image.row(y),
+        image.row((y + 1).min(h - 1)),
+        image.row((y + 2).min(h - 1)),
+    ];
+    if w < L + 2 {
+        for x in 0..w {
+            median3_one(&rows, x, d0, d1);
         }
-        sort3(&mut v, dx * 3);
+        return;
     }
+    // Interior columns 1..w−1 read their neighbours in place, L at a time;
+    // the last vector overlaps the one before (same values written twice).
+    let mut x = 1;
+    loop {
+        let (o0, o1) = median3_vectors::<L>(&rows, x - 1);
+        d0[x..x + L].copy_from_slice(&o0);
+        d1[x..x + L].copy_from_slice(&o1);
+        if x + L + 1 == w {
+            break;
+        }
+        x = (x + L).min(w - 1 - L);
+    }
+    median3_one(&rows, 0, d0, d1);
+    median3_one(&rows, w - 1, d0, d1);
+}
+
+/// Column `x` of both output rows from the clamped 3-pixel neighbourhoods.
+#[inline(always)]
+fn median3_one(rows: &[&[u8]; 4], x: usize, d0: &mut [u8], d1: &mut [u8]) {
+    let w = d0.len();
+    let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+    let [r0, r1, r2, r3] = *rows;
+    let nb = [
+        [r0[xl], r0[x], r0[xr]],
+        [r1[xl], r1[x], r1[xr]],
+        [r2[xl], r2[x], r2[xr]],
+        [r3[xl], r3[x], r3[xr]],
+    ];
+    let (o0, o1) = median3_vectors::<1>(&[&nb[0][..], &nb[1], &nb[2], &nb[3]], 0);
+    d0[x] = o0[0];
+    d1[x] = o1[0];
+}
+
+/// Lane-wise `(min, max)`.
+#[inline(always)]
+fn min_max<const L: usize>(a: [u8; L], b: [u8; L]) -> ([u8; L], [u8; L]) {
+    let (mut lo, mut hi) = ([0u8; L], [0u8; L]);
     for i in 0..L {
-        let lo = v[0][i].max(v[3][i]).max(v[6][i]);
-        let (a, b, c) = (v[1][i], v[4][i], v[7][i]);
-        let mid = a.min(b).max(a.max(b).min(c));
-        let hi = v[2][i].min(v[5][i]).min(v[8][i]);
-        dst[i] = lo.min(mid).max(lo.max(mid).min(hi));
+        lo[i] = a[i].min(b[i]);
+        hi[i] = a[i].max(b[i]);
     }
+    (lo, hi)
+}
+
+/// Lane-wise minimum.
+#[inline(always)]
+fn vmin<const L: usize>(a: [u8; L], b: [u8; L]) -> [u8; L] {
+    min_max(a, b).0
+}
+
+/// Lane-wise maximum.
+#[inline(always)]
+fn vmax<const L: usize>(a: [u8; L], b: [u8; L]) -> [u8; L] {
+    min_max(a, b).1
+}
+
+/// Lane-wise median of three.
+#[inline(always)]
+fn med3<const L: usize>(a: [u8; L], b: [u8; L], c: [u8; L]) -> [u8; L] {
+    let (lo, hi) = min_max(a, b);
+    vmax(lo, vmin(hi, c))
+}
+
+/// `L` pixels of `row` from `x`.
+#[inline(always)]
+fn load<const L: usize>(row: &[u8], x: usize) -> [u8; L] {
+    let mut v = [0u8; L];
+    v.copy_from_slice(&row[x..x + L]);
+    v
+}
+
+/// The 3×3 medians of output columns `x0+1 .. x0+1+L` for the window rows
+/// 0..3 and 1..4 of `rows` (columns `x0 .. x0+L+2` are read).
+///
+/// Each column of three is sorted (rows 1 and 2 once for both windows:
+/// a sorted pair and a third value give the sorted three in 4 steps), and
+/// the median of the 3×3 is `med3(max of the minima, med3 of the middles,
+/// min of the maxima)`.
+#[inline(always)]
+fn median3_vectors<const L: usize>(rows: &[&[u8]; 4], x0: usize) -> ([u8; L], [u8; L]) {
+    // (Plain code, no closures, `array::map` or loops over arrays of
+    // vectors: those are not always inlined or unrolled, and then not
+    // compiled with the caller's target features or kept in registers.)
+    let [r0, r1, r2, r3] = *rows;
+    let (r0, r1, r2, r3) = (
+        &r0[x0..x0 + L + 2],
+        &r1[x0..x0 + L + 2],
+        &r2[x0..x0 + L + 2],
+        &r3[x0..x0 + L + 2],
+    );
+    let a = sorted_column_pair::<L>([r0, r1, r2, r3], 0);
+    let b = sorted_column_pair::<L>([r0, r1, r2, r3], 1);
+    let c = sorted_column_pair::<L>([r0, r1, r2, r3], 2);
+    (
+        median_of_sorted_columns([a[0], b[0], c[0]], [a[1], b[1], c[1]], [a[2], b[2], c[2]]),
+        median_of_sorted_columns([a[3], b[3], c[3]], [a[4], b[4], c[4]], [a[5], b[5], c[5]]),
+    )
+}
+
+/// The sorted columns of three at `x` of rows 0..3 and 1..4: `[min,
+/// middle, max]` of each, rows 1 and 2 sorted once for both.
+#[inline(always)]
+fn sorted_column_pair<const L: usize>(rows: [&[u8]; 4], x: usize) -> [[u8; L]; 6] {
+    let a = load::<L>(rows[0], x);
+    let b = load::<L>(rows[1], x);
+    let c = load::<L>(rows[2], x);
+    let d = load::<L>(rows[3], x);
+    let (p, q) = min_max(b, c);
+    [
+        vmin(p, a),
+        vmax(p, vmin(q, a)),
+        vmax(q, a),
+        vmin(p, d),
+        vmax(p, vmin(q, d)),
+        vmax(q, d),
+    ]
+}
+
+/// The median of a 3×3 window from its three columns' minima, middles
+/// and maxima.
+#[inline(always)]
+fn median_of_sorted_columns<const L: usize>(
+    lo: [[u8; L]; 3],
+    mid: [[u8; L]; 3],
+    hi: [[u8; L]; 3],
+) -> [u8; L] {
+    let l = vmax(vmax(lo[0], lo[1]), lo[2]);
+    let m = med3(mid[0], mid[1], mid[2]);
+    let h = vmin(vmin(hi[0], hi[1]), hi[2]);
+    med3(l, m, h)
 }
 
 #[cfg(test)]
@@ -422,7 +585,36 @@ mod tests {
         })
     }
 
+    /// Images wide enough for every vector width (16, 32, 64 lanes, the
+    /// last vector of a row overlapping the one before), few rows.
+    fn arb_wide_image() -> impl Strategy<Value = GrayImage> {
+        (1usize..200, 1usize..6).prop_flat_map(|(w, h)| {
+            prop::collection::vec(any::<u8>(), w * h)
+                .prop_map(move |data| GrayImage::from_raw(w, h, data).unwrap())
+        })
+    }
+
     proptest! {
+        /// Each vector width's build of the 3×3 median, whatever the CPU
+        /// (the dispatch picks one of them).
+        #[test]
+        fn median3_every_width_matches_naive(img in arb_wide_image()) {
+            let want = naive_median(&img, 3).data;
+            let mut out = Vec::new();
+            median3_lanes_of::<16>(&img, &mut out);
+            prop_assert_eq!(&out, &want);
+            median3_lanes_of::<32>(&img, &mut out);
+            prop_assert_eq!(&out, &want);
+            median3_lanes_of::<64>(&img, &mut out);
+            prop_assert_eq!(&out, &want);
+            let mut fresh = Vec::new();
+            median3_lanes_of::<64>(&img, &mut fresh);
+            prop_assert_eq!(&fresh, &want);
+        }
+        #[test]
+        fn median3_wide_matches_naive(img in arb_wide_image()) {
+            prop_assert_eq!(median3(&img), naive_median(&img, 3));
+        }
         #[test]
         fn median5_matches_naive(img in arb_image()) {
             prop_assert_eq!(median5(&img), naive_median(&img, 5));
