@@ -30,6 +30,7 @@ use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
 use tireeye_measure::median::{median_filter_into, median3, median5};
 use tireeye_measure::outline::trace;
+use tireeye_measure::smooth::median_gaussian_into;
 use tireeye_measure::{GrayImage, MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
@@ -43,13 +44,15 @@ const BATCHES: usize = 7;
 const MIN_BATCH_NS: u64 = 200_000_000;
 
 /// The stages, in pipeline order.
-const STAGES: [&str; 21] = [
+const STAGES: [&str; 23] = [
     "median3",
     "median3_into",
     "median5",
     "median5_into",
     "gauss",
     "gauss_into",
+    "smooth_composed",
+    "smooth_fused",
     "sobel",
     "nms",
     "sobel_nms",
@@ -163,7 +166,8 @@ fn main() {
         }
     }
     println!("bands smooth {band_px:.3?} of the frame");
-    let (mut reused, mut reused_scratch) = (GrayImage::default(), Vec::new());
+    let (mut reused, mut reused_med, mut reused_scratch) =
+        (GrayImage::default(), GrayImage::default(), Vec::new());
     let mut call = |stage: &str| match stage {
         "median3" => drop(black_box(median3(&img))),
         "median5" => drop(black_box(median5(&img))),
@@ -174,6 +178,25 @@ fn main() {
         "gauss_into" => gaussian_blur_into(
             black_box(&med),
             cfg.gaussian_sigma,
+            &mut reused,
+            &mut reused_scratch,
+        ),
+        // The frame's smoothing: median 5×5 then Gaussian, into reused
+        // buffers, composed (the median image in memory) and fused.
+        "smooth_composed" => {
+            median_filter_into(black_box(&img), 5, &mut reused_med);
+            gaussian_blur_into(
+                &reused_med,
+                cfg.gaussian_sigma,
+                &mut reused,
+                &mut reused_scratch,
+            )
+        }
+        "smooth_fused" => median_gaussian_into(
+            black_box(&img),
+            5,
+            cfg.gaussian_sigma,
+            None,
             &mut reused,
             &mut reused_scratch,
         ),

@@ -30,6 +30,7 @@ pub mod image;
 pub mod median;
 pub mod outline;
 pub mod sequence;
+pub mod smooth;
 
 pub use config::{MapSmoothing, MeasureConfig, Method, OutlineMode, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};

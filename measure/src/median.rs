@@ -2,22 +2,40 @@
 //!
 //! Borders replicate the edge pixels (OpenCV's `medianBlur` convention).
 //!
-//! Method, shared by both sizes: each column of the window is sorted once
-//! with a sorting network (the sorted columns are reused by every window
-//! that contains them), then the rows of the column-sorted window are
-//! sorted as well; in a matrix whose rows and columns are sorted, element
-//! (i, j) has at least (i+1)(j+1)−1 elements below it and (n−i)(n−j)−1
-//! above it, which leaves 13 candidates for the 5×5 median (rank 12 of 25)
-//! with 6 known below and 6 known above: the median is the 7th of those
-//! 13, found by forgetful selection (repeatedly dropping the minimum and
-//! maximum). For 3×3 the classic `med3(max row 0, med row 1, min row 2)`
-//! applies. All steps are element-wise min/max over lanes of
-//! [`LANES`] neighbouring pixels, which LLVM turns into SIMD `pminub`/`pmaxub`.
+//! Both sizes make output rows two at a time, `y` and `y + 1`, reading
+//! the image rows in place (no padded copy): the two windows share all
+//! rows but one at each end, so the shared rows' columns are sorted once.
+//! Within a row, vectors of `L` neighbouring pixels are processed together
+//! (element-wise min/max over `[u8; L]`, which LLVM turns into
+//! `pminub`/`pmaxub`); the last vector of a row overlaps the one before
+//! instead of a one-pixel tail. Each kernel is compiled three times:
+//! AVX-512 BW (64 lanes), AVX2 (32) and portable (16, SSE2 / NEON), the
+//! first the CPU has chosen at run time. Output rows are appended to a
+//! buffer of another size, so a fresh buffer is never zeroed first.
+//!
+//! 3×3: the sorted pair of the two shared rows plus each window's third
+//! row gives both windows' sorted columns (2 + 2·4 steps for 3 columns
+//! of 2 windows), and the median is `med3(max of the column minima, med3
+//! of the middles, min of the maxima)`. The image's first and last
+//! columns take a one-lane path with clamped neighbours.
+//!
+//! 5×5: the four shared rows are sorted (5 steps) and each window's fifth
+//! row inserted (8 steps), into column-sorted planes of a strip of
+//! [`STRIP`] columns (padded by two replicated columns at the image's
+//! sides). In a matrix whose rows and columns are sorted, element (i, j)
+//! has at least (i+1)(j+1)−1 elements below it and (5−i)(5−j)−1 above it,
+//! which leaves 13 candidates for the median (rank 12 of 25) with 6 known
+//! below and 6 known above: the top 2 of the window's column-rank-0 row,
+//! the top 3 of rank 1, the middle 3 of rank 2, the bottom 3 of rank 3
+//! and the bottom 2 of rank 4. Those sets are taken from each row of five
+//! by small selection networks (10–11 steps, not a full sort), and the
+//! median is the 7th of the 13, found by forgetful selection (repeatedly
+//! dropping the minimum and maximum of a working set).
 
 use crate::image::GrayImage;
 
-/// Pixels processed together; 32 fills two SSE or one AVX2 register per value.
-const LANES: usize = 32;
+/// Pixels a vector in the portable builds: one SSE2 or NEON register.
+const LANES: usize = 16;
 
 /// Applies a `size`×`size` median (`size` 3 or 5; 0 or 1 return a copy).
 pub fn median_filter(image: &GrayImage, size: usize) -> GrayImage {
@@ -41,61 +59,37 @@ pub fn median_filter_into(image: &GrayImage, size: usize, out: &mut GrayImage) {
     }
 }
 
-/// Sizes `buf` to `n` bytes; contents are left for the caller to overwrite.
-fn sized(buf: &mut Vec<u8>, n: usize) -> &mut [u8] {
-    if buf.len() != n {
-        buf.clear();
-        buf.resize(n, 0);
-    }
-    buf
-}
-
-/// A ring of `N` image rows padded with `pad` replicated pixels each side:
-/// the rows of one filter window, each padded once and kept while the
-/// window slides (a padded copy of the whole image costs a pass through
-/// memory). Rows above and below the image replicate the first and last.
-struct PaddedRows<const N: usize> {
-    pad: usize,
-    pw: usize,
-    data: Vec<u8>,
-    held: [usize; N],
-}
-
-impl<const N: usize> PaddedRows<N> {
-    fn new(width: usize, pad: usize) -> Self {
-        let pw = width + 2 * pad;
-        Self {
-            pad,
-            pw,
-            data: vec![0; N * pw],
-            held: [usize::MAX; N],
-        }
-    }
-
-    /// The padded rows `y − pad ..= y + pad` (clamped to the image); `N = 2·pad + 1`.
-    fn window(&mut self, image: &GrayImage, y: usize) -> [&[u8]; N] {
-        let (w, h, pad, pw) = (image.width, image.height, self.pad, self.pw);
-        let src_row = |k: usize| (y + k).saturating_sub(pad).min(h - 1);
-        for k in 0..N {
-            // N consecutive clamped rows are at most N distinct ones, so
-            // `row % N` never maps two of them to one slot.
-            let sy = src_row(k);
-            let slot = sy % N;
-            if self.held[slot] != sy {
-                let src = image.row(sy);
-                let dst = &mut self.data[slot * pw..(slot + 1) * pw];
-                dst[pad..pad + w].copy_from_slice(src);
-                let (first, last) = (src[0], src[w - 1]);
-                dst[..pad].fill(first);
-                dst[pad + w..].fill(last);
-                self.held[slot] = sy;
+/// Runs `$pair(y, row_y, row_y_plus_1)` for y = 0, 2, 4, … to fill `$out`
+/// with `$h` rows of `$w` pixels (the second row is scratch when
+/// `y + 1 == h`). A buffer already of the right size is written in place;
+/// otherwise rows are appended, so a fresh buffer is never zeroed first.
+/// (A macro, not a function taking a closure: the closure would not be
+/// inlined into, nor compiled with, the caller's target features.)
+macro_rules! fill_row_pairs {
+    ($out:expr, $w:expr, $h:expr, $pair:expr) => {{
+        let (out, w, h): (&mut Vec<u8>, usize, usize) = ($out, $w, $h);
+        if out.len() == w * h {
+            let mut spare = vec![0u8; if h % 2 == 1 { w } else { 0 }];
+            let mut rows = out.chunks_exact_mut(2 * w);
+            for (i, pair) in rows.by_ref().enumerate() {
+                let (r0, r1) = pair.split_at_mut(w);
+                $pair(2 * i, r0, r1);
+            }
+            let last = rows.into_remainder();
+            if !last.is_empty() {
+                $pair(h - 1, last, &mut spare);
+            }
+        } else {
+            out.clear();
+            out.reserve_exact(w * h);
+            let mut pair = vec![0u8; 2 * w];
+            for y in (0..h).step_by(2) {
+                let (r0, r1) = pair.split_at_mut(w);
+                $pair(y, r0, r1);
+                out.extend_from_slice(if y + 1 < h { &pair[..] } else { &pair[..w] });
             }
         }
-        std::array::from_fn(|k| {
-            let slot = src_row(k) % N;
-            &self.data[slot * pw..(slot + 1) * pw]
-        })
-    }
+    }};
 }
 
 /// Compare-exchange of two lane vectors: `a` gets the minima, `b` the maxima.
@@ -108,25 +102,6 @@ fn cx<const L: usize>(v: &mut [[u8; L]], i: usize, j: usize) {
         let (x, y) = (a[k], b[k]);
         a[k] = x.min(y);
         b[k] = x.max(y);
-    }
-}
-
-/// Sorts `v[o..o+5]` lane-wise with the optimal 9-comparator network.
-#[inline(always)]
-fn sort5<const L: usize>(v: &mut [[u8; L]], o: usize) {
-    const NET: [(usize, usize); 9] = [
-        (0, 1),
-        (3, 4),
-        (2, 4),
-        (2, 3),
-        (0, 3),
-        (0, 2),
-        (1, 4),
-        (1, 3),
-        (1, 2),
-    ];
-    for (i, j) in NET {
-        cx(v, o + i, o + j);
     }
 }
 
@@ -154,136 +129,335 @@ pub fn median5(image: &GrayImage) -> GrayImage {
 }
 
 /// [`median5`] into `out` (resized to the image).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
 fn median5_into(image: &GrayImage, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { median5_avx2(image, out) };
+    {
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
+            return unsafe { median5_avx512(image, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the running CPU supports AVX2, checked just above.
+            return unsafe { median5_avx2(image, out) };
+        }
     }
     median5_portable(image, out)
 }
 
-/// [`median5`] compiled with AVX2 enabled (same code, wider vectors).
+/// [`median5`] compiled with AVX-512 BW enabled, 64 pixels a vector.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512bw")]
+fn median5_avx512(image: &GrayImage, out: &mut Vec<u8>) {
+    median5_lanes_of::<64>(image, out)
+}
+
+/// [`median5`] compiled with AVX2 enabled, 32 pixels a vector.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn median5_avx2(image: &GrayImage, out: &mut Vec<u8>) {
-    median5_portable(image, out)
+    median5_lanes_of::<32>(image, out)
 }
 
-/// [`median5`] for any CPU (SSE2 on x86-64); always inlined into both builds.
-#[inline(always)]
+/// [`median5`] for any CPU (SSE2 on x86-64), [`LANES`] pixels a vector.
 pub(crate) fn median5_portable(image: &GrayImage, out: &mut Vec<u8>) {
+    median5_lanes_of::<LANES>(image, out)
+}
+
+/// Columns of a 5×5 strip: the column-sorted planes of a row pair are
+/// computed and used strip by strip, so that they stay in the L1 cache
+/// (10 planes of 260 bytes) next to the rows read and written.
+const STRIP: usize = 256;
+
+/// Bytes of the column-sorted planes [`median5_row_pair`] needs.
+pub(crate) const MEDIAN5_PLANES: usize = 10 * (STRIP + 4);
+
+/// [`median5`] with vectors of `L` pixels: output rows in pairs `y, y+1`
+/// from the (clamped) rows `y−2 ..= y+3`, read in place.
+#[inline(always)]
+fn median5_lanes_of<const L: usize>(image: &GrayImage, out: &mut Vec<u8>) {
     let (w, h) = (image.width, image.height);
-    let out = sized(out, w * h);
     if w == 0 || h == 0 {
+        out.clear();
         return;
     }
-    let mut padded = PaddedRows::<5>::new(w, 2);
-    let pw = padded.pw;
-    // Column-sorted planes for the current output row: ranks 0..5 by x.
-    let mut cols = vec![0u8; 5 * pw];
-    for y in 0..h {
-        let rows = padded.window(image, y);
-        {
-            let (c0, rest) = cols.split_at_mut(pw);
-            let (c1, rest) = rest.split_at_mut(pw);
-            let (c2, rest) = rest.split_at_mut(pw);
-            let (c3, c4) = rest.split_at_mut(pw);
-            sort_columns5(rows, [c0, c1, c2, c3, c4]);
-        }
-        let planes: [&[u8]; 5] = std::array::from_fn(|r| &cols[r * pw..(r + 1) * pw]);
-        let dst = &mut out[y * w..(y + 1) * w];
-        let mut x0 = 0;
-        while x0 + LANES <= w {
-            median5_lanes::<LANES>(&planes, x0, &mut dst[x0..x0 + LANES]);
-            x0 += LANES;
-        }
-        while x0 < w {
-            median5_lanes::<1>(&planes, x0, &mut dst[x0..x0 + 1]);
-            x0 += 1;
-        }
-    }
+    let mut planes = vec![0u8; MEDIAN5_PLANES];
+    fill_row_pairs!(out, w, h, |y, d0, d1| {
+        median5_row_pair::<L>(image, y, &mut planes, d0, d1)
+    });
 }
 
-/// Sorts the 5 vertically stacked values at every x into `out[0..5]`.
+/// Output rows `y` (into `d0`) and `y + 1` (into `d1`), strip by strip;
+/// `planes` is scratch of [`MEDIAN5_PLANES`] bytes.
 #[inline(always)]
-fn sort_columns5(rows: [&[u8]; 5], out: [&mut [u8]; 5]) {
-    let n = out[0].len();
-    let [o0, o1, o2, o3, o4] = out;
-    let (r0, r1, r2, r3, r4) = (
-        &rows[0][..n],
-        &rows[1][..n],
-        &rows[2][..n],
-        &rows[3][..n],
-        &rows[4][..n],
-    );
-    let (o0, o1, o2, o3, o4) = (
-        &mut o0[..n],
-        &mut o1[..n],
-        &mut o2[..n],
-        &mut o3[..n],
-        &mut o4[..n],
-    );
-    for x in 0..n {
-        let mut v = [r0[x], r1[x], r2[x], r3[x], r4[x]];
-        macro_rules! c {
-            ($i:expr, $j:expr) => {{
-                let (a, b) = (v[$i], v[$j]);
-                v[$i] = a.min(b);
-                v[$j] = a.max(b);
-            }};
-        }
-        c!(0, 1);
-        c!(3, 4);
-        c!(2, 4);
-        c!(2, 3);
-        c!(0, 3);
-        c!(0, 2);
-        c!(1, 4);
-        c!(1, 3);
-        c!(1, 2);
-        o0[x] = v[0];
-        o1[x] = v[1];
-        o2[x] = v[2];
-        o3[x] = v[3];
-        o4[x] = v[4];
-    }
-}
-
-/// Medians of the windows whose left padded column is `x0..x0+L`.
-#[inline(always)]
-fn median5_lanes<const L: usize>(planes: &[&[u8]; 5], x0: usize, dst: &mut [u8]) {
-    // v[r*5 + dx] = column-rank r of the column at x0 + dx (+ lane).
-    let mut v = [[0u8; L]; 25];
-    for r in 0..5 {
-        for dx in 0..5 {
-            v[r * 5 + dx].copy_from_slice(&planes[r][x0 + dx..x0 + dx + L]);
-        }
-    }
-    for r in 0..5 {
-        sort5(&mut v, r * 5);
-    }
-    // The 13 candidates (rank r in column, rank j in row) of the doc above.
-    const CANDIDATES: [(usize, usize); 13] = [
-        (0, 3),
-        (0, 4),
-        (1, 2),
-        (1, 3),
-        (1, 4),
-        (2, 1),
-        (2, 2),
-        (2, 3),
-        (3, 0),
-        (3, 1),
-        (3, 2),
-        (4, 0),
-        (4, 1),
+pub(crate) fn median5_row_pair<const L: usize>(
+    image: &GrayImage,
+    y: usize,
+    planes: &mut [u8],
+    d0: &mut [u8],
+    d1: &mut [u8],
+) {
+    let (w, h) = (image.width, image.height);
+    let rows = [
+        image.row(y.saturating_sub(2)),
+        image.row(y.saturating_sub(1)),
+        image.row(y),
+        image.row((y + 1).min(h - 1)),
+        image.row((y + 2).min(h - 1)),
+        image.row((y + 3).min(h - 1)),
     ];
-    let mut c = [[0u8; L]; 13];
-    for (k, (r, j)) in CANDIDATES.into_iter().enumerate() {
-        c[k] = v[r * 5 + j];
+    // Strips [s, e) of STRIP columns; the last one ends at w, overlapping
+    // the one before (its outputs are written twice, identically).
+    let mut s = 0;
+    loop {
+        let e = (s + STRIP).min(w);
+        median5_strip::<L>(&rows, s, e, planes, d0, d1);
+        if e == w {
+            break;
+        }
+        s = (s + STRIP).min(w.saturating_sub(STRIP));
     }
+}
+
+/// [`median5_row_pair`] at output columns `s .. e` (`e − s ≤ STRIP`).
+#[inline(always)]
+fn median5_strip<const L: usize>(
+    rows: &[&[u8]; 6],
+    s: usize,
+    e: usize,
+    planes: &mut [u8],
+    d0: &mut [u8],
+    d1: &mut [u8],
+) {
+    let w = rows[0].len();
+    let pw = STRIP + 4;
+    // Plane `k·5 + r` holds rank r of window k's column x at entry
+    // x − s + 2; columns beyond the image replicate its border columns.
+    let (cs, ce) = (s.saturating_sub(2), (e + 2).min(w));
+    let strip_rows = [
+        &rows[0][cs..ce],
+        &rows[1][cs..ce],
+        &rows[2][cs..ce],
+        &rows[3][cs..ce],
+        &rows[4][cs..ce],
+        &rows[5][cs..ce],
+    ];
+    let first = cs + 2 - s;
+    {
+        let (p0, rest) = planes[..10 * pw].split_at_mut(5 * pw);
+        sort_columns5_pair::<L>(&strip_rows, p0, rest, pw, first);
+    }
+    let last = ce - cs + first;
+    for p in planes[..10 * pw].chunks_exact_mut(pw) {
+        let (l, r) = (p[first], p[last - 1]);
+        p[..first].fill(l);
+        p[last..e - s + 4].fill(r);
+    }
+    let n = e - s;
+    for (k, d) in [d0, d1].into_iter().enumerate() {
+        let pl = &planes[k * 5 * pw..(k + 1) * 5 * pw];
+        let pl: [&[u8]; 5] = [
+            &pl[..pw],
+            &pl[pw..2 * pw],
+            &pl[2 * pw..3 * pw],
+            &pl[3 * pw..4 * pw],
+            &pl[4 * pw..],
+        ];
+        let d = &mut d[s..e];
+        if n < L {
+            for (x, v) in d.iter_mut().enumerate() {
+                *v = median5_vector::<1>(&pl, x)[0];
+            }
+            continue;
+        }
+        // The last vector overlaps the one before (same values twice).
+        let mut x = 0;
+        loop {
+            d[x..x + L].copy_from_slice(&median5_vector::<L>(&pl, x));
+            if x + L == n {
+                break;
+            }
+            x = (x + L).min(n - L);
+        }
+    }
+}
+
+/// Sorts the columns of rows 0..5 (into `p0`) and 1..6 (into `p1`) of
+/// `rows` at every x: rank r into entry `r·pw + first + x`.
+#[inline(always)]
+fn sort_columns5_pair<const L: usize>(
+    rows: &[&[u8]; 6],
+    p0: &mut [u8],
+    p1: &mut [u8],
+    pw: usize,
+    first: usize,
+) {
+    let w = rows[0].len();
+    if w < L {
+        for x in 0..w {
+            sort_columns5_at::<1>(rows, x, p0, p1, pw, first + x);
+        }
+        return;
+    }
+    let mut x = 0;
+    loop {
+        sort_columns5_at::<L>(rows, x, p0, p1, pw, first + x);
+        if x + L == w {
+            break;
+        }
+        x = (x + L).min(w - L);
+    }
+}
+
+/// [`sort_columns5_pair`] at columns `x .. x+L`: rows 1..5 are sorted
+/// once for both windows (5 steps), then each window's fifth row is
+/// inserted (8 steps).
+#[inline(always)]
+fn sort_columns5_at<const L: usize>(
+    rows: &[&[u8]; 6],
+    x: usize,
+    p0: &mut [u8],
+    p1: &mut [u8],
+    pw: usize,
+    at: usize,
+) {
+    let s = sort4(
+        load::<L>(rows[1], x),
+        load::<L>(rows[2], x),
+        load::<L>(rows[3], x),
+        load::<L>(rows[4], x),
+    );
+    store_ranks(p0, insert_sorted4(s, load::<L>(rows[0], x)), at, pw);
+    store_ranks(p1, insert_sorted4(s, load::<L>(rows[5], x)), at, pw);
+}
+
+/// Stores rank r of `ranks` at entry `r·pw + at` of `planes`.
+#[inline(always)]
+fn store_ranks<const L: usize>(planes: &mut [u8], ranks: [[u8; L]; 5], at: usize, pw: usize) {
+    planes[at..at + L].copy_from_slice(&ranks[0]);
+    planes[pw + at..pw + at + L].copy_from_slice(&ranks[1]);
+    planes[2 * pw + at..2 * pw + at + L].copy_from_slice(&ranks[2]);
+    planes[3 * pw + at..3 * pw + at + L].copy_from_slice(&ranks[3]);
+    planes[4 * pw + at..4 * pw + at + L].copy_from_slice(&ranks[4]);
+}
+
+/// Lane-wise sort of four (the optimal 5-comparator network).
+#[inline(always)]
+fn sort4<const L: usize>(a: [u8; L], b: [u8; L], c: [u8; L], d: [u8; L]) -> [[u8; L]; 4] {
+    let (a, b) = min_max(a, b);
+    let (c, d) = min_max(c, d);
+    let (a, c) = min_max(a, c);
+    let (b, d) = min_max(b, d);
+    let (b, c) = min_max(b, c);
+    [a, b, c, d]
+}
+
+/// Lane-wise: `e` inserted into the sorted four `s` (8 steps).
+#[inline(always)]
+fn insert_sorted4<const L: usize>(s: [[u8; L]; 4], e: [u8; L]) -> [[u8; L]; 5] {
+    [
+        vmin(s[0], e),
+        vmax(s[0], vmin(s[1], e)),
+        vmax(s[1], vmin(s[2], e)),
+        vmax(s[2], vmin(s[3], e)),
+        vmax(s[3], e),
+    ]
+}
+
+/// The five values of `plane` at `x .. x+5` (+ lane): a window's row of
+/// one column rank.
+#[inline(always)]
+fn row5<const L: usize>(plane: &[u8], x: usize) -> [[u8; L]; 5] {
+    // One bounds check for the five loads.
+    let plane = &plane[x..x + L + 4];
+    let x = 0;
+    [
+        load::<L>(plane, x),
+        load::<L>(plane, x + 1),
+        load::<L>(plane, x + 2),
+        load::<L>(plane, x + 3),
+        load::<L>(plane, x + 4),
+    ]
+}
+
+/// The two largest of five, as a set (11 steps): the first four as two
+/// sorted pairs, the top two of those, then the fifth.
+#[inline(always)]
+fn top2_of5<const L: usize>(v: [[u8; L]; 5]) -> [[u8; L]; 2] {
+    let (a0, a1) = min_max(v[0], v[1]);
+    let (b0, b1) = min_max(v[2], v[3]);
+    let (m, big) = min_max(a1, b1);
+    let second = vmax(m, vmax(a0, b0));
+    let (lo, hi) = min_max(big, v[4]);
+    [hi, vmax(second, lo)]
+}
+
+/// The two smallest of five, as a set ([`top2_of5`] mirrored).
+#[inline(always)]
+fn bottom2_of5<const L: usize>(v: [[u8; L]; 5]) -> [[u8; L]; 2] {
+    let (a0, a1) = min_max(v[0], v[1]);
+    let (b0, b1) = min_max(v[2], v[3]);
+    let (small, m) = min_max(a0, b0);
+    let second = vmin(m, vmin(a1, b1));
+    let (lo, hi) = min_max(small, v[4]);
+    [lo, vmin(second, hi)]
+}
+
+/// The three largest of five, as a set (10 steps). Of the two sorted
+/// pairs the smaller minimum `n`'s partner is out; of the rest
+/// `{a1, b1, max(a0, b0), e}` the largest of `a1, b1` is in, and the
+/// smallest of the others is out.
+#[inline(always)]
+fn top3_of5<const L: usize>(v: [[u8; L]; 5]) -> [[u8; L]; 3] {
+    let (a0, a1) = min_max(v[0], v[1]);
+    let (b0, b1) = min_max(v[2], v[3]);
+    let (m, big) = min_max(a1, b1);
+    let n = vmax(a0, b0);
+    let (lo, hi) = min_max(m, n);
+    [big, hi, vmax(lo, v[4])]
+}
+
+/// The three smallest of five, as a set ([`top3_of5`] mirrored).
+#[inline(always)]
+fn bottom3_of5<const L: usize>(v: [[u8; L]; 5]) -> [[u8; L]; 3] {
+    let (a0, a1) = min_max(v[0], v[1]);
+    let (b0, b1) = min_max(v[2], v[3]);
+    let (small, m) = min_max(a0, b0);
+    let n = vmin(a1, b1);
+    let (lo, hi) = min_max(m, n);
+    [small, lo, vmin(hi, v[4])]
+}
+
+/// The middle three of five, as a set (10 steps): of the two sorted
+/// pairs, the larger minimum and the smaller maximum are in, and the
+/// fifth clamped between the smaller minimum and the larger maximum.
+#[inline(always)]
+fn middle3_of5<const L: usize>(v: [[u8; L]; 5]) -> [[u8; L]; 3] {
+    let (a0, a1) = min_max(v[0], v[1]);
+    let (b0, b1) = min_max(v[2], v[3]);
+    let (lo, n) = min_max(a0, b0);
+    let (m, hi) = min_max(a1, b1);
+    [n, m, vmax(lo, vmin(hi, v[4]))]
+}
+
+/// Medians of the windows of output columns `x .. x+L` from the
+/// column-sorted planes (entry x + 2 is column x).
+///
+/// With the window's columns sorted, sorting its rows as well would
+/// leave 13 candidates ([module docs](self)): the top 2 of rank row 0,
+/// the top 3 of row 1, the middle 3 of row 2, the bottom 3 of row 3 and
+/// the bottom 2 of row 4. Only those sets are needed, not the sorted
+/// rows; the median is the 7th of the 13, found by forgetful selection.
+#[inline(always)]
+fn median5_vector<const L: usize>(planes: &[&[u8]; 5], x: usize) -> [u8; L] {
+    let r0 = top2_of5(row5::<L>(planes[0], x));
+    let r1 = top3_of5(row5::<L>(planes[1], x));
+    let r2 = middle3_of5(row5::<L>(planes[2], x));
+    let r3 = bottom3_of5(row5::<L>(planes[3], x));
+    let r4 = bottom2_of5(row5::<L>(planes[4], x));
+    let mut c = [
+        r0[0], r0[1], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2], r3[0], r3[1], r3[2], r4[0], r4[1],
+    ];
     // Forgetful selection of the 7th of 13: keep 8, drop min and max, add one, ...
     // The working set is c[lo..hi]; each round drops c[lo] and c[hi-1].
     let (mut lo, mut hi) = (0usize, 8usize);
@@ -297,7 +471,7 @@ fn median5_lanes<const L: usize>(planes: &[&[u8]; 5], x0: usize, dst: &mut [u8])
         drop_extremes(&mut c, lo, hi);
     }
     // After the last round c[lo+1..hi-1] holds one value: the median.
-    dst.copy_from_slice(&c[lo + 1]);
+    c[lo + 1]
 }
 
 /// 3×3 median.
@@ -342,42 +516,9 @@ fn median3_avx2(image: &GrayImage, out: &mut Vec<u8>) {
     median3_lanes_of::<32>(image, out)
 }
 
-/// [`median3`] for any CPU (SSE2 on x86-64), 16 pixels a vector.
+/// [`median3`] for any CPU (SSE2 on x86-64), [`LANES`] pixels a vector.
 pub(crate) fn median3_portable(image: &GrayImage, out: &mut Vec<u8>) {
-    median3_lanes_of::<16>(image, out)
-}
-
-/// Runs `$pair(y, row_y, row_y_plus_1)` for y = 0, 2, 4, … to fill `$out`
-/// with `$h` rows of `$w` pixels (the second row is scratch when
-/// `y + 1 == h`). A buffer already of the right size is written in place;
-/// otherwise rows are appended, so a fresh buffer is never zeroed first.
-/// (A macro, not a function taking a closure: the closure would not be
-/// inlined into, nor compiled with, the caller's target features.)
-macro_rules! fill_row_pairs {
-    ($out:expr, $w:expr, $h:expr, $pair:expr) => {{
-        let (out, w, h): (&mut Vec<u8>, usize, usize) = ($out, $w, $h);
-        if out.len() == w * h {
-            let mut spare = vec![0u8; if h % 2 == 1 { w } else { 0 }];
-            let mut rows = out.chunks_exact_mut(2 * w);
-            for (i, pair) in rows.by_ref().enumerate() {
-                let (r0, r1) = pair.split_at_mut(w);
-                $pair(2 * i, r0, r1);
-            }
-            let last = rows.into_remainder();
-            if !last.is_empty() {
-                $pair(h - 1, last, &mut spare);
-            }
-        } else {
-            out.clear();
-            out.reserve_exact(w * h);
-            let mut pair = vec![0u8; 2 * w];
-            for y in (0..h).step_by(2) {
-                let (r0, r1) = pair.split_at_mut(w);
-                $pair(y, r0, r1);
-                out.extend_from_slice(if y + 1 < h { &pair[..] } else { &pair[..w] });
-            }
-        }
-    }};
+    median3_lanes_of::<LANES>(image, out)
 }
 
 /// The 3×3 median with vectors of `L` pixels: output rows in pairs
@@ -397,7 +538,12 @@ fn median3_lanes_of<const L: usize>(image: &GrayImage, out: &mut Vec<u8>) {
 /// Output rows `y` (into `d0`) and `y + 1` (into `d1`), from the image
 /// rows `y − 1 ..= y + 2` (clamped).
 #[inline(always)]
-fn median3_row_pair<const L: usize>(image: &GrayImage, y: usize, d0: &mut [u8], d1: &mut [u8]) {
+pub(crate) fn median3_row_pair<const L: usize>(
+    image: &GrayImage,
+    y: usize,
+    d0: &mut [u8],
+    d1: &mut [u8],
+) {
     let (w, h) = (image.width, image.height);
     let rows = [
         image.row(y.saturating_sub(1)),
@@ -585,6 +731,15 @@ mod tests {
         })
     }
 
+    /// A `w × h` image of uniform noise from `seed` (cheaper to draw than
+    /// a proptest vector for wide images).
+    fn noise_image(w: usize, h: usize, seed: u64) -> GrayImage {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let data = (0..w * h).map(|_| rng.random::<u8>()).collect();
+        GrayImage::from_raw(w, h, data).unwrap()
+    }
+
     /// Images wide enough for every vector width (16, 32, 64 lanes, the
     /// last vector of a row overlapping the one before), few rows.
     fn arb_wide_image() -> impl Strategy<Value = GrayImage> {
@@ -610,6 +765,25 @@ mod tests {
             let mut fresh = Vec::new();
             median3_lanes_of::<64>(&img, &mut fresh);
             prop_assert_eq!(&fresh, &want);
+        }
+        /// Each vector width's build of the 5×5 median, on rows of
+        /// several strips (the last one overlapping the one before).
+        #[test]
+        fn median5_every_width_matches_naive(
+            (w, h) in (1usize..700, 1usize..5),
+            seed in any::<u64>(),
+        ) {
+            let img = noise_image(w, h, seed);
+            let want = naive_median(&img, 5).data;
+            let mut out = Vec::new();
+            median5_lanes_of::<16>(&img, &mut out);
+            prop_assert_eq!(&out, &want);
+            median5_lanes_of::<32>(&img, &mut out);
+            prop_assert_eq!(&out, &want);
+            let mut fresh = Vec::new();
+            median5_lanes_of::<64>(&img, &mut fresh);
+            prop_assert_eq!(&fresh, &want);
+            prop_assert_eq!(median5(&img).data, want);
         }
         #[test]
         fn median3_wide_matches_naive(img in arb_wide_image()) {
