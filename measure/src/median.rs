@@ -248,10 +248,18 @@ fn median5_strip<const L: usize>(
         sort_columns5_pair::<L>(&strip_rows, p0, rest, pw, first);
     }
     let last = ce - cs + first;
-    for p in planes[..10 * pw].chunks_exact_mut(pw) {
-        let (l, r) = (p[first], p[last - 1]);
-        p[..first].fill(l);
-        p[last..e - s + 4].fill(r);
+    // (Only strips at the image's sides have entries to fill.)
+    let end = e - s + 4;
+    if first > 0 || last < end {
+        for p in planes[..10 * pw].chunks_exact_mut(pw) {
+            // At most two entries each side (a loop here becomes a
+            // `memset` call).
+            let (l, r) = (p[first], p[last - 1]);
+            p[first.saturating_sub(2)] = l;
+            p[first.saturating_sub(1)] = l;
+            p[(last + 1).min(end - 1)] = r;
+            p[last.min(end - 1)] = r;
+        }
     }
     let n = e - s;
     for (k, d) in [d0, d1].into_iter().enumerate() {
@@ -455,23 +463,33 @@ fn median5_vector<const L: usize>(planes: &[&[u8]; 5], x: usize) -> [u8; L] {
     let r2 = middle3_of5(row5::<L>(planes[2], x));
     let r3 = bottom3_of5(row5::<L>(planes[3], x));
     let r4 = bottom2_of5(row5::<L>(planes[4], x));
-    let mut c = [
-        r0[0], r0[1], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2], r3[0], r3[1], r3[2], r4[0], r4[1],
-    ];
-    // Forgetful selection of the 7th of 13: keep 8, drop min and max, add one, ...
-    // The working set is c[lo..hi]; each round drops c[lo] and c[hi-1].
-    let (mut lo, mut hi) = (0usize, 8usize);
-    drop_extremes(&mut c, lo, hi);
-    for next in 8..13 {
-        lo += 1;
-        hi -= 1;
+    // Forgetful selection of the 7th of 13. Round 1 takes the four
+    // ordered pairs the sets come with (`lower ≤ upper`): the minimum of
+    // the eight is a lower's and the maximum an upper's (every lower is
+    // below its upper), so dropping them takes 3 + 3 steps, not 7 + 6.
+    let lowers = [r0[1], r4[0], r1[1], r3[0]];
+    let uppers = [r0[0], r4[1], r1[0], r3[1]];
+    let (m, a) = min_max(lowers[0], lowers[1]);
+    let (m, b) = min_max(m, lowers[2]);
+    let c3 = vmax(m, lowers[3]);
+    let (d, m) = min_max(uppers[0], uppers[1]);
+    let (e, m) = min_max(uppers[2], m);
+    let f = vmin(uppers[3], m);
+    // Then the 6 left and one more candidate at a time: drop the minimum
+    // and maximum of the working set `c[lo..hi]` (to `c[lo]` and
+    // `c[hi − 1]`) until one value is left.
+    let mut c = [a, b, c3, d, e, f, r1[2], r3[2], r2[0], r2[1], r2[2]];
+    let (mut lo, mut hi) = (0usize, 6usize);
+    for next in 6..11 {
         // Move the next candidate into the slot just after the working set.
         c.swap(hi, next);
         hi += 1;
         drop_extremes(&mut c, lo, hi);
+        lo += 1;
+        hi -= 1;
     }
-    // After the last round c[lo+1..hi-1] holds one value: the median.
-    c[lo + 1]
+    debug_assert_eq!(hi, lo + 1);
+    c[lo]
 }
 
 /// 3×3 median.
