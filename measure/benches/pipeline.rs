@@ -12,15 +12,16 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::band::SmoothedBand;
-use tireeye_measure::blur::gaussian_blur;
+use tireeye_measure::blur::{gaussian_blur, gaussian_blur_into};
 use tireeye_measure::canny::{
     Gradients, Hysteresis, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate, locate_traced};
-use tireeye_measure::median::{median3, median5};
+use tireeye_measure::median::{median_filter_into, median3, median5};
 use tireeye_measure::outline::{Polarity, trace};
-use tireeye_measure::{MeasureConfig, Measurer, OutlineMode};
+use tireeye_measure::smooth::median_gaussian_into;
+use tireeye_measure::{GrayImage, MeasureConfig, Measurer, OutlineMode};
 
 #[path = "../tests/common/synth.rs"]
 #[allow(unused_imports)]
@@ -44,6 +45,19 @@ fn bench(c: &mut Criterion) {
     let med = median5(&img);
     group.bench_function("gaussian_sigma1.4", |b| {
         b.iter(|| gaussian_blur(black_box(&med), 1.4))
+    });
+    // The frame's smoothing into reused buffers: the two kernels one after
+    // the other (the median image through memory), and fused.
+    let (mut med_buf, mut out_buf, mut scratch) =
+        (GrayImage::default(), GrayImage::default(), Vec::new());
+    group.bench_function("median5_then_gaussian", |b| {
+        b.iter(|| {
+            median_filter_into(black_box(&img), 5, &mut med_buf);
+            gaussian_blur_into(&med_buf, 1.4, &mut out_buf, &mut scratch);
+        })
+    });
+    group.bench_function("median5_gaussian_fused", |b| {
+        b.iter(|| median_gaussian_into(black_box(&img), 5, 1.4, None, &mut out_buf, &mut scratch))
     });
     let smooth = gaussian_blur(&med, 1.4);
     let (mut g, mut s, mut hy) = (

@@ -517,7 +517,29 @@ mod tests {
         })
     }
 
+    /// Images wide enough for every vector width (16, 32, 64 lanes, the
+    /// last vector of a row overlapping the one before), few rows.
+    fn arb_wide_image() -> impl Strategy<Value = GrayImage> {
+        (1usize..200, 1usize..6).prop_flat_map(|(w, h)| {
+            prop::collection::vec(any::<u8>(), w * h)
+                .prop_map(move |data| GrayImage::from_raw(w, h, data).unwrap())
+        })
+    }
+
     proptest! {
+        /// Each vector width's build, whatever the CPU (the dispatch
+        /// picks one), radii 1 to 9 (unrolled and generic).
+        #[test]
+        fn every_width_matches_naive(img in arb_wide_image(), sigma in 0.3f64..3.0) {
+            let want = naive_fixed(&img, sigma);
+            let (mut out, mut scratch) = (GrayImage::default(), Vec::new());
+            gaussian_blur_lanes_of::<16>(&img, sigma, &mut out, &mut scratch);
+            prop_assert_eq!(&out, &want);
+            gaussian_blur_lanes_of::<32>(&img, sigma, &mut out, &mut scratch);
+            prop_assert_eq!(&out, &want);
+            gaussian_blur_lanes_of::<64>(&img, sigma, &mut out, &mut scratch);
+            prop_assert_eq!(&out, &want);
+        }
         #[test]
         fn wide_kernels_match_naive_fixed_point(img in arb_image(), sigma in 3.2f64..4.5) {
             // Radius 10 and more.

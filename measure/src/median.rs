@@ -767,7 +767,39 @@ mod tests {
         })
     }
 
+    /// Images whose columns (or rows) each lie in a narrow band of their
+    /// own: a window's column-rank planes then cross (rank 1 of one column
+    /// above rank 4 of another), which uniform noise almost never gives,
+    /// so a selection step that wrongly assumes an order shows.
+    fn arb_striped_image() -> impl Strategy<Value = GrayImage> {
+        (1usize..90, 1usize..12, any::<bool>()).prop_flat_map(|(w, h, by_column)| {
+            let n = if by_column { w } else { h };
+            (
+                prop::collection::vec(0u8..=240, n),
+                prop::collection::vec(0u8..16, w * h),
+            )
+                .prop_map(move |(band, noise)| {
+                    let data = (0..w * h)
+                        .map(|i| band[if by_column { i % w } else { i / w }] + noise[i])
+                        .collect();
+                    GrayImage::from_raw(w, h, data).unwrap()
+                })
+        })
+    }
+
     proptest! {
+        #[test]
+        fn median5_matches_naive_on_stripes(img in arb_striped_image()) {
+            let want = naive_median(&img, 5);
+            prop_assert_eq!(median5(&img), want.clone());
+            let mut out = Vec::new();
+            median5_lanes_of::<16>(&img, &mut out);
+            prop_assert_eq!(out, want.data);
+        }
+        #[test]
+        fn median3_matches_naive_on_stripes(img in arb_striped_image()) {
+            prop_assert_eq!(median3(&img), naive_median(&img, 3));
+        }
         /// Each vector width's build of the 3×3 median, whatever the CPU
         /// (the dispatch picks one of them).
         #[test]
