@@ -138,44 +138,14 @@ pub struct LumaStats {
     pub p99: u8,
 }
 
-/// How many of `data` are at least `level`.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
+/// How many of `data` are at least `level`: counted in bytes over chunks
+/// of at most 255 pixels (a byte sum that cannot wrap), which vectorises
+/// to byte compares and adds. (Byte lanes summed every 255 rows, and an
+/// AVX2 build, measured slower: the compiler vectorised across the rows.)
 fn count_at_or_above(data: &[u8], level: u8) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { count_at_or_above_avx2(data, level) };
-    }
-    count_at_or_above_portable(data, level)
-}
-
-/// [`count_at_or_above`] compiled with AVX2 enabled (same code, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn count_at_or_above_avx2(data: &[u8], level: u8) -> usize {
-    count_at_or_above_portable(data, level)
-}
-
-/// [`count_at_or_above`] for any CPU; always inlined into both builds:
-/// byte compares added into 32 byte lanes, each of which takes at most
-/// 255 of them before the lanes are summed (a byte count cannot wrap).
-#[inline(always)]
-fn count_at_or_above_portable(data: &[u8], level: u8) -> usize {
-    /// Byte lanes counted side by side.
-    const LANES: usize = 32;
-    let mut total = 0;
-    for block in data.chunks(255 * LANES) {
-        let mut acc = [0u8; LANES];
-        let mut rows = block.chunks_exact(LANES);
-        for row in &mut rows {
-            for (a, &v) in acc.iter_mut().zip(row) {
-                *a += u8::from(v >= level);
-            }
-        }
-        let rest = rows.remainder().iter().filter(|&&v| v >= level).count();
-        total += acc.iter().map(|&a| usize::from(a)).sum::<usize>() + rest;
-    }
-    total
+    data.chunks(255)
+        .map(|c| usize::from(c.iter().fold(0u8, |a, &v| a + u8::from(v >= level))))
+        .sum()
 }
 
 #[cfg(test)]
@@ -184,19 +154,17 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
-        /// The vectorised count against counting one by one, on lengths
-        /// around the 255-row blocks' edges too.
+        /// The vectorised count against counting one by one.
         #[test]
         fn count_at_or_above_matches_naive(
             data in proptest::collection::vec(any::<u8>(), 0..20_000), level in any::<u8>()
         ) {
             let naive = data.iter().filter(|&&v| v >= level).count();
             prop_assert_eq!(count_at_or_above(&data, level), naive);
-            prop_assert_eq!(count_at_or_above_portable(&data, level), naive);
         }
     }
 
-    /// Every byte counted: each lane reaches 255 in every full block.
+    /// Every byte counted: each chunk's byte count reaches 255.
     #[test]
     fn count_at_or_above_full_lanes() {
         let data = vec![200u8; 255 * 32 * 2 + 7];
