@@ -83,12 +83,24 @@ impl GrayImage {
 
     /// Whether the 99th percentile of luma ([`LumaStats::p99`]) is below
     /// `level`, without a histogram: the percentile is below `level`
-    /// exactly when at most `n − ceil(0.99·n)` pixels reach it (one
-    /// vectorised compare-and-count over the image).
+    /// exactly when at most `n − ceil(0.99·n)` pixels reach it (a
+    /// vectorised compare-and-count, which stops once more have).
     pub fn p99_below(&self, level: u8) -> bool {
+        /// Pixels counted between two looks at the running count.
+        const BLOCK: usize = 255 * 256;
         let n = self.data.len();
         let rank = ((0.99 * n.max(1) as f64).ceil() as usize).max(1);
-        count_at_or_above(&self.data, level) <= n.max(1) - rank
+        let allowed = n.max(1) - rank;
+        // Stops as soon as more pixels than allowed reach the level: on a
+        // frame that is not dark, within its first rows.
+        let mut at_or_above = 0;
+        for block in self.data.chunks(BLOCK) {
+            at_or_above += count_at_or_above(block, level);
+            if at_or_above > allowed {
+                return false;
+            }
+        }
+        true
     }
 
     /// Mean luma and the 1st/99th percentile.
@@ -190,6 +202,37 @@ mod tests {
             prop_assert!((s.mean - mean).abs() < 1e-9);
             for level in [0u8, 1, s.p99, s.p99.saturating_add(1), 12, 255] {
                 prop_assert_eq!(img.p99_below(level), s.p99 < level, "level {}", level);
+            }
+        }
+    }
+
+    /// Frames of several counting blocks, with the bright pixels that
+    /// decide it around the 1 % bound and placed first, last or spread:
+    /// the early stop gives the histogram's answer.
+    #[test]
+    fn p99_below_over_many_blocks_matches_the_histogram() {
+        let n = 640 * 360;
+        let allowed = n - (0.99 * n as f64).ceil() as usize;
+        for bright in [allowed - 1, allowed, allowed + 1, allowed + 2] {
+            for place in 0..3 {
+                let mut data = vec![5u8; n];
+                for i in 0..bright {
+                    let at = match place {
+                        0 => i,
+                        1 => n - 1 - i,
+                        _ => i * (n / bright),
+                    };
+                    data[at] = 40;
+                }
+                let img = GrayImage::from_raw(640, 360, data).unwrap();
+                let p99 = img.luma_stats().p99;
+                for level in [12u8, 40, 41] {
+                    assert_eq!(
+                        img.p99_below(level),
+                        p99 < level,
+                        "{bright} bright, place {place}, level {level}"
+                    );
+                }
             }
         }
     }
