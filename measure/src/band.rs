@@ -229,18 +229,20 @@ impl<'a> SmoothedBand<'a> {
     }
 }
 
-/// Column span `[x0, x1)` widened within `[0, w)` to a multiple of
+/// Column span `[x0, x1)` widened within `[0, w)` to at least
 /// [`CROP_LANES`] columns where the frame allows (right first, then left):
 /// the median's vector loop then covers every column.
 fn widen((x0, x1): (usize, usize), w: usize) -> (usize, usize) {
-    let want = (x1 - x0).next_multiple_of(CROP_LANES).min(w);
+    let want = (x1 - x0).max(CROP_LANES).min(w);
     let x1 = (x0 + want).min(w);
     (x1 - want, x1)
 }
 
-/// The median's vector width in pixels ([`crate::median`]): a crop's
-/// columns beyond a multiple of it take the one-pixel path.
-const CROP_LANES: usize = 32;
+/// The median's widest vector in pixels (AVX-512, [`crate::median`]): a
+/// crop narrower than it takes the one-pixel path; a wider one is covered
+/// by the vector loop whatever its width (the last vector overlaps the
+/// one before).
+const CROP_LANES: usize = 64;
 
 impl GradientAt for SmoothedBand<'_> {
     fn size(&self) -> (usize, usize) {
