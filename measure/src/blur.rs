@@ -9,16 +9,16 @@
 //! kernel is symmetric, so each pair of taps costs one product
 //! (`w·(p + q)`, exact: a pair's weights sum to at most `1 << WEIGHT_BITS`).
 //!
-//! The passes stream by rows ([`RowBlur`]): each input row's horizontal
+//! The passes stream by rows (`RowBlur`): each input row's horizontal
 //! pass goes into a ring of the last `2r + 1`, and each output row's
 //! vertical pass runs as soon as its rows are in, so the intermediate
 //! image never goes through memory and a fused producer (the median,
 //! [`crate::smooth`]) can push its rows straight in. Both passes work on
 //! vectors of `L` pixels of `u16` accumulators kept in registers, with
-//! the radius a constant up to [`MAX_UNROLLED_RADIUS`] (the tap loops
+//! the radius a constant up to `MAX_UNROLLED_RADIUS` (the tap loops
 //! unrolled); the last vector of a row overlaps the one before. Compiled
 //! for AVX-512 BW (64 lanes; about 25 % faster than AVX2 on this
-//! project's machine), AVX2 and portably ([`BLUR_LANES`]), chosen at run
+//! project's machine), AVX2 and portably (`BLUR_LANES`), chosen at run
 //! time.
 
 use crate::image::GrayImage;

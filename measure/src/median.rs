@@ -21,7 +21,7 @@
 //!
 //! 5×5: the four shared rows are sorted (5 steps) and each window's fifth
 //! row inserted (8 steps), into column-sorted planes of a strip of
-//! [`STRIP`] columns (padded by two replicated columns at the image's
+//! `STRIP` columns (padded by two replicated columns at the image's
 //! sides). In a matrix whose rows and columns are sorted, element (i, j)
 //! has at least (i+1)(j+1)−1 elements below it and (5−i)(5−j)−1 above it,
 //! which leaves 13 candidates for the median (rank 12 of 25) with 6 known

@@ -274,7 +274,7 @@ impl BoxSums {
 /// Evaluated on every `stride`-th column and row without a full-resolution
 /// summed-area table: one pass down the image keeps per-column running
 /// sums of `v` and `v²`, and at the rows where boxes start or end sums
-/// them over each grid column's window ([`WindowSums`]); a box's sums
+/// them over each grid column's window (`WindowSums`); a box's sums
 /// are then the difference of two such rows, for all grid columns in one
 /// vectorised loop. All sums are exact integers (the variances too: `n·q −
 /// s²`), so the map equals its definition up to the final logarithm.

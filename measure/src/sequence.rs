@@ -9,7 +9,7 @@
 //! the pass (at least `twi_min_adjacent_frames` on each side) — past the
 //! TWI's ramps, which a slowly turning wheel shows over many frames: from
 //! the first frame on each side whose dp is back at the plateau (see
-//! [`plateau_bounds`]); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
+//! `plateau_bounds`); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
 //! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
 //!
 //! Before that, valid frames that measured another notch than the
