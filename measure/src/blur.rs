@@ -121,41 +121,19 @@ pub fn gaussian_blur(image: &GrayImage, sigma: f64) -> GrayImage {
     out
 }
 
-/// [`gaussian_blur`] into `out`, with `scratch` for the row ring: both
-/// buffers are reused (no allocation when they are already big enough).
-#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
-pub fn gaussian_blur_into(
-    image: &GrayImage,
-    sigma: f64,
-    out: &mut GrayImage,
-    scratch: &mut Vec<u8>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
-            return unsafe { gaussian_blur_avx512(image, sigma, out, scratch) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the running CPU supports AVX2, checked just above.
-            return unsafe { gaussian_blur_avx2(image, sigma, out, scratch) };
-        }
-    }
-    gaussian_blur_portable(image, sigma, out, scratch)
-}
-
-/// [`gaussian_blur`] compiled with AVX-512 BW enabled, 64 pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512bw")]
-fn gaussian_blur_avx512(image: &GrayImage, sigma: f64, out: &mut GrayImage, scratch: &mut Vec<u8>) {
-    gaussian_blur_lanes_of::<64>(image, sigma, out, scratch)
-}
-
-/// [`gaussian_blur`] compiled with AVX2 enabled, [`BLUR_LANES`] pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn gaussian_blur_avx2(image: &GrayImage, sigma: f64, out: &mut GrayImage, scratch: &mut Vec<u8>) {
-    gaussian_blur_lanes_of::<BLUR_LANES>(image, sigma, out, scratch)
+simd_dispatch! {
+    /// [`gaussian_blur`] into `out`, with `scratch` for the row ring: both
+    /// buffers are reused (no allocation when they are already big enough).
+    /// 64 pixels a vector with AVX-512 BW, `BLUR_LANES` with AVX2.
+    pub fn gaussian_blur_into(
+        image: &GrayImage,
+        sigma: f64,
+        out: &mut GrayImage,
+        scratch: &mut Vec<u8>,
+    );
+    avx512: gaussian_blur_lanes_of::<64>(image, sigma, out, scratch);
+    avx2: gaussian_blur_lanes_of::<BLUR_LANES>(image, sigma, out, scratch);
+    portable: gaussian_blur_portable(image, sigma, out, scratch);
 }
 
 /// [`gaussian_blur`] for any CPU (SSE2 on x86-64), [`BLUR_LANES`] pixels a vector.

@@ -59,31 +59,12 @@ impl Gradients {
     }
 }
 
-/// Runs `$body` (a call of an `#[inline(always)]` portable kernel) in a
-/// build compiled with AVX2 when the CPU has it, else as is: the same safe
-/// code, wider vectors.
-macro_rules! dispatch_avx2 {
-    ($avx2:ident, $portable:ident, ($($arg:ident: $ty:ty),*) $(-> $ret:ty)?) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn $avx2($($arg: $ty),*) $(-> $ret)? {
-            $portable($($arg),*)
-        }
-    };
+simd_dispatch! {
+    /// Computes Sobel gradients into `g` (reusing its buffers).
+    pub fn sobel_into(image: &GrayImage, g: &mut Gradients);
+    avx2: sobel_into_portable(image, g);
+    portable: sobel_into_portable(image, g);
 }
-
-/// Computes Sobel gradients into `g` (reusing its buffers).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-pub fn sobel_into(image: &GrayImage, g: &mut Gradients) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { sobel_into_avx2(image, g) };
-    }
-    sobel_into_portable(image, g)
-}
-
-dispatch_avx2!(sobel_into_avx2, sobel_into_portable, (image: &GrayImage, g: &mut Gradients));
 
 /// Sizes the gradient buffers for `image` (contents are overwritten).
 fn size_gradients(image: &GrayImage, g: &mut Gradients) {
@@ -448,18 +429,12 @@ impl NmsRows {
     }
 }
 
-/// Non-maximum suppression of `g` into `s` (reusing its buffers).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-pub fn suppress_into(g: &Gradients, s: &mut Suppressed) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { suppress_into_avx2(g, s) };
-    }
-    suppress_into_portable(g, s)
+simd_dispatch! {
+    /// Non-maximum suppression of `g` into `s` (reusing its buffers).
+    pub fn suppress_into(g: &Gradients, s: &mut Suppressed);
+    avx2: suppress_into_portable(g, s);
+    portable: suppress_into_portable(g, s);
 }
-
-dispatch_avx2!(suppress_into_avx2, suppress_into_portable, (g: &Gradients, s: &mut Suppressed));
 
 /// [`suppress_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
 #[inline(always)]
@@ -477,27 +452,17 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     rows.finish(s);
 }
 
-/// Sobel gradients and non-maximum suppression in one pass over the image:
-/// the same `mag2` and NMS results as [`sobel_into`] then
-/// [`suppress_into`], but each row is suppressed right after the row below
-/// it got its gradients, while the three rows it reads are still in cache.
-/// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
-/// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { sobel_suppress_into_avx2(image, g, s) };
-    }
-    sobel_suppress_into_portable(image, g, s)
+simd_dispatch! {
+    /// Sobel gradients and non-maximum suppression in one pass over the image:
+    /// the same `mag2` and NMS results as [`sobel_into`] then
+    /// [`suppress_into`], but each row is suppressed right after the row below
+    /// it got its gradients, while the three rows it reads are still in cache.
+    /// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
+    /// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
+    pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed);
+    avx2: sobel_suppress_into_portable(image, g, s);
+    portable: sobel_suppress_into_portable(image, g, s);
 }
-
-dispatch_avx2!(
-    sobel_suppress_into_avx2,
-    sobel_suppress_into_portable,
-    (image: &GrayImage, g: &mut Gradients, s: &mut Suppressed)
-);
 
 /// [`sobel_suppress_into`] for any CPU; always inlined into both builds.
 #[inline(always)]

@@ -15,6 +15,9 @@
 //! Image conventions: row-major 8-bit luma, pixel centres at integer
 //! coordinates, x right, y down.
 
+#[macro_use]
+mod simd;
+
 pub mod adaptive;
 pub mod band;
 pub mod blur;

@@ -128,35 +128,13 @@ pub fn median5(image: &GrayImage) -> GrayImage {
     }
 }
 
-/// [`median5`] into `out` (resized to the image).
-#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
-fn median5_into(image: &GrayImage, out: &mut Vec<u8>) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
-            return unsafe { median5_avx512(image, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the running CPU supports AVX2, checked just above.
-            return unsafe { median5_avx2(image, out) };
-        }
-    }
-    median5_portable(image, out)
-}
-
-/// [`median5`] compiled with AVX-512 BW enabled, 64 pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512bw")]
-fn median5_avx512(image: &GrayImage, out: &mut Vec<u8>) {
-    median5_lanes_of::<64>(image, out)
-}
-
-/// [`median5`] compiled with AVX2 enabled, 32 pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn median5_avx2(image: &GrayImage, out: &mut Vec<u8>) {
-    median5_lanes_of::<32>(image, out)
+simd_dispatch! {
+    /// [`median5`] into `out` (resized to the image): 64 pixels a vector
+    /// with AVX-512 BW, 32 with AVX2.
+    fn median5_into(image: &GrayImage, out: &mut Vec<u8>);
+    avx512: median5_lanes_of::<64>(image, out);
+    avx2: median5_lanes_of::<32>(image, out);
+    portable: median5_portable(image, out);
 }
 
 /// [`median5`] for any CPU (SSE2 on x86-64), [`LANES`] pixels a vector.
@@ -503,35 +481,13 @@ pub fn median3(image: &GrayImage) -> GrayImage {
     }
 }
 
-/// [`median3`] into `out` (resized to the image).
-#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
-fn median3_into(image: &GrayImage, out: &mut Vec<u8>) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
-            return unsafe { median3_avx512(image, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the running CPU supports AVX2, checked just above.
-            return unsafe { median3_avx2(image, out) };
-        }
-    }
-    median3_portable(image, out)
-}
-
-/// [`median3`] compiled with AVX-512 BW enabled, 64 pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512bw")]
-fn median3_avx512(image: &GrayImage, out: &mut Vec<u8>) {
-    median3_lanes_of::<64>(image, out)
-}
-
-/// [`median3`] compiled with AVX2 enabled, 32 pixels a vector.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn median3_avx2(image: &GrayImage, out: &mut Vec<u8>) {
-    median3_lanes_of::<32>(image, out)
+simd_dispatch! {
+    /// [`median3`] into `out` (resized to the image): 64 pixels a vector
+    /// with AVX-512 BW, 32 with AVX2.
+    fn median3_into(image: &GrayImage, out: &mut Vec<u8>);
+    avx512: median3_lanes_of::<64>(image, out);
+    avx2: median3_lanes_of::<32>(image, out);
+    portable: median3_portable(image, out);
 }
 
 /// [`median3`] for any CPU (SSE2 on x86-64), [`LANES`] pixels a vector.

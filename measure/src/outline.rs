@@ -294,29 +294,19 @@ pub fn boundary_map(
     map
 }
 
-/// [`boundary_map`] into `map` (its gain buffer reused: megabytes at
-/// 1080p, which fresh each frame cost a page fault per 4 kB), with the
-/// parameters `(half_width, box_height, noise_floor, stride)`.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-pub fn boundary_map_into(
-    image: &GrayImage,
-    params: (usize, usize, f32, usize),
-    map: &mut BoundaryMap,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { boundary_map_avx2(image, params, map) };
-    }
-    boundary_map_portable(image, params, map)
-}
-
-/// [`boundary_map_into`] compiled with AVX2 enabled (same code, wider
-/// vectors; SSE2 has no 32-bit multiply for the column sums of squares).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn boundary_map_avx2(image: &GrayImage, params: (usize, usize, f32, usize), map: &mut BoundaryMap) {
-    boundary_map_portable(image, params, map)
+simd_dispatch! {
+    /// [`boundary_map`] into `map` (its gain buffer reused: megabytes at
+    /// 1080p, which fresh each frame cost a page fault per 4 kB), with the
+    /// parameters `(half_width, box_height, noise_floor, stride)`. Its AVX2
+    /// build matters: SSE2 has no 32-bit multiply for the column sums of
+    /// squares.
+    pub fn boundary_map_into(
+        image: &GrayImage,
+        params: (usize, usize, f32, usize),
+        map: &mut BoundaryMap,
+    );
+    avx2: boundary_map_portable(image, params, map);
+    portable: boundary_map_portable(image, params, map);
 }
 
 /// [`boundary_map_into`] for any CPU; always inlined into both builds.
@@ -434,8 +424,7 @@ fn map_rows<Q: SquareSum>(
                 (ym - ya, yb - ym, k),
                 n_cols,
                 f,
-                scratch,
-                &mut gain[j * cols..(j + 1) * cols],
+                scratch.buffers(&mut gain[j * cols..(j + 1) * cols]),
             );
         }
     }
@@ -452,6 +441,18 @@ struct RowScratch {
 }
 
 impl RowScratch {
+    /// The scratch arrays and the output row `out` as [`gain_row`]'s slices.
+    fn buffers<'a>(&'a mut self, out: &'a mut [f32]) -> RowBuffers<'a> {
+        let [sa, qa, sb, qb] = &mut self.sums;
+        RowBuffers {
+            sums: [sa, qa, sb, qb],
+            ratio: &mut self.ratio,
+            den: &mut self.den,
+            sign: &mut self.sign,
+            out,
+        }
+    }
+
     fn new(cols: usize) -> Self {
         Self {
             sums: std::array::from_fn(|_| vec![0f64; cols]),
@@ -462,41 +463,22 @@ impl RowScratch {
     }
 }
 
-/// One grid row of the [`boundary_map`] into `out`, from the window sums
-/// (`s1`, `s2`) at the rows its boxes start, split and end at, `(rows
-/// above, rows below, box height)`, and each grid column's window width.
-/// Its own AVX2 build, a function of its own: its arrays are then separate
-/// parameters, which the compiler knows do not overlap, so that its loops
-/// vectorise.
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-fn gain_row(
-    at: [(&[f64], &[f64]); 3],
-    rows: (usize, usize, usize),
-    n_cols: &[f64],
-    f: f64,
-    scratch: &mut RowScratch,
-    out: &mut [f32],
-) {
-    let RowScratch {
-        sums,
-        ratio,
-        den,
-        sign,
-    } = scratch;
-    let [sa, qa, sb, qb] = sums;
-    let row = RowBuffers {
-        sums: [sa, qa, sb, qb],
-        ratio,
-        den,
-        sign,
-        out,
-    };
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { gain_row_avx2(at, rows, n_cols, f, row) };
-    }
-    gain_row_portable(at, rows, n_cols, f, row)
+simd_dispatch! {
+    /// One grid row of the [`boundary_map`] into `row.out`, from the window
+    /// sums (`s1`, `s2`) at the rows its boxes start, split and end at,
+    /// `(rows above, rows below, box height)`, and each grid column's window
+    /// width. A function of its own, with its arrays in `row` as separate
+    /// slices, which the compiler then knows do not overlap, so that its
+    /// loops vectorise (in its own AVX2 build).
+    fn gain_row(
+        at: [(&[f64], &[f64]); 3],
+        rows: (usize, usize, usize),
+        n_cols: &[f64],
+        f: f64,
+        row: RowBuffers<'_>,
+    );
+    avx2: gain_row_portable(at, rows, n_cols, f, row);
+    portable: gain_row_portable(at, rows, n_cols, f, row);
 }
 
 /// The arrays [`gain_row`] writes, each its own slice.
@@ -506,19 +488,6 @@ struct RowBuffers<'a> {
     den: &'a mut [f32],
     sign: &'a mut [f32],
     out: &'a mut [f32],
-}
-
-/// [`gain_row`] compiled with AVX2 enabled (same code, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn gain_row_avx2(
-    at: [(&[f64], &[f64]); 3],
-    rows: (usize, usize, usize),
-    n_cols: &[f64],
-    f: f64,
-    row: RowBuffers<'_>,
-) {
-    gain_row_portable(at, rows, n_cols, f, row)
 }
 
 /// [`gain_row`] for any CPU; always inlined into both builds.
@@ -720,31 +689,16 @@ pub struct TraceBuffers {
     passes: [Pass; 2],
 }
 
-/// [`trace_both`] in `buffers` (resized as needed; every value the pass
-/// reads is written first, so they are not cleared).
-#[allow(unsafe_code)] // reason: calls the AVX2 build of the same safe code after checking the CPU has AVX2
-pub fn trace_both_in(
-    map: &BoundaryMap,
-    p: OutlineParams,
-    buffers: &mut TraceBuffers,
-) -> [Option<Traced>; 2] {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked just above.
-        return unsafe { trace_both_avx2(map, p, buffers) };
-    }
-    trace_both_portable(map, p, buffers)
-}
-
-/// [`trace_both_in`] compiled with AVX2 enabled (same code, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn trace_both_avx2(
-    map: &BoundaryMap,
-    p: OutlineParams,
-    buffers: &mut TraceBuffers,
-) -> [Option<Traced>; 2] {
-    trace_both_portable(map, p, buffers)
+simd_dispatch! {
+    /// [`trace_both`] in `buffers` (resized as needed; every value the pass
+    /// reads is written first, so they are not cleared).
+    pub fn trace_both_in(
+        map: &BoundaryMap,
+        p: OutlineParams,
+        buffers: &mut TraceBuffers,
+    ) -> [Option<Traced>; 2];
+    avx2: trace_both_portable(map, p, buffers);
+    portable: trace_both_portable(map, p, buffers);
 }
 
 /// `v` resized to `n` values; contents are left for the caller to

@@ -11,65 +11,24 @@ use crate::blur::{RowBlur, gaussian_blur_into, kernel};
 use crate::image::GrayImage;
 use crate::median::{MEDIAN5_PLANES, median_filter_into, median3_row_pair, median5_row_pair};
 
-/// `out = gaussian_blur(median_filter(image, median_size), sigma)`, and
-/// `median_out` (if given) = `median_filter(image, median_size)`.
-/// `median_size` 3 or 5 (anything else: no median, as
-/// [`median_filter`](crate::median::median_filter)); `sigma` ≤ 0 or a
-/// one-tap kernel: no Gaussian. `scratch` holds the Gaussian's row ring;
-/// all buffers are reused (no allocation when they are big enough).
-#[allow(unsafe_code)] // reason: calls the AVX-512 / AVX2 builds of the same safe code after checking the CPU has them
-pub fn median_gaussian_into(
-    image: &GrayImage,
-    median_size: usize,
-    sigma: f64,
-    median_out: Option<&mut GrayImage>,
-    out: &mut GrayImage,
-    scratch: &mut Vec<u8>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the running CPU supports AVX-512 BW, checked just above.
-            return unsafe {
-                median_gaussian_avx512(image, median_size, sigma, median_out, out, scratch)
-            };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the running CPU supports AVX2, checked just above.
-            return unsafe {
-                median_gaussian_avx2(image, median_size, sigma, median_out, out, scratch)
-            };
-        }
-    }
-    median_gaussian_portable(image, median_size, sigma, median_out, out, scratch)
-}
-
-/// [`median_gaussian_into`] compiled with AVX-512 BW enabled.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512bw")]
-fn median_gaussian_avx512(
-    image: &GrayImage,
-    median_size: usize,
-    sigma: f64,
-    median_out: Option<&mut GrayImage>,
-    out: &mut GrayImage,
-    scratch: &mut Vec<u8>,
-) {
-    median_gaussian_lanes_of::<64, 64>(image, median_size, sigma, median_out, out, scratch)
-}
-
-/// [`median_gaussian_into`] compiled with AVX2 enabled.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn median_gaussian_avx2(
-    image: &GrayImage,
-    median_size: usize,
-    sigma: f64,
-    median_out: Option<&mut GrayImage>,
-    out: &mut GrayImage,
-    scratch: &mut Vec<u8>,
-) {
-    median_gaussian_lanes_of::<32, 32>(image, median_size, sigma, median_out, out, scratch)
+simd_dispatch! {
+    /// `out = gaussian_blur(median_filter(image, median_size), sigma)`, and
+    /// `median_out` (if given) = `median_filter(image, median_size)`.
+    /// `median_size` 3 or 5 (anything else: no median, as
+    /// [`median_filter`](crate::median::median_filter)); `sigma` ≤ 0 or a
+    /// one-tap kernel: no Gaussian. `scratch` holds the Gaussian's row ring;
+    /// all buffers are reused (no allocation when they are big enough).
+    pub fn median_gaussian_into(
+        image: &GrayImage,
+        median_size: usize,
+        sigma: f64,
+        median_out: Option<&mut GrayImage>,
+        out: &mut GrayImage,
+        scratch: &mut Vec<u8>,
+    );
+    avx512: median_gaussian_lanes_of::<64, 64>(image, median_size, sigma, median_out, out, scratch);
+    avx2: median_gaussian_lanes_of::<32, 32>(image, median_size, sigma, median_out, out, scratch);
+    portable: median_gaussian_portable(image, median_size, sigma, median_out, out, scratch);
 }
 
 /// [`median_gaussian_into`] for any CPU (SSE2 on x86-64).
