@@ -222,6 +222,232 @@ impl<'a, Q: SquareSum> WindowSums<'a, Q> {
     }
 }
 
+/// The window sums a map's grid rows read, row by row down the image:
+/// [`WindowSums`] for any grid, [`BlockSums`] for the default one.
+trait RowSums {
+    /// The next needed row `y`, its window sums in [`Self::sums`]; `None`
+    /// after the last.
+    fn next_row(&mut self) -> Option<usize>;
+    /// The sums of `v` and `v²` of the last row returned.
+    fn sums(&self) -> (&[f64], &[f64]);
+}
+
+impl<Q: SquareSum> RowSums for WindowSums<'_, Q> {
+    #[inline(always)]
+    fn next_row(&mut self) -> Option<usize> {
+        WindowSums::next_row(self)
+    }
+    #[inline(always)]
+    fn sums(&self) -> (&[f64], &[f64]) {
+        (&self.s1, &self.s2)
+    }
+}
+
+/// Columns per block of [`BlockSums`]: the grid stride it serves, and
+/// the bytes of a `u32` word.
+const BLOCK: usize = 4;
+
+/// [`WindowSums`] for a grid of stride [`BLOCK`] with a half-width that
+/// is a multiple of it (the default: 4 and 8), horizontal first: each
+/// image row's 4-column blocks are summed from its bytes read as `u32`
+/// words (lane-wise shifts and masks, which vectorise), a window is
+/// `2q` whole blocks (`q` = half-width / 4) and the first column of the
+/// next, and the windows' sums add up down the image per grid column —
+/// `width / 4` running sums instead of `width`, and no scan along a row.
+/// Windows clipped by the image's sides, or reaching its last partial
+/// word, are summed column by column. The same exact integers as
+/// [`WindowSums`] (proptested).
+struct BlockSums<'a> {
+    image: &'a GrayImage,
+    needed: &'a [bool],
+    windows: &'a [(usize, usize)],
+    /// Blocks per window side.
+    q: usize,
+    /// Grid columns `lo..hi` whose windows are whole blocks.
+    interior: (usize, usize),
+    y: usize,
+    s1: Vec<f64>,
+    s2: Vec<f64>,
+    /// The current row's block sums of `v` and `v²`, and each block's
+    /// first column `v` and `v²`.
+    b1: Vec<u32>,
+    b2: Vec<u32>,
+    f1: Vec<u32>,
+    f2: Vec<u32>,
+    /// Window sums over the rows so far.
+    a1: Vec<u64>,
+    a2: Vec<u64>,
+}
+
+impl<'a> BlockSums<'a> {
+    /// `None` where the grid is not one this serves (stride ≠ 4, or a
+    /// half-width that is not a positive multiple of 4).
+    #[inline(always)]
+    fn new(
+        image: &'a GrayImage,
+        needed: &'a [bool],
+        windows: &'a [(usize, usize)],
+        (half_width, stride): (usize, usize),
+    ) -> Option<Self> {
+        if stride != BLOCK || half_width == 0 || half_width % BLOCK != 0 {
+            return None;
+        }
+        let q = half_width / BLOCK;
+        let words = image.width / BLOCK;
+        let cols = windows.len();
+        // Grid column i's window is blocks i − q .. i + q and the first
+        // column of block i + q: whole words of the row for q ≤ i < words − q.
+        let lo = q.min(cols);
+        let hi = words.saturating_sub(q).clamp(lo, cols);
+        Some(Self {
+            image,
+            needed,
+            windows,
+            q,
+            interior: (lo, hi),
+            y: 0,
+            s1: vec![0f64; cols],
+            s2: vec![0f64; cols],
+            b1: vec![0u32; words],
+            b2: vec![0u32; words],
+            f1: vec![0u32; words],
+            f2: vec![0u32; words],
+            a1: vec![0u64; cols],
+            a2: vec![0u64; cols],
+        })
+    }
+
+    /// Adds image row `y`'s window sums to the running sums.
+    #[inline(always)]
+    fn add_row(&mut self, y: usize) {
+        let row = self.image.row(y);
+        let n = self.b1.len();
+        block_sums_row(
+            &row[..BLOCK * n],
+            [&mut self.b1, &mut self.b2, &mut self.f1, &mut self.f2],
+        );
+        let (lo, hi) = self.interior;
+        if lo < hi {
+            let blocks = (&self.b1[..], &self.b2[..], &self.f1[..], &self.f2[..]);
+            let sums = (&mut self.a1[lo..hi], &mut self.a2[lo..hi]);
+            match self.q {
+                1 => add_windows::<1>(blocks, lo, sums),
+                2 => add_windows::<2>(blocks, lo, sums),
+                3 => add_windows::<3>(blocks, lo, sums),
+                4 => add_windows::<4>(blocks, lo, sums),
+                q => add_windows_any(blocks, lo, q, sums),
+            }
+        }
+        for i in (0..lo).chain(hi..self.windows.len()) {
+            let (x0, x1) = self.windows[i];
+            let px = &row[x0..x1];
+            self.a1[i] += px.iter().map(|&v| u64::from(v)).sum::<u64>();
+            self.a2[i] += px.iter().map(|&v| u64::from(v) * u64::from(v)).sum::<u64>();
+        }
+    }
+}
+
+simd_dispatch! {
+    /// One row's [`BlockSums`] blocks: for each word of `bytes`, the sum
+    /// of its four bytes and of their squares, its first byte and that
+    /// squared, into `b1`, `b2`, `f1`, `f2`. A function of its own, whose
+    /// separate slices the compiler knows do not overlap, so that it
+    /// vectorises.
+    fn block_sums_row(bytes: &[u8], out: [&mut [u32]; 4]);
+    avx2: block_sums_row_portable(bytes, out);
+    portable: block_sums_row_portable(bytes, out);
+}
+
+/// [`block_sums_row`] for any CPU; always inlined into both builds.
+#[inline(always)]
+fn block_sums_row_portable(bytes: &[u8], [b1, b2, f1, f2]: [&mut [u32]; 4]) {
+    // Each word as one `u32` (little-endian: its first byte lowest), its
+    // bytes taken apart with masks and shifts lane-wise.
+    let (words, _) = bytes.as_chunks::<BLOCK>();
+    let outs = b1
+        .iter_mut()
+        .zip(b2.iter_mut())
+        .zip(f1.iter_mut().zip(f2.iter_mut()));
+    for (((b1, b2), (f1, f2)), word) in outs.zip(words) {
+        let v = u32::from_le_bytes(*word);
+        let (p0, p1, p2, p3) = (v & 0xff, (v >> 8) & 0xff, (v >> 16) & 0xff, v >> 24);
+        *b1 = p0 + p1 + p2 + p3;
+        *b2 = p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3;
+        *f1 = p0;
+        *f2 = p0 * p0;
+    }
+}
+
+/// Adds to `a1`, `a2` (grid columns `lo..`) the sums of `v` and `v²` of
+/// the windows of `Q` blocks each side ([`BlockSums`]): `2Q` blocks from
+/// block `i − Q` and the first column of block `i + Q`. `Q` a constant,
+/// so that the block loop unrolls and the column loop vectorises.
+#[inline(always)]
+fn add_windows<const Q: usize>(
+    (b1, b2, f1, f2): (&[u32], &[u32], &[u32], &[u32]),
+    lo: usize,
+    (a1, a2): (&mut [u64], &mut [u64]),
+) {
+    let n = a1.len().min(a2.len());
+    let (b1, b2) = (&b1[lo - Q..lo + n + Q], &b2[lo - Q..lo + n + Q]);
+    let (f1, f2) = (&f1[lo + Q..lo + Q + n], &f2[lo + Q..lo + Q + n]);
+    for i in 0..n {
+        let (mut s1, mut s2) = (f1[i], f2[i]);
+        for t in 0..2 * Q {
+            s1 += b1[i + t];
+            s2 += b2[i + t];
+        }
+        a1[i] += u64::from(s1);
+        a2[i] += u64::from(s2);
+    }
+}
+
+/// [`add_windows`] for any `q`.
+fn add_windows_any(
+    (b1, b2, f1, f2): (&[u32], &[u32], &[u32], &[u32]),
+    lo: usize,
+    q: usize,
+    (a1, a2): (&mut [u64], &mut [u64]),
+) {
+    for (i, (a1, a2)) in a1.iter_mut().zip(a2.iter_mut()).enumerate() {
+        let c = lo + i;
+        let s1: u32 = f1[c + q] + b1[c - q..c + q].iter().sum::<u32>();
+        let s2: u32 = f2[c + q] + b2[c - q..c + q].iter().sum::<u32>();
+        *a1 += u64::from(s1);
+        *a2 += u64::from(s2);
+    }
+}
+
+impl RowSums for BlockSums<'_> {
+    #[inline(always)]
+    fn next_row(&mut self) -> Option<usize> {
+        let h = self.image.height;
+        while self.y <= h {
+            let y = self.y;
+            let at = self.needed.get(y).copied().unwrap_or(false);
+            if at {
+                let outs = self.s1.iter_mut().zip(self.s2.iter_mut());
+                for ((o1, o2), (&a1, &a2)) in outs.zip(self.a1.iter().zip(&self.a2)) {
+                    *o1 = exact_f64(a1);
+                    *o2 = exact_f64(a2);
+                }
+            }
+            if y < h {
+                self.add_row(y);
+            }
+            self.y += 1;
+            if at {
+                return Some(y);
+            }
+        }
+        None
+    }
+    #[inline(always)]
+    fn sums(&self) -> (&[f64], &[f64]) {
+        (&self.s1, &self.s2)
+    }
+}
+
 /// `v` as `f64`, exactly, for `v` below 2⁵² (a window's sums: below
 /// 2⁵² for any image of fewer than 2⁵² / 255² ≈ 6.9·10¹⁰ pixels): the bits
 /// of 2⁵² + v, less 2⁵². Unlike `cvtsi2sd`, which writes half a register and
@@ -274,7 +500,10 @@ impl BoxSums {
 /// Evaluated on every `stride`-th column and row without a full-resolution
 /// summed-area table: one pass down the image keeps per-column running
 /// sums of `v` and `v²`, and at the rows where boxes start or end sums
-/// them over each grid column's window (`WindowSums`); a box's sums
+/// them over each grid column's window (`WindowSums`); on the default
+/// grid (stride 4, half-width a multiple of 4) each row is summed in
+/// 4-column blocks first and the window sums run down the image per grid
+/// column instead (`BlockSums`, the same integers). A box's sums
 /// are then the difference of two such rows, for all grid columns in one
 /// vectorised loop. All sums are exact integers (the variances too: `n·q −
 /// s²`), so the map equals its definition up to the final logarithm.
@@ -382,7 +611,9 @@ fn boundary_map_portable(
     let mut scratch = RowScratch::new(cols);
     const U32_ROWS: usize = (u32::MAX / (255 * 255)) as usize;
     let fixed = (&grid_rows[..], &slot[..], k, f, &n_cols[..]);
-    if h < U32_ROWS {
+    if let Some(sums) = BlockSums::new(image, &needed, &windows, (half_width, stride)) {
+        map_rows(sums, fixed, &mut ring, &mut scratch, gain);
+    } else if h < U32_ROWS {
         let sums = WindowSums::<u32>::new(image, &needed, &windows);
         map_rows(sums, fixed, &mut ring, &mut scratch, gain);
     } else {
@@ -396,8 +627,8 @@ fn boundary_map_portable(
 /// in `ring` (indexed by the needed row's number modulo its length).
 #[inline(always)]
 #[allow(clippy::type_complexity)] // reason: the map's fixed parameters, passed through once
-fn map_rows<Q: SquareSum>(
-    mut sums: WindowSums<'_, Q>,
+fn map_rows(
+    mut sums: impl RowSums,
     (grid_rows, slot, k, f, n_cols): (&[(usize, [usize; 3])], &[usize], usize, f64, &[f64]),
     ring: &mut [[Vec<f64>; 2]],
     scratch: &mut RowScratch,
@@ -407,8 +638,9 @@ fn map_rows<Q: SquareSum>(
     let mut next = grid_rows.iter().peekable();
     while let Some(y) = sums.next_row() {
         let [r1, r2] = &mut ring[slot[y] % ring_len];
-        r1.copy_from_slice(&sums.s1);
-        r2.copy_from_slice(&sums.s2);
+        let (s1, s2) = sums.sums();
+        r1.copy_from_slice(s1);
+        r2.copy_from_slice(s2);
         // Grid rows are in order of the row their boxes end at.
         while let Some(&&(j, [ya, ym, yb])) = next.peek() {
             if yb > y {
@@ -1033,6 +1265,53 @@ mod tests {
                 assert_eq!((s1[i], s2[i]), (a, b), "row {y}, window {i}");
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The block sums of the default grid (stride 4, half-width a
+        /// multiple of 4) are exactly the generic window sums, on images
+        /// narrower than one window up to many blocks wide, with widths
+        /// that leave a partial last word.
+        #[test]
+        fn block_sums_equal_window_sums(
+            w in 1usize..80, h in 1usize..10, q in 1usize..6,
+            seed in any::<u64>(), every in 1usize..4
+        ) {
+            let img = xorshift_image(w, h, seed);
+            let r = BLOCK * q;
+            let needed: Vec<bool> = (0..=h).map(|y| y % every == 0 || y == h).collect();
+            let windows: Vec<(usize, usize)> = (0..w.div_ceil(BLOCK))
+                .map(|i| {
+                    let x = i * BLOCK;
+                    (x.saturating_sub(r), (x + r + 1).min(w))
+                })
+                .collect();
+            let mut generic = WindowSums::<u32>::new(&img, &needed, &windows);
+            let Some(mut blocks) = BlockSums::new(&img, &needed, &windows, (r, BLOCK)) else {
+                return Err(TestCaseError::fail("BlockSums refused its own grid"));
+            };
+            loop {
+                let (a, b) = (RowSums::next_row(&mut generic), blocks.next_row());
+                prop_assert_eq!(a, b);
+                if a.is_none() {
+                    break;
+                }
+                prop_assert_eq!(generic.sums(), blocks.sums(), "row {:?}", a);
+            }
+        }
+    }
+
+    /// Grids other than stride 4 with a half-width a multiple of 4 take
+    /// the generic sums.
+    #[test]
+    fn block_sums_only_for_their_grid() {
+        let img = xorshift_image(40, 8, 3);
+        let (needed, windows) = (vec![true; 9], vec![(0, 1); 10]);
+        for (r, stride) in [(8, 2), (6, 4), (0, 4), (8, 8)] {
+            assert!(BlockSums::new(&img, &needed, &windows, (r, stride)).is_none());
+        }
+        assert!(BlockSums::new(&img, &needed, &windows, (8, 4)).is_some());
     }
 
     fn step_cost(p: OutlineParams, a: Option<u32>, b: Option<u32>) -> f32 {
