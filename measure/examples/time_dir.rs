@@ -2,7 +2,8 @@
 //! decoding excluded (the frames are decoded first): `time_dir DIR [N]`
 //! takes the first N frames (default 40) of `DIR/sequences/*/frames/` in
 //! order and prints the thread CPU ms per frame, mean over the frames and
-//! the minimum of 3 rounds, for the default configuration, for
+//! the minimum of 3 rounds (and the mean of each frame's minimum over the
+//! rounds, as the OpenCV method's runs are compared), for the default configuration, for
 //! `path_canny = true` and for `outline = "curves"` (the paper's
 //! reading; `time_dir DIR N default [measure.toml]`: the default, or the
 //! given configuration, only). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
@@ -65,15 +66,29 @@ fn main() {
     println!("{} frames of {}", frames.len(), dir.display());
     for (name, cfg) in configs.iter().take(if only_default { 1 } else { 3 }) {
         let mut m = Measurer::new();
-        let best = (0..3)
+        // Each frame's CPU time in each of 3 rounds: the mean per frame of
+        // the fastest round, and the mean of each frame's fastest time
+        // (how `benches/opencv_method.py`'s runs are compared).
+        let rounds: Vec<Vec<f64>> = (0..3)
             .map(|_| {
-                let t0 = thread_cpu_ns();
-                for f in &frames {
-                    std::hint::black_box(m.measure(f, cfg));
-                }
-                (thread_cpu_ns() - t0) as f64 / frames.len() as f64 / 1e6
+                frames
+                    .iter()
+                    .map(|f| {
+                        let t0 = thread_cpu_ns();
+                        std::hint::black_box(m.measure(f, cfg));
+                        (thread_cpu_ns() - t0) as f64 / 1e6
+                    })
+                    .collect()
             })
-            .fold(f64::INFINITY, f64::min);
-        println!("{name:36} {best:6.2} ms/frame CPU");
+            .collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let best_round = rounds.iter().map(|r| mean(r)).fold(f64::INFINITY, f64::min);
+        let per_frame_min: Vec<f64> = (0..frames.len())
+            .map(|i| rounds.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min))
+            .collect();
+        println!(
+            "{name:36} {best_round:6.2} ms/frame CPU (per-frame minimum over the rounds {:.2})",
+            mean(&per_frame_min)
+        );
     }
 }

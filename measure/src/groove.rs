@@ -205,13 +205,35 @@ impl GradientAt for SobelAt<'_> {
         let img = self.0;
         let (w, h) = (img.width, img.height);
         let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        out.resize(y1 - y0, (0, 0));
+        if y0 >= 1 && y1 < h && xr < w {
+            // Rows y0 − 1 ..= y1, all inside the image: each row's three
+            // pixels from one slice of them (one bounds check a row).
+            let rows = img.data[(y0 - 1) * w..(y1 + 1) * w].chunks_exact(w);
+            let mut sums = rows.map(|r| {
+                let r = &r[xl..=xr];
+                let (l, c, rr) = (
+                    i32::from(r[0]),
+                    i32::from(r[x - xl]),
+                    i32::from(r[r.len() - 1]),
+                );
+                (rr - l, l + 2 * c + rr)
+            });
+            let (Some(mut above), Some(mut here)) = (sums.next(), sums.next()) else {
+                return;
+            };
+            for (o, below) in out.iter_mut().zip(sums) {
+                *o = (above.0 + 2 * here.0 + below.0, below.1 - above.1);
+                (above, here) = (here, below);
+            }
+            return;
+        }
         // (right − left, left + 2·centre + right) of row yy, clamped.
         let row = |yy: usize| {
             let r = img.row(yy.min(h - 1));
             let (l, c, rr) = (i32::from(r[xl]), i32::from(r[x]), i32::from(r[xr]));
             (rr - l, l + 2 * c + rr)
         };
-        out.resize(y1 - y0, (0, 0));
         Self::column_from_rows(row, y0, out);
     }
 
