@@ -470,6 +470,7 @@ fn refine_on_gradients(
     // being refined.
     let mut grads: Vec<(i32, i32)> = Vec::with_capacity(2 * reach + 3);
     let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
+    let mut peaks: Vec<usize> = Vec::with_capacity(2 * reach + 3);
     // The Sobel ridge within `reach` of row yb in column x: (row,
     // response, the strengths `gx² + gy²` of the rows above, at and below
     // it, from the column just read).
@@ -478,14 +479,26 @@ fn refine_on_gradients(
         g.column(x, lo - 1, hi + 2, &mut grads);
         resp.clear();
         resp.extend(grads.iter().map(|&d| response(d)));
-        // Local maxima: resp[i] is row lo − 1 + i.
-        let is_peak = |i: usize| resp[i] > 0 && resp[i] >= resp[i - 1] && resp[i] > resp[i + 1];
-        let peaks = || (1..resp.len() - 1).filter(|&i| is_peak(i));
-        let strongest = peaks().map(|i| resp[i]).max()?;
+        // Local maxima: resp[i] is row lo − 1 + i; collected with the
+        // strongest in one pass.
+        peaks.clear();
+        let mut strongest = 0;
+        for (i, win) in resp.windows(3).enumerate() {
+            let v = win[1];
+            if v > 0 && v >= win[0] && v > win[2] {
+                peaks.push(i + 1);
+                strongest = strongest.max(v);
+            }
+        }
+        if peaks.is_empty() {
+            return None;
+        }
         // The boundary at the top of row yb lies at yb − 0.5.
         let dist = |i: usize| ((lo - 1 + i) as f64 - (yb as f64 - 0.5)).abs();
         let mag2 = |(gx, gy): (i32, i32)| (gx * gx + gy * gy) as u32;
-        peaks()
+        peaks
+            .iter()
+            .copied()
             .filter(|&i| 2 * resp[i] >= strongest)
             .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
             .map(|i| {
@@ -740,7 +753,7 @@ fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> 
         .chain(v.iter().map(|o| o.unwrap_or(absent)))
         .chain(std::iter::repeat_n(absent, r))
         .collect();
-    let (mut from_start, mut from_end) = (padded.clone(), padded.clone());
+    let (mut from_start, mut from_end) = (padded.clone(), padded);
     for block in from_start.chunks_mut(len) {
         for i in 1..block.len() {
             block[i] = pick(block[i - 1], block[i]);
