@@ -26,6 +26,7 @@ use crate::groove::{GradientAt, SobelAt, plan_refinement};
 use crate::image::GrayImage;
 use crate::median::median_filter_into;
 use crate::outline::Traced;
+use crate::smooth::median_gaussian_into;
 
 /// Columns per tile: wide enough that the margins (2 × 7 columns with the
 /// default 5×5 median and σ = 1.4) add little, narrow enough that a tile's
@@ -52,17 +53,12 @@ impl Smoothing {
         median + kernel(self.sigma).len() / 2
     }
 
-    /// The whole frame smoothed (`median` and `out` reused, `scratch` for
-    /// the Gaussian).
-    pub fn apply_into(
-        self,
-        image: &GrayImage,
-        median: &mut GrayImage,
-        out: &mut GrayImage,
-        scratch: &mut Vec<u8>,
-    ) {
-        median_filter_into(image, self.median_size, median);
-        gaussian_blur_into(median, self.sigma, out, scratch);
+    /// The whole frame smoothed into `out` (reused; `scratch` for the
+    /// Gaussian's rows): the median's rows go straight into the Gaussian
+    /// ([`crate::smooth::median_gaussian_into`]), so the median image
+    /// never goes through memory.
+    pub fn apply_into(self, image: &GrayImage, out: &mut GrayImage, scratch: &mut Vec<u8>) {
+        median_gaussian_into(image, self.median_size, self.sigma, None, out, scratch);
     }
 }
 
@@ -222,7 +218,8 @@ impl<'a> SmoothedBand<'a> {
             crop.data.extend_from_slice(&self.raw.row(y)[x0..x1]);
         }
         let mut pixels = GrayImage::default();
-        self.smoothing.apply_into(crop, median, &mut pixels, blur);
+        median_filter_into(crop, self.smoothing.median_size, median);
+        gaussian_blur_into(median, self.smoothing.sigma, &mut pixels, blur);
         span.pixels = Some(pixels);
         span.x0 = x0;
         span.y0 = y0;
@@ -359,7 +356,7 @@ mod tests {
             let raw = frame(w, h, seed);
             let smoothing = Smoothing { median_size, sigma };
             let mut whole = GrayImage::default();
-            smoothing.apply_into(&raw, &mut GrayImage::default(), &mut whole, &mut Vec::new());
+            smoothing.apply_into(&raw, &mut whole, &mut Vec::new());
             let reference = SobelAt(&whole);
             let mut band = SmoothedBand::new(&raw, smoothing);
             for &(x, y, n) in &plans {

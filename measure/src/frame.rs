@@ -173,12 +173,10 @@ pub struct Measurer {
     pub suppressed: Suppressed,
     /// Hysteresis state: the last frame's edge map.
     pub hysteresis: Hysteresis,
-    /// The last frame after the median filter (not updated with
-    /// `outline = "path"` and `path_canny = false`, which smooths only
-    /// bands around the traced outline).
-    pub filtered: GrayImage,
-    /// The last frame after the median filter and the Gaussian (as
-    /// `filtered`).
+    /// The last frame after the median filter and the Gaussian (not
+    /// updated where only bands around the traced outline are smoothed:
+    /// `outline = "path"`, `path_canny = false` and an
+    /// `outline_map_smoothing` other than `"full"`).
     pub smoothed: GrayImage,
     /// The last frame after the Gaussian alone: the boundary map's input
     /// with `outline_map_smoothing = "gaussian"`.
@@ -221,12 +219,7 @@ impl Measurer {
             );
         }
         if whole {
-            smoothing.apply_into(
-                image,
-                &mut self.filtered,
-                &mut self.smoothed,
-                &mut self.scratch,
-            );
+            smoothing.apply_into(image, &mut self.smoothed, &mut self.scratch);
         }
         let smoothed = &self.smoothed;
         let mut in_range = true;
