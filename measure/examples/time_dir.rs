@@ -3,7 +3,9 @@
 //! takes the first N frames (default 40) of `DIR/sequences/*/frames/` in
 //! order and prints the thread CPU ms per frame, mean over the frames and
 //! the minimum of 3 rounds (and the mean of each frame's minimum over the
-//! rounds, as the OpenCV method's runs are compared), for the default configuration, for
+//! rounds, as the OpenCV method's runs are compared), with the frames
+//! decoded beforehand and with each decoded just before its measurement
+//! (as `benches/opencv_method.py` times OpenCV), for the default configuration, for
 //! `path_canny = true` and for `outline = "curves"` (the paper's
 //! reading; `time_dir DIR N default [measure.toml]`: the default, or the
 //! given configuration, only). Compare with `benches/opencv_method.py`'s per-frame `cpu_ms`
@@ -66,29 +68,46 @@ fn main() {
     println!("{} frames of {}", frames.len(), dir.display());
     for (name, cfg) in configs.iter().take(if only_default { 1 } else { 3 }) {
         let mut m = Measurer::new();
-        // Each frame's CPU time in each of 3 rounds: the mean per frame of
-        // the fastest round, and the mean of each frame's fastest time
-        // (how `benches/opencv_method.py`'s runs are compared).
-        let rounds: Vec<Vec<f64>> = (0..3)
-            .map(|_| {
-                frames
-                    .iter()
-                    .map(|f| {
-                        let t0 = thread_cpu_ns();
-                        std::hint::black_box(m.measure(f, cfg));
-                        (thread_cpu_ns() - t0) as f64 / 1e6
-                    })
-                    .collect()
-            })
-            .collect();
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let best_round = rounds.iter().map(|r| mean(r)).fold(f64::INFINITY, f64::min);
-        let per_frame_min: Vec<f64> = (0..frames.len())
-            .map(|i| rounds.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min))
-            .collect();
+        // Each frame's CPU time in each of 3 rounds, the frames decoded
+        // beforehand (80 MB for 40 frames: each one is read from memory,
+        // out of the caches) or each just before its measurement, as
+        // `benches/opencv_method.py` times OpenCV (decoding excluded both ways).
+        let mut rounds = |fresh: bool| -> Vec<Vec<f64>> {
+            (0..3)
+                .map(|_| {
+                    (0..frames.len())
+                        .map(|i| {
+                            let decoded;
+                            let f = if fresh {
+                                decoded = GrayImage::load(&files[i]).unwrap();
+                                &decoded
+                            } else {
+                                &frames[i]
+                            };
+                            let t0 = thread_cpu_ns();
+                            std::hint::black_box(m.measure(f, cfg));
+                            (thread_cpu_ns() - t0) as f64 / 1e6
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let (stored, fresh) = (rounds(false), rounds(true));
+        let [(a, b), (c, d)] = [&stored, &fresh].map(|r| summary(r));
         println!(
-            "{name:36} {best_round:6.2} ms/frame CPU (per-frame minimum over the rounds {:.2})",
-            mean(&per_frame_min)
+            "{name:36} {a:6.2} ms/frame CPU (per-frame minimum {b:.2}); each frame just decoded: {c:.2} (per-frame minimum {d:.2})"
         );
     }
+}
+
+/// The mean per frame of the fastest round, and the mean of each frame's
+/// fastest time over the rounds (how the OpenCV method's runs are compared).
+fn summary(rounds: &[Vec<f64>]) -> (f64, f64) {
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let best_round = rounds.iter().map(|r| mean(r)).fold(f64::INFINITY, f64::min);
+    let n = rounds.first().map_or(0, Vec::len);
+    let per_frame_min: Vec<f64> = (0..n)
+        .map(|i| rounds.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min))
+        .collect();
+    (best_round, mean(&per_frame_min))
 }
