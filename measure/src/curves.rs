@@ -2,21 +2,127 @@
 //! gap tolerance and remove short curves (dirt, road texture).
 //!
 //! Two edge pixels belong to the same curve when their Chebyshev distance
-//! is at most `1 + gap_px` (`gap_px = 0`: plain 8-connectivity; `gap_px`
+//! is at most `r = 1 + gap_px` (`gap_px = 0`: plain 8-connectivity; `gap_px`
 //! missing pixels may lie between two linked ones). A curve's length is
-//! its number of pixels. Linking is a union–find over the edge pixels
-//! sorted in raster order; each pixel looks forward only (its own row to
-//! the right, the next `1 + gap_px` rows within ±`1 + gap_px` columns).
+//! its number of pixels.
+//!
+//! Linking works on *row runs*: the edge pixels are sorted into raster
+//! order (a radix sort), and each row's pixels split into maximal runs
+//! whose consecutive pixels are at most `r` apart, so that a run's pixels
+//! are linked among themselves and runs of one row never are. Two runs
+//! `[a, b]` and `[a', b']` (first and last column) in rows at most `r`
+//! apart are linked exactly when their column intervals come within `r`
+//! (`a' ≤ b + r` and `a ≤ b' + r`): when the intervals overlap, a column
+//! `t` in both is within `⌊r/2⌋` of a pixel of each run (their gaps are at
+//! most `r`), and when they do not, their nearest ends are a pair of
+//! pixels. A union–find over the runs, each looking forward only (the next
+//! `r` rows), gives the curves.
 
 /// Edge pixels grouped into curves.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Curves {
     /// Raster indices of the kept edge pixels, ascending.
     pub pixels: Vec<u32>,
-    /// Curve id of each kept pixel (`0..count`).
+    /// Curve id of each kept pixel (`0..count`), numbered in the raster
+    /// order of each curve's first pixel.
     pub labels: Vec<u32>,
     /// Pixel count of each curve.
     pub lengths: Vec<u32>,
+}
+
+/// Below this many pixels the standard sort beats the radix sort's fixed
+/// cost (its digit counts).
+const RADIX_MIN: usize = 256;
+
+/// Bits per radix-sort digit: 2¹¹ counters fit in L1, and two passes cover
+/// raster indices of frames up to 4 Mpx.
+const RADIX_BITS: u32 = 11;
+
+/// Sorts `v` ascending (LSD radix sort on [`RADIX_BITS`]-bit digits above
+/// [`RADIX_MIN`] elements; `scratch` is its second buffer).
+fn sort_u32(v: &mut Vec<u32>, scratch: &mut Vec<u32>) {
+    if v.len() < RADIX_MIN {
+        v.sort_unstable();
+        return;
+    }
+    let max = v.iter().copied().fold(0, u32::max);
+    let passes = (u32::BITS - max.leading_zeros()).div_ceil(RADIX_BITS);
+    let digits = 1usize << RADIX_BITS;
+    let mask = (digits - 1) as u32;
+    scratch.clear();
+    scratch.resize(v.len(), 0);
+    let mut counts = vec![0usize; digits];
+    for pass in 0..passes {
+        let shift = pass * RADIX_BITS;
+        counts.fill(0);
+        for &p in v.iter() {
+            counts[((p >> shift) & mask) as usize] += 1;
+        }
+        // A digit all elements share leaves the order as it is.
+        if counts.contains(&v.len()) {
+            continue;
+        }
+        let mut sum = 0;
+        for c in counts.iter_mut() {
+            let k = *c;
+            *c = sum;
+            sum += k;
+        }
+        for &p in v.iter() {
+            let d = ((p >> shift) & mask) as usize;
+            scratch[counts[d]] = p;
+            counts[d] += 1;
+        }
+        std::mem::swap(v, scratch);
+    }
+}
+
+/// Row runs of sorted, distinct pixels: run `k` holds `px[start[k]..start[k + 1]]`,
+/// in row `row[k]`, from column `first[k]` to `last[k]`.
+#[derive(Debug, Default)]
+struct Runs {
+    start: Vec<u32>,
+    row: Vec<u32>,
+    first: Vec<u32>,
+    last: Vec<u32>,
+}
+
+impl Runs {
+    /// Splits `px` (ascending, distinct, in an image `width ≥ 1` wide) into
+    /// runs whose consecutive pixels are at most `radius` apart.
+    fn of(px: &[u32], width: u32, radius: u32) -> Self {
+        let mut runs = Runs::default();
+        let (mut row, mut row_start, mut row_end) = (0u32, 0u32, 0u32);
+        let mut prev_x = 0u32;
+        for (k, &p) in px.iter().enumerate() {
+            let new_row = p >= row_end;
+            if new_row {
+                // One division per occupied row.
+                row = p / width;
+                row_start = row * width;
+                row_end = row_start.saturating_add(width);
+            }
+            let x = p - row_start;
+            if new_row || x - prev_x > radius {
+                if k > 0 {
+                    runs.last.push(prev_x);
+                }
+                runs.start.push(k as u32);
+                runs.row.push(row);
+                runs.first.push(x);
+            }
+            prev_x = x;
+        }
+        if !px.is_empty() {
+            runs.last.push(prev_x);
+        }
+        runs.start.push(px.len() as u32);
+        runs
+    }
+
+    fn len(&self) -> usize {
+        self.row.len()
+    }
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -31,98 +137,91 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 /// Links `edges` (raster indices in an image `width` wide, any order) and
 /// keeps the curves with at least `min_len` pixels.
 pub fn link(edges: &[u32], width: usize, gap_px: usize, min_len: usize) -> Curves {
-    let mut px: Vec<u32> = edges.to_vec();
-    px.sort_unstable();
-    px.dedup();
-    let n = px.len();
-    if n == 0 || width == 0 {
+    if edges.is_empty() || width == 0 {
         return Curves::default();
     }
-    let radius = 1 + gap_px;
-    let w = width as u32;
+    let mut px: Vec<u32> = edges.to_vec();
+    sort_u32(&mut px, &mut Vec::new());
+    px.dedup();
+    // Widths and radii beyond u32 link every pixel of a row with the
+    // next rows' (as any radius of at least the width does).
+    let w = u32::try_from(width).unwrap_or(u32::MAX);
+    let radius = u32::try_from(gap_px.saturating_add(1)).unwrap_or(u32::MAX);
+    let runs = Runs::of(&px, w, radius);
+    let n = runs.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    // Start of each occupied row in `px`: rows are contiguous in raster order.
-    let row_of = |i: u32| i / w;
-    let last_row = row_of(px[n - 1]) as usize;
-    let mut row_start = vec![n; last_row + 2];
-    for (k, &p) in px.iter().enumerate().rev() {
-        row_start[row_of(p) as usize] = k;
-    }
-    for r in (0..=last_row).rev() {
-        if row_start[r] == n {
-            row_start[r] = row_start[r + 1];
-        }
-    }
-    // Cursors into the next `radius` rows: the first pixel at or right of
-    // x − radius. Within a row x only grows, so they only move forward.
-    let mut cursor = vec![0usize; radius + 1];
-    let mut cur_row = usize::MAX;
-    // Joins j's set to the one whose root is `*rk` (k's, kept up to date).
-    let union = |parent: &mut [u32], rk: &mut u32, j: usize| {
-        let rj = find(parent, j as u32);
-        if rj != *rk {
-            parent[rj.max(*rk) as usize] = rj.min(*rk);
-            *rk = rj.min(*rk);
-        }
-    };
-    for k in 0..n {
-        let p = px[k];
-        let (y, x) = ((p / w) as usize, (p % w) as usize);
-        if y != cur_row {
-            cur_row = y;
-            for (dy, c) in cursor.iter_mut().enumerate().skip(1) {
-                *c = row_start[(y + dy).min(last_row + 1)];
-            }
-        }
-        let mut rk = find(&mut parent, k as u32);
-        let x_lo = x.saturating_sub(radius) as u32;
-        let x_hi = (x + radius).min(width - 1) as u32;
-        // Own row: the pixels after this one, up to x + radius.
-        let row_end = y as u32 * w + x_hi;
-        for (j, &q) in px.iter().enumerate().take(row_start[y + 1]).skip(k + 1) {
-            if q > row_end {
+    // The occupied rows: `rows[i]` is the first run of the i-th; runs of a
+    // row are `rows[i]..rows[i + 1]`.
+    let mut rows: Vec<u32> = (0..n as u32)
+        .filter(|&k| k == 0 || runs.row[k as usize] != runs.row[k as usize - 1])
+        .collect();
+    rows.push(n as u32);
+    // Each pair of occupied rows at most `radius` apart: their runs,
+    // widened by `radius` to the right, are disjoint and sorted within a
+    // row, and two runs are linked exactly when the widened intervals
+    // overlap; a merge walk meets every overlapping pair.
+    for (i, row) in rows.windows(2).enumerate() {
+        let (here, y) = (row[0] as usize..row[1] as usize, runs.row[row[0] as usize]);
+        for next in rows[i + 1..].windows(2) {
+            let (there, yy) = (
+                next[0] as usize..next[1] as usize,
+                runs.row[next[0] as usize],
+            );
+            if yy - y > radius {
                 break;
             }
-            union(&mut parent, &mut rk, j);
-        }
-        for (dy, cur) in cursor.iter_mut().enumerate().skip(1) {
-            let yy = y + dy;
-            if yy > last_row {
-                break;
-            }
-            let base = yy as u32 * w;
-            let e = row_start[yy + 1];
-            let mut c = *cur;
-            while c < e && px[c] < base + x_lo {
-                c += 1;
-            }
-            *cur = c;
-            for (j, &q) in px.iter().enumerate().take(e).skip(c) {
-                if q > base + x_hi {
-                    break;
+            let (mut k, mut j) = (here.start, there.start);
+            while k < here.end && j < there.end {
+                let (end_k, end_j) = (
+                    runs.last[k].saturating_add(radius),
+                    runs.last[j].saturating_add(radius),
+                );
+                if runs.first[k] <= end_j && runs.first[j] <= end_k {
+                    let (rk, rj) = (find(&mut parent, k as u32), find(&mut parent, j as u32));
+                    // The smaller root; both runs point at it directly,
+                    // which keeps later finds short.
+                    let r = rk.min(rj);
+                    parent[rk.max(rj) as usize] = r;
+                    parent[j] = r;
+                    parent[k] = r;
                 }
-                union(&mut parent, &mut rk, j);
+                if end_k < end_j {
+                    k += 1;
+                } else {
+                    j += 1;
+                }
             }
         }
     }
+    // Curve sizes, then labels in raster order of each curve's first run.
     let mut size = vec![0u32; n];
-    let roots: Vec<u32> = (0..n as u32).map(|k| find(&mut parent, k)).collect();
-    for &r in &roots {
-        size[r as usize] += 1;
+    for k in 0..n {
+        let r = find(&mut parent, k as u32) as usize;
+        parent[k] = r as u32;
+        size[r] += runs.start[k + 1] - runs.start[k];
     }
     let mut label_of_root = vec![u32::MAX; n];
     let mut out = Curves::default();
-    for k in 0..n {
-        let r = roots[k] as usize;
-        if (size[r] as usize) < min_len {
-            continue;
-        }
-        if label_of_root[r] == u32::MAX {
+    let mut kept = 0;
+    for &r in &parent {
+        let r = r as usize;
+        if (size[r] as usize) >= min_len && label_of_root[r] == u32::MAX {
             label_of_root[r] = out.lengths.len() as u32;
             out.lengths.push(size[r]);
+            kept += size[r] as usize;
         }
-        out.pixels.push(px[k]);
-        out.labels.push(label_of_root[r]);
+    }
+    out.pixels.reserve_exact(kept);
+    out.labels.reserve_exact(kept);
+    for k in 0..n {
+        let label = label_of_root[parent[k] as usize];
+        if label == u32::MAX {
+            continue;
+        }
+        for &p in &px[runs.start[k] as usize..runs.start[k + 1] as usize] {
+            out.pixels.push(p);
+            out.labels.push(label);
+        }
     }
     out
 }
@@ -195,6 +294,72 @@ mod tests {
             for (l, g) in groups(&fast).iter().enumerate() {
                 prop_assert!(g.len() >= min_len, "curve {} too short", l);
             }
+        }
+    }
+
+    /// Edge pixels on a `width`-wide image: random pixels plus runs along
+    /// rows and columns, so that rows hold long runs, gaps of every size
+    /// and pixels that are not in any run.
+    fn arb_edges() -> impl Strategy<Value = (usize, Vec<u32>)> {
+        (1usize..200, 1usize..60).prop_flat_map(|(width, height)| {
+            let n = (width * height) as u32;
+            let strokes = prop::collection::vec((0..n, 0usize..3, 1usize..40, 1usize..4), 0..40);
+            let dots = prop::collection::vec(0..n, 0..600);
+            (strokes, dots).prop_map(move |(strokes, mut px)| {
+                for (start, dir, len, step) in strokes {
+                    let (x0, y0) = (start as usize % width, start as usize / width);
+                    for k in 0..len {
+                        let (x, y) = match dir {
+                            0 => (x0 + k * step, y0),
+                            1 => (x0, y0 + k * step),
+                            _ => (x0 + k * step, y0 + k),
+                        };
+                        if x < width && y < height {
+                            px.push((y * width + x) as u32);
+                        }
+                    }
+                }
+                (width, px)
+            })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn link_matches_naive_on_frames_with_runs(
+            (width, edges) in arb_edges(),
+            gap in 0usize..4,
+            min_len in 1usize..12,
+        ) {
+            let fast = link(&edges, width, gap, min_len);
+            prop_assert_eq!(groups(&fast), naive(&edges, width, gap, min_len));
+            // Labels are numbered in the raster order of each curve's first pixel.
+            let mut firsts = Vec::new();
+            for (&p, &l) in fast.pixels.iter().zip(&fast.labels) {
+                if l as usize == firsts.len() {
+                    firsts.push(p);
+                }
+                prop_assert!((l as usize) < firsts.len(), "label {} before its turn", l);
+            }
+            prop_assert!(fast.pixels.windows(2).all(|p| p[0] < p[1]));
+            for (l, &len) in fast.lengths.iter().enumerate() {
+                let count = fast.labels.iter().filter(|&&k| k as usize == l).count();
+                prop_assert_eq!(count, len as usize);
+            }
+        }
+
+        #[test]
+        fn radix_sort_sorts(mut v in prop::collection::vec(any::<u32>(), 0..3000), shift in 0u32..32) {
+            // Shifted right, the values use 0 to 32 bits (1 to 3 passes, and
+            // digits that every value shares).
+            for p in &mut v {
+                *p >>= shift;
+            }
+            let mut expected = v.clone();
+            expected.sort_unstable();
+            sort_u32(&mut v, &mut Vec::new());
+            prop_assert_eq!(v, expected);
         }
     }
 
