@@ -646,52 +646,59 @@ impl Hysteresis {
             -(w as isize) + 1,
             -(w as isize) - 1,
         ];
-        // Seeds: only the candidate runs whose largest strength reaches `high`.
-        let indexed = s.block_max.len() == s.candidates.len().div_ceil(SEED_BLOCK);
-        let blocks = s.candidates.len().div_ceil(SEED_BLOCK);
-        let seed_runs = (0..blocks).filter(|&b| !indexed || s.block_max[b] >= hi2);
-        let seeds = seed_runs.flat_map(|b| {
-            let r = b * SEED_BLOCK..((b + 1) * SEED_BLOCK).min(s.candidates.len());
-            s.candidates[r.clone()].iter().zip(&s.candidate_mag2[r])
-        });
-        // Below the floor the seeds are not all candidates: scan the map.
-        let below_floor = hi2 < SEED_FLOOR2;
-        // (8 keep bytes at a time, folded into bits as in NMS.)
-        let scan = if below_floor {
-            &s.keep[..n]
-        } else {
-            &s.keep[..0]
-        };
-        let scanned = scan.chunks(8).enumerate().flat_map(|(c, chunk)| {
-            let mut bytes = [0u8; 8];
-            bytes[..chunk.len()].copy_from_slice(chunk);
-            let mut bits = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
-            std::iter::from_fn(move || {
-                (bits != 0).then(|| {
-                    let i = c * 8 + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    i as u32
-                })
-            })
-        });
-        let scanned = scanned.map(|i| (i, g.mag2[i as usize]));
-        let listed = seeds.filter(|_| !below_floor).map(|(&c, &m)| (c, m));
-        for (c, m) in listed.chain(scanned) {
-            let ci = c as usize;
-            if m < hi2 || self.marks[ci] != 0 {
-                continue;
+        let Self {
+            marks,
+            edges,
+            stack,
+        } = self;
+        let (keep, mag2) = (&s.keep[..n], &g.mag2[..n]);
+        // Marks a seed, unless marked already, and everything its flood reaches.
+        let mut flood = |seed: u32| {
+            if marks[seed as usize] != 0 {
+                return;
             }
-            self.marks[ci] = 1;
-            self.edges.push(c);
-            self.stack.push(c);
-            while let Some(p) = self.stack.pop() {
+            marks[seed as usize] = 1;
+            edges.push(seed);
+            stack.push(seed);
+            while let Some(p) = stack.pop() {
                 for off in offsets {
                     // Candidates are never on the border, so p ± off is in bounds.
                     let q = (p as isize + off) as usize;
-                    if s.keep[q] != 0 && self.marks[q] == 0 && g.mag2[q] >= lo2 {
-                        self.marks[q] = 1;
-                        self.edges.push(q as u32);
-                        self.stack.push(q as u32);
+                    if keep[q] != 0 && marks[q] == 0 && mag2[q] >= lo2 {
+                        marks[q] = 1;
+                        edges.push(q as u32);
+                        stack.push(q as u32);
+                    }
+                }
+            }
+        };
+        if hi2 < SEED_FLOOR2 {
+            // Below the floor the seeds are not all candidates: scan the
+            // survivor map, 8 bytes at a time (most words are 0).
+            for (c, chunk) in keep.chunks(8).enumerate() {
+                let mut bytes = [0u8; 8];
+                bytes[..chunk.len()].copy_from_slice(chunk);
+                if u64::from_le_bytes(bytes) == 0 {
+                    continue;
+                }
+                for (j, &k) in chunk.iter().enumerate() {
+                    let i = c * 8 + j;
+                    if k != 0 && mag2[i] >= hi2 {
+                        flood(i as u32);
+                    }
+                }
+            }
+        } else {
+            // Seeds: only the candidate runs whose largest strength reaches `high`.
+            let indexed = s.block_max.len() == s.candidates.len().div_ceil(SEED_BLOCK);
+            let runs = (s.candidates.chunks(SEED_BLOCK)).zip(s.candidate_mag2.chunks(SEED_BLOCK));
+            for (b, (cands, mags)) in runs.enumerate() {
+                if indexed && s.block_max[b] < hi2 {
+                    continue;
+                }
+                for (&c, &m) in cands.iter().zip(mags) {
+                    if m >= hi2 {
+                        flood(c);
                     }
                 }
             }
@@ -892,6 +899,29 @@ mod tests {
             prop_assert_eq!(&s.hist, &hist);
             let blocks: Vec<u32> = mags.chunks(SEED_BLOCK).map(|c| *c.iter().max().unwrap()).collect();
             prop_assert_eq!(&s.block_max, &blocks);
+        }
+        #[test]
+        fn hysteresis_at_thresholds_equal_to_a_strength(img in arb_smooth_image(), pick in any::<prop::sample::Index>()) {
+            // Low thresholds exactly at survivors' strengths (lo2 = m²), the
+            // high one just above, and both at one (seeds at lo2 = hi2 = m²):
+            // the ties of the exact integer tests.
+            let g = sobel(&img);
+            let s = suppress(&g);
+            let mut strengths: Vec<u32> =
+                (0..s.keep.len()).filter(|&i| s.keep[i] != 0).map(|i| g.mag2[i]).collect();
+            strengths.sort_unstable();
+            strengths.dedup();
+            prop_assume!(!strengths.is_empty());
+            let mut hy = Hysteresis::default();
+            for k in 0..8 {
+                let m2 = f64::from(strengths[(pick.index(strengths.len()) + k) % strengths.len()]);
+                let (low, high) = ((m2 - 0.5).sqrt(), (m2 + 0.5).sqrt());
+                prop_assert_eq!(threshold_sq(low), m2 as u32);
+                for (lo, hi) in [(low, high), (low, low)] {
+                    hy.run(&g, &s, lo, hi);
+                    prop_assert_eq!(&hy.marks, &naive_canny(&img, lo, hi), "m2 {}", m2);
+                }
+            }
         }
         #[test]
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {
