@@ -21,14 +21,11 @@
 //! difference. Hysteresis follows all 8 neighbours (imageproc follows 6 of
 //! them and misses the up and up-right ones).
 //!
-//! Implementation: Sobel and NMS stream over the rows. NMS first gives
-//! each pixel a code byte — per direction, whether it is stronger than its
-//! neighbour before it; whether it is at least [`SEED_FLOOR`] strong; its
-//! quantised direction — from its own row and the row above, and then
-//! decides a row from its codes and those of the row below: the "at least
-//! the neighbour after it" half is the negation of that neighbour's own
-//! "stronger than the one before it" bit, so each pair of neighbours is
-//! compared once. The direction tests above are evaluated as
+//! Implementation: Sobel and NMS stream over the rows; a row is
+//! suppressed as soon as the row below it has its strengths. Per pixel,
+//! NMS reads all eight neighbours' strengths, selects the two along its
+//! quantised direction with bit masks (branch-free, 8 lanes of `i32`) and
+//! compares only those two. The direction tests above are evaluated as
 //! `2|gy|(|gx|+|gy|) < m²` and `2|gx|(|gx|+|gy|) < m²`, the same tests
 //! with `m² = gx² + gy²` substituted.
 
@@ -212,30 +209,6 @@ const SUB_HISTS: usize = 4;
 /// product reaches bit 56 or collides with another.
 const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
 
-/// Bits of the per-pixel NMS code ([`classify_row`]): bit `d` (0..4, in
-/// the order horizontal, vertical, 45°, 135°) is set when the pixel is
-/// strictly stronger than its neighbour *before* it along direction `d`
-/// (lower raster index); [`CODE_STRONG`] when it is at least
-/// [`SEED_FLOOR`] strong; [`CODE_HORIZONTAL`], [`CODE_VERTICAL`] and
-/// [`CODE_ANTI`] give its own quantised direction `d`. Pixel `p` survives in direction `d` when its bit `d` is
-/// set and the bit `d` of the neighbour after it (`p + d`) is not — that
-/// neighbour is then not stronger than `p`, the "at least" half of the test
-/// — so each comparison of two neighbours is made once, not twice.
-const CODE_GREATER: u8 = 0b1111;
-
-/// Code bit: strength at least [`SEED_FLOOR`].
-const CODE_STRONG: u8 = 1 << 4;
-
-/// Code bit: the gradient is within 22.5° of horizontal (compare left and right).
-const CODE_HORIZONTAL: u8 = 1 << 5;
-
-/// Code bit: the gradient is within 22.5° of vertical (compare up and down).
-const CODE_VERTICAL: u8 = 1 << 6;
-
-/// Code bit: gx and gy have opposite signs (135° when neither of the two
-/// above is set, else 45°).
-const CODE_ANTI: u8 = 1 << 7;
-
 /// `SET_BITS[b]`: the positions (0..8) of the set bits of `b`, ascending,
 /// one per byte from the lowest; the bytes after them are 0.
 const SET_BITS: [u64; 256] = {
@@ -267,12 +240,11 @@ const SET_COUNT: [u8; 256] = {
     table
 };
 
-/// Per-row scratch of NMS: the codes of the last two rows, the row's flags
+/// Per-row scratch of NMS: the row's flags
 /// of strong survivors, and its candidates and their bins before they are
 /// appended.
 #[derive(Debug)]
 struct NmsRows {
-    codes: [Vec<u8>; 2],
     strong: Vec<u8>,
     idx: Vec<u32>,
     mag: Vec<u32>,
@@ -302,7 +274,6 @@ impl NmsRows {
             s.keep.fill(0);
         }
         Self {
-            codes: [vec![0; w], vec![0; w]],
             strong: vec![0; w],
             // 8 more: a word's candidates are written 8 at a time.
             idx: vec![0; w + 8],
@@ -312,36 +283,16 @@ impl NmsRows {
         }
     }
 
-    /// Codes of row `y ≥ 1` of `g` (rows `y − 1` and `y` computed).
+    /// NMS of interior row `y` of `mag2` (the frame's strengths, rows
+    /// `y − 1 ..= y + 1` made) with its gradients `gx`, `gy`, into `s`.
     #[inline(always)]
-    fn classify(&mut self, g: &Gradients, y: usize) {
-        let w = g.width;
-        let (gx, gy) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
-        self.classify_with(&g.mag2, gx, gy, w, y);
-    }
-
-    /// [`Self::classify`] with row `y`'s gradients given as rows (`mag2`:
-    /// the whole frame's strengths, rows `y − 1` and `y` computed).
-    #[inline(always)]
-    fn classify_with(&mut self, mag2: &[u32], gx: &[i16], gy: &[i16], w: usize, y: usize) {
-        let (up, cur) = (&mag2[(y - 1) * w..y * w], &mag2[y * w..(y + 1) * w]);
-        classify_row(up, cur, &gx[..w], &gy[..w], &mut self.codes[y % 2][..w]);
-    }
-
-    /// NMS of interior row `y` (codes of rows `y` and `y + 1` made) into `s`.
-    #[inline(always)]
-    fn row(&mut self, g: &Gradients, y: usize, s: &mut Suppressed) {
-        let w = g.width;
-        let cur = &g.mag2[y * w..(y + 1) * w];
+    fn row(&mut self, mag2: &[u32], gx: &[i16], gy: &[i16], y: usize, s: &mut Suppressed) {
+        let w = gx.len();
+        let row = |y: usize| &mag2[y * w..(y + 1) * w];
+        let (up, cur, down) = (row(y - 1), row(y), row(y + 1));
         let keep = &mut s.keep[y * w..(y + 1) * w];
         let strong = &mut self.strong[..w];
-        let [c0, c1] = &self.codes;
-        let (here, below) = if y.is_multiple_of(2) {
-            (c0, c1)
-        } else {
-            (c1, c0)
-        };
-        suppress_row(&here[..w], &below[..w], keep, strong);
+        nms_row(up, cur, down, gx, gy, keep, strong);
         // Survivors: sums of at most 255 bytes in u8 (they vectorise).
         let survivors: usize = keep
             .chunks(255)
@@ -393,7 +344,9 @@ impl NmsRows {
         }
         let mag = &mut self.mag[..n];
         for (m, &i) in mag.iter_mut().zip(&idx[..n]) {
-            *m = cur[(i - row) as usize];
+            // (The clamp is a no-op, i − row < w, that spares a bounds
+            // check and lets the loop vectorise as a gather.)
+            *m = cur[((i - row) as usize).min(w - 1)];
         }
         // Histogram: the bins of the row's candidates in one vectorised
         // pass, then the counts.
@@ -442,11 +395,9 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     let (w, h) = (g.width, g.height);
     let mut rows = NmsRows::new(s, w, h);
     if w >= 3 && h >= 3 {
-        for y in 1..h {
-            rows.classify(g, y);
-            if y >= 2 {
-                rows.row(g, y - 1, s);
-            }
+        for y in 1..h - 1 {
+            let r = y * w..(y + 1) * w;
+            rows.row(&g.mag2, &g.gx[r.clone()], &g.gy[r], y, s);
         }
     }
     rows.finish(s);
@@ -483,15 +434,22 @@ pub(crate) fn sobel_suppress_into_portable(
     let mut nms = NmsRows::new(s, w, h);
     if w > 0 && h > 0 {
         let mut sobel = SobelRows::new(w);
-        let (mut gx, mut gy) = (vec![0i16; w], vec![0i16; w]);
+        // The gradients of the last two rows: row y − 1 is suppressed once
+        // row y has its strengths.
+        let (mut gx, mut gy) = (vec![0i16; 2 * w], vec![0i16; 2 * w]);
+        let slot = |y: usize| (y % 2) * w..(y % 2 + 1) * w;
         let nms_rows = w >= 3 && h >= 3;
         for y in 0..h {
-            sobel.row(image, y, &mut gx, &mut gy, &mut g.mag2[y * w..(y + 1) * w]);
-            if y >= 1 && nms_rows {
-                nms.classify_with(&g.mag2, &gx, &gy, w, y);
-            }
+            sobel.row(
+                image,
+                y,
+                &mut gx[slot(y)],
+                &mut gy[slot(y)],
+                &mut g.mag2[y * w..(y + 1) * w],
+            );
             if y >= 2 && nms_rows {
-                nms.row(g, y - 1, s);
+                let r = slot(y - 1);
+                nms.row(&g.mag2, &gx[r.clone()], &gy[r], y - 1, s);
             }
         }
     }
@@ -513,21 +471,28 @@ fn strength_bin(m2: u32) -> usize {
     b.min(HIST_BINS as i32 - 1) as usize
 }
 
-/// NMS codes of one row ([`CODE_GREATER`] and the bits after it), branch-free so
-/// that it vectorises: `up` and `cur` are the strengths of the row above
-/// and of the row, `gx`, `gy` the row's gradients. Strengths are below
-/// 2^31, so the comparisons are plain signed ones. In the two border
-/// columns only the bits that interior pixels read are made.
+/// NMS of one interior row from the strengths of the row (`cur`), of the
+/// rows above and below and the row's gradients, branch-free so that it
+/// vectorises: `keep` gets 1 for every survivor, `strong` 1 for those at
+/// least [`SEED_FLOOR`] strong; the border columns get 0. Each pixel's two
+/// neighbours along its quantised direction are selected (blends) and
+/// compared; strengths are below 2^31, so the comparisons are plain
+/// signed ones. A survivor's strength is greater than its neighbour
+/// before it, so it is above 0.
 #[inline(always)]
-fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]) {
+fn nms_row(
+    up: &[u32],
+    cur: &[u32],
+    down: &[u32],
+    gx: &[i16],
+    gy: &[i16],
+    keep: &mut [u8],
+    strong: &mut [u8],
+) {
     let w = cur.len();
-    let (up, gx, gy, code) = (&up[..w], &gx[..w], &gy[..w], &mut code[..w]);
+    let (up, down, gx, gy) = (&up[..w], &down[..w], &gx[..w], &gy[..w]);
+    let (keep, strong) = (&mut keep[..w], &mut strong[..w]);
     let n = |v: u32| v as i32;
-    // All in 32-bit lanes, narrowed once at the end: a test `a > b` is the
-    // sign of `b − a` (no overflow below 2^31), as a mask −1 or 0 — written
-    // so rather than as `bool`s, which LLVM narrows to bytes one by one at
-    // a higher cost than the tests.
-    let gt = |a: i32, b: i32| b.wrapping_sub(a) >> 31;
     for x in 1..w - 1 {
         let m = n(cur[x]);
         let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
@@ -538,52 +503,25 @@ fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]
         // With m = ax² + ay²: (ax+ay)² < 2ax² ⇔ 2·ay·(ax+ay) < m, and
         // (ax+ay)² < 2ay² ⇔ 2·ax·(ax+ay) < m (the tests of the module doc;
         // at most one holds, as their sum would give 2·ax·ay < 0).
+        // As masks (−1 or 0): a test `a > b` is the sign of `b − a` (no
+        // overflow below 2^31).
+        let gt = |a: i32, b: i32| b.wrapping_sub(a) >> 31;
         let horizontal = gt(m, ay * s2); // below 22.5°
         let vertical = gt(m, ax * s2); // above 67.5°
         let anti = (gxv ^ gyv) >> 31; // 135°, else 45°
-        let c = (gt(m, n(cur[x - 1])) & 1)
-            | (gt(m, n(up[x])) & 2)
-            | (gt(m, n(up[x - 1])) & 4)
-            | (gt(m, n(up[x + 1])) & 8)
-            | (gt(m, SEED_FLOOR2 as i32 - 1) & i32::from(CODE_STRONG))
-            | (horizontal & i32::from(CODE_HORIZONTAL))
-            | (vertical & i32::from(CODE_VERTICAL))
-            | (anti & i32::from(CODE_ANTI));
-        code[x] = c as u8;
-    }
-    let (first, last) = (n(cur[0]), n(cur[w - 1]));
-    code[0] = (u8::from(first > n(up[0])) << 1) | (u8::from(first > n(up[1])) << 3);
-    code[w - 1] = u8::from(last > n(cur[w - 2]))
-        | (u8::from(last > n(up[w - 1])) << 1)
-        | (u8::from(last > n(up[w - 2])) << 2);
-}
-
-/// NMS of one row from the codes of the row (`here`) and the row below,
-/// in byte lanes: `keep` gets 1 for every survivor, `strong` 1 for those
-/// at least [`SEED_FLOOR`] strong; the border columns get 0. A survivor's
-/// strength is greater than its neighbour before it, so it is above 0.
-#[inline(always)]
-fn suppress_row(here: &[u8], below: &[u8], keep: &mut [u8], strong: &mut [u8]) {
-    let w = here.len();
-    let (below, keep, strong) = (&below[..w], &mut keep[..w], &mut strong[..w]);
-    for x in 1..w - 1 {
-        let c = here[x];
-        // Bit d set: the neighbour after the pixel along d is stronger.
-        let after = (here[x + 1] & 1) | (below[x] & 2) | (below[x + 1] & 4) | (below[x - 1] & 8);
-        let passed = c & !after & CODE_GREATER;
-        // The pixel's own direction as one of the four bits.
-        let (h, v) = (c & CODE_HORIZONTAL != 0, c & CODE_VERTICAL != 0);
-        let diagonal = if c & CODE_ANTI != 0 { 8 } else { 4 };
-        let own = if h {
-            1
-        } else if v {
-            2
-        } else {
-            diagonal
-        };
-        let k = u8::from(passed & own != 0);
-        keep[x] = k;
-        strong[x] = k & (c >> 4);
+        let pick = |mask: i32, a: i32, b: i32| (a & mask) | (b & !mask);
+        // The neighbours before (lower raster index) and after along the
+        // direction: all eight read, then selected.
+        let diagonal_before = pick(anti, n(up[x + 1]), n(up[x - 1]));
+        let diagonal_after = pick(anti, n(down[x - 1]), n(down[x + 1]));
+        let before = pick(vertical, n(up[x]), diagonal_before);
+        let after = pick(vertical, n(down[x]), diagonal_after);
+        let before = pick(horizontal, n(cur[x - 1]), before);
+        let after = pick(horizontal, n(cur[x + 1]), after);
+        // m > before and m ≥ after (after > m fails).
+        let k = gt(m, before) & !gt(after, m);
+        keep[x] = (k & 1) as u8;
+        strong[x] = (k & gt(m, SEED_FLOOR2 as i32 - 1) & 1) as u8;
     }
     keep[0] = 0;
     keep[w - 1] = 0;
