@@ -24,7 +24,8 @@ use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::band::SmoothedBand;
 use tireeye_measure::blur::{gaussian_blur, gaussian_blur_into};
 use tireeye_measure::canny::{
-    Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
+    Gradients, Hysteresis, KEEP_SURVIVOR, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into,
+    suppress_into,
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
@@ -115,8 +116,10 @@ fn main() {
     // that a faster kernel gives bit-identical results.
     let fnv = |h: u64, v: u64| (h ^ v).wrapping_mul(0x0100_0000_01b3);
     let mut h = 0xcbf2_9ce4_8422_2325u64;
+    // (The survivor bit alone: the hash of the 0/1 map NMS wrote before
+    // keep bytes carried the strong bit too.)
     for &k in &s.keep {
-        h = fnv(h, u64::from(k));
+        h = fnv(h, u64::from(k & KEEP_SURVIVOR));
     }
     for (&c, &m) in s.candidates.iter().zip(&s.candidate_mag2) {
         h = fnv(fnv(h, u64::from(c)), u64::from(m));

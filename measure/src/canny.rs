@@ -165,7 +165,9 @@ pub struct Suppressed {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// 1 where a pixel survived NMS (strength > 0), else 0.
+    /// 0 where a pixel did not survive NMS, else [`KEEP_SURVIVOR`], plus
+    /// [`KEEP_STRONG`] where it is at least [`SEED_FLOOR`] strong (a
+    /// candidate).
     pub keep: Vec<u8>,
     /// Raster indices of the surviving pixels with strength at least
     /// [`SEED_FLOOR`], ascending: the possible hysteresis seeds.
@@ -196,6 +198,16 @@ pub const SEED_FLOOR: u32 = 8;
 
 /// `SEED_FLOOR²`.
 const SEED_FLOOR2: u32 = SEED_FLOOR * SEED_FLOOR;
+
+/// [`Suppressed::keep`] bit: the pixel survived NMS (strength > 0).
+pub const KEEP_SURVIVOR: u8 = 1;
+
+/// [`Suppressed::keep`] bit: the survivor is at least [`SEED_FLOOR`]
+/// strong. One byte holds both flags, so NMS packs its results once.
+pub const KEEP_STRONG: u8 = 2;
+
+/// The [`KEEP_STRONG`] bit of each of eight keep bytes, moved to bit 0.
+const STRONG_LANES: u64 = 0x0101_0101_0101_0101;
 
 /// Candidates per entry of the seed index (`Suppressed::block_max`).
 const SEED_BLOCK: usize = 64;
@@ -240,12 +252,10 @@ const SET_COUNT: [u8; 256] = {
     table
 };
 
-/// Per-row scratch of NMS: the row's flags
-/// of strong survivors, and its candidates and their bins before they are
-/// appended.
+/// Per-row scratch of NMS: the row's candidates and their bins before
+/// they are appended.
 #[derive(Debug)]
 struct NmsRows {
-    strong: Vec<u8>,
     idx: Vec<u32>,
     mag: Vec<u32>,
     bins: Vec<u16>,
@@ -274,7 +284,6 @@ impl NmsRows {
             s.keep.fill(0);
         }
         Self {
-            strong: vec![0; w],
             // 8 more: a word's candidates are written 8 at a time.
             idx: vec![0; w + 8],
             mag: vec![0; w],
@@ -291,28 +300,32 @@ impl NmsRows {
         let row = |y: usize| &mag2[y * w..(y + 1) * w];
         let (up, cur, down) = (row(y - 1), row(y), row(y + 1));
         let keep = &mut s.keep[y * w..(y + 1) * w];
-        let strong = &mut self.strong[..w];
-        nms_row(up, cur, down, gx, gy, keep, strong);
+        nms_row(up, cur, down, gx, gy, keep);
         // Survivors: sums of at most 255 bytes in u8 (they vectorise).
         let survivors: usize = keep
             .chunks(255)
-            .map(|c| usize::from(c.iter().fold(0u8, |a, &k| a.wrapping_add(k))))
+            .map(|c| {
+                usize::from(
+                    c.iter()
+                        .fold(0u8, |a, &k| a.wrapping_add(k & KEEP_SURVIVOR)),
+                )
+            })
             .sum();
-        // Candidates, branch-free within a 64-pixel block: 8 strong bytes
-        // (0/1) fold into 8 bits with one multiplication, a table gives the
+        // Candidates, branch-free within a 64-pixel block: the strong bits
+        // of 8 keep bytes fold into 8 bits with one multiplication, a table gives the
         // positions of the set bits, all 8 are written and the count of
         // those that are real advances the end (no unpredictable branch per
         // candidate or per word; a test per block skips the empty ones).
         let row = (y * w) as u32;
         let idx = &mut self.idx[..w + 8];
         let mut n = 0usize;
-        let mut blocks = strong.chunks_exact(64);
+        let mut blocks = keep.chunks_exact(64);
         let mut x0 = 0;
         for block in &mut blocks {
             let word = |j: usize| {
                 let mut bytes = [0u8; 8];
                 bytes.copy_from_slice(&block[8 * j..8 * j + 8]);
-                u64::from_le_bytes(bytes)
+                (u64::from_le_bytes(bytes) >> 1) & STRONG_LANES
             };
             let words = [
                 word(0),
@@ -340,7 +353,7 @@ impl NmsRows {
         }
         for (j, &b) in blocks.remainder().iter().enumerate() {
             idx[n] = row + (x0 + j) as u32;
-            n += usize::from(b);
+            n += usize::from(b >> 1);
         }
         let mag = &mut self.mag[..n];
         for (m, &i) in mag.iter_mut().zip(&idx[..n]) {
@@ -473,25 +486,18 @@ fn strength_bin(m2: u32) -> usize {
 
 /// NMS of one interior row from the strengths of the row (`cur`), of the
 /// rows above and below and the row's gradients, branch-free so that it
-/// vectorises: `keep` gets 1 for every survivor, `strong` 1 for those at
-/// least [`SEED_FLOOR`] strong; the border columns get 0. Each pixel's two
+/// vectorises: `keep` gets [`KEEP_SURVIVOR`] for every survivor, plus
+/// [`KEEP_STRONG`] for those at least [`SEED_FLOOR`] strong; the border
+/// columns get 0. Each pixel's two
 /// neighbours along its quantised direction are selected (blends) and
 /// compared; strengths are below 2^31, so the comparisons are plain
 /// signed ones. A survivor's strength is greater than its neighbour
 /// before it, so it is above 0.
 #[inline(always)]
-fn nms_row(
-    up: &[u32],
-    cur: &[u32],
-    down: &[u32],
-    gx: &[i16],
-    gy: &[i16],
-    keep: &mut [u8],
-    strong: &mut [u8],
-) {
+fn nms_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], keep: &mut [u8]) {
     let w = cur.len();
     let (up, down, gx, gy) = (&up[..w], &down[..w], &gx[..w], &gy[..w]);
-    let (keep, strong) = (&mut keep[..w], &mut strong[..w]);
+    let keep = &mut keep[..w];
     let n = |v: u32| v as i32;
     for x in 1..w - 1 {
         let m = n(cur[x]);
@@ -520,13 +526,11 @@ fn nms_row(
         let after = pick(horizontal, n(cur[x + 1]), after);
         // m > before and m ≥ after (after > m fails).
         let k = gt(m, before) & !gt(after, m);
-        keep[x] = (k & 1) as u8;
-        strong[x] = (k & gt(m, SEED_FLOOR2 as i32 - 1) & 1) as u8;
+        let strong = k & gt(m, SEED_FLOOR2 as i32 - 1);
+        keep[x] = ((k & i32::from(KEEP_SURVIVOR)) | (strong & i32::from(KEEP_STRONG))) as u8;
     }
     keep[0] = 0;
     keep[w - 1] = 0;
-    strong[0] = 0;
-    strong[w - 1] = 0;
 }
 
 /// Non-maximum suppression of `g`.
@@ -818,7 +822,10 @@ mod tests {
                 .map(|(i, _)| i as u32)
                 .collect();
             for (i, &k) in s.keep.iter().enumerate() {
-                prop_assert_eq!(k != 0, naive.binary_search(&(i as u32)).is_ok());
+                let survived = naive.binary_search(&(i as u32)).is_ok();
+                prop_assert_eq!(k & KEEP_SURVIVOR != 0, survived);
+                let strong = survived && g.mag2[i] >= SEED_FLOOR2;
+                prop_assert_eq!(k, if strong { KEEP_SURVIVOR | KEEP_STRONG } else { u8::from(survived) });
             }
             let strong: Vec<u32> = naive
                 .iter()
