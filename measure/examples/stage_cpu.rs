@@ -140,6 +140,28 @@ fn main() {
         edge_sums.push(e.len());
     }
     println!("fingerprint {h:016x}, edges at 50/100 and 3/6: {edge_sums:?}");
+    // The fused Sobel + NMS must give the separate passes' survivors, and
+    // the curves of the searched edges a fixed fingerprint.
+    let (mut g2, mut s2) = (Gradients::default(), Suppressed::default());
+    sobel_suppress_into(&smooth, &mut g2, &mut s2);
+    let fused_same = (
+        &s2.keep,
+        &s2.candidates,
+        &s2.candidate_mag2,
+        &s2.hist,
+        s2.weak,
+    ) == (&s.keep, &s.candidates, &s.candidate_mag2, &s.hist, s.weak)
+        && g2.mag2 == g.mag2;
+    let c = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
+    let mut hc = 0xcbf2_9ce4_8422_2325u64;
+    for (&p, &l) in c.pixels.iter().zip(&c.labels) {
+        hc = fnv(fnv(hc, u64::from(p)), u64::from(l));
+    }
+    println!(
+        "fused Sobel + NMS same as the separate passes: {fused_same}; curves {} ({} px), fingerprint {hc:016x}",
+        c.lengths.len(),
+        c.pixels.len()
+    );
     let op = cfg.outline_params(img.height);
     let gp = cfg.groove_params();
     let mut m = Measurer::new();

@@ -424,6 +424,7 @@ simd_dispatch! {
     /// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
     /// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
     pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed);
+    avx512: sobel_suppress_into_portable(image, g, s);
     avx2: sobel_suppress_into_portable(image, g, s);
     portable: sobel_suppress_into_portable(image, g, s);
 }
