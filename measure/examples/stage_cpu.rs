@@ -24,7 +24,8 @@ use tireeye_measure::adaptive::{SearchParams, search};
 use tireeye_measure::band::SmoothedBand;
 use tireeye_measure::blur::{gaussian_blur, gaussian_blur_into};
 use tireeye_measure::canny::{
-    Gradients, Hysteresis, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into, suppress_into,
+    Gradients, Hysteresis, KEEP_SURVIVOR, SEED_FLOOR, Suppressed, sobel_into, sobel_suppress_into,
+    suppress_into,
 };
 use tireeye_measure::curves::link;
 use tireeye_measure::groove::{SobelAt, locate_traced, plan_refinement};
@@ -115,8 +116,10 @@ fn main() {
     // that a faster kernel gives bit-identical results.
     let fnv = |h: u64, v: u64| (h ^ v).wrapping_mul(0x0100_0000_01b3);
     let mut h = 0xcbf2_9ce4_8422_2325u64;
+    // (The survivor bit alone: the hash of the 0/1 map NMS wrote before
+    // keep bytes carried the strong bit too.)
     for &k in &s.keep {
-        h = fnv(h, u64::from(k));
+        h = fnv(h, u64::from(k & KEEP_SURVIVOR));
     }
     for (&c, &m) in s.candidates.iter().zip(&s.candidate_mag2) {
         h = fnv(fnv(h, u64::from(c)), u64::from(m));
@@ -137,6 +140,28 @@ fn main() {
         edge_sums.push(e.len());
     }
     println!("fingerprint {h:016x}, edges at 50/100 and 3/6: {edge_sums:?}");
+    // The fused Sobel + NMS must give the separate passes' survivors, and
+    // the curves of the searched edges a fixed fingerprint.
+    let (mut g2, mut s2) = (Gradients::default(), Suppressed::default());
+    sobel_suppress_into(&smooth, &mut g2, &mut s2);
+    let fused_same = (
+        &s2.keep,
+        &s2.candidates,
+        &s2.candidate_mag2,
+        &s2.hist,
+        s2.weak,
+    ) == (&s.keep, &s.candidates, &s.candidate_mag2, &s.hist, s.weak)
+        && g2.mag2 == g.mag2;
+    let c = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
+    let mut hc = 0xcbf2_9ce4_8422_2325u64;
+    for (&p, &l) in c.pixels.iter().zip(&c.labels) {
+        hc = fnv(fnv(hc, u64::from(p)), u64::from(l));
+    }
+    println!(
+        "fused Sobel + NMS same as the separate passes: {fused_same}; curves {} ({} px), fingerprint {hc:016x}",
+        c.lengths.len(),
+        c.pixels.len()
+    );
     let op = cfg.outline_params(img.height);
     let gp = cfg.groove_params();
     let mut m = Measurer::new();

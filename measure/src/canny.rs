@@ -21,14 +21,11 @@
 //! difference. Hysteresis follows all 8 neighbours (imageproc follows 6 of
 //! them and misses the up and up-right ones).
 //!
-//! Implementation: Sobel and NMS stream over the rows. NMS first gives
-//! each pixel a code byte — per direction, whether it is stronger than its
-//! neighbour before it; whether it is at least [`SEED_FLOOR`] strong; its
-//! quantised direction — from its own row and the row above, and then
-//! decides a row from its codes and those of the row below: the "at least
-//! the neighbour after it" half is the negation of that neighbour's own
-//! "stronger than the one before it" bit, so each pair of neighbours is
-//! compared once. The direction tests above are evaluated as
+//! Implementation: Sobel and NMS stream over the rows; a row is
+//! suppressed as soon as the row below it has its strengths. Per pixel,
+//! NMS reads all eight neighbours' strengths, selects the two along its
+//! quantised direction with bit masks (branch-free, 8 lanes of `i32`) and
+//! compares only those two. The direction tests above are evaluated as
 //! `2|gy|(|gx|+|gy|) < m²` and `2|gx|(|gx|+|gy|) < m²`, the same tests
 //! with `m² = gx² + gy²` substituted.
 
@@ -168,7 +165,9 @@ pub struct Suppressed {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// 1 where a pixel survived NMS (strength > 0), else 0.
+    /// 0 where a pixel did not survive NMS, else [`KEEP_SURVIVOR`], plus
+    /// [`KEEP_STRONG`] where it is at least [`SEED_FLOOR`] strong (a
+    /// candidate).
     pub keep: Vec<u8>,
     /// Raster indices of the surviving pixels with strength at least
     /// [`SEED_FLOOR`], ascending: the possible hysteresis seeds.
@@ -200,6 +199,16 @@ pub const SEED_FLOOR: u32 = 8;
 /// `SEED_FLOOR²`.
 const SEED_FLOOR2: u32 = SEED_FLOOR * SEED_FLOOR;
 
+/// [`Suppressed::keep`] bit: the pixel survived NMS (strength > 0).
+pub const KEEP_SURVIVOR: u8 = 1;
+
+/// [`Suppressed::keep`] bit: the survivor is at least [`SEED_FLOOR`]
+/// strong. One byte holds both flags, so NMS packs its results once.
+pub const KEEP_STRONG: u8 = 2;
+
+/// The [`KEEP_STRONG`] bit of each of eight keep bytes, moved to bit 0.
+const STRONG_LANES: u64 = 0x0101_0101_0101_0101;
+
 /// Candidates per entry of the seed index (`Suppressed::block_max`).
 const SEED_BLOCK: usize = 64;
 
@@ -211,30 +220,6 @@ const SUB_HISTS: usize = 4;
 /// the bits 0..8: byte `i` lands on bit `56 + i`, and no other partial
 /// product reaches bit 56 or collides with another.
 const BYTE_BITS: u64 = 0x0102_0408_1020_4080;
-
-/// Bits of the per-pixel NMS code ([`classify_row`]): bit `d` (0..4, in
-/// the order horizontal, vertical, 45°, 135°) is set when the pixel is
-/// strictly stronger than its neighbour *before* it along direction `d`
-/// (lower raster index); [`CODE_STRONG`] when it is at least
-/// [`SEED_FLOOR`] strong; [`CODE_HORIZONTAL`], [`CODE_VERTICAL`] and
-/// [`CODE_ANTI`] give its own quantised direction `d`. Pixel `p` survives in direction `d` when its bit `d` is
-/// set and the bit `d` of the neighbour after it (`p + d`) is not — that
-/// neighbour is then not stronger than `p`, the "at least" half of the test
-/// — so each comparison of two neighbours is made once, not twice.
-const CODE_GREATER: u8 = 0b1111;
-
-/// Code bit: strength at least [`SEED_FLOOR`].
-const CODE_STRONG: u8 = 1 << 4;
-
-/// Code bit: the gradient is within 22.5° of horizontal (compare left and right).
-const CODE_HORIZONTAL: u8 = 1 << 5;
-
-/// Code bit: the gradient is within 22.5° of vertical (compare up and down).
-const CODE_VERTICAL: u8 = 1 << 6;
-
-/// Code bit: gx and gy have opposite signs (135° when neither of the two
-/// above is set, else 45°).
-const CODE_ANTI: u8 = 1 << 7;
 
 /// `SET_BITS[b]`: the positions (0..8) of the set bits of `b`, ascending,
 /// one per byte from the lowest; the bytes after them are 0.
@@ -267,13 +252,10 @@ const SET_COUNT: [u8; 256] = {
     table
 };
 
-/// Per-row scratch of NMS: the codes of the last two rows, the row's flags
-/// of strong survivors, and its candidates and their bins before they are
-/// appended.
+/// Per-row scratch of NMS: the row's candidates and their bins before
+/// they are appended.
 #[derive(Debug)]
 struct NmsRows {
-    codes: [Vec<u8>; 2],
-    strong: Vec<u8>,
     idx: Vec<u32>,
     mag: Vec<u32>,
     bins: Vec<u16>,
@@ -302,8 +284,6 @@ impl NmsRows {
             s.keep.fill(0);
         }
         Self {
-            codes: [vec![0; w], vec![0; w]],
-            strong: vec![0; w],
             // 8 more: a word's candidates are written 8 at a time.
             idx: vec![0; w + 8],
             mag: vec![0; w],
@@ -312,56 +292,40 @@ impl NmsRows {
         }
     }
 
-    /// Codes of row `y ≥ 1` of `g` (rows `y − 1` and `y` computed).
+    /// NMS of interior row `y` of `mag2` (the frame's strengths, rows
+    /// `y − 1 ..= y + 1` made) with its gradients `gx`, `gy`, into `s`.
     #[inline(always)]
-    fn classify(&mut self, g: &Gradients, y: usize) {
-        let w = g.width;
-        let (gx, gy) = (&g.gx[y * w..(y + 1) * w], &g.gy[y * w..(y + 1) * w]);
-        self.classify_with(&g.mag2, gx, gy, w, y);
-    }
-
-    /// [`Self::classify`] with row `y`'s gradients given as rows (`mag2`:
-    /// the whole frame's strengths, rows `y − 1` and `y` computed).
-    #[inline(always)]
-    fn classify_with(&mut self, mag2: &[u32], gx: &[i16], gy: &[i16], w: usize, y: usize) {
-        let (up, cur) = (&mag2[(y - 1) * w..y * w], &mag2[y * w..(y + 1) * w]);
-        classify_row(up, cur, &gx[..w], &gy[..w], &mut self.codes[y % 2][..w]);
-    }
-
-    /// NMS of interior row `y` (codes of rows `y` and `y + 1` made) into `s`.
-    #[inline(always)]
-    fn row(&mut self, g: &Gradients, y: usize, s: &mut Suppressed) {
-        let w = g.width;
-        let cur = &g.mag2[y * w..(y + 1) * w];
+    fn row(&mut self, mag2: &[u32], gx: &[i16], gy: &[i16], y: usize, s: &mut Suppressed) {
+        let w = gx.len();
+        let row = |y: usize| &mag2[y * w..(y + 1) * w];
+        let (up, cur, down) = (row(y - 1), row(y), row(y + 1));
         let keep = &mut s.keep[y * w..(y + 1) * w];
-        let strong = &mut self.strong[..w];
-        let [c0, c1] = &self.codes;
-        let (here, below) = if y.is_multiple_of(2) {
-            (c0, c1)
-        } else {
-            (c1, c0)
-        };
-        suppress_row(&here[..w], &below[..w], keep, strong);
+        nms_row(up, cur, down, gx, gy, keep);
         // Survivors: sums of at most 255 bytes in u8 (they vectorise).
         let survivors: usize = keep
             .chunks(255)
-            .map(|c| usize::from(c.iter().fold(0u8, |a, &k| a.wrapping_add(k))))
+            .map(|c| {
+                usize::from(
+                    c.iter()
+                        .fold(0u8, |a, &k| a.wrapping_add(k & KEEP_SURVIVOR)),
+                )
+            })
             .sum();
-        // Candidates, branch-free within a 64-pixel block: 8 strong bytes
-        // (0/1) fold into 8 bits with one multiplication, a table gives the
+        // Candidates, branch-free within a 64-pixel block: the strong bits
+        // of 8 keep bytes fold into 8 bits with one multiplication, a table gives the
         // positions of the set bits, all 8 are written and the count of
         // those that are real advances the end (no unpredictable branch per
         // candidate or per word; a test per block skips the empty ones).
         let row = (y * w) as u32;
         let idx = &mut self.idx[..w + 8];
         let mut n = 0usize;
-        let mut blocks = strong.chunks_exact(64);
+        let mut blocks = keep.chunks_exact(64);
         let mut x0 = 0;
         for block in &mut blocks {
             let word = |j: usize| {
                 let mut bytes = [0u8; 8];
                 bytes.copy_from_slice(&block[8 * j..8 * j + 8]);
-                u64::from_le_bytes(bytes)
+                (u64::from_le_bytes(bytes) >> 1) & STRONG_LANES
             };
             let words = [
                 word(0),
@@ -389,11 +353,13 @@ impl NmsRows {
         }
         for (j, &b) in blocks.remainder().iter().enumerate() {
             idx[n] = row + (x0 + j) as u32;
-            n += usize::from(b);
+            n += usize::from(b >> 1);
         }
         let mag = &mut self.mag[..n];
         for (m, &i) in mag.iter_mut().zip(&idx[..n]) {
-            *m = cur[(i - row) as usize];
+            // (The clamp is a no-op, i − row < w, that spares a bounds
+            // check and lets the loop vectorise as a gather.)
+            *m = cur[((i - row) as usize).min(w - 1)];
         }
         // Histogram: the bins of the row's candidates in one vectorised
         // pass, then the counts.
@@ -442,11 +408,9 @@ pub(crate) fn suppress_into_portable(g: &Gradients, s: &mut Suppressed) {
     let (w, h) = (g.width, g.height);
     let mut rows = NmsRows::new(s, w, h);
     if w >= 3 && h >= 3 {
-        for y in 1..h {
-            rows.classify(g, y);
-            if y >= 2 {
-                rows.row(g, y - 1, s);
-            }
+        for y in 1..h - 1 {
+            let r = y * w..(y + 1) * w;
+            rows.row(&g.mag2, &g.gx[r.clone()], &g.gy[r], y, s);
         }
     }
     rows.finish(s);
@@ -460,6 +424,7 @@ simd_dispatch! {
     /// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
     /// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
     pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed);
+    avx512: sobel_suppress_into_portable(image, g, s);
     avx2: sobel_suppress_into_portable(image, g, s);
     portable: sobel_suppress_into_portable(image, g, s);
 }
@@ -483,15 +448,22 @@ pub(crate) fn sobel_suppress_into_portable(
     let mut nms = NmsRows::new(s, w, h);
     if w > 0 && h > 0 {
         let mut sobel = SobelRows::new(w);
-        let (mut gx, mut gy) = (vec![0i16; w], vec![0i16; w]);
+        // The gradients of the last two rows: row y − 1 is suppressed once
+        // row y has its strengths.
+        let (mut gx, mut gy) = (vec![0i16; 2 * w], vec![0i16; 2 * w]);
+        let slot = |y: usize| (y % 2) * w..(y % 2 + 1) * w;
         let nms_rows = w >= 3 && h >= 3;
         for y in 0..h {
-            sobel.row(image, y, &mut gx, &mut gy, &mut g.mag2[y * w..(y + 1) * w]);
-            if y >= 1 && nms_rows {
-                nms.classify_with(&g.mag2, &gx, &gy, w, y);
-            }
+            sobel.row(
+                image,
+                y,
+                &mut gx[slot(y)],
+                &mut gy[slot(y)],
+                &mut g.mag2[y * w..(y + 1) * w],
+            );
             if y >= 2 && nms_rows {
-                nms.row(g, y - 1, s);
+                let r = slot(y - 1);
+                nms.row(&g.mag2, &gx[r.clone()], &gy[r], y - 1, s);
             }
         }
     }
@@ -513,21 +485,21 @@ fn strength_bin(m2: u32) -> usize {
     b.min(HIST_BINS as i32 - 1) as usize
 }
 
-/// NMS codes of one row ([`CODE_GREATER`] and the bits after it), branch-free so
-/// that it vectorises: `up` and `cur` are the strengths of the row above
-/// and of the row, `gx`, `gy` the row's gradients. Strengths are below
-/// 2^31, so the comparisons are plain signed ones. In the two border
-/// columns only the bits that interior pixels read are made.
+/// NMS of one interior row from the strengths of the row (`cur`), of the
+/// rows above and below and the row's gradients, branch-free so that it
+/// vectorises: `keep` gets [`KEEP_SURVIVOR`] for every survivor, plus
+/// [`KEEP_STRONG`] for those at least [`SEED_FLOOR`] strong; the border
+/// columns get 0. Each pixel's two
+/// neighbours along its quantised direction are selected (blends) and
+/// compared; strengths are below 2^31, so the comparisons are plain
+/// signed ones. A survivor's strength is greater than its neighbour
+/// before it, so it is above 0.
 #[inline(always)]
-fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]) {
+fn nms_row(up: &[u32], cur: &[u32], down: &[u32], gx: &[i16], gy: &[i16], keep: &mut [u8]) {
     let w = cur.len();
-    let (up, gx, gy, code) = (&up[..w], &gx[..w], &gy[..w], &mut code[..w]);
+    let (up, down, gx, gy) = (&up[..w], &down[..w], &gx[..w], &gy[..w]);
+    let keep = &mut keep[..w];
     let n = |v: u32| v as i32;
-    // All in 32-bit lanes, narrowed once at the end: a test `a > b` is the
-    // sign of `b − a` (no overflow below 2^31), as a mask −1 or 0 — written
-    // so rather than as `bool`s, which LLVM narrows to bytes one by one at
-    // a higher cost than the tests.
-    let gt = |a: i32, b: i32| b.wrapping_sub(a) >> 31;
     for x in 1..w - 1 {
         let m = n(cur[x]);
         let (gxv, gyv) = (i32::from(gx[x]), i32::from(gy[x]));
@@ -538,57 +510,28 @@ fn classify_row(up: &[u32], cur: &[u32], gx: &[i16], gy: &[i16], code: &mut [u8]
         // With m = ax² + ay²: (ax+ay)² < 2ax² ⇔ 2·ay·(ax+ay) < m, and
         // (ax+ay)² < 2ay² ⇔ 2·ax·(ax+ay) < m (the tests of the module doc;
         // at most one holds, as their sum would give 2·ax·ay < 0).
+        // As masks (−1 or 0): a test `a > b` is the sign of `b − a` (no
+        // overflow below 2^31).
+        let gt = |a: i32, b: i32| b.wrapping_sub(a) >> 31;
         let horizontal = gt(m, ay * s2); // below 22.5°
         let vertical = gt(m, ax * s2); // above 67.5°
         let anti = (gxv ^ gyv) >> 31; // 135°, else 45°
-        let c = (gt(m, n(cur[x - 1])) & 1)
-            | (gt(m, n(up[x])) & 2)
-            | (gt(m, n(up[x - 1])) & 4)
-            | (gt(m, n(up[x + 1])) & 8)
-            | (gt(m, SEED_FLOOR2 as i32 - 1) & i32::from(CODE_STRONG))
-            | (horizontal & i32::from(CODE_HORIZONTAL))
-            | (vertical & i32::from(CODE_VERTICAL))
-            | (anti & i32::from(CODE_ANTI));
-        code[x] = c as u8;
-    }
-    let (first, last) = (n(cur[0]), n(cur[w - 1]));
-    code[0] = (u8::from(first > n(up[0])) << 1) | (u8::from(first > n(up[1])) << 3);
-    code[w - 1] = u8::from(last > n(cur[w - 2]))
-        | (u8::from(last > n(up[w - 1])) << 1)
-        | (u8::from(last > n(up[w - 2])) << 2);
-}
-
-/// NMS of one row from the codes of the row (`here`) and the row below,
-/// in byte lanes: `keep` gets 1 for every survivor, `strong` 1 for those
-/// at least [`SEED_FLOOR`] strong; the border columns get 0. A survivor's
-/// strength is greater than its neighbour before it, so it is above 0.
-#[inline(always)]
-fn suppress_row(here: &[u8], below: &[u8], keep: &mut [u8], strong: &mut [u8]) {
-    let w = here.len();
-    let (below, keep, strong) = (&below[..w], &mut keep[..w], &mut strong[..w]);
-    for x in 1..w - 1 {
-        let c = here[x];
-        // Bit d set: the neighbour after the pixel along d is stronger.
-        let after = (here[x + 1] & 1) | (below[x] & 2) | (below[x + 1] & 4) | (below[x - 1] & 8);
-        let passed = c & !after & CODE_GREATER;
-        // The pixel's own direction as one of the four bits.
-        let (h, v) = (c & CODE_HORIZONTAL != 0, c & CODE_VERTICAL != 0);
-        let diagonal = if c & CODE_ANTI != 0 { 8 } else { 4 };
-        let own = if h {
-            1
-        } else if v {
-            2
-        } else {
-            diagonal
-        };
-        let k = u8::from(passed & own != 0);
-        keep[x] = k;
-        strong[x] = k & (c >> 4);
+        let pick = |mask: i32, a: i32, b: i32| (a & mask) | (b & !mask);
+        // The neighbours before (lower raster index) and after along the
+        // direction: all eight read, then selected.
+        let diagonal_before = pick(anti, n(up[x + 1]), n(up[x - 1]));
+        let diagonal_after = pick(anti, n(down[x - 1]), n(down[x + 1]));
+        let before = pick(vertical, n(up[x]), diagonal_before);
+        let after = pick(vertical, n(down[x]), diagonal_after);
+        let before = pick(horizontal, n(cur[x - 1]), before);
+        let after = pick(horizontal, n(cur[x + 1]), after);
+        // m > before and m ≥ after (after > m fails).
+        let k = gt(m, before) & !gt(after, m);
+        let strong = k & gt(m, SEED_FLOOR2 as i32 - 1);
+        keep[x] = ((k & i32::from(KEEP_SURVIVOR)) | (strong & i32::from(KEEP_STRONG))) as u8;
     }
     keep[0] = 0;
     keep[w - 1] = 0;
-    strong[0] = 0;
-    strong[w - 1] = 0;
 }
 
 /// Non-maximum suppression of `g`.
@@ -646,52 +589,59 @@ impl Hysteresis {
             -(w as isize) + 1,
             -(w as isize) - 1,
         ];
-        // Seeds: only the candidate runs whose largest strength reaches `high`.
-        let indexed = s.block_max.len() == s.candidates.len().div_ceil(SEED_BLOCK);
-        let blocks = s.candidates.len().div_ceil(SEED_BLOCK);
-        let seed_runs = (0..blocks).filter(|&b| !indexed || s.block_max[b] >= hi2);
-        let seeds = seed_runs.flat_map(|b| {
-            let r = b * SEED_BLOCK..((b + 1) * SEED_BLOCK).min(s.candidates.len());
-            s.candidates[r.clone()].iter().zip(&s.candidate_mag2[r])
-        });
-        // Below the floor the seeds are not all candidates: scan the map.
-        let below_floor = hi2 < SEED_FLOOR2;
-        // (8 keep bytes at a time, folded into bits as in NMS.)
-        let scan = if below_floor {
-            &s.keep[..n]
-        } else {
-            &s.keep[..0]
-        };
-        let scanned = scan.chunks(8).enumerate().flat_map(|(c, chunk)| {
-            let mut bytes = [0u8; 8];
-            bytes[..chunk.len()].copy_from_slice(chunk);
-            let mut bits = u64::from_le_bytes(bytes).wrapping_mul(BYTE_BITS) >> 56;
-            std::iter::from_fn(move || {
-                (bits != 0).then(|| {
-                    let i = c * 8 + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    i as u32
-                })
-            })
-        });
-        let scanned = scanned.map(|i| (i, g.mag2[i as usize]));
-        let listed = seeds.filter(|_| !below_floor).map(|(&c, &m)| (c, m));
-        for (c, m) in listed.chain(scanned) {
-            let ci = c as usize;
-            if m < hi2 || self.marks[ci] != 0 {
-                continue;
+        let Self {
+            marks,
+            edges,
+            stack,
+        } = self;
+        let (keep, mag2) = (&s.keep[..n], &g.mag2[..n]);
+        // Marks a seed, unless marked already, and everything its flood reaches.
+        let mut flood = |seed: u32| {
+            if marks[seed as usize] != 0 {
+                return;
             }
-            self.marks[ci] = 1;
-            self.edges.push(c);
-            self.stack.push(c);
-            while let Some(p) = self.stack.pop() {
+            marks[seed as usize] = 1;
+            edges.push(seed);
+            stack.push(seed);
+            while let Some(p) = stack.pop() {
                 for off in offsets {
                     // Candidates are never on the border, so p ± off is in bounds.
                     let q = (p as isize + off) as usize;
-                    if s.keep[q] != 0 && self.marks[q] == 0 && g.mag2[q] >= lo2 {
-                        self.marks[q] = 1;
-                        self.edges.push(q as u32);
-                        self.stack.push(q as u32);
+                    if keep[q] != 0 && marks[q] == 0 && mag2[q] >= lo2 {
+                        marks[q] = 1;
+                        edges.push(q as u32);
+                        stack.push(q as u32);
+                    }
+                }
+            }
+        };
+        if hi2 < SEED_FLOOR2 {
+            // Below the floor the seeds are not all candidates: scan the
+            // survivor map, 8 bytes at a time (most words are 0).
+            for (c, chunk) in keep.chunks(8).enumerate() {
+                let mut bytes = [0u8; 8];
+                bytes[..chunk.len()].copy_from_slice(chunk);
+                if u64::from_le_bytes(bytes) == 0 {
+                    continue;
+                }
+                for (j, &k) in chunk.iter().enumerate() {
+                    let i = c * 8 + j;
+                    if k != 0 && mag2[i] >= hi2 {
+                        flood(i as u32);
+                    }
+                }
+            }
+        } else {
+            // Seeds: only the candidate runs whose largest strength reaches `high`.
+            let indexed = s.block_max.len() == s.candidates.len().div_ceil(SEED_BLOCK);
+            let runs = (s.candidates.chunks(SEED_BLOCK)).zip(s.candidate_mag2.chunks(SEED_BLOCK));
+            for (b, (cands, mags)) in runs.enumerate() {
+                if indexed && s.block_max[b] < hi2 {
+                    continue;
+                }
+                for (&c, &m) in cands.iter().zip(mags) {
+                    if m >= hi2 {
+                        flood(c);
                     }
                 }
             }
@@ -873,7 +823,10 @@ mod tests {
                 .map(|(i, _)| i as u32)
                 .collect();
             for (i, &k) in s.keep.iter().enumerate() {
-                prop_assert_eq!(k != 0, naive.binary_search(&(i as u32)).is_ok());
+                let survived = naive.binary_search(&(i as u32)).is_ok();
+                prop_assert_eq!(k & KEEP_SURVIVOR != 0, survived);
+                let strong = survived && g.mag2[i] >= SEED_FLOOR2;
+                prop_assert_eq!(k, if strong { KEEP_SURVIVOR | KEEP_STRONG } else { u8::from(survived) });
             }
             let strong: Vec<u32> = naive
                 .iter()
@@ -892,6 +845,29 @@ mod tests {
             prop_assert_eq!(&s.hist, &hist);
             let blocks: Vec<u32> = mags.chunks(SEED_BLOCK).map(|c| *c.iter().max().unwrap()).collect();
             prop_assert_eq!(&s.block_max, &blocks);
+        }
+        #[test]
+        fn hysteresis_at_thresholds_equal_to_a_strength(img in arb_smooth_image(), pick in any::<prop::sample::Index>()) {
+            // Low thresholds exactly at survivors' strengths (lo2 = m²), the
+            // high one just above, and both at one (seeds at lo2 = hi2 = m²):
+            // the ties of the exact integer tests.
+            let g = sobel(&img);
+            let s = suppress(&g);
+            let mut strengths: Vec<u32> =
+                (0..s.keep.len()).filter(|&i| s.keep[i] != 0).map(|i| g.mag2[i]).collect();
+            strengths.sort_unstable();
+            strengths.dedup();
+            prop_assume!(!strengths.is_empty());
+            let mut hy = Hysteresis::default();
+            for k in 0..8 {
+                let m2 = f64::from(strengths[(pick.index(strengths.len()) + k) % strengths.len()]);
+                let (low, high) = ((m2 - 0.5).sqrt(), (m2 + 0.5).sqrt());
+                prop_assert_eq!(threshold_sq(low), m2 as u32);
+                for (lo, hi) in [(low, high), (low, low)] {
+                    hy.run(&g, &s, lo, hi);
+                    prop_assert_eq!(&hy.marks, &naive_canny(&img, lo, hi), "m2 {}", m2);
+                }
+            }
         }
         #[test]
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {
