@@ -228,8 +228,9 @@ trait RowSums {
     /// The next needed row `y`, its window sums in [`Self::sums`]; `None`
     /// after the last.
     fn next_row(&mut self) -> Option<usize>;
-    /// The sums of `v` and `v²` of the last row returned.
-    fn sums(&self) -> (&[f64], &[f64]);
+    /// The sums of `v` and `v²` of the last row returned, into `s1`, `s2`
+    /// (one value per window each).
+    fn sums_into(&self, s1: &mut [f64], s2: &mut [f64]);
 }
 
 impl<Q: SquareSum> RowSums for WindowSums<'_, Q> {
@@ -238,8 +239,9 @@ impl<Q: SquareSum> RowSums for WindowSums<'_, Q> {
         WindowSums::next_row(self)
     }
     #[inline(always)]
-    fn sums(&self) -> (&[f64], &[f64]) {
-        (&self.s1, &self.s2)
+    fn sums_into(&self, s1: &mut [f64], s2: &mut [f64]) {
+        s1.copy_from_slice(&self.s1);
+        s2.copy_from_slice(&self.s2);
     }
 }
 
@@ -266,8 +268,8 @@ struct BlockSums<'a> {
     /// Grid columns `lo..hi` whose windows are whole blocks.
     interior: (usize, usize),
     y: usize,
-    s1: Vec<f64>,
-    s2: Vec<f64>,
+    /// Whether row `y` (the needed row last returned) is still to be added.
+    pending: bool,
     /// The current row's block sums of `v` and `v²`, and each block's
     /// first column `v` and `v²`.
     b1: Vec<u32>,
@@ -306,8 +308,7 @@ impl<'a> BlockSums<'a> {
             q,
             interior: (lo, hi),
             y: 0,
-            s1: vec![0f64; cols],
-            s2: vec![0f64; cols],
+            pending: false,
             b1: vec![0u32; words],
             b2: vec![0u32; words],
             f1: vec![0u32; words],
@@ -422,29 +423,35 @@ impl RowSums for BlockSums<'_> {
     #[inline(always)]
     fn next_row(&mut self) -> Option<usize> {
         let h = self.image.height;
+        // The needed row returned last: its sums were read, now add it.
+        if self.pending {
+            if self.y < h {
+                self.add_row(self.y);
+            }
+            self.y += 1;
+            self.pending = false;
+        }
         while self.y <= h {
             let y = self.y;
-            let at = self.needed.get(y).copied().unwrap_or(false);
-            if at {
-                let outs = self.s1.iter_mut().zip(self.s2.iter_mut());
-                for ((o1, o2), (&a1, &a2)) in outs.zip(self.a1.iter().zip(&self.a2)) {
-                    *o1 = exact_f64(a1);
-                    *o2 = exact_f64(a2);
-                }
+            if self.needed.get(y).copied().unwrap_or(false) {
+                self.pending = true;
+                return Some(y);
             }
             if y < h {
                 self.add_row(y);
             }
             self.y += 1;
-            if at {
-                return Some(y);
-            }
         }
         None
     }
+    /// Straight from the running sums (rows `0..y`), no copy between.
     #[inline(always)]
-    fn sums(&self) -> (&[f64], &[f64]) {
-        (&self.s1, &self.s2)
+    fn sums_into(&self, s1: &mut [f64], s2: &mut [f64]) {
+        let outs = s1.iter_mut().zip(s2.iter_mut());
+        for ((o1, o2), (&a1, &a2)) in outs.zip(self.a1.iter().zip(&self.a2)) {
+            *o1 = exact_f64(a1);
+            *o2 = exact_f64(a2);
+        }
     }
 }
 
@@ -638,9 +645,7 @@ fn map_rows(
     let mut next = grid_rows.iter().peekable();
     while let Some(y) = sums.next_row() {
         let [r1, r2] = &mut ring[slot[y] % ring_len];
-        let (s1, s2) = sums.sums();
-        r1.copy_from_slice(s1);
-        r2.copy_from_slice(s2);
+        sums.sums_into(r1, r2);
         // Grid rows are in order of the row their boxes end at.
         while let Some(&&(j, [ya, ym, yb])) = next.peek() {
             if yb > y {
@@ -1297,7 +1302,15 @@ mod tests {
                 if a.is_none() {
                     break;
                 }
-                prop_assert_eq!(generic.sums(), blocks.sums(), "row {:?}", a);
+                let n = windows.len();
+                let (mut g, mut b) = ([vec![0f64; n], vec![0f64; n]], [vec![0f64; n], vec![0f64; n]]);
+                {
+                    let [g1, g2] = &mut g;
+                    generic.sums_into(g1, g2);
+                    let [b1, b2] = &mut b;
+                    blocks.sums_into(b1, b2);
+                }
+                prop_assert_eq!(&g, &b, "row {:?}", a);
             }
         }
     }
