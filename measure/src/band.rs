@@ -21,10 +21,9 @@
 
 use std::cell::RefCell;
 
-use crate::blur::{gaussian_blur_into, kernel};
+use crate::blur::kernel;
 use crate::groove::{GradientAt, SobelAt, plan_refinement};
 use crate::image::GrayImage;
-use crate::median::median_filter_into;
 use crate::outline::Traced;
 use crate::smooth::median_gaussian_into;
 
@@ -36,7 +35,7 @@ pub const TILE_COLS: usize = 64;
 /// The median and Gaussian of the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Smoothing {
-    /// Median size (3 or 5; otherwise none, as [`median_filter_into`]).
+    /// Median size (3 or 5; otherwise none, as [`crate::median::median_filter_into`]).
     pub median_size: usize,
     /// Gaussian σ in pixels (≤ 0: none).
     pub sigma: f64,
@@ -88,7 +87,6 @@ struct Span {
 #[derive(Debug, Default)]
 struct Scratch {
     crop: GrayImage,
-    median: GrayImage,
     blur: Vec<u8>,
 }
 
@@ -210,7 +208,7 @@ impl<'a> SmoothedBand<'a> {
         let (x0, x1) = widen((c0.saturating_sub(m), (c1 + m).min(w)), w);
         let (y0, y1) = (span.lo.saturating_sub(m), (span.hi + m).min(h));
         let mut s = self.scratch.borrow_mut();
-        let Scratch { crop, median, blur } = &mut *s;
+        let Scratch { crop, blur } = &mut *s;
         crop.width = x1 - x0;
         crop.height = y1 - y0;
         crop.data.clear();
@@ -218,8 +216,7 @@ impl<'a> SmoothedBand<'a> {
             crop.data.extend_from_slice(&self.raw.row(y)[x0..x1]);
         }
         let mut pixels = GrayImage::default();
-        median_filter_into(crop, self.smoothing.median_size, median);
-        gaussian_blur_into(median, self.smoothing.sigma, &mut pixels, blur);
+        self.smoothing.apply_into(crop, &mut pixels, blur);
         span.pixels = Some(pixels);
         span.x0 = x0;
         span.y0 = y0;

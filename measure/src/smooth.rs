@@ -28,19 +28,7 @@ simd_dispatch! {
     );
     avx512: median_gaussian_lanes_of::<64, 64>(image, median_size, sigma, median_out, out, scratch);
     avx2: median_gaussian_lanes_of::<32, 32>(image, median_size, sigma, median_out, out, scratch);
-    portable: median_gaussian_portable(image, median_size, sigma, median_out, out, scratch);
-}
-
-/// [`median_gaussian_into`] for any CPU (SSE2 on x86-64).
-pub(crate) fn median_gaussian_portable(
-    image: &GrayImage,
-    median_size: usize,
-    sigma: f64,
-    median_out: Option<&mut GrayImage>,
-    out: &mut GrayImage,
-    scratch: &mut Vec<u8>,
-) {
-    median_gaussian_lanes_of::<16, 32>(image, median_size, sigma, median_out, out, scratch)
+    portable: median_gaussian_lanes_of::<16, 32>(image, median_size, sigma, median_out, out, scratch);
 }
 
 /// [`median_gaussian_into`] with vectors of `LM` pixels for the median
