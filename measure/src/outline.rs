@@ -282,8 +282,9 @@ struct BlockSums<'a> {
 }
 
 impl<'a> BlockSums<'a> {
-    /// `None` where the grid is not one this serves (stride ≠ 4, or a
-    /// half-width that is not a positive multiple of 4).
+    /// `None` where the grid is not one this serves (stride ≠ 4, a
+    /// half-width that is not a positive multiple of 4, or windows so wide
+    /// that their sums of squares could pass `u32`).
     #[inline(always)]
     fn new(
         image: &'a GrayImage,
@@ -291,7 +292,13 @@ impl<'a> BlockSums<'a> {
         windows: &'a [(usize, usize)],
         (half_width, stride): (usize, usize),
     ) -> Option<Self> {
-        if stride != BLOCK || half_width == 0 || half_width % BLOCK != 0 {
+        // A window's sum of squares is added up in `u32` (`add_windows`).
+        let window_squares = (2 * half_width as u64 + 1) * 255 * 255;
+        if stride != BLOCK
+            || half_width == 0
+            || half_width % BLOCK != 0
+            || window_squares > u64::from(u32::MAX)
+        {
             return None;
         }
         let q = half_width / BLOCK;
@@ -1321,10 +1328,13 @@ mod tests {
     fn block_sums_only_for_their_grid() {
         let img = xorshift_image(40, 8, 3);
         let (needed, windows) = (vec![true; 9], vec![(0, 1); 10]);
-        for (r, stride) in [(8, 2), (6, 4), (0, 4), (8, 8)] {
+        for (r, stride) in [(8, 2), (6, 4), (0, 4), (8, 8), (33_028, 4)] {
             assert!(BlockSums::new(&img, &needed, &windows, (r, stride)).is_none());
         }
-        assert!(BlockSums::new(&img, &needed, &windows, (8, 4)).is_some());
+        // The widest windows whose sums of squares fit a `u32`, and the default.
+        for r in [33_024, 8] {
+            assert!(BlockSums::new(&img, &needed, &windows, (r, 4)).is_some());
+        }
     }
 
     fn step_cost(p: OutlineParams, a: Option<u32>, b: Option<u32>) -> f32 {
