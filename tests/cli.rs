@@ -116,6 +116,23 @@ fn render_writes_the_dataset_layout_and_a_rerun_skips_it() {
         );
         let lines = std::fs::read_to_string(dir.join("frames.jsonl")).unwrap();
         assert_eq!(lines.lines().count(), 6);
+        // calibration.json: the true K (frames.jsonl) with the error that
+        // truth.json records, read the way measure reads it.
+        let cal = tireeye_measure::Calibration::load(&dir.join("calibration.json")).unwrap();
+        let first: serde_json::Value = serde_json::from_str(lines.lines().next().unwrap()).unwrap();
+        let k = |r: usize, c: usize| first["camera"]["K"][r][c].as_f64().unwrap();
+        let e = &truth["calibration_error"];
+        let err = |key: &str| e[key].as_f64().unwrap_or_else(|| panic!("{truth}"));
+        assert!((cal.k[0][0] - k(0, 0) * (1.0 + err("focal_frac"))).abs() < 1e-9);
+        assert!((cal.k[1][1] - k(1, 1) * (1.0 + err("focal_frac"))).abs() < 1e-9);
+        assert!((cal.k[0][2] - (k(0, 2) + err("cx_px"))).abs() < 1e-9);
+        assert!((cal.k[1][2] - (k(1, 2) + err("cy_px"))).abs() < 1e-9);
+        assert!(err("focal_frac") != 0.0 && err("cx_px") != 0.0);
+        assert_eq!((cal.image_width, cal.image_height), (320, 180));
+        assert_eq!(
+            cal.tire_size,
+            truth["params"]["tire_size"].as_str().unwrap()
+        );
         for (i, line) in lines.lines().enumerate() {
             let v: serde_json::Value = serde_json::from_str(line).unwrap();
             assert_eq!(v["index"], i);

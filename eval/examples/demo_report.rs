@@ -42,6 +42,7 @@ fn outcome(
         params: BTreeMap::from([("depth_mm".into(), depth)]),
         true_depth_mm: depth,
         estimate_mm: estimate,
+        paper_estimate_mm: estimate,
         reason: missing.then(|| "no TWI pass found".into()),
         twi_heights_true_mm: vec![h_true; 6],
         passes: if missing {
@@ -55,6 +56,7 @@ fn outcome(
                 dp_px_true: dp_true,
                 twi_raise_px_true: raise * h_true / TWI_NOMINAL_HEIGHT_MM,
                 twi_height_true_mm: h_true,
+                exact: None,
             }]
         },
         frames: (0..30)

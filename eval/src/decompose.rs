@@ -22,6 +22,12 @@
 //! | `perspective_timing_mm` | `C − D` | the formula itself on perfect pixels: grazing-ray perspective, and a TWI frame chosen off the raise's peak |
 //! | `remainder_mm` | `E − A` | what the estimator does beyond the formula on the reported passes (aggregation, filtering, rounding) |
 //!
+//! With `method = "exact"` the same parts hold with `F` the grazing-ray
+//! solution ([`tireeye_measure::exact`]) on the pass's angles instead of
+//! Eq. (3) on its pixels ([`crate::ExactAngles`]): `C − D` is then what
+//! the exact geometry leaves from perfect pixels (the TWI frame's timing,
+//! the calibration's error, the tread radius taken from the ISO size).
+//!
 //! The four parts add up to `E − D` exactly (a telescoping sum), so their
 //! means over a scenario add up to its bias. The pixel errors `dp̂ − dp` and
 //! `ĥ − r` are reported as well (mean over passes, px).
@@ -34,6 +40,24 @@ use crate::{SequenceOutcome, TWI_NOMINAL_HEIGHT_MM};
 /// The paper's calibration: depth = TWI height · dp / raise.
 pub fn twi_formula_mm(twi_height_mm: f64, dp_px: f64, raise_px: f64) -> f64 {
     twi_height_mm * dp_px / raise_px
+}
+
+/// The method's depth for one pass with TWI height `twi_mm`, from the
+/// analytic (`analytic`) or the estimated values: Eq. (3) on pixels, or the
+/// grazing-ray solution on angles where the pass has them (NaN where that
+/// has no solution).
+fn pass_depth_mm(p: &crate::TwiPass, twi_mm: f64, analytic: bool) -> f64 {
+    match (&p.exact, analytic) {
+        (Some(e), false) => exact_mm(e.outer_radius_mm, twi_mm, e.floor_rad_est, e.twi_rad_est),
+        (Some(e), true) => exact_mm(e.outer_radius_mm, twi_mm, e.floor_rad_true, e.twi_rad_true),
+        (None, false) => twi_formula_mm(twi_mm, p.dp_px_est, p.h_twi_px_est),
+        (None, true) => twi_formula_mm(twi_mm, p.dp_px_true, p.twi_raise_px_true),
+    }
+}
+
+fn exact_mm(outer_radius_mm: f64, twi_mm: f64, floor_rad: f64, twi_rad: f64) -> f64 {
+    tireeye_measure::exact::solve_iso(outer_radius_mm, twi_mm, floor_rad, twi_rad)
+        .map_or(f64::NAN, |s| s.depth_mm)
 }
 
 /// One sequence's error split into parts (see the module doc).
@@ -82,9 +106,9 @@ pub fn decompose_with(outcome: &SequenceOutcome, nominal_twi_mm: f64) -> Option<
     }
     let k = outcome.passes.len() as f64;
     let mean = |f: &dyn Fn(&crate::TwiPass) -> f64| outcome.passes.iter().map(f).sum::<f64>() / k;
-    let a = mean(&|p| twi_formula_mm(nominal_twi_mm, p.dp_px_est, p.h_twi_px_est));
-    let a_true_h = mean(&|p| twi_formula_mm(p.twi_height_true_mm, p.dp_px_est, p.h_twi_px_est));
-    let c = mean(&|p| twi_formula_mm(p.twi_height_true_mm, p.dp_px_true, p.twi_raise_px_true));
+    let a = mean(&|p| pass_depth_mm(p, nominal_twi_mm, false));
+    let a_true_h = mean(&|p| pass_depth_mm(p, p.twi_height_true_mm, false));
+    let c = mean(&|p| pass_depth_mm(p, p.twi_height_true_mm, true));
     let parts = Decomposition {
         total_mm: estimate - outcome.true_depth_mm,
         edge_localisation_mm: a_true_h - c,
@@ -188,6 +212,7 @@ mod tests {
             dp_px_true: dp,
             twi_raise_px_true: r,
             twi_height_true_mm: h,
+            exact: None,
         }
     }
 
@@ -202,6 +227,33 @@ mod tests {
         assert!(d.edge_localisation_mm.abs() < 1e-12);
         assert!(d.twi_tolerance_mm.abs() < 1e-12);
         assert!(d.remainder_mm.abs() < 1e-12);
+    }
+
+    #[test]
+    fn exact_angles_leave_no_perspective_part() {
+        // 6 mm groove, tread 316.4 mm (ISO 318.4 worn by 2 mm), camera
+        // 120 mm above its front: closed-form grazing angles. Perfect
+        // angles leave nothing; a 1e-5 rad floor error is edge localisation.
+        let (outer, r, d, h) = (318.4_f64, 316.4_f64, 6.0, 1.6);
+        let c = r.hypot(120.0);
+        let ray = |rho: f64| (r / c).asin() - (rho / c).asin();
+        let (floor, twi) = (ray(r - d), ray(r - d + h));
+        let mut p = pass(75.0, 16.0, 75.0, 16.0, h);
+        p.exact = Some(crate::ExactAngles {
+            outer_radius_mm: outer,
+            floor_rad_est: floor + 1e-5,
+            twi_rad_est: twi,
+            floor_rad_true: floor,
+            twi_rad_true: twi,
+        });
+        let est = tireeye_measure::exact::solve_iso(outer, h, floor + 1e-5, twi).unwrap();
+        let mut s = sequence("setup-i", 0, d, Some(est.depth_mm));
+        s.passes = vec![p];
+        let parts = decompose(&s).unwrap();
+        assert!(parts.perspective_timing_mm.abs() < 1e-6, "{parts:?}");
+        assert!(parts.remainder_mm.abs() < 1e-9 && parts.twi_tolerance_mm.abs() < 1e-9);
+        assert!((parts.edge_localisation_mm - (est.depth_mm - d)).abs() < 1e-6);
+        assert!(parts.edge_localisation_mm.abs() > 1e-3, "{parts:?}");
     }
 
     #[test]

@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 
 use tireeye_measure::dataset::{Results, SequenceResult};
 use tireeye_measure::sequence::PassEstimate;
+use tireeye_measure::{Calibration, Method, reading_angle};
 use tireeye_sim::truth::{FrameTruth, SequenceTruth};
 
 use crate::{EvalError, FrameOutcome, SequenceOutcome, TwiPass};
@@ -39,6 +40,8 @@ pub struct SequenceTruthFiles {
     pub truth: SequenceTruth,
     /// `frames.jsonl`, in index order.
     pub frames: Vec<FrameTruth>,
+    /// `calibration.json`, where the dataset has one.
+    pub calibration: Option<Calibration>,
 }
 
 fn dataset_error(path: &Path, message: impl Into<String>) -> EvalError {
@@ -107,7 +110,18 @@ pub fn read_sequence_truth(seq_dir: &Path) -> Result<SequenceTruthFiles, EvalErr
             ),
         ));
     }
-    Ok(SequenceTruthFiles { id, truth, frames })
+    let cal_path = Calibration::path_in(seq_dir);
+    let calibration = if cal_path.is_file() {
+        Some(Calibration::load(&cal_path).map_err(|e| dataset_error(&cal_path, e.to_string()))?)
+    } else {
+        None
+    };
+    Ok(SequenceTruthFiles {
+        id,
+        truth,
+        frames,
+        calibration,
+    })
 }
 
 /// Reads every sequence's truth under `dataset/sequences`, in folder order.
@@ -184,6 +198,7 @@ fn join_pass(
     result: &SequenceResult,
     truth: &SequenceTruthFiles,
     adjacent_frames: usize,
+    method: Method,
 ) -> Result<Option<TwiPass>, String> {
     let (Some(dp_px_est), Some(h_twi_px_est)) = (pass.dp_px, pass.h_twi_px) else {
         return Ok(None);
@@ -251,6 +266,17 @@ fn join_pass(
     }
     let twi_height_true_mm =
         passing_twi_height(&truth.truth, tf).ok_or("no TWI on the centred groove")?;
+    let exact = match (method, &truth.calibration) {
+        (Method::Exact, Some(cal)) => Some(exact_angles(
+            cal,
+            result,
+            truth,
+            &pass.adjacent_frames,
+            twi_frame,
+        )?),
+        (Method::Exact, None) => return Err("exact method without calibration.json".into()),
+        (Method::Paper, _) => None,
+    };
     Ok(Some(TwiPass {
         dp_frame: dp_frame as u32,
         twi_frame: twi_frame as u32,
@@ -259,7 +285,53 @@ fn join_pass(
         dp_px_true,
         twi_raise_px_true: tf.twi_raise_px,
         twi_height_true_mm,
+        exact,
     }))
+}
+
+/// The grazing-ray angles of a pass (see [`crate::ExactAngles`]): the
+/// measured ones as measure reads them ([`reading_angle`], median over the
+/// adjacent frames), the analytic ones from `frames.jsonl`'s outline
+/// points through the same calibration.
+fn exact_angles(
+    cal: &Calibration,
+    result: &SequenceResult,
+    truth: &SequenceTruthFiles,
+    adjacent: &[usize],
+    twi_frame: usize,
+) -> Result<crate::ExactAngles, String> {
+    let measured = |i: usize| {
+        result
+            .frames
+            .iter()
+            .find(|f| f.index == i as u64)
+            .and_then(|f| reading_angle(&f.measurement, cal))
+    };
+    let analytic = |i: usize| {
+        truth.frames.get(i).map(|f| {
+            let ([ut, vt], [uf, vf]) = (f.tread_line_px, f.floor_line_px);
+            (cal.grazing_angle(uf, vf) - cal.grazing_angle(ut, vt)).abs()
+        })
+    };
+    let mut est: Vec<f64> = adjacent.iter().filter_map(|&i| measured(i)).collect();
+    est.sort_by(f64::total_cmp);
+    let n = est.len();
+    let floor_rad_est = match n {
+        0 => return Err("no measured adjacent frame for the exact angles".into()),
+        _ if n % 2 == 1 => est[n / 2],
+        _ => 0.5 * (est[n / 2 - 1] + est[n / 2]),
+    };
+    let floor_true: Vec<f64> = adjacent.iter().filter_map(|&i| analytic(i)).collect();
+    Ok(crate::ExactAngles {
+        outer_radius_mm: cal
+            .tire()
+            .map(|t| t.outer_radius_mm())
+            .ok_or("calibration without a tire size")?,
+        floor_rad_est,
+        twi_rad_est: measured(twi_frame).ok_or("TWI frame not measured")?,
+        floor_rad_true: mean(&floor_true).ok_or("no analytic adjacent frame")?,
+        twi_rad_true: analytic(twi_frame).ok_or("TWI frame not in frames.jsonl")?,
+    })
 }
 
 /// Joins one sequence's truth and result (already matched by id).
@@ -268,6 +340,7 @@ pub fn join_sequence(
     truth: &SequenceTruthFiles,
     result: &SequenceResult,
     adjacent_frames: usize,
+    method: Method,
 ) -> Result<SequenceOutcome, EvalError> {
     let seq_path = PathBuf::from("sequences").join(&truth.id);
     let by_index: BTreeMap<u64, &tireeye_measure::dataset::FrameResult> =
@@ -309,7 +382,7 @@ pub fn join_sequence(
     let mut passes = Vec::new();
     if result.depth_mm.is_some() {
         for p in result.passes.iter().filter(|p| p.accepted) {
-            match join_pass(p, result, truth, adjacent_frames) {
+            match join_pass(p, result, truth, adjacent_frames, method) {
                 Ok(Some(tp)) => passes.push(tp),
                 Ok(None) => {}
                 Err(note) => notes.push(note),
@@ -326,6 +399,7 @@ pub fn join_sequence(
         params: sequence_params(&truth.truth),
         true_depth_mm: truth.truth.depth_mm,
         estimate_mm: result.depth_mm,
+        paper_estimate_mm: result.depth_paper_mm,
         reason: (!notes.is_empty()).then(|| notes.join("; ")),
         twi_heights_true_mm: groove
             .map(|g| g.twis.iter().map(|t| t.height_mm).collect())
@@ -368,7 +442,15 @@ pub fn join_dataset(
     truth
         .iter()
         .zip(&results.sequences)
-        .map(|(t, r)| join_sequence(scenario, t, r, results.config.twi_adjacent_frames))
+        .map(|(t, r)| {
+            join_sequence(
+                scenario,
+                t,
+                r,
+                results.config.twi_adjacent_frames,
+                results.config.method,
+            )
+        })
         .collect()
 }
 

@@ -17,4 +17,4 @@ pub mod run;
 pub mod tune;
 
 pub use error::EvalError;
-pub use outcome::{FrameOutcome, SequenceOutcome, TWI_NOMINAL_HEIGHT_MM, TwiPass};
+pub use outcome::{ExactAngles, FrameOutcome, SequenceOutcome, TWI_NOMINAL_HEIGHT_MM, TwiPass};

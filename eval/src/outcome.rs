@@ -44,6 +44,11 @@ pub struct SequenceOutcome {
     pub true_depth_mm: f64,
     /// The method's estimate, mm; `None` when it gave none.
     pub estimate_mm: Option<f64>,
+    /// The paper's Eq. (3) on the same accepted passes, mm (measure's
+    /// `depth_paper_mm`; equal to `estimate_mm` with `method = "paper"`).
+    /// `None` in results without it.
+    #[serde(default)]
+    pub paper_estimate_mm: Option<f64>,
     /// Why there is no estimate (or a warning beside one), from measure.
     pub reason: Option<String>,
     /// True heights of every TWI on the tire, mm (truth.json).
@@ -74,6 +79,27 @@ pub struct TwiPass {
     pub twi_raise_px_true: f64,
     /// True height of the TWI that caused this pass, mm.
     pub twi_height_true_mm: f64,
+    /// With `method = "exact"`: the grazing-ray angles of the same frames
+    /// (estimated and analytic), so the decomposition applies the exact
+    /// solution instead of Eq. (3); `None` for the paper's method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exact: Option<ExactAngles>,
+}
+
+/// A pass's grazing-ray angles for `method = "exact"`, radians, from the
+/// sequence's `calibration.json` (the intrinsics the method used).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ExactAngles {
+    /// The tire's ISO outer radius, mm.
+    pub outer_radius_mm: f64,
+    /// Estimated tread → floor angle: median over the adjacent frames.
+    pub floor_rad_est: f64,
+    /// Estimated tread → TWI-top angle at `twi_frame`.
+    pub twi_rad_est: f64,
+    /// Analytic tread → floor angle: mean over the adjacent frames.
+    pub floor_rad_true: f64,
+    /// Analytic tread → raised-floor angle at `twi_frame`.
+    pub twi_rad_true: f64,
 }
 
 /// A perceived floor further than this from the rubber's counts as occluded, px
@@ -256,6 +282,7 @@ pub(crate) mod fixtures {
                 dp_px_true: dp_true,
                 twi_raise_px_true: raise_true,
                 twi_height_true_mm: TWI_NOMINAL_HEIGHT_MM,
+                exact: None,
             }],
             None => vec![],
         };
@@ -278,6 +305,7 @@ pub(crate) mod fixtures {
             params: BTreeMap::from([("depth_mm".to_owned(), truth)]),
             true_depth_mm: truth,
             estimate_mm: estimate,
+            paper_estimate_mm: estimate,
             reason: if estimate.is_none() {
                 Some("no TWI found".to_owned())
             } else {

@@ -236,6 +236,11 @@ pub struct ScenarioReport {
     pub frame: FrameMetrics,
     /// Timing.
     pub timing: TimingReport,
+    /// The paper's Eq. (3) on the same accepted TWI passes as `metrics`
+    /// (the same frames; equal to `metrics` with `method = "paper"`), so
+    /// every report shows the paper's method beside the configured one.
+    #[serde(default)]
+    pub paper_formula: Option<MmMetrics>,
     /// Error decomposition ([`crate::decompose`]).
     pub decomposition: DecompositionSummary,
     /// The paper's setup matched by name (`I`, `II`, `III`).
@@ -315,6 +320,21 @@ fn cells_of(run: &ScenarioRun) -> Vec<(String, Vec<&SequenceOutcome>)> {
     cells
 }
 
+/// The sequence figures of the paper's Eq. (3) on the same passes
+/// ([`SequenceOutcome::paper_estimate_mm`]).
+fn paper_formula_stats(outcomes: &[SequenceOutcome]) -> crate::metrics::ErrorStats {
+    let paper: Vec<SequenceOutcome> = outcomes
+        .iter()
+        .map(|o| SequenceOutcome {
+            estimate_mm: o.paper_estimate_mm,
+            passes: Vec::new(),
+            frames: Vec::new(),
+            ..o.clone()
+        })
+        .collect();
+    sequence_stats(&paper)
+}
+
 /// Scores one scenario (outcomes must be valid).
 fn scenario_report(run: &ScenarioRun) -> ScenarioReport {
     let cells = cells_of(run)
@@ -343,6 +363,7 @@ fn scenario_report(run: &ScenarioRun) -> ScenarioReport {
         metrics: sequence_stats(&run.outcomes).into(),
         frame: frame_metrics(&run.outcomes),
         timing: run.timing.into(),
+        paper_formula: Some(paper_formula_stats(&run.outcomes).into()),
         decomposition: summarise(&run.outcomes),
         paper_setup: paper.map(|(s, _)| s.to_owned()),
         paper_mae_mm: paper.map(|(_, m)| m),
@@ -514,8 +535,15 @@ pub fn summary_table(report: &Report) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>16}",
-        "scenario", "sequences", "coverage", "MAE mm", "P95 mm", "bias mm", "paper MAE mm"
+        "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
+        "scenario",
+        "sequences",
+        "coverage",
+        "MAE mm",
+        "P95 mm",
+        "bias mm",
+        "Eq. 3 MAE mm",
+        "paper MAE mm"
     );
     for s in &report.scenarios {
         let paper = match (&s.paper_setup, s.paper_mae_mm) {
@@ -524,13 +552,14 @@ pub fn summary_table(report: &Report) -> String {
         };
         let _ = writeln!(
             t,
-            "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>16}",
+            "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
             s.name,
             s.sequences,
             pct(s.metrics.coverage),
             fmt(s.metrics.mae_mm, 3),
             fmt(s.metrics.p95_abs_mm, 3),
             fmt(s.metrics.bias_mm, 3),
+            fmt(s.paper_formula.and_then(|m| m.mae_mm), 3),
             paper
         );
     }
@@ -742,6 +771,23 @@ fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table
          LoA = bias ± 1.96 sd (Bland–Altman). The paper's MAE is for its setup with real tires."
             .to_owned(),
         summary,
+    ));
+    let mut eq3 = Table {
+        header: metric_header("scenario", "sequences"),
+        rows: vec![],
+    };
+    for s in &report.scenarios {
+        if let Some(m) = &s.paper_formula {
+            eq3.rows.push(metric_row(&s.name, s.sequences, m));
+        }
+    }
+    out.push((
+        "The paper's Eq. (3) on the same passes".to_owned(),
+        "d = 1.6 mm · dp / (dp − dp_min) on the TWI passes the configured method accepted \
+         (the same frames and pixels): with method = \"paper\" this equals the table above; \
+         with method = \"exact\" it shows what the grazing-ray geometry gains."
+            .to_owned(),
+        eq3,
     ));
     let mut frames = Table {
         header: metric_header("scenario", "frames"),

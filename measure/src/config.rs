@@ -11,13 +11,26 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MeasureError;
 
-/// The depth formula. Only the paper's exists so far.
+/// The depth formula applied to a TWI pass.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// `d = 1.6 mm · dp / (dp − dp_min)` exactly as the paper's Eq. (3).
+    /// Needs no calibration; over-reads from perfect pixels by the
+    /// perspective of the tangent view (DESIGN.md, "Perspective").
     #[default]
     Paper,
+    /// Depth from the three grazing rays (tread, floor, TWI top) with the
+    /// camera's intrinsics and the tire's ISO size from each sequence's
+    /// `calibration.json` ([`crate::exact`]): no perspective bias.
+    Exact,
+}
+
+impl Method {
+    /// Whether the method reads `calibration.json`.
+    pub fn needs_calibration(self) -> bool {
+        matches!(self, Self::Exact)
+    }
 }
 
 /// The shape fitted to the outline points of the ribs adjoining the groove.
@@ -77,7 +90,8 @@ pub enum OutlineMode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasureConfig {
-    /// Depth formula; `"paper"`.
+    /// Depth formula: `"paper"` (Eq. 3) or `"exact"` (grazing rays, needs
+    /// each sequence's `calibration.json`).
     pub method: Method,
     /// Median filter window: 3, 5, or 0/1 for none. Default 5: the paper's
     /// larger window removes road grain that a 3×3 leaves as edge fragments.

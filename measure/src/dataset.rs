@@ -1,6 +1,9 @@
 //! `tireeye measure DIR`: every frame of `DIR/sequences/*/frames/*.{png,jpg,jpeg}`
-//! (nothing else is read), measured in parallel with rayon, then one TWI
-//! estimate per sequence. Files that cannot be used (empty, corrupt, a name
+//! and, for methods that need it (`method = "exact"`), each sequence's
+//! `calibration.json` (nothing else is read), measured in parallel with
+//! rayon, then one TWI estimate per sequence. A needed calibration that is
+//! missing or malformed stops the run before any frame is measured, with
+//! an error naming the file and the key. Files that cannot be used (empty, corrupt, a name
 //! that is not a frame number) and gaps in the frame numbering are listed in
 //! the results with their reason, warned about on stderr and skipped.
 
@@ -10,11 +13,12 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::calibration::Calibration;
 use crate::config::MeasureConfig;
 use crate::error::MeasureError;
 use crate::frame::{FrameMeasurement, Measurer};
 use crate::image::{FrameLoader, GrayImage};
-use crate::sequence::{PassEstimate, SequenceReason, measure_sequence, select_track};
+use crate::sequence::{PassEstimate, SequenceReason, measure_sequence_with, select_track};
 
 /// Image file extensions read, lower case.
 const EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
@@ -38,6 +42,10 @@ pub struct SequenceResult {
     pub id: String,
     /// Estimated depth in mm, or null with `reason`.
     pub depth_mm: Option<f64>,
+    /// The paper's Eq. (3) over the same accepted passes, mm (equal to
+    /// `depth_mm` with `method = "paper"`).
+    #[serde(default)]
+    pub depth_paper_mm: Option<f64>,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Frame indices (from the file names) of the TWI frames found.
@@ -136,6 +144,7 @@ pub fn measure_dataset(
         return Err(MeasureError::MissingDir { path: seq_root });
     }
     let mut ids: Vec<String> = Vec::new();
+    let mut calibrations: Vec<Option<Calibration>> = Vec::new();
     let mut jobs: Vec<Job> = Vec::new();
     let mut issues: Vec<FileIssue> = Vec::new();
     for seq_dir in sorted_entries(&seq_root)? {
@@ -148,6 +157,11 @@ pub fn measure_dataset(
             .unwrap_or_default();
         let s = ids.len();
         ids.push(id.clone());
+        calibrations.push(if config.method.needs_calibration() {
+            Some(Calibration::load(&Calibration::path_in(&seq_dir))?)
+        } else {
+            None
+        });
         let frames_dir = seq_dir.join("frames");
         let entries = match sorted_entries(&frames_dir) {
             Ok(e) => e,
@@ -250,7 +264,8 @@ pub fn measure_dataset(
     let sequences = ids
         .into_iter()
         .zip(per_seq)
-        .map(|(id, mut frames)| {
+        .zip(calibrations)
+        .map(|((id, mut frames), calibration)| {
             let fm: Vec<FrameMeasurement> = frames.iter().map(|f| f.measurement.clone()).collect();
             // Each frame as read on the sequence's track (the same
             // selection `measure_sequence` makes, so it switches nothing more).
@@ -258,7 +273,7 @@ pub fn measure_dataset(
             for (f, m) in frames.iter_mut().zip(&fm) {
                 f.measurement = m.clone();
             }
-            let est = measure_sequence(&fm, config);
+            let est = measure_sequence_with(&fm, config, calibration.as_ref());
             let to_index = |pos: usize| frames[pos].index;
             let passes = est
                 .passes
@@ -276,6 +291,7 @@ pub fn measure_dataset(
             SequenceResult {
                 id,
                 depth_mm: est.depth_mm,
+                depth_paper_mm: est.depth_paper_mm,
                 reason: est.reason,
                 twi_frames: est.twi_frames.iter().map(|&i| to_index(i)).collect(),
                 h_twi_px: est.h_twi_px,

@@ -56,6 +56,15 @@ pub enum MeasureError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A sequence's `calibration.json` is missing, unreadable or has a bad
+    /// value (needed by `method = "exact"`).
+    #[error("bad calibration {path}: {message}")]
+    Calibration {
+        /// The calibration file.
+        path: PathBuf,
+        /// What is wrong, naming the key.
+        message: String,
+    },
     /// Results could not be serialised.
     #[error("cannot serialise results: {0}")]
     Json(#[from] serde_json::Error),
@@ -71,6 +80,7 @@ impl MeasureError {
                 | Self::Config { .. }
                 | Self::ConfigValue { .. }
                 | Self::MissingDir { .. }
+                | Self::Calibration { .. }
         )
     }
 }

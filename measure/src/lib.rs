@@ -21,11 +21,13 @@ mod simd;
 pub mod adaptive;
 pub mod band;
 pub mod blur;
+pub mod calibration;
 pub mod canny;
 pub mod config;
 pub mod curves;
 pub mod dataset;
 pub mod error;
+pub mod exact;
 pub mod fit;
 pub mod frame;
 pub mod groove;
@@ -35,6 +37,7 @@ pub mod outline;
 pub mod sequence;
 pub mod smooth;
 
+pub use calibration::{Calibration, TireSize};
 pub use config::{MapSmoothing, MeasureConfig, Method, OutlineMode, TreadModel};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
@@ -43,5 +46,6 @@ pub use frame::{FrameMeasurement, FrameReason, GrooveAlternative, Measurer, meas
 pub use groove::RoadSide;
 pub use image::{FrameLoader, GrayImage};
 pub use sequence::{
-    PassEstimate, SequenceEstimate, SequenceReason, measure_sequence, select_track,
+    PassEstimate, SequenceEstimate, SequenceReason, measure_sequence, measure_sequence_with,
+    reading_angle, select_track,
 };

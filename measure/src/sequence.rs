@@ -10,7 +10,13 @@
 //! TWI's ramps, which a slowly turning wheel shows over many frames: from
 //! the first frame on each side whose dp is back at the plateau (see
 //! `plateau_bounds`); `h_twi_px = dp − dp_min`; and, with `method = "paper"`,
-//! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`.
+//! exactly the paper's Eq. (3): `depth_mm = 1.6 · dp / h_twi_px`. With
+//! `method = "exact"` the same frames give angles instead of pixels: the
+//! angle between the tread and floor rays at the groove centre (median
+//! over the adjacent frames) and between the tread and TWI-top rays (the
+//! lowest frame), from the calibration's intrinsics, and the depth solves
+//! the grazing-ray geometry ([`crate::exact`]). Every pass also reports
+//! the paper's depth from the same frames (`depth_paper_mm`).
 //!
 //! Before that, valid frames that measured another notch than the
 //! sequence's groove are left out as *off track* (listed in the
@@ -40,6 +46,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::calibration::Calibration;
 use crate::config::{MeasureConfig, Method};
 use crate::frame::FrameMeasurement;
 use crate::groove::RoadSide;
@@ -77,6 +84,9 @@ pub enum SequenceReason {
     /// `twi_adjacent_max_dev_frac` of it: the frames around the pass read
     /// another notch than the rest of the sequence.
     AdjacentDisagrees,
+    /// The configured method needs the sequence's `calibration.json` and
+    /// none was given.
+    NoCalibration,
 }
 
 /// The estimate of one TWI pass.
@@ -100,8 +110,17 @@ pub struct PassEstimate {
     /// clear of).
     #[serde(default)]
     pub dp_noise_px: Option<f64>,
-    /// Depth from this pass, mm (also when rejected, for diagnosis).
+    /// Depth from this pass with the configured method, mm (also when
+    /// rejected, for diagnosis).
     pub depth_mm: Option<f64>,
+    /// The paper's Eq. (3) on the same frames, mm (equal to `depth_mm`
+    /// with `method = "paper"`).
+    #[serde(default)]
+    pub depth_paper_mm: Option<f64>,
+    /// With `method = "exact"`: the camera's distance from the wheel axis
+    /// that the grazing rays fit, mm (a check against the mounting).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_distance_mm: Option<f64>,
     /// Whether the pass counts towards the estimate.
     pub accepted: bool,
     /// Why not.
@@ -113,6 +132,10 @@ pub struct PassEstimate {
 pub struct SequenceEstimate {
     /// Estimated tread depth, mm; `None` with `reason`.
     pub depth_mm: Option<f64>,
+    /// The paper's Eq. (3) over the same accepted passes (weighted median
+    /// of their `depth_paper_mm`), mm.
+    #[serde(default)]
+    pub depth_paper_mm: Option<f64>,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Positions of all TWI frames found.
@@ -280,10 +303,47 @@ pub fn select_track(
 }
 
 /// Estimates the depth of one sequence from its frames in time order
-/// (after [`select_track`]).
+/// (after [`select_track`]), without a calibration: methods that need one
+/// give no estimate ([`SequenceReason::NoCalibration`]).
 pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> SequenceEstimate {
+    measure_sequence_with(frames, config, None)
+}
+
+/// The angle (radians) between the grazing rays of a frame's tread line
+/// and its floor line at the groove centre, from the calibration
+/// ([`Calibration::grazing_angle`]): what `method = "exact"` reads of a
+/// frame instead of `dp_px`. `None` where the frame reads no groove.
+pub fn reading_angle(frame: &FrameMeasurement, cal: &Calibration) -> Option<f64> {
+    let g = frame.reading()?;
+    let x = g.groove_center_x_px;
+    let tread = cal.grazing_angle(x, g.tread_line.y_at(x));
+    let floor = cal.grazing_angle(x, g.floor_line.y_at(x));
+    Some((floor - tread).abs())
+}
+
+/// [`reading_angle`] of every frame.
+fn ray_angles(frames: &[FrameMeasurement], cal: &Calibration) -> Vec<Option<f64>> {
+    frames.iter().map(|f| reading_angle(f, cal)).collect()
+}
+
+/// [`measure_sequence`] with the sequence's calibration, which
+/// `method = "exact"` needs.
+pub fn measure_sequence_with(
+    frames: &[FrameMeasurement],
+    config: &MeasureConfig,
+    calibration: Option<&Calibration>,
+) -> SequenceEstimate {
     let (frames, switched) = select_track(frames, config);
     let frames = frames.as_slice();
+    let angles = calibration.map(|c| ray_angles(frames, c));
+    let geometry = match (config.method.needs_calibration(), calibration, &angles) {
+        (true, Some(c), Some(a)) => Geometry::Exact {
+            outer_radius_mm: c.tire().map(|t| t.outer_radius_mm()),
+            angles: a,
+        },
+        (true, _, _) => Geometry::Missing,
+        (false, _, _) => Geometry::Pixels,
+    };
     let mut dp: Vec<Option<f64>> = frames
         .iter()
         .map(|f| if f.valid { f.dp_px } else { None })
@@ -295,6 +355,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
     }
     let mut est = SequenceEstimate {
         depth_mm: None,
+        depth_paper_mm: None,
         reason: None,
         twi_frames: Vec::new(),
         h_twi_px: None,
@@ -352,6 +413,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
             &is_twi,
             frames,
             track_median_px,
+            &geometry,
             config,
         ));
     }
@@ -366,6 +428,7 @@ pub fn measure_sequence(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
             .collect()
     };
     est.depth_mm = weighted_median(&mut weighted(|p| p.depth_mm));
+    est.depth_paper_mm = weighted_median(&mut weighted(|p| p.depth_paper_mm));
     est.h_twi_px = weighted_median(&mut weighted(|p| p.h_twi_px));
     if est.depth_mm.is_none() {
         est.reason = est.passes.iter().find_map(|p| p.reason);
@@ -575,12 +638,28 @@ fn plateau_bounds(
     (b, a)
 }
 
+/// What a pass's depth is computed from.
+enum Geometry<'a> {
+    /// The paper's Eq. (3) on dp in pixels.
+    Pixels,
+    /// The grazing-ray solution: the tire's ISO outer radius (`None`: the
+    /// calibration's size did not parse) and per frame the tread → floor
+    /// ray angle ([`ray_angles`]).
+    Exact {
+        outer_radius_mm: Option<f64>,
+        angles: &'a [Option<f64>],
+    },
+    /// The method needs a calibration that was not given.
+    Missing,
+}
+
 fn estimate_pass(
     g: &[usize],
     dp: &[Option<f64>],
     is_twi: &[bool],
     frames: &[FrameMeasurement],
     track_median_px: Option<f64>,
+    geometry: &Geometry,
     config: &MeasureConfig,
 ) -> PassEstimate {
     let (first, last) = (g[0], g[g.len() - 1]);
@@ -597,6 +676,8 @@ fn estimate_pass(
         h_twi_px: None,
         dp_noise_px: None,
         depth_mm: None,
+        depth_paper_mm: None,
+        camera_distance_mm: None,
         accepted: false,
         reason: None,
     };
@@ -624,8 +705,33 @@ fn estimate_pass(
     let h = dp_adj - dp_min_px;
     pass.dp_px = Some(dp_adj);
     pass.h_twi_px = Some(h);
-    let depth = match config.method {
-        Method::Paper => config.twi_height_mm * dp_adj / h,
+    let paper = config.twi_height_mm * dp_adj / h;
+    pass.depth_paper_mm = (h > 0.0 && paper.is_finite()).then_some(paper);
+    let depth = match (config.method, geometry) {
+        (Method::Paper, _) | (_, Geometry::Pixels) => paper,
+        (
+            Method::Exact,
+            Geometry::Exact {
+                outer_radius_mm,
+                angles,
+            },
+        ) => {
+            let mut floor: Vec<f64> = pass
+                .adjacent_frames
+                .iter()
+                .filter_map(|&i| angles[i])
+                .collect();
+            let solution = median(&mut floor)
+                .zip(angles[lowest_at])
+                .zip(*outer_radius_mm)
+                .and_then(|((f, w), r)| crate::exact::solve_iso(r, config.twi_height_mm, f, w));
+            pass.camera_distance_mm = solution.map(|s| s.camera_distance_mm);
+            solution.map_or(f64::NAN, |s| s.depth_mm)
+        }
+        (Method::Exact, Geometry::Missing) => {
+            pass.reason = Some(SequenceReason::NoCalibration);
+            return pass;
+        }
     };
     pass.depth_mm = (h > 0.0 && depth.is_finite()).then_some(depth);
     // Groove jumps: consecutive valid frames from the first "before" to the last "after".

@@ -558,3 +558,133 @@ fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 1.6 * 49.0 / 12.0).abs() < 1e-9, "{d}");
 }
+
+/// A frame whose outline rows are the exact grazing rays of circles about
+/// the wheel axis seen by a pinhole camera (no image: the lines only).
+mod grazing {
+    use tireeye_measure::{
+        Calibration, FrameMeasurement, Line, MeasureConfig, Method, RoadSide, SequenceReason,
+        measure_sequence, measure_sequence_with,
+    };
+
+    pub const F_PX: f64 = 1500.0;
+    pub const CY_PX: f64 = 539.5;
+    pub const CX_PX: f64 = 959.5;
+
+    pub fn calibration() -> Calibration {
+        Calibration {
+            image_width: 1920,
+            image_height: 1080,
+            k: [[F_PX, 0.0, CX_PX], [0.0, F_PX, CY_PX], [0.0, 0.0, 1.0]],
+            dist: [0.0; 5],
+            tire_size: "205/50 R17".into(),
+        }
+    }
+
+    /// Image row of the ray grazing a circle of radius `rho` from a camera
+    /// `height` mm above the front of a tread of radius `r`, pitched by
+    /// `pitch` rad: the ray leaves `atan(r/h) − asin(ρ/C)` from the vertical.
+    pub fn row(r: f64, height: f64, pitch: f64, rho: f64) -> f64 {
+        let c = r.hypot(height);
+        CY_PX + F_PX * ((r.atan2(height) - (rho / c).asin()) - pitch).tan()
+    }
+
+    fn line(y: f64) -> Line {
+        Line {
+            a: y,
+            b: 0.0,
+            x0: CX_PX - 100.0,
+            x1: CX_PX + 100.0,
+            points: 100,
+            rms_px: 0.0,
+        }
+    }
+
+    pub fn frame(tread: f64, floor: f64) -> FrameMeasurement {
+        FrameMeasurement {
+            valid: true,
+            reason: None,
+            dp_px: Some(floor - tread),
+            tread_line: Some(line(tread)),
+            floor_line: Some(line(floor)),
+            groove_center_x_px: Some(CX_PX),
+            groove_width_px: Some(60.0),
+            road_side: Some(RoadSide::Top),
+            low_threshold: None,
+            high_threshold: None,
+            tries: 0,
+            edge_intensity: None,
+            intensity_in_range: false,
+            alternatives: Vec::new(),
+            curves: None,
+        }
+    }
+
+    /// 30 frames of a `d` mm groove with a TWI plateau at frame 15.
+    pub fn sequence(r: f64, height: f64, pitch: f64, d: f64) -> Vec<FrameMeasurement> {
+        let t = row(r, height, pitch, r);
+        (0..30)
+            .map(|i| {
+                let floor = if i == 15 { r - d + 1.6 } else { r - d };
+                frame(t, row(r, height, pitch, floor))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn exact_depth_from_perfect_rows_has_no_perspective_bias() {
+        // 205/50 R17: ISO outer radius 318.4 mm; worn to 6 mm the tread is
+        // 2 mm below it. Camera 95-300 mm above, pitched up to 1°.
+        let exact = MeasureConfig {
+            method: Method::Exact,
+            ..MeasureConfig::default()
+        };
+        let cal = calibration();
+        let r = 318.4 - 2.0;
+        for &(height, pitch) in &[(95.0, 0.0), (120.0, 0.01), (200.0, -0.017), (300.0, 0.0)] {
+            let frames = sequence(r, height, pitch, 6.0);
+            let est = measure_sequence_with(&frames, &exact, Some(&cal));
+            let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+            assert!((d - 6.0).abs() < 1e-4, "height {height}: {d}");
+            let paper = est.depth_paper_mm.unwrap();
+            // The paper's Eq. (3) over-reads (DESIGN.md: +0.25 mm for 6 mm
+            // at 120 mm); the same frames with the paper method agree.
+            assert!(paper - 6.0 > 0.03, "height {height}: {paper}");
+            let p = measure_sequence(&frames, &MeasureConfig::default());
+            assert_eq!(p.depth_mm, Some(paper));
+            let c = est.passes[0].camera_distance_mm.unwrap();
+            assert!((c - r.hypot(height)).abs() < 0.01, "{c}");
+        }
+    }
+
+    #[test]
+    fn a_calibration_error_costs_little() {
+        // Focal length off by 1 % (over three times the calibration's sd)
+        // and the principal point by 5 px: under 0.01 mm at 6 mm.
+        let exact = MeasureConfig {
+            method: Method::Exact,
+            ..MeasureConfig::default()
+        };
+        let r = 318.4 - 2.0;
+        let frames = sequence(r, 120.0, 0.0, 6.0);
+        let mut cal = calibration();
+        cal.k[0][0] *= 1.01;
+        cal.k[1][1] *= 1.01;
+        cal.k[1][2] += 5.0;
+        let d = measure_sequence_with(&frames, &exact, Some(&cal))
+            .depth_mm
+            .unwrap();
+        assert!((d - 6.0).abs() < 0.01, "{d}");
+    }
+
+    #[test]
+    fn exact_without_a_calibration_refuses() {
+        let exact = MeasureConfig {
+            method: Method::Exact,
+            ..MeasureConfig::default()
+        };
+        let est = measure_sequence(&sequence(316.4, 120.0, 0.0, 6.0), &exact);
+        assert_eq!(est.depth_mm, None);
+        assert_eq!(est.reason, Some(SequenceReason::NoCalibration));
+    }
+}

@@ -371,6 +371,13 @@ fn render_sequence(
     write_atomic(&p, &truth).map_err(io_err(&p))?;
     let p = partial.join("frames.jsonl");
     write_atomic(&p, lines.as_bytes()).map_err(io_err(&p))?;
+    let calibration =
+        serde_json::to_vec_pretty(&model.calibration().0).map_err(|e| SimError::Dataset {
+            path: partial.clone(),
+            message: e.to_string(),
+        })?;
+    let p = partial.join("calibration.json");
+    write_atomic(&p, &calibration).map_err(io_err(&p))?;
     let dest = out.join("sequences").join(&name);
     fs::rename(&partial, &dest).map_err(io_err(&dest))?;
     Ok(rendered)

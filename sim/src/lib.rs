@@ -2,6 +2,7 @@
 //! dataset writer.
 
 pub mod assets;
+pub mod calibration;
 pub mod camera;
 pub mod dataset;
 pub mod effects;

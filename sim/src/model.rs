@@ -677,8 +677,24 @@ impl SceneModel {
             perspective,
             fills: self.geom.fills().to_vec(),
             tread_debris: self.blobs.clone(),
+            calibration_error: Some(self.calibration().1),
             params: self.params.clone(),
         })
+    }
+
+    /// `calibration.json` and its error (seeded by the sequence seed; see
+    /// [`crate::calibration`]).
+    pub fn calibration(
+        &self,
+    ) -> (
+        crate::calibration::CalibrationFile,
+        crate::calibration::CalibrationError,
+    ) {
+        crate::calibration::calibrate(
+            &self.camera.intrinsics,
+            &self.params.tire_size,
+            self.params.seed,
+        )
     }
 }
 

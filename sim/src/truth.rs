@@ -923,6 +923,10 @@ pub struct SequenceTruth {
     /// Blobs on the tread bar (spheres, tire frame), issue 5.
     #[serde(default)]
     pub tread_debris: Vec<crate::effects::dirt::BlobPlacement>,
+    /// The error of the camera calibration written to `calibration.json`
+    /// (reported minus true intrinsics); `None` in datasets without one.
+    #[serde(default)]
+    pub calibration_error: Option<crate::calibration::CalibrationError>,
     /// The resolved parameters.
     pub params: SequenceParams,
 }

@@ -62,6 +62,8 @@ pub const SALT_DUST: u64 = 0x4455_5354_5954_4952; // "DUSTYTIR"
 pub const SALT_FILL: u64 = 0x4752_4f4f_5645_4d55; // "GROOVEMU"
 /// Salt of the tread-bar debris sub-seed.
 pub const SALT_TREAD_DEBRIS: u64 = 0x5452_4541_4442_4c42; // "TREADBLB"
+/// Salt of the camera-calibration error sub-seed (`calibration.json`).
+pub const SALT_CALIBRATION: u64 = 0x4341_4c49_4252_4154; // "CALIBRAT"
 
 /// Errors of the effects.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -473,6 +475,7 @@ mod tests {
             SALT_DUST,
             SALT_FILL,
             SALT_TREAD_DEBRIS,
+            SALT_CALIBRATION,
         ];
         let mut seen = std::collections::HashSet::new();
         for s in 0..4u64 {
