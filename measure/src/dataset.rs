@@ -46,6 +46,10 @@ pub struct SequenceResult {
     /// `depth_mm` with `method = "paper"`).
     #[serde(default)]
     pub depth_paper_mm: Option<f64>,
+    /// Sample standard deviation of the accepted passes' depths, mm
+    /// (`None` with fewer than two passes).
+    #[serde(default)]
+    pub depth_sd_mm: Option<f64>,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Frame indices (from the file names) of the TWI frames found.
@@ -292,6 +296,7 @@ pub fn measure_dataset(
                 id,
                 depth_mm: est.depth_mm,
                 depth_paper_mm: est.depth_paper_mm,
+                depth_sd_mm: est.depth_sd_mm,
                 reason: est.reason,
                 twi_frames: est.twi_frames.iter().map(|&i| to_index(i)).collect(),
                 h_twi_px: est.h_twi_px,

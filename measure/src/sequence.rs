@@ -136,6 +136,11 @@ pub struct SequenceEstimate {
     /// of their `depth_paper_mm`), mm.
     #[serde(default)]
     pub depth_paper_mm: Option<f64>,
+    /// Spread of the accepted passes' depths: their sample standard
+    /// deviation, mm (`None` with fewer than two). A revolution's six TWIs
+    /// differ by their production tolerance (~1.25 % of the depth each).
+    #[serde(default)]
+    pub depth_sd_mm: Option<f64>,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Positions of all TWI frames found.
@@ -154,6 +159,16 @@ pub struct SequenceEstimate {
     /// an alternative on it instead ([`select_track`]).
     #[serde(default)]
     pub switched_frames: Vec<usize>,
+}
+
+/// Sample standard deviation; `None` for fewer than two values.
+fn sample_sd(v: &[f64]) -> Option<f64> {
+    if v.len() < 2 {
+        return None;
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    Some((v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -356,6 +371,7 @@ pub fn measure_sequence_with(
     let mut est = SequenceEstimate {
         depth_mm: None,
         depth_paper_mm: None,
+        depth_sd_mm: None,
         reason: None,
         twi_frames: Vec::new(),
         h_twi_px: None,
@@ -429,6 +445,13 @@ pub fn measure_sequence_with(
     };
     est.depth_mm = weighted_median(&mut weighted(|p| p.depth_mm));
     est.depth_paper_mm = weighted_median(&mut weighted(|p| p.depth_paper_mm));
+    est.depth_sd_mm = sample_sd(
+        &est.passes
+            .iter()
+            .filter(|p| p.accepted)
+            .filter_map(|p| p.depth_mm)
+            .collect::<Vec<_>>(),
+    );
     est.h_twi_px = weighted_median(&mut weighted(|p| p.h_twi_px));
     if est.depth_mm.is_none() {
         est.reason = est.passes.iter().find_map(|p| p.reason);

@@ -688,3 +688,24 @@ mod grazing {
         assert_eq!(est.reason, Some(SequenceReason::NoCalibration));
     }
 }
+
+#[test]
+fn passes_of_a_revolution_report_their_spread() {
+    // Three TWI passes of slightly different heights (raises 19, 20, 21 px
+    // for dp 60): depths 5.05, 4.8, 4.57 mm; the spread is their sample sd.
+    let mut frames = sequence(40, &[8], 19.0);
+    frames.splice(18..19, sequence(1, &[0], 20.0));
+    frames.splice(30..31, sequence(1, &[0], 21.0));
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let depths: Vec<f64> = est
+        .passes
+        .iter()
+        .filter(|p| p.accepted)
+        .filter_map(|p| p.depth_mm)
+        .collect();
+    assert_eq!(depths.len(), 3, "{est:?}");
+    let mean = depths.iter().sum::<f64>() / 3.0;
+    let sd = (depths.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!((est.depth_sd_mm.unwrap() - sd).abs() < 1e-12);
+    assert!(sd > 0.1 && sd < 0.4, "{sd}");
+}

@@ -188,6 +188,8 @@ pub struct SceneModel {
     wheel_centre: DVec3,
     start_angle: f64,
     theta_graze: f64,
+    /// Time between the starts of trigger windows, s (`motion.twi_windows`).
+    window_period_s: f64,
     vibration: VibrationSignal,
     stones: Vec<StonePlacement>,
     /// The stones' triangles in the tire frame (for the perceived outline).
@@ -246,7 +248,19 @@ impl SceneModel {
         let (cx, cz) = (gp.x - wheel_centre.x, c.height_mm);
         let rho = geom.grooves()[c.groove].floor_radius_mm + twi.height_mm;
         let theta_graze = cz.atan2(cx) - (rho / cx.hypot(cz)).min(1.0).acos();
-        let t_pass = m.twi_pass_at * m.frames.saturating_sub(1) as f64 / m.fps;
+        let t_pass = m.twi_pass_at * m.window_frames().saturating_sub(1) as f64 / m.fps;
+        // Trigger windows: one TWI spacing of arc between window starts.
+        let window_period_s = TAU / f64::from(geom.params.twi.count) * r / m.speed_mm_s(0.0);
+        if m.twi_windows > 0 && window_period_s <= m.duration_s() {
+            return Err(SimError::Geometry {
+                key: "motion.twi_windows".into(),
+                message: format!(
+                    "windows of {} frames ({:.2} s) overlap: TWIs pass every {window_period_s:.2} s",
+                    m.window_frames(),
+                    m.duration_s()
+                ),
+            });
+        }
         let start_angle = twi.angle_rad - theta_graze - m.travelled_mm(t_pass) / r;
         let fx = &params.effects;
         let vibration = VibrationSignal::new(&fx.vibration, params.seed)?;
@@ -257,6 +271,7 @@ impl SceneModel {
             wheel_centre,
             start_angle,
             theta_graze,
+            window_period_s,
             vibration,
             stones: Vec::new(),
             stone_tris: Vec::new(),
@@ -271,7 +286,7 @@ impl SceneModel {
             };
             // Tire angles ψ = α + θ at the grazing line; dirt's angle is −ψ.
             let psi0 = model.angle_at(0.0) + theta_graze;
-            let psi1 = model.angle_at(m.duration_s()) + theta_graze;
+            let psi1 = model.angle_at(model.last_frame_s()) + theta_graze;
             let margin = VISIBLE_MARGIN_MM / r;
             model.stones = effects::dirt::place_stones(
                 &fx.stones,
@@ -286,7 +301,7 @@ impl SceneModel {
         }
         // Fills and blobs use tire-frame ψ directly.
         let psi0 = model.angle_at(0.0) + theta_graze;
-        let psi1 = model.angle_at(m.duration_s()) + theta_graze;
+        let psi1 = model.angle_at(model.last_frame_s()) + theta_graze;
         let margin = VISIBLE_MARGIN_MM / r;
         let visible = (psi0 - margin, psi1 + margin);
         if fx.fill.stretches > 0 {
@@ -487,9 +502,25 @@ impl SceneModel {
         })
     }
 
-    /// Time of frame `i`, s.
+    /// Time of frame `i`, s: `i / fps`, or with trigger windows
+    /// (`motion.twi_windows`) the window's start plus the frame's place in it.
     pub fn time_s(&self, i: usize) -> f64 {
-        i as f64 / self.params.motion.fps
+        let m = &self.params.motion;
+        match self.trigger_window(i) {
+            Some(w) => w as f64 * self.window_period_s + (i % m.window_frames()) as f64 / m.fps,
+            None => i as f64 / m.fps,
+        }
+    }
+
+    /// The trigger window of frame `i`; `None` without windows.
+    pub fn trigger_window(&self, i: usize) -> Option<usize> {
+        let m = &self.params.motion;
+        (m.twi_windows > 0).then(|| i / m.window_frames())
+    }
+
+    /// Time of the last frame, s.
+    fn last_frame_s(&self) -> f64 {
+        self.time_s(self.frame_count().saturating_sub(1))
     }
 
     /// Wheel angle α of frame `i`, radians.
@@ -618,6 +649,7 @@ impl SceneModel {
         let t = FrameTruth {
             index: i,
             time_s: self.time_s(i),
+            trigger_window: self.trigger_window(i),
             wheel_angle_deg: fs.wheel_angle.to_degrees(),
             wheel_centre_mm: fs.wheel_centre.to_array(),
             road_offset_mm: fs.road_offset.to_array(),
@@ -709,6 +741,35 @@ mod tests {
     fn setup_i_seq(i: usize) -> SequenceParams {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i.toml");
         Scenario::load(&path).unwrap().sequence(i).unwrap()
+    }
+
+    #[test]
+    fn trigger_windows_hold_one_twi_pass_each() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/setup-i-revolution.toml");
+        let p = Scenario::load(&path).unwrap().sequence(0).unwrap();
+        let m = SceneModel::new(&p).unwrap();
+        let (w, n) = (p.motion.twi_windows, p.motion.window_frames());
+        assert_eq!(w * n, m.frame_count());
+        let raises: Vec<f64> = (0..m.frame_count())
+            .map(|i| m.frame(i).unwrap().1.twi_raise_px)
+            .collect();
+        for k in 0..w {
+            let frames = k * n..(k + 1) * n;
+            // Consecutive at the frame rate inside a window.
+            let t0 = m.time_s(k * n);
+            for (j, i) in frames.clone().enumerate() {
+                assert!((m.time_s(i) - t0 - j as f64 / p.motion.fps).abs() < 1e-12);
+                assert_eq!(m.frame(i).unwrap().1.trigger_window, Some(k));
+            }
+            // A TWI raises the floor inside, not at the window's ends.
+            let r = &raises[frames];
+            assert!(r.iter().any(|&x| x > 1.0), "window {k}: {r:?}");
+            assert!(
+                r[0] < 0.5 * r.iter().copied().fold(0.0, f64::max),
+                "window {k}: {r:?}"
+            );
+        }
     }
 
     #[test]

@@ -691,6 +691,7 @@ struct MotionSection {
     profile: StrParam,
     profile_at: Param,
     accel_mps2: Param,
+    twi_windows: i64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -1173,6 +1174,7 @@ fn read_spec(file: &Path, root: &[(String, Node)]) -> Result<(Spec, String, u64,
         profile: m.str_param("profile", "constant", SPEED_PROFILES)?,
         profile_at: m.num("profile_at", 0.3)?,
         accel_mps2: m.num("accel_mps2", 1.0)?,
+        twi_windows: m.int("twi_windows", 0, 0, 64)?,
     };
     m.finish()?;
     let mut l = top.table("light")?;
@@ -1306,6 +1308,12 @@ pub struct MotionParams {
     /// Acceleration (set off) or deceleration (stop), m/s².
     #[serde(default)]
     pub accel_mps2: f64,
+    /// A camera triggered in this many windows of `frames / twi_windows`
+    /// consecutive frames, window `k` around the `k`-th TWI crossing after
+    /// the first (a whole revolution's TWIs without the frames between
+    /// them); 0: one continuous run of frames. Needs a constant speed.
+    #[serde(default)]
+    pub twi_windows: usize,
 }
 
 /// Speed over a sequence (issue 5: setting off, stopping).
@@ -1324,9 +1332,19 @@ pub enum SpeedProfile {
 }
 
 impl MotionParams {
-    /// Duration from the first to the last frame, s.
+    /// Duration from the first to the last frame, s (of one trigger
+    /// window with `twi_windows`).
     pub fn duration_s(&self) -> f64 {
-        self.frames.saturating_sub(1) as f64 / self.fps
+        self.window_frames().saturating_sub(1) as f64 / self.fps
+    }
+
+    /// Frames per trigger window (all frames without windows).
+    pub fn window_frames(&self) -> usize {
+        if self.twi_windows == 0 {
+            self.frames
+        } else {
+            self.frames / self.twi_windows
+        }
     }
 
     fn profile_terms(&self) -> Option<(f64, f64, f64)> {
@@ -1983,6 +2001,30 @@ fn resolve(
             format!("must be positive, got {accel_mps2}"),
         ));
     }
+    let twi_windows = m.twi_windows as usize;
+    if twi_windows > 0 {
+        if twi_windows > tread.twi.count as usize {
+            return Err(err(
+                "motion.twi_windows",
+                format!(
+                    "{twi_windows} windows but the tire has {} TWIs",
+                    tread.twi.count
+                ),
+            ));
+        }
+        if frames % twi_windows != 0 || frames / twi_windows < 2 {
+            return Err(err(
+                "motion.twi_windows",
+                format!("{frames} frames do not split into {twi_windows} windows of 2 or more"),
+            ));
+        }
+        if profile != SpeedProfile::Constant {
+            return Err(err(
+                "motion.twi_windows",
+                "trigger windows need motion.profile = \"constant\"".to_owned(),
+            ));
+        }
+    }
     let steer_deg = m.steer_deg.draw(&mut rng);
     if steer_deg.abs() > MAX_STEER_DEG {
         return Err(err(
@@ -2001,6 +2043,7 @@ fn resolve(
         profile,
         profile_at,
         accel_mps2,
+        twi_windows,
     };
     let covered_mm = motion.travelled_mm(motion.duration_s()) - motion.travelled_mm(0.0);
     if covered_mm < tread.twi.length_mm {
@@ -2186,6 +2229,30 @@ mod tests {
         );
         let e = parse("[vibration]\nsigma_mm = 0.3\n").unwrap_err();
         assert!(e.to_string().contains("vibration"), "{e}");
+    }
+
+    #[test]
+    fn trigger_windows_are_checked() {
+        let bad = |motion: &str| {
+            parse(&format!("[motion]\n{motion}\n"))
+                .and_then(|s| s.sequence(0))
+                .unwrap_err()
+                .to_string()
+        };
+        let e = bad("frames = 50\ntwi_windows = 6");
+        assert!(
+            e.contains("motion.twi_windows") && e.contains("50 frames"),
+            "{e}"
+        );
+        let e = bad("frames = 84\ntwi_windows = 7");
+        assert!(e.contains("7 windows") && e.contains("6 TWIs"), "{e}");
+        let e = bad("frames = 48\ntwi_windows = 2\nprofile = \"stop\"");
+        assert!(e.contains("constant"), "{e}");
+        let p = parse("[motion]\nframes = 48\ntwi_windows = 2\n")
+            .unwrap()
+            .sequence(0)
+            .unwrap();
+        assert_eq!((p.motion.twi_windows, p.motion.window_frames()), (2, 24));
     }
 
     #[test]

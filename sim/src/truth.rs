@@ -414,6 +414,11 @@ pub struct FrameTruth {
     pub index: usize,
     /// Time since the first frame, s.
     pub time_s: f64,
+    /// The trigger window of the frame with `motion.twi_windows` (frames of
+    /// one window are consecutive at the frame rate; windows lie one TWI
+    /// spacing apart); absent for a continuous run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trigger_window: Option<usize>,
     /// Wheel angle α, degrees.
     pub wheel_angle_deg: f64,
     /// Wheel centre, world frame, mm.
