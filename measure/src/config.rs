@@ -341,7 +341,9 @@ impl MeasureConfig {
         let px = |v: usize, least: usize| ((v as f64 * scale).round() as usize).max(least);
         crate::outline::OutlineParams {
             half_width_px: px(self.outline_half_width_px, 1),
-            box_height_px: px(self.outline_box_height_px, 2),
+            // Boxes are clipped to the frame and the refinement reaches
+            // half a box either way: past twice the height nothing changes.
+            box_height_px: px(self.outline_box_height_px, 2).min(2 * height.max(1)),
             noise_floor: self.outline_noise_floor as f32,
             jump_cost: (self.outline_jump_cost * scale) as f32,
             jump_cost_per_px: self.outline_jump_cost_per_px as f32,
@@ -351,7 +353,8 @@ impl MeasureConfig {
     }
 
     /// Reads a TOML file; every key is optional, unknown keys are errors
-    /// naming the file and the key.
+    /// naming the file and the key, and every value is checked
+    /// ([`Self::validate`]) with the file named in the error.
     pub fn load(path: &Path) -> Result<Self, MeasureError> {
         let text = std::fs::read_to_string(path).map_err(|source| MeasureError::ConfigIo {
             path: path.to_path_buf(),
@@ -361,24 +364,25 @@ impl MeasureConfig {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        config.validate()?;
+        config.validate().map_err(|e| e.in_file(path))?;
         Ok(config)
     }
 
-    /// Checks value ranges (the TOML parser checks types).
+    /// Checks every key's range (the TOML parser checks types): reals
+    /// finite, sizes in pixels at most [`MAX_PX`], frame counts at most
+    /// [`MAX_FRAMES`], and the relations between keys. The first key out
+    /// of range is the error.
     pub fn validate(&self) -> Result<(), MeasureError> {
-        let bad = |key: &'static str, value: String, expected: &'static str| {
+        let bad = |key: &'static str, value: String, expected: &str| {
             Err(MeasureError::ConfigValue {
+                path: None,
                 key,
                 value,
-                expected,
+                expected: expected.to_owned(),
             })
         };
         if !matches!(self.median_size, 0 | 1 | 3 | 5) {
             return bad("median_size", self.median_size.to_string(), "0, 1, 3 or 5");
-        }
-        if !(self.gaussian_sigma >= 0.0 && self.gaussian_sigma <= 10.0) {
-            return bad("gaussian_sigma", self.gaussian_sigma.to_string(), "0 to 10");
         }
         if !(self.intensity_lo > 0.0
             && self.intensity_lo < self.intensity_hi
@@ -390,20 +394,6 @@ impl MeasureConfig {
                 "0 < intensity_lo < intensity_hi < 1",
             );
         }
-        if !(self.low_high_ratio > 0.0 && self.low_high_ratio <= 1.0) {
-            return bad(
-                "low_high_ratio",
-                self.low_high_ratio.to_string(),
-                "in (0, 1]",
-            );
-        }
-        if self.max_groove_width_change_frac.is_nan() || self.max_groove_width_change_frac <= 0.0 {
-            return bad(
-                "max_groove_width_change_frac",
-                self.max_groove_width_change_frac.to_string(),
-                "above 0",
-            );
-        }
         if self.require_intensity_in_range && self.outline == OutlineMode::Path && !self.path_canny
         {
             return bad(
@@ -412,30 +402,191 @@ impl MeasureConfig {
                 "false when outline = \"path\" and path_canny = false (no edge intensity is measured)",
             );
         }
-        if self.max_tries == 0 {
-            return bad("max_tries", "0".into(), "at least 1");
-        }
-        if !(self.twi_drop_frac > 0.0 && self.twi_drop_frac < 1.0) {
-            return bad("twi_drop_frac", self.twi_drop_frac.to_string(), "in (0, 1)");
-        }
-        if !(self.twi_plateau_tol_frac >= 0.0 && self.twi_plateau_tol_frac < 1.0) {
-            return bad(
+        use Bound::{Excl, Incl};
+        let px = MAX_PX as f64;
+        let reals: [(&'static str, f64, Bound, Bound); 21] = [
+            ("gaussian_sigma", self.gaussian_sigma, Incl(0.0), Incl(10.0)),
+            ("low_high_ratio", self.low_high_ratio, Excl(0.0), Incl(1.0)),
+            (
+                "outline_noise_floor",
+                self.outline_noise_floor,
+                Incl(0.0),
+                Incl(MAX_LUMA_VARIANCE),
+            ),
+            (
+                "outline_jump_cost",
+                self.outline_jump_cost,
+                Incl(0.0),
+                Incl(MAX_COST),
+            ),
+            (
+                "outline_jump_cost_per_px",
+                self.outline_jump_cost_per_px,
+                Incl(0.0),
+                Incl(MAX_COST),
+            ),
+            (
+                "outline_min_gain",
+                self.outline_min_gain,
+                Incl(0.0),
+                Incl(MAX_COST),
+            ),
+            (
+                "min_groove_depth_px",
+                self.min_groove_depth_px,
+                Excl(0.0),
+                Incl(px),
+            ),
+            (
+                "tread_flank_widths",
+                self.tread_flank_widths,
+                Excl(0.0),
+                Incl(10.0),
+            ),
+            ("fit_outlier_px", self.fit_outlier_px, Excl(0.0), Incl(px)),
+            (
                 "twi_plateau_tol_frac",
-                self.twi_plateau_tol_frac.to_string(),
-                "in [0, 1)",
-            );
+                self.twi_plateau_tol_frac,
+                Incl(0.0),
+                Excl(1.0),
+            ),
+            (
+                "twi_split_rise_frac",
+                self.twi_split_rise_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "twi_floor_step_frac",
+                self.twi_floor_step_frac,
+                Incl(0.0),
+                Incl(1.0),
+            ),
+            (
+                "twi_recovery_frac",
+                self.twi_recovery_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "max_groove_shift_px",
+                self.max_groove_shift_px,
+                Excl(0.0),
+                Incl(px),
+            ),
+            (
+                "max_groove_width_change_frac",
+                self.max_groove_width_change_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "twi_min_dip_noise_ratio",
+                self.twi_min_dip_noise_ratio,
+                Incl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "twi_adjacent_max_dev_frac",
+                self.twi_adjacent_max_dev_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "twi_height_mm",
+                self.twi_height_mm,
+                Excl(0.0),
+                Incl(MAX_DEPTH_MM),
+            ),
+            (
+                "max_depth_mm",
+                self.max_depth_mm,
+                Excl(0.0),
+                Incl(MAX_DEPTH_MM),
+            ),
+            ("twi_drop_frac", self.twi_drop_frac, Excl(0.0), Excl(1.0)),
+            (
+                "wall_margin_frac",
+                self.wall_margin_frac,
+                Incl(0.0),
+                Excl(0.5),
+            ),
+        ];
+        for (key, value, low, high) in reals {
+            // NaN fails every comparison; infinities fail `is_finite`.
+            if !(value.is_finite() && low.below(value) && high.above(value)) {
+                let expected = format!(
+                    "a finite number {} and {}",
+                    low.describe("at least", "above"),
+                    high.describe("at most", "below")
+                );
+                return bad(key, value.to_string(), &expected);
+            }
         }
-        if self.twi_adjacent_frames == 0 {
-            return bad("twi_adjacent_frames", "0".into(), "at least 1");
-        }
-        if self.twi_min_adjacent_frames == 0
-            || self.twi_min_adjacent_frames > self.twi_adjacent_frames
-        {
-            return bad(
+        let counts: [(&'static str, usize, usize, usize); 13] = [
+            ("max_tries", self.max_tries as usize, 1, MAX_TRIES),
+            ("gap_px", self.gap_px, 0, MAX_PX),
+            ("min_curve_px", self.min_curve_px, 0, MAX_PX),
+            ("outline_scale_rows", self.outline_scale_rows, 0, MAX_PX),
+            (
+                "outline_half_width_px",
+                self.outline_half_width_px,
+                0,
+                MAX_OUTLINE_HALF_WIDTH_PX,
+            ),
+            (
+                "outline_box_height_px",
+                self.outline_box_height_px,
+                1,
+                MAX_PX,
+            ),
+            (
+                "outline_stride_px",
+                self.outline_stride_px,
+                1,
+                MAX_OUTLINE_STRIDE_PX,
+            ),
+            (
+                "min_groove_width_px",
+                self.min_groove_width_px,
+                0,
+                MAX_PX - 1,
+            ),
+            ("max_groove_width_px", self.max_groove_width_px, 1, MAX_PX),
+            (
+                "twi_baseline_half_window",
+                self.twi_baseline_half_window,
+                0,
+                MAX_FRAMES,
+            ),
+            (
+                "twi_adjacent_frames",
+                self.twi_adjacent_frames,
+                1,
+                MAX_FRAMES,
+            ),
+            (
                 "twi_min_adjacent_frames",
-                self.twi_min_adjacent_frames.to_string(),
-                "1 to twi_adjacent_frames",
-            );
+                self.twi_min_adjacent_frames,
+                1,
+                self.twi_adjacent_frames.min(MAX_FRAMES),
+            ),
+            (
+                "twi_merge_gap_frames",
+                self.twi_merge_gap_frames,
+                0,
+                MAX_FRAMES,
+            ),
+        ];
+        for (key, value, low, high) in counts {
+            if !(low..=high).contains(&value) {
+                let expected = if key == "twi_min_adjacent_frames" {
+                    format!("{low} to twi_adjacent_frames ({high})")
+                } else {
+                    format!("{low} to {high}")
+                };
+                return bad(key, value.to_string(), &expected);
+            }
         }
         if self.max_groove_width_px <= self.min_groove_width_px {
             return bad(
@@ -444,78 +595,266 @@ impl MeasureConfig {
                 "greater than min_groove_width_px",
             );
         }
-        if !(self.tread_flank_widths > 0.0 && self.tread_flank_widths <= 10.0) {
-            return bad(
-                "tread_flank_widths",
-                self.tread_flank_widths.to_string(),
-                "in (0, 10]",
-            );
-        }
-        if !(self.wall_margin_frac >= 0.0 && self.wall_margin_frac < 0.5) {
-            return bad(
-                "wall_margin_frac",
-                self.wall_margin_frac.to_string(),
-                "in [0, 0.5)",
-            );
-        }
-        if !(1..=16).contains(&self.outline_stride_px) {
-            return bad(
-                "outline_stride_px",
-                self.outline_stride_px.to_string(),
-                "1 to 16",
-            );
-        }
-        if self.outline_box_height_px == 0 || self.outline_half_width_px > 256 {
-            return bad(
-                "outline_box_height_px/outline_half_width_px",
-                format!(
-                    "{}/{}",
-                    self.outline_box_height_px, self.outline_half_width_px
-                ),
-                "box height at least 1, half-width at most 256",
-            );
-        }
-        if !(self.outline_jump_cost >= 0.0 && self.outline_jump_cost_per_px >= 0.0) {
-            return bad(
-                "outline_jump_cost",
-                format!(
-                    "{}/{}",
-                    self.outline_jump_cost, self.outline_jump_cost_per_px
-                ),
-                "non-negative costs",
-            );
-        }
-        if self.twi_split_rise_frac.is_nan() || self.twi_split_rise_frac <= 0.0 {
-            return bad(
-                "twi_split_rise_frac",
-                self.twi_split_rise_frac.to_string(),
-                "above 0",
-            );
-        }
-        if !(self.twi_floor_step_frac >= 0.0 && self.twi_floor_step_frac <= 1.0) {
-            return bad(
-                "twi_floor_step_frac",
-                self.twi_floor_step_frac.to_string(),
-                "in [0, 1]",
-            );
-        }
-        if self.twi_min_dip_noise_ratio.is_nan() || self.twi_min_dip_noise_ratio < 0.0 {
-            return bad(
-                "twi_min_dip_noise_ratio",
-                self.twi_min_dip_noise_ratio.to_string(),
-                "0 or more",
-            );
-        }
-        if self.twi_adjacent_max_dev_frac.is_nan() || self.twi_adjacent_max_dev_frac <= 0.0 {
-            return bad(
-                "twi_adjacent_max_dev_frac",
-                self.twi_adjacent_max_dev_frac.to_string(),
-                "above 0",
-            );
-        }
-        if self.twi_height_mm.is_nan() || self.twi_height_mm <= 0.0 {
-            return bad("twi_height_mm", self.twi_height_mm.to_string(), "positive");
-        }
         Ok(())
+    }
+}
+
+/// A bound of a real key's range.
+#[derive(Debug, Clone, Copy)]
+enum Bound {
+    /// The value may equal it.
+    Incl(f64),
+    /// The value may not equal it.
+    Excl(f64),
+}
+
+impl Bound {
+    /// Whether `v` is on the upper side of this lower bound.
+    fn below(self, v: f64) -> bool {
+        match self {
+            Self::Incl(b) => v >= b,
+            Self::Excl(b) => v > b,
+        }
+    }
+
+    /// Whether `v` is on the lower side of this upper bound.
+    fn above(self, v: f64) -> bool {
+        match self {
+            Self::Incl(b) => v <= b,
+            Self::Excl(b) => v < b,
+        }
+    }
+
+    /// "at least 0" / "above 0" (the words for an inclusive / exclusive bound).
+    fn describe(self, inclusive: &str, exclusive: &str) -> String {
+        match self {
+            Self::Incl(b) => format!("{inclusive} {b}"),
+            Self::Excl(b) => format!("{exclusive} {b}"),
+        }
+    }
+}
+
+/// Largest size in pixels of any window, width, gap, shift or count of
+/// pixels in the configuration: 65 536, past any frame the method reads
+/// (1080p is 1920 × 1080) yet small enough that no buffer sized from it
+/// (a window padded by its width, a band of rows) can exhaust memory.
+pub const MAX_PX: usize = 65_536;
+
+/// Largest count of frames of a window, gap or side: 65 536 (about 36
+/// minutes at 30 fps), which bounds the per-frame neighbourhoods'
+/// work.
+pub const MAX_FRAMES: usize = 65_536;
+
+/// Most Canny hysteresis runs per frame: the threshold search halves an
+/// integer interval of at most 1 443 strengths, so tries beyond a few
+/// dozen never run; 1 000 only keeps a typo from meaning "forever".
+pub const MAX_TRIES: usize = 1_000;
+
+/// Largest outline box half-width (the block sums' window bound, see
+/// [`crate::outline`]).
+pub const MAX_OUTLINE_HALF_WIDTH_PX: usize = 256;
+
+/// Largest outline grid spacing.
+pub const MAX_OUTLINE_STRIDE_PX: usize = 16;
+
+/// Largest variance floor: the variance of 8-bit luma is at most 127.5².
+pub const MAX_LUMA_VARIANCE: f64 = 16_256.25;
+
+/// Largest outline cost or gain (nats per pixel × columns): far above
+/// the ~1 an outline column earns.
+pub const MAX_COST: f64 = 1e6;
+
+/// Largest ratio or fraction that is not bounded by 1.
+pub const MAX_RATIO: f64 = 1e6;
+
+/// Largest depth or TWI height in mm: far above any tire's tread (8 mm new).
+pub const MAX_DEPTH_MM: f64 = 1_000.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::Measurer;
+    use crate::image::GrayImage;
+    use proptest::prelude::*;
+
+    /// Writes `text` as `measure.toml` in a temp dir and loads it.
+    fn load_text(text: &str) -> (tempfile::TempDir, Result<MeasureConfig, MeasureError>) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("measure.toml");
+        std::fs::write(&path, text).unwrap();
+        let r = MeasureConfig::load(&path);
+        (dir, r)
+    }
+
+    /// Values that once passed and then aborted the process (memory
+    /// allocation failed) or silently disabled a check are refused,
+    /// naming the file and the key.
+    #[test]
+    fn sizes_that_abort_and_nan_are_refused_naming_file_and_key() {
+        for (line, key) in [
+            ("max_groove_width_px = 1000000000000", "max_groove_width_px"),
+            (
+                "outline_box_height_px = 4000000000",
+                "outline_box_height_px",
+            ),
+            ("max_depth_mm = nan", "max_depth_mm"),
+            ("max_depth_mm = inf", "max_depth_mm"),
+            ("twi_recovery_frac = nan", "twi_recovery_frac"),
+            ("outline_noise_floor = nan", "outline_noise_floor"),
+            (
+                "twi_merge_gap_frames = 18446744073709551615",
+                "twi_merge_gap_frames",
+            ),
+        ] {
+            let (_dir, r) = load_text(&format!("{line}\n"));
+            let e = r.unwrap_err();
+            assert!(e.is_bad_input(), "{line}: {e}");
+            let msg = e.to_string();
+            assert!(
+                msg.contains("measure.toml") && msg.contains(key) && msg.contains("expected"),
+                "{line}: {msg}"
+            );
+        }
+        // The largest pixel size is accepted.
+        let (_dir, r) = load_text(&format!("max_groove_width_px = {MAX_PX}\n"));
+        assert_eq!(r.unwrap().max_groove_width_px, MAX_PX);
+    }
+
+    /// The keys of the configuration with their default values.
+    fn default_keys() -> Vec<(String, toml::Value)> {
+        let toml::Value::Table(t) = toml::Value::try_from(MeasureConfig::default()).unwrap() else {
+            panic!("the configuration serialises to a table")
+        };
+        t.into_iter().collect()
+    }
+
+    /// Every numeric key refuses NaN, infinities, negative and huge
+    /// values by name (a TOML type error names it too).
+    #[test]
+    fn every_numeric_key_refuses_wild_values_by_name() {
+        let keys = default_keys();
+        assert!(keys.len() > 40, "{}", keys.len());
+        for (key, default) in &keys {
+            let wild: &[&str] = match default {
+                toml::Value::Float(_) => &["nan", "inf", "-inf", "-1.0", "1e300"],
+                toml::Value::Integer(_) => &["-1", "4000000000", "1000000000000"],
+                _ => continue,
+            };
+            for v in wild {
+                let (_dir, r) = load_text(&format!("{key} = {v}\n"));
+                let msg = match r {
+                    Ok(c) => panic!("{key} = {v} accepted: {c:?}"),
+                    Err(e) => e.to_string(),
+                };
+                assert!(msg.contains(key.as_str()), "{key} = {v}: {msg}");
+            }
+        }
+    }
+
+    /// A 96 × 64 frame: bright road over a dark tire, a 16-column notch.
+    fn frame() -> GrayImage {
+        let (w, h) = (96, 64);
+        let mut img = GrayImage::filled(w, h, 40);
+        for x in 0..w {
+            let edge = if (40..56).contains(&x) { 42 } else { 30 };
+            for y in 0..edge {
+                img.data[y * w + x] = 180 + ((x * 7 + y * 3) % 11) as u8;
+            }
+        }
+        img
+    }
+
+    /// One `key = value` line of a fuzzed measure.toml: a real key (or a
+    /// made-up one) with a value of any type, biased to the ranges'
+    /// edges.
+    fn line() -> impl Strategy<Value = String> {
+        let keys: Vec<String> = default_keys().into_iter().map(|(k, _)| k).collect();
+        let key = prop_oneof![
+            9 => proptest::sample::select(keys),
+            1 => "[a-z_]{1,12}",
+        ];
+        let value = prop_oneof![
+            (0u64..20).prop_map(|v| v.to_string()),
+            (0u64..70_000).prop_map(|v| v.to_string()),
+            proptest::sample::select(vec![
+                0u64,
+                1,
+                2,
+                16,
+                256,
+                65_535,
+                65_536,
+                65_537,
+                4_000_000_000,
+                1_000_000_000_000,
+                u64::MAX >> 1
+            ])
+            .prop_map(|v| v.to_string()),
+            any::<i64>().prop_map(|v| v.to_string()),
+            (-1.0f64..2.0).prop_map(|v| format!("{v:?}")),
+            (-10.0f64..1e5).prop_map(|v| format!("{v:?}")),
+            any::<f64>().prop_map(|v| format!("{v:?}")),
+            proptest::sample::select(vec!["nan", "inf", "-inf", "0.0", "-0.0", "1e308"])
+                .prop_map(str::to_owned),
+            any::<bool>().prop_map(|b| b.to_string()),
+            proptest::sample::select(vec![
+                "\"paper\"",
+                "\"path\"",
+                "\"curves\"",
+                "\"none\"",
+                "\"gaussian\"",
+                "\"full\"",
+                "\"line\"",
+                "\"parabola\"",
+                "\"\"",
+                "[]",
+                "{}",
+            ])
+            .prop_map(str::to_owned),
+        ];
+        (key, value).prop_map(|(k, v)| format!("{k} = {v}"))
+    }
+
+    proptest! {
+        #![proptest_config(crate::fuzz::config(48))]
+
+        /// Any measure.toml is an error or a configuration, and any
+        /// configuration it gives measures a frame and a short sequence:
+        /// no panic, no abort, no allocation sized by a wild value.
+        #[test]
+        fn fuzz_measure_toml_is_refused_or_measures(lines in proptest::collection::vec(line(), 0..5)) {
+            let text = lines.join("\n");
+            let (_dir, r) = load_text(&text);
+            if let Ok(config) = r {
+                let mut m = Measurer::new();
+                let img = frame();
+                let frames: Vec<_> = (0..5).map(|_| m.measure(&img, &config)).collect();
+                let est = crate::sequence::measure_sequence(&frames, &config);
+                prop_assert!(est.depth_mm.is_none_or(|d| d.is_finite()));
+            }
+        }
+
+        /// Arbitrary bytes as measure.toml: an error or a configuration.
+        #[test]
+        fn fuzz_measure_toml_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..256)) {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("measure.toml");
+            std::fs::write(&path, &bytes).unwrap();
+            let _ = MeasureConfig::load(&path);
+        }
+    }
+
+    /// A frame-height scale beyond the frame's (outline_scale_rows = 1 on
+    /// a 64-row frame) keeps the boxes within twice the frame's height.
+    #[test]
+    fn scaled_outline_boxes_stay_within_the_frame() {
+        let config = MeasureConfig {
+            outline_scale_rows: 1,
+            outline_box_height_px: MAX_PX,
+            ..MeasureConfig::default()
+        };
+        config.validate().unwrap();
+        assert_eq!(config.outline_params(64).box_height_px, 128);
+        let _ = Measurer::new().measure(&frame(), &config);
     }
 }

@@ -1,8 +1,10 @@
 //! `tireeye measure DIR`: every frame of `DIR/sequences/*/frames/*.{png,jpg,jpeg}`
 //! (nothing else is read), measured in parallel with rayon, then one TWI
 //! estimate per sequence. Files that cannot be used (empty, corrupt, a name
-//! that is not a frame number) and gaps in the frame numbering are listed in
-//! the results with their reason, warned about on stderr and skipped.
+//! that is not a frame number, a frame of another size than the sequence's
+//! others) and gaps in the frame numbering (one entry per gap) are listed
+//! in the results with their reason, warned about on stderr and skipped.
+//! Two files with one frame index are an error before anything is measured.
 
 use std::path::{Path, PathBuf};
 
@@ -115,16 +117,73 @@ fn sorted_entries(dir: &Path) -> Result<Vec<PathBuf>, MeasureError> {
     Ok(v)
 }
 
+/// The entry for the frames missing between indices `before` and
+/// `after` (exclusive), `None` when they are consecutive. Its path is the
+/// first missing frame's (without extension); its reason names the range.
+fn gap_issue(frames_dir: &Path, sequence: &str, before: u64, after: u64) -> Option<FileIssue> {
+    let (first, last) = (before.checked_add(1)?, after.checked_sub(1)?);
+    if first > last {
+        return None;
+    }
+    let reason = if first == last {
+        "missing frame (gap in numbering)".to_owned()
+    } else {
+        format!(
+            "missing frames {first:06} to {last:06} ({} frames, gap in numbering)",
+            last - first + 1
+        )
+    };
+    Some(FileIssue {
+        path: frames_dir.join(format!("{first:06}")),
+        sequence: sequence.to_owned(),
+        reason,
+    })
+}
+
 struct Job {
     seq: usize,
     index: u64,
     path: PathBuf,
 }
 
+/// Width and height of a decoded frame, px.
+type FrameSize = (usize, usize);
+
+/// Per sequence the frame size most of its decoded frames have (of equally
+/// many, the one of the earliest frame); `None` without decoded frames.
+/// Frames of another size are another camera's or a corrupt writer's and
+/// are reported instead of measured: the method's pixel figures (dp, the
+/// TWI height) compare frames of one camera.
+fn sequence_sizes<T>(
+    jobs: &[Job],
+    measured: &[Result<(T, FrameSize), MeasureError>],
+    sequences: usize,
+) -> Vec<Option<FrameSize>> {
+    let mut counts: Vec<Vec<(FrameSize, usize)>> = vec![Vec::new(); sequences];
+    for (job, r) in jobs.iter().zip(measured) {
+        let Ok((_, size)) = r else { continue };
+        let c = &mut counts[job.seq];
+        match c.iter_mut().find(|(s, _)| s == size) {
+            Some((_, n)) => *n += 1,
+            None => c.push((*size, 1)),
+        }
+    }
+    counts
+        .into_iter()
+        .map(|c| {
+            // `max_by_key` keeps the last of equal counts: reversed, the first seen.
+            c.into_iter().rev().max_by_key(|&(_, n)| n).map(|(s, _)| s)
+        })
+        .collect()
+}
+
 /// Measures a dataset directory (see the module doc).
 ///
-/// Errors only when `dir/sequences` is missing or unreadable; problems with
-/// single files are reported in [`Results::file_issues`] and on stderr.
+/// Errors when `dir/sequences` is missing or unreadable, or when two files
+/// of a sequence carry one frame index (`000001.png` and `000001.jpg`:
+/// which is the frame is unknowable); other problems with single files
+/// (undecodable, of another size than the sequence's other frames, gaps in
+/// the numbering) are reported in [`Results::file_issues`] and on stderr.
 pub fn measure_dataset(
     dir: &Path,
     config: &MeasureConfig,
@@ -185,14 +244,22 @@ pub fn measure_dataset(
                 }),
             }
         }
-        seq_jobs.sort_by_key(|j| j.index);
+        // By index, then name: of two files with one index, the first
+        // named is reported first.
+        seq_jobs.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.path.cmp(&b.path)));
         for pair in seq_jobs.windows(2) {
-            for missing in pair[0].index + 1..pair[1].index {
-                issues.push(FileIssue {
-                    path: frames_dir.join(format!("{missing:06}")),
-                    sequence: id.clone(),
-                    reason: "missing frame (gap in numbering)".into(),
+            let (a, b) = (&pair[0], &pair[1]);
+            if a.index == b.index {
+                return Err(MeasureError::DuplicateFrame {
+                    index: a.index,
+                    first: a.path.clone(),
+                    second: b.path.clone(),
                 });
+            }
+            // One entry per gap, however long: a stray frame numbered in
+            // the billions is one line, not billions.
+            if let Some(issue) = gap_issue(&frames_dir, &id, a.index, b.index) {
+                issues.push(issue);
             }
         }
         jobs.extend(seq_jobs);
@@ -207,24 +274,35 @@ pub fn measure_dataset(
     {
         bar.set_style(style);
     }
-    let measured: Vec<Result<FrameMeasurement, MeasureError>> = jobs
+    let measured: Vec<Result<(FrameMeasurement, FrameSize), MeasureError>> = jobs
         .par_iter()
         .map_init(
             || (Measurer::new(), FrameLoader::new(), GrayImage::default()),
             |(m, loader, img), job| {
                 let r = loader
                     .load_into(&job.path, img)
-                    .map(|()| m.measure(img, config));
+                    .map(|()| (m.measure(img, config), (img.width, img.height)));
                 bar.inc(1);
                 r
             },
         )
         .collect();
     bar.finish_and_clear();
+    let sizes = sequence_sizes(&jobs, &measured, ids.len());
     let mut per_seq: Vec<Vec<FrameResult>> = vec![Vec::new(); ids.len()];
     for (job, r) in jobs.iter().zip(measured) {
         match r {
-            Ok(measurement) => per_seq[job.seq].push(FrameResult {
+            Ok((_, (w, h))) if sizes[job.seq].is_some_and(|s| s != (w, h)) => {
+                let (sw, sh) = sizes[job.seq].unwrap_or_default();
+                issues.push(FileIssue {
+                    path: job.path.clone(),
+                    sequence: ids[job.seq].clone(),
+                    reason: format!(
+                        "frame is {w}×{h} px, the sequence's other frames are {sw}×{sh} px (not measured with them)"
+                    ),
+                });
+            }
+            Ok((measurement, _)) => per_seq[job.seq].push(FrameResult {
                 index: job.index,
                 file: job
                     .path

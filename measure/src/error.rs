@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong in `tireeye-measure`.
 ///
@@ -25,20 +25,32 @@ pub enum MeasureError {
         message: String,
     },
     /// A configuration value is out of its allowed range.
-    #[error("bad config value `{key}` = {value}: expected {expected}")]
+    #[error("bad config value{} `{key}` = {value}: expected {expected}", in_file(.path.as_deref()))]
     ConfigValue {
+        /// The config file, when the configuration was read from one.
+        path: Option<PathBuf>,
         /// The key.
         key: &'static str,
         /// The value given.
         value: String,
         /// What is allowed.
-        expected: &'static str,
+        expected: String,
     },
     /// The dataset directory (or its `sequences/` folder) does not exist.
     #[error("dataset directory {path} not found (expected DIR/sequences/*/frames/*.png|jpg)")]
     MissingDir {
         /// The missing directory.
         path: PathBuf,
+    },
+    /// Two files of a sequence carry the same frame index.
+    #[error("frame {index} is both {first} and {second}: remove one")]
+    DuplicateFrame {
+        /// The index both file names parse to.
+        index: u64,
+        /// The first file (by name).
+        first: PathBuf,
+        /// The other file.
+        second: PathBuf,
     },
     /// An image could not be decoded (empty, truncated, not PNG/JPEG).
     #[error("cannot decode image {path}: {message}")]
@@ -61,7 +73,32 @@ pub enum MeasureError {
     Json(#[from] serde_json::Error),
 }
 
+/// " in FILE" for a value read from a file, else nothing.
+fn in_file(path: Option<&Path>) -> String {
+    path.map(|p| format!(" in {}", p.display()))
+        .unwrap_or_default()
+}
+
 impl MeasureError {
+    /// A [`MeasureError::ConfigValue`] with the file it was read from; any
+    /// other error unchanged.
+    pub fn in_file(self, file: &Path) -> Self {
+        match self {
+            Self::ConfigValue {
+                key,
+                value,
+                expected,
+                ..
+            } => Self::ConfigValue {
+                path: Some(file.to_path_buf()),
+                key,
+                value,
+                expected,
+            },
+            other => other,
+        }
+    }
+
     /// True for errors caused by the user's input (bad config, missing
     /// dataset directory): the CLI exits with code 2 for these, 1 otherwise.
     pub fn is_bad_input(&self) -> bool {
@@ -71,6 +108,7 @@ impl MeasureError {
                 | Self::Config { .. }
                 | Self::ConfigValue { .. }
                 | Self::MissingDir { .. }
+                | Self::DuplicateFrame { .. }
         )
     }
 }

@@ -742,6 +742,9 @@ fn locate_side(
 /// Absent values are the extremum's identity (±∞), so the profile must
 /// hold no infinite or NaN value (depths are finite).
 fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
+    // A window reaching past both ends covers the whole profile, as does
+    // one of radius `n`: the padding is never larger than the profile.
+    let r = r.min(v.len());
     let (n, len) = (v.len(), 2 * r + 1);
     let absent = if max {
         f64::NEG_INFINITY

@@ -549,6 +549,102 @@ mod tests {
         );
     }
 
+    /// Small valid frames in every layout the loader reads: JPEG, PNG
+    /// RGB, RGBA, grey and 16-bit RGB.
+    fn encoded_frames() -> Vec<Vec<u8>> {
+        let pattern = |x: u32, y: u32| ((x * 29 + y * 17) % 256) as u8;
+        let rgb = image::RgbImage::from_fn(23, 11, |x, y| {
+            image::Rgb([pattern(x, y), pattern(y, x), 77])
+        });
+        let images = [
+            (
+                image::DynamicImage::ImageRgb8(rgb.clone()),
+                image::ImageFormat::Jpeg,
+            ),
+            (image::DynamicImage::ImageRgb8(rgb), image::ImageFormat::Png),
+            (
+                image::DynamicImage::ImageRgba8(image::RgbaImage::from_fn(9, 14, |x, y| {
+                    image::Rgba([pattern(x, y), 3, 200, pattern(y, x)])
+                })),
+                image::ImageFormat::Png,
+            ),
+            (
+                image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(31, 5, |x, y| {
+                    image::Luma([pattern(x, y)])
+                })),
+                image::ImageFormat::Png,
+            ),
+            (
+                image::DynamicImage::ImageRgb16(image::ImageBuffer::from_fn(6, 7, |x, y| {
+                    image::Rgb([x as u16 * 9000, y as u16 * 7000, 300])
+                })),
+                image::ImageFormat::Png,
+            ),
+        ];
+        images
+            .iter()
+            .map(|(img, format)| {
+                let mut bytes = std::io::Cursor::new(Vec::new());
+                img.write_to(&mut bytes, *format).unwrap();
+                bytes.into_inner()
+            })
+            .collect()
+    }
+
+    /// Loads `bytes` as a frame file: an error, or a frame whose buffer
+    /// holds exactly its pixels.
+    fn load_bytes(loader: &mut FrameLoader, dir: &Path, bytes: &[u8]) -> Result<(), TestCaseError> {
+        let path = dir.join("frame.png");
+        std::fs::write(&path, bytes).unwrap();
+        let mut out = GrayImage::default();
+        match loader.load_into(&path, &mut out) {
+            Ok(()) => prop_assert_eq!(out.data.len(), out.width * out.height),
+            Err(e) => prop_assert!(e.to_string().contains("frame.png"), "{}", e),
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(crate::fuzz::config(64))]
+
+        /// Valid frames cut short, with bytes changed, or both: an error
+        /// naming the file or a frame, never a panic or an abort.
+        #[test]
+        fn fuzz_frame_loader_on_truncated_and_changed_frames(
+            which in 0usize..5,
+            cut in any::<proptest::sample::Index>(),
+            truncate in any::<bool>(),
+            changes in proptest::collection::vec((any::<proptest::sample::Index>(), any::<u8>()), 0..6),
+        ) {
+            let mut bytes = encoded_frames().swap_remove(which);
+            for (at, v) in changes {
+                let i = at.index(bytes.len());
+                bytes[i] = v;
+            }
+            if truncate {
+                bytes.truncate(cut.index(bytes.len()));
+            }
+            let dir = tempfile::tempdir().unwrap();
+            load_bytes(&mut FrameLoader::new(), dir.path(), &bytes)?;
+        }
+
+        /// Random bytes, some behind a PNG or JPEG signature.
+        #[test]
+        fn fuzz_frame_loader_on_random_bytes(
+            prefix in proptest::sample::select(vec![
+                &b""[..],
+                &b"\x89PNG\r\n\x1a\n"[..],
+                &b"\xff\xd8\xff"[..],
+            ]),
+            tail in proptest::collection::vec(any::<u8>(), 0..512),
+        ) {
+            let mut bytes = prefix.to_vec();
+            bytes.extend(tail);
+            let dir = tempfile::tempdir().unwrap();
+            load_bytes(&mut FrameLoader::new(), dir.path(), &bytes)?;
+        }
+    }
+
     proptest! {
         /// The vectorised count against counting one by one.
         #[test]

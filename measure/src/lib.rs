@@ -28,6 +28,8 @@ pub mod dataset;
 pub mod error;
 pub mod fit;
 pub mod frame;
+#[cfg(test)]
+mod fuzz;
 pub mod groove;
 pub mod image;
 pub mod median;

@@ -109,6 +109,81 @@ fn dataset_with_bad_files_is_measured_and_reported() {
     assert_eq!(json["sequences"][1]["reason"], "no_twi");
 }
 
+/// A stray frame numbered in the billions is one gap entry (a range),
+/// found without visiting its indices.
+#[test]
+fn a_huge_gap_is_one_entry_naming_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_sequence(dir.path(), "0000", 2, 99);
+    std::fs::copy(frames.join("000001.png"), frames.join("4000000000.png")).unwrap();
+    let start = std::time::Instant::now();
+    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    assert!(start.elapsed().as_secs() < 30, "{:?}", start.elapsed());
+    assert_eq!(r.file_issues.len(), 1, "{:?}", r.file_issues);
+    let gap = &r.file_issues[0];
+    assert!(gap.path.ends_with("000002"), "{:?}", gap.path);
+    assert!(
+        gap.reason.contains("000002 to 3999999999") && gap.reason.contains("3999999998 frames"),
+        "{}",
+        gap.reason
+    );
+    assert_eq!(r.sequences[0].frames.len(), 3);
+}
+
+/// `000001.png` and `000001.jpg` (or `1.png`): which one is frame 1 is
+/// unknowable, so the dataset is refused naming both.
+#[test]
+fn two_files_with_one_index_are_refused_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_sequence(dir.path(), "0000", 3, 99);
+    std::fs::copy(frames.join("000001.png"), frames.join("000001.jpg")).unwrap();
+    let e = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap_err();
+    assert!(e.is_bad_input());
+    let msg = e.to_string();
+    assert!(
+        msg.contains("000001.jpg") && msg.contains("000001.png"),
+        "{msg}"
+    );
+    std::fs::remove_file(frames.join("000001.jpg")).unwrap();
+    std::fs::copy(frames.join("000001.png"), frames.join("1.png")).unwrap();
+    let msg = measure_dataset(dir.path(), &MeasureConfig::default(), false)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("1.png") && msg.contains("000001.png"), "{msg}");
+}
+
+/// A frame of another size than the sequence's others is reported, not
+/// measured with them; an all-black frame is measured and invalid.
+#[test]
+fn a_frame_of_another_size_is_reported_and_a_black_one_is_invalid() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_sequence(dir.path(), "0000", 9, 4);
+    let small = Scene {
+        width: 64,
+        height: 48,
+        ..Scene::basic()
+    };
+    save_png(&small.draw(), &frames.join("000007.png"));
+    let basic = Scene::basic();
+    let black = tireeye_measure::GrayImage::filled(basic.width, basic.height, 0);
+    save_png(&black, &frames.join("000008.png"));
+    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    assert_eq!(r.file_issues.len(), 1, "{:?}", r.file_issues);
+    let issue = &r.file_issues[0];
+    assert!(issue.path.ends_with("000007.png"), "{issue:?}");
+    assert!(
+        issue.reason.contains("64×48") && issue.reason.contains("other frames"),
+        "{}",
+        issue.reason
+    );
+    let s = &r.sequences[0];
+    assert!(s.frames.iter().all(|f| f.index != 7));
+    let black = s.frames.iter().find(|f| f.index == 8).unwrap();
+    assert!(!black.measurement.valid, "{black:?}");
+    assert!(black.measurement.reason.is_some(), "{black:?}");
+    assert!(s.depth_mm.is_some(), "{s:?}");
+}
+
 #[test]
 fn missing_dir_is_bad_input() {
     let dir = tempfile::tempdir().unwrap();
