@@ -844,6 +844,21 @@ mod tests {
         }
     }
 
+    /// Findings of the fuzzing above, kept: each configuration measures.
+    #[test]
+    fn fuzz_findings_measure() {
+        // `min_groove_width_px = 0` indexed the first deep column of a run
+        // without any (groove.rs), panicking.
+        let findings: &[&str] = &["min_groove_width_px = 0"];
+        for text in findings {
+            let (_dir, r) = load_text(text);
+            let config = r.unwrap();
+            let mut m = Measurer::new();
+            let frames: Vec<_> = (0..5).map(|_| m.measure(&frame(), &config)).collect();
+            let _ = crate::sequence::measure_sequence(&frames, &config);
+        }
+    }
+
     /// A frame-height scale beyond the frame's (outline_scale_rows = 1 on
     /// a 64-row frame) keeps the boxes within twice the frame's height.
     #[test]

@@ -146,6 +146,16 @@ struct Job {
     path: PathBuf,
 }
 
+/// Why a frame file could not be used, without its path (the issue names
+/// it once).
+fn file_reason(e: &MeasureError) -> String {
+    match e {
+        MeasureError::Image { message, .. } => format!("cannot decode image: {message}"),
+        MeasureError::Io { source, .. } => format!("cannot read: {source}"),
+        other => other.to_string(),
+    }
+}
+
 /// Width and height of a decoded frame, px.
 type FrameSize = (usize, usize);
 
@@ -314,7 +324,7 @@ pub fn measure_dataset(
             Err(e) => issues.push(FileIssue {
                 path: job.path.clone(),
                 sequence: ids[job.seq].clone(),
-                reason: e.to_string(),
+                reason: file_reason(&e),
             }),
         }
     }

@@ -615,10 +615,13 @@ fn locate_side(
         }
         let e = x - 1;
         let deep: Vec<usize> = (s..=e).filter(|&c| class[c] == Class::Deep).collect();
+        // Without deep columns there is no notch, whatever the least width.
+        let (Some(&fd), Some(&ld)) = (deep.first(), deep.last()) else {
+            continue;
+        };
         if deep.len() * 2 < p.min_width_px {
             continue;
         }
-        let (fd, ld) = (deep[0], deep[deep.len() - 1]);
         // A U-notch is mostly floor: deep columns fill most of the span between the walls.
         if (deep.len() as f64) < 0.5 * (ld - fd + 1) as f64 {
             continue;
