@@ -395,4 +395,168 @@ mod tests {
         assert_eq!(mean(&[1.0, f64::NAN, 3.0]), Some(2.0));
         assert_eq!(mean(&[]), None);
     }
+
+    /// A rendered and measured sequence of `tests/fixtures/ci.toml`, with
+    /// an estimate from one TWI pass (regenerate: `tireeye render
+    /// tests/fixtures/ci.toml --out D --sequences 1`, `tireeye measure D
+    /// --out D/results.json`, then copy `sequences/0000/{truth.json,
+    /// frames.jsonl}` and `results.json` here).
+    const TRUTH: &str = include_str!("testdata/join/truth.json");
+    const FRAMES: &str = include_str!("testdata/join/frames.jsonl");
+    const RESULTS: &str = include_str!("testdata/join/results.json");
+
+    /// Writes the dataset, reads its truth, joins the results and builds
+    /// the report from the outcomes: `Ok` or `Err`, never a panic.
+    fn join_texts(truth: &str, frames: &str, results: &str) -> Result<(), EvalError> {
+        let dir = tempfile::tempdir().unwrap();
+        let seq = dir.path().join("sequences/0000");
+        std::fs::create_dir_all(&seq).unwrap();
+        std::fs::write(seq.join("truth.json"), truth).unwrap();
+        std::fs::write(seq.join("frames.jsonl"), frames).unwrap();
+        let truth = read_dataset_truth(dir.path())?;
+        let results: Results = serde_json::from_str(results).map_err(|source| EvalError::Json {
+            path: "results.json".into(),
+            source,
+        })?;
+        let outcomes = join_dataset("ci", dir.path(), &truth, &results)?;
+        let run = crate::report::ScenarioRun {
+            name: "ci".into(),
+            sweep_keys: Vec::new(),
+            outcomes,
+            timing: crate::report::Timing::default(),
+        };
+        let report = crate::report::build_report(std::slice::from_ref(&run))?;
+        let _ = crate::report::samples_csv(std::slice::from_ref(&run));
+        serde_json::to_string(&report).map_err(|source| EvalError::Json {
+            path: "report.json".into(),
+            source,
+        })?;
+        Ok(())
+    }
+
+    #[test]
+    fn the_fixture_joins() {
+        join_texts(TRUTH, FRAMES, RESULTS).unwrap();
+    }
+
+    /// A JSON value in place of a leaf: wild numbers among them.
+    fn leaf() -> impl proptest::strategy::Strategy<Value = serde_json::Value> {
+        use proptest::prelude::*;
+        use serde_json::json;
+        prop_oneof![
+            any::<u64>().prop_map(|v| json!(v)),
+            any::<i64>().prop_map(|v| json!(v)),
+            any::<f64>().prop_map(|v| json!(v)),
+            (0u64..40).prop_map(|v| json!(v)),
+            (-2.0f64..100.0).prop_map(|v| json!(v)),
+            proptest::sample::select(vec![
+                json!(null),
+                json!(true),
+                json!(""),
+                json!([]),
+                json!({}),
+                json!(u64::MAX),
+                json!(usize::MAX as f64),
+                json!(1e308),
+                json!(-1),
+                json!(4_000_000_000u64),
+            ]),
+        ]
+    }
+
+    /// `text` (JSON) with `edits` applied, each to the node its index
+    /// picks in depth-first order: a leaf replaced, an array cut to its
+    /// first elements, an object key removed; or the text cut short.
+    fn mutate_json(
+        text: &str,
+        edits: &[(proptest::sample::Index, u8, serde_json::Value)],
+        cut: Option<proptest::sample::Index>,
+    ) -> String {
+        let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+        for (at, kind, value) in edits {
+            let count = count_nodes(&v);
+            edit_node(&mut v, at.index(count), *kind, value);
+        }
+        let mut out = serde_json::to_string(&v).unwrap();
+        if let Some(cut) = cut {
+            out.truncate(cut.index(out.len() + 1));
+        }
+        out
+    }
+
+    fn count_nodes(v: &serde_json::Value) -> usize {
+        1 + match v {
+            serde_json::Value::Array(a) => a.iter().map(count_nodes).sum(),
+            serde_json::Value::Object(o) => o.values().map(count_nodes).sum(),
+            _ => 0,
+        }
+    }
+
+    /// Applies one edit to the `target`-th node (depth first); returns how
+    /// many nodes were passed when it is not within `v`.
+    fn edit_node(
+        v: &mut serde_json::Value,
+        target: usize,
+        kind: u8,
+        value: &serde_json::Value,
+    ) -> usize {
+        if target == 0 {
+            match v {
+                serde_json::Value::Array(a) if kind == 0 => a.truncate(a.len() / 2),
+                serde_json::Value::Object(o) if kind == 0 => {
+                    if let Some(k) = o.keys().nth(o.len() / 2).cloned() {
+                        o.remove(&k);
+                    }
+                }
+                other => *other = value.clone(),
+            }
+            return usize::MAX;
+        }
+        let mut passed = 1;
+        let children: Vec<&mut serde_json::Value> = match v {
+            serde_json::Value::Array(a) => a.iter_mut().collect(),
+            serde_json::Value::Object(o) => o.values_mut().collect(),
+            _ => Vec::new(),
+        };
+        for c in children {
+            let n = edit_node(c, target - passed, kind, value);
+            if n == usize::MAX {
+                return usize::MAX;
+            }
+            passed += n;
+        }
+        passed
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::fuzz::config(48))]
+
+        /// results.json, truth.json and frames.jsonl with values changed,
+        /// keys removed, arrays cut or the text cut short: the join (and
+        /// the report from it) is an error or a result, never a panic.
+        #[test]
+        fn fuzz_join_of_changed_truth_and_results(
+            file in 0u8..3,
+            edits in proptest::collection::vec(
+                (proptest::prelude::any::<proptest::sample::Index>(), 0u8..4, leaf()),
+                1..4,
+            ),
+            cut in proptest::option::weighted(0.2, proptest::prelude::any::<proptest::sample::Index>()),
+            line in proptest::prelude::any::<proptest::sample::Index>(),
+        ) {
+            let (mut truth, mut frames, mut results) =
+                (TRUTH.to_owned(), FRAMES.to_owned(), RESULTS.to_owned());
+            match file {
+                0 => truth = mutate_json(TRUTH, &edits, cut),
+                1 => {
+                    let mut lines: Vec<String> = FRAMES.lines().map(str::to_owned).collect();
+                    let i = line.index(lines.len());
+                    lines[i] = mutate_json(&lines[i], &edits, cut);
+                    frames = lines.join("\n");
+                }
+                _ => results = mutate_json(RESULTS, &edits, cut),
+            }
+            let _ = join_texts(&truth, &frames, &results);
+        }
+    }
 }

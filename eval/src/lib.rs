@@ -6,6 +6,8 @@ pub mod atomic;
 pub mod decompose;
 pub mod error;
 pub mod fonts;
+#[cfg(test)]
+mod fuzz;
 pub mod gate;
 pub mod join;
 pub mod metrics;

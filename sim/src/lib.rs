@@ -8,6 +8,8 @@ pub mod effects;
 pub mod error;
 pub mod export;
 pub mod fsio;
+#[cfg(test)]
+mod fuzz;
 pub mod model;
 pub mod pipeline;
 pub mod render;

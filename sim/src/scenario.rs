@@ -2530,4 +2530,112 @@ enabled = 1
             assert!(w.iter().any(|&g| g != 0.0), "{setup}: no uneven wear");
         }
     }
+
+    /// A token that may stand as a TOML value, wild ones among them.
+    fn token() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        prop_oneof![
+            any::<i64>().prop_map(|v| v.to_string()),
+            (0u64..100).prop_map(|v| v.to_string()),
+            any::<f64>().prop_map(|v| format!("{v:?}")),
+            (-5.0f64..500.0).prop_map(|v| format!("{v:?}")),
+            proptest::sample::select(vec![
+                "nan",
+                "inf",
+                "-inf",
+                "0",
+                "-1",
+                "1e308",
+                "4000000000",
+                "1000000000000",
+                "true",
+                "\"\"",
+                "\"x\"",
+                "[]",
+                "[1.0]",
+                "[0.0, 0.0, 0.0, 0.0, 0.0]",
+                "{ uniform = [5.0, 1.0] }",
+                "{ uniform = [1.0, 1e300] }",
+                "{ normal = [0.0, -1.0] }",
+                "{ normal = [nan, 1.0] }",
+                "{ choice = [] }",
+                "{ choice = [1, \"a\"] }",
+                "{ other = 1 }",
+            ])
+            .prop_map(str::to_owned),
+        ]
+    }
+
+    /// A scenario's text with some lines changed: the value after `=`
+    /// replaced by a token, the line dropped or doubled.
+    fn mutated(text: &'static str) -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        let edit = (any::<proptest::sample::Index>(), 0u8..4, token());
+        proptest::collection::vec(edit, 1..6).prop_map(move |edits| {
+            let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+            for (at, kind, token) in edits {
+                if lines.is_empty() {
+                    break;
+                }
+                let i = at.index(lines.len());
+                match kind {
+                    0 => {
+                        lines.remove(i);
+                    }
+                    1 => {
+                        let l = lines[i].clone();
+                        lines.insert(i, l);
+                    }
+                    _ => {
+                        if let Some((key, _)) = lines[i].split_once('=') {
+                            lines[i] = format!("{key}= {token}");
+                        }
+                    }
+                }
+            }
+            lines.join("\n")
+        })
+    }
+
+    /// Parses `text` and draws its first sequences: errors are fine,
+    /// panics are not.
+    fn parse_and_draw(text: &str) {
+        if let Ok(s) = parse(text) {
+            let _ = s.resolved_json();
+            for i in 0..s.sequence_count().min(3) {
+                let _ = s.sequence(i);
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::fuzz::config(32))]
+
+        /// The test fixture and setup III (every effect) with changed
+        /// lines: an error or a scenario, never a panic.
+        #[test]
+        fn fuzz_scenario_with_changed_lines(
+            text in proptest::prop_oneof![
+                mutated(include_str!("../../tests/fixtures/tiny.toml")),
+                mutated(include_str!("../../scenarios/setup-iii.toml")),
+            ]
+        ) {
+            parse_and_draw(&text);
+        }
+
+        /// Scenario text cut short anywhere, and random bytes.
+        #[test]
+        fn fuzz_scenario_truncated_or_random(
+            cut in proptest::prelude::any::<proptest::sample::Index>(),
+            bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..200),
+        ) {
+            let text = include_str!("../../scenarios/setup-iii.toml");
+            let mut end = cut.index(text.len() + 1);
+            while !text.is_char_boundary(end) {
+                end -= 1;
+            }
+            parse_and_draw(&text[..end]);
+            parse_and_draw(&String::from_utf8_lossy(&bytes));
+        }
+    }
 }
