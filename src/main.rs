@@ -2,7 +2,7 @@
 //! the work. Exit codes: 0 success, 1 failure of the run (e.g. a regression
 //! gate), 2 bad input (with a message naming what was wrong).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -74,6 +74,9 @@ enum Command {
         /// Largest allowed rise of a scenario's MAE over the baseline, mm.
         #[arg(long, requires = "baseline")]
         max_regression_mm: Option<f64>,
+        /// Largest allowed move of one sequence's estimate from the baseline's, mm.
+        #[arg(long, requires = "baseline", default_value_t = tireeye_eval::gate::DEFAULT_MAX_CHANGE_MM)]
+        max_change_mm: f64,
     },
     /// Grid-search the edge-intensity range and median size on one dataset.
     Tune {
@@ -165,6 +168,40 @@ fn eval_failure(e: tireeye_eval::EvalError) -> Failure {
     }
 }
 
+/// Checks before any work that `out` can be the file a command writes:
+/// its folder exists and it is not itself a folder.
+fn check_output_file(out: &Path) -> Result<(), Failure> {
+    let folder = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !folder.is_dir() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--out {}: folder {} does not exist",
+            out.display(),
+            folder.display()
+        )));
+    }
+    if out.is_dir() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--out {}: is a folder, expected a file name",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Creates the output folder `out` before any work (exit 2 naming it when
+/// it cannot be: a file in the way, no permission).
+fn create_output_folder(out: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(out).map_err(|e| {
+        bad_input(anyhow::anyhow!(
+            "--out {}: cannot create the output folder: {e}",
+            out.display()
+        ))
+    })
+}
+
 fn load_config(path: Option<&std::path::Path>) -> Result<tireeye_measure::MeasureConfig, Failure> {
     match path {
         Some(p) => tireeye_measure::MeasureConfig::load(p).map_err(bad_input),
@@ -197,10 +234,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
         }
         Command::Measure { dir, out, config } => {
-            let config = match config {
-                Some(p) => tireeye_measure::MeasureConfig::load(&p).map_err(bad_input)?,
-                None => tireeye_measure::MeasureConfig::default(),
-            };
+            let config = load_config(config.as_deref())?;
+            check_output_file(&out)?;
             let results =
                 tireeye_measure::measure_dataset(&dir, &config, progress).map_err(|e| {
                     let code = if e.is_bad_input() { 2 } else { 1 };
@@ -229,7 +264,24 @@ fn run(cli: Cli) -> Result<(), Failure> {
             sequences,
             baseline,
             max_regression_mm,
+            max_change_mm,
         } => {
+            // Everything the gate needs is checked before rendering.
+            let gate = match (baseline, max_regression_mm) {
+                (Some(baseline), Some(max)) => {
+                    let options = tireeye_eval::gate::GateOptions {
+                        max_change_mm,
+                        max_regression_mm: max,
+                        fail_on_missing: false,
+                    };
+                    options.validate().map_err(eval_failure)?;
+                    let report = tireeye_eval::gate::GateReport::load(&baseline)
+                        .map_err(|e| bad_input(anyhow::Error::new(e).context("baseline")))?;
+                    Some((baseline, report, options))
+                }
+                _ => None,
+            };
+            create_output_folder(&out)?;
             let req = tireeye_eval::run::EvalRequest {
                 scenarios,
                 out: out.clone(),
@@ -241,19 +293,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let output = tireeye_eval::run::run_eval(&req).map_err(eval_failure)?;
             println!("{}", output.table);
             eprintln!("report: {}", out.join("report.html").display());
-            if let (Some(baseline), Some(max)) = (baseline, max_regression_mm) {
-                if !(max.is_finite() && max >= 0.0) {
-                    return Err(bad_input(anyhow::anyhow!(
-                        "--max-regression-mm {max}: expected a finite number >= 0"
-                    )));
-                }
-                let options = tireeye_eval::gate::GateOptions {
-                    max_regression_mm: max,
-                    fail_on_missing: false,
-                };
-                let result =
-                    tireeye_eval::gate::check_files(&baseline, &out.join("report.json"), options)
-                        .map_err(eval_failure)?;
+            if let Some((baseline, baseline_report, options)) = gate {
+                let new = tireeye_eval::gate::GateReport::load(&out.join("report.json"))
+                    .map_err(eval_failure)?;
+                let result = tireeye_eval::gate::check(&baseline_report, &new, options);
                 print!("{}", result.summary());
                 if !result.passed() {
                     return Err(anyhow::anyhow!(
@@ -273,6 +316,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             median,
             sequences,
         } => {
+            create_output_folder(&out)?;
             let req = tireeye_eval::run::TuneRequest {
                 input,
                 out: out.clone(),
@@ -310,8 +354,22 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {:#}", f.error);
+            eprintln!("error: {}", message(&f.error));
             ExitCode::from(f.code)
         }
     }
+}
+
+/// The error and its causes, each printed once: a cause whose text the
+/// message already holds (our errors name their I/O cause) is not repeated.
+fn message(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
 }

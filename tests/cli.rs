@@ -282,3 +282,282 @@ fn export_mesh_writes_an_obj() {
         "{vertices} vertices, {faces} faces"
     );
 }
+
+fn measure(dir: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut c = bin();
+    c.arg("measure").arg(dir).arg("--out").arg(out).args(extra);
+    run(c)
+}
+
+fn results(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// A dataset of one sequence whose frames are copies of a small grey PNG
+/// under the given names.
+fn grey_dataset(dir: &Path, names: &[&str]) -> PathBuf {
+    let frames = dir.join("sequences/0000/frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let img = image::GrayImage::from_fn(32, 24, |x, y| image::Luma([(x * 5 + y * 3) as u8]));
+    for name in names {
+        img.save(frames.join(name)).unwrap();
+    }
+    frames
+}
+
+#[test]
+fn a_stray_frame_numbered_in_the_billions_is_one_gap_entry() {
+    let tmp = tempfile::tempdir().unwrap();
+    grey_dataset(tmp.path(), &["000000.png", "4000000000.png"]);
+    let out = tmp.path().join("results.json");
+    let mut child = bin()
+        .arg("measure")
+        .arg(tmp.path())
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // It used to grow by gigabytes listing every missing index.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("tireeye measure still running after 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    let r = results(&out);
+    let issues = r["file_issues"].as_array().unwrap();
+    assert_eq!(issues.len(), 1, "{issues:?}");
+    let reason = issues[0]["reason"].as_str().unwrap();
+    assert!(reason.contains("000001 to 3999999999"), "{reason}");
+    assert_eq!(err.matches("missing frames").count(), 1, "{err}");
+}
+
+#[test]
+fn bad_measure_toml_values_exit_2_naming_file_and_key_before_measuring() {
+    let tmp = tempfile::tempdir().unwrap();
+    grey_dataset(tmp.path(), &["000000.png", "000001.png"]);
+    for (line, key) in [
+        ("max_groove_width_px = 1000000000000", "max_groove_width_px"),
+        (
+            "outline_box_height_px = 4000000000",
+            "outline_box_height_px",
+        ),
+        ("max_depth_mm = nan", "max_depth_mm"),
+    ] {
+        let config = tmp.path().join("measure.toml");
+        std::fs::write(&config, format!("{line}\n")).unwrap();
+        let out = tmp.path().join("results.json");
+        let o = measure(tmp.path(), &out, &["--config", config.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{line}");
+        let msg = stderr(&o);
+        assert!(
+            msg.contains("measure.toml") && msg.contains(key) && !msg.contains("panicked"),
+            "{line}: {msg}"
+        );
+        assert!(!out.exists(), "{line}: nothing written");
+    }
+}
+
+#[test]
+fn measure_into_a_missing_folder_exits_2_with_one_message() {
+    let tmp = tempfile::tempdir().unwrap();
+    grey_dataset(tmp.path(), &["000000.png"]);
+    let out = tmp.path().join("no/such/folder/results.json");
+    let o = measure(tmp.path(), &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = stderr(&o);
+    assert_eq!(msg.matches("error:").count(), 1, "{msg}");
+    assert!(
+        msg.contains("no/such/folder") && msg.contains("does not exist"),
+        "{msg}"
+    );
+    // Render refuses an unusable output the same way (exit 2).
+    let o = measure(tmp.path(), tmp.path(), &[]);
+    assert_eq!(o.status.code(), Some(2), "a folder as --out");
+}
+
+#[test]
+fn one_frame_index_in_two_files_exits_2_naming_both() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames = grey_dataset(tmp.path(), &["000000.png", "000001.png"]);
+    image::RgbImage::new(32, 24)
+        .save(frames.join("000001.jpg"))
+        .unwrap();
+    let out = tmp.path().join("results.json");
+    let o = measure(tmp.path(), &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = stderr(&o);
+    assert!(
+        msg.contains("000001.png") && msg.contains("000001.jpg"),
+        "{msg}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bad_gate_and_grid_arguments_exit_2_before_rendering() {
+    let tmp = tempfile::tempdir().unwrap();
+    let baseline = repo("baselines/ci-report.json");
+    let baseline = baseline.to_str().unwrap();
+    let missing = tmp.path().join("missing.json");
+    let not_json = tmp.path().join("not.json");
+    std::fs::write(&not_json, "{").unwrap();
+    let cases: [(&str, Vec<&str>, &str); 6] = [
+        (
+            "eval",
+            vec!["--baseline", baseline, "--max-regression-mm", "nan"],
+            "--max-regression-mm",
+        ),
+        (
+            "eval",
+            vec!["--baseline", baseline, "--max-regression-mm=-1"],
+            "--max-regression-mm",
+        ),
+        (
+            "eval",
+            vec![
+                "--baseline",
+                baseline,
+                "--max-regression-mm",
+                "0.05",
+                "--max-change-mm",
+                "inf",
+            ],
+            "--max-change-mm",
+        ),
+        (
+            "eval",
+            vec![
+                "--baseline",
+                missing.to_str().unwrap(),
+                "--max-regression-mm",
+                "0.05",
+            ],
+            "missing.json",
+        ),
+        (
+            "eval",
+            vec![
+                "--baseline",
+                not_json.to_str().unwrap(),
+                "--max-regression-mm",
+                "0.05",
+            ],
+            "not.json",
+        ),
+        ("tune", vec!["--median", "4"], "median_size"),
+    ];
+    for (i, (command, args, needle)) in cases.iter().enumerate() {
+        let out = tmp.path().join(format!("out{i}"));
+        let mut c = bin();
+        c.arg(command)
+            .arg(fixture("tiny.toml"))
+            .arg("--out")
+            .arg(&out)
+            .args(args);
+        let o = run(c);
+        assert_eq!(o.status.code(), Some(2), "{command} {args:?}");
+        let msg = stderr(&o);
+        assert!(msg.contains(needle), "{command} {args:?}: {msg}");
+        assert_eq!(msg.matches("error:").count(), 1, "{msg}");
+        assert!(
+            !out.join("datasets").exists() && !out.join("dataset").exists(),
+            "{command} {args:?}: rendered before refusing"
+        );
+    }
+    // A grid without a cell (every lo >= hi) is refused before rendering too.
+    let out = tmp.path().join("grid");
+    let mut c = bin();
+    c.arg("tune")
+        .arg(fixture("tiny.toml"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--intensity-lo", "0.5", "--intensity-hi", "0.1"]);
+    let o = run(c);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no cell"), "{}", stderr(&o));
+    assert!(!out.join("dataset").exists());
+}
+
+/// Bad frames among rendered ones: a truncated PNG, a zero-byte JPEG, a
+/// frame of another size and an all-black frame are each reported with
+/// their reason, and the sequence is still measured from the others.
+#[test]
+fn bad_frames_in_a_rendered_sequence_are_reported_and_the_rest_measured() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("ds");
+    let o = render(&fixture("ci.toml"), &data, &["--sequences", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let clean = tmp.path().join("clean.json");
+    assert_eq!(measure(&data, &clean, &[]).status.code(), Some(0));
+    let clean_mm = results(&clean)["sequences"][0]["depth_mm"]
+        .as_f64()
+        .expect("the clean sequence is estimated");
+
+    let frames = data.join("sequences/0000/frames");
+    let png = |i: usize| frames.join(format!("{i:06}.png"));
+    let bytes = std::fs::read(png(3)).unwrap();
+    std::fs::write(png(3), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::remove_file(png(5)).unwrap();
+    std::fs::write(frames.join("000005.jpg"), b"").unwrap();
+    let (w, h) = image::image_dimensions(png(7)).unwrap();
+    image::RgbImage::new(w / 2, h / 2).save(png(7)).unwrap();
+    image::RgbImage::new(w, h).save(png(9)).unwrap();
+
+    let out = tmp.path().join("results.json");
+    let o = measure(&data, &out, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let r = results(&out);
+    let issues = r["file_issues"].as_array().unwrap();
+    let reason_of = |name: &str| {
+        issues
+            .iter()
+            .find(|i| i["path"].as_str().unwrap().ends_with(name))
+            .and_then(|i| i["reason"].as_str())
+            .unwrap_or_else(|| panic!("{name} not reported: {issues:?}"))
+            .to_owned()
+    };
+    assert!(reason_of("000003.png").contains("decode"), "{issues:?}");
+    assert!(reason_of("000005.jpg").contains("empty"), "{issues:?}");
+    assert!(
+        reason_of("000007.png").contains(&format!("{}×{}", w / 2, h / 2)),
+        "{issues:?}"
+    );
+    assert_eq!(issues.len(), 3, "{issues:?}");
+    let s = &r["sequences"][0];
+    let indices: Vec<u64> = s["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["index"].as_u64().unwrap())
+        .collect();
+    assert!(!indices.contains(&3) && !indices.contains(&5) && !indices.contains(&7));
+    let black = s["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["index"] == 9)
+        .unwrap();
+    assert_eq!(black["valid"], false, "{black}");
+    assert_eq!(black["reason"], "too_dark", "{black}");
+    let mm = s["depth_mm"].as_f64().expect("still estimated");
+    assert!(
+        (mm - clean_mm).abs() < 0.25,
+        "{mm} mm with bad frames, {clean_mm} mm clean"
+    );
+    // Every problem is warned about on stderr once.
+    for name in ["000003.png", "000005.jpg", "000007.png"] {
+        assert_eq!(stderr(&o).matches(name).count(), 1, "{}", stderr(&o));
+    }
+}

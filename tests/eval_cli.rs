@@ -214,6 +214,58 @@ fn ci_scenario_passes_the_gate_against_the_committed_baseline_and_fails_a_doctor
             && t.contains(&format!("{mae:.4} mm")),
         "{t}"
     );
+    one_sequence_moving_by_0_02_mm_fails_the_gate_and_0_005_mm_passes(tmp.path(), &data);
+}
+
+/// The committed baseline with sequence 1's estimate moved by `delta_mm`:
+/// the gate on `data` (the CI scenario's rendered dataset) against it
+/// fails beyond the tolerance (0.01 mm) with a table of what moved, and
+/// passes within it.
+fn one_sequence_moving_by_0_02_mm_fails_the_gate_and_0_005_mm_passes(tmp: &Path, data: &Path) {
+    let baseline = json(&repo("baselines/ci-report.json"));
+    assert!(
+        baseline["scenarios"][0]["per_sequence"]
+            .as_array()
+            .is_some_and(|s| s.len() == 3),
+        "the committed baseline has per-sequence estimates"
+    );
+    let gate = |delta_mm: f64, extra: &[&str]| {
+        let mut doctored = baseline.clone();
+        let e = &mut doctored["scenarios"][0]["per_sequence"][1]["estimate_mm"];
+        *e = serde_json::json!(e.as_f64().expect("sequence 1 is estimated") - delta_mm);
+        let path = tmp.join(format!("baseline-{delta_mm}.json"));
+        std::fs::write(&path, doctored.to_string()).unwrap();
+        let mut args = vec![
+            "--dataset",
+            data.to_str().unwrap(),
+            "--baseline",
+            path.to_str().unwrap(),
+            "--max-regression-mm",
+            "0.05",
+        ];
+        args.extend_from_slice(extra);
+        eval(
+            &repo("tests/fixtures/ci.toml"),
+            &tmp.join(format!("eval-{delta_mm}")),
+            &args,
+        )
+    };
+    let r = gate(0.02, &[]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r));
+    let t = text(&r);
+    assert!(
+        t.contains("regression gate FAILED")
+            && t.contains("ci sequence 1: estimate moved")
+            && t.contains("+0.0200")
+            && t.contains("FAIL"),
+        "{t}"
+    );
+    let r = gate(0.005, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    assert!(text(&r).contains("within tolerance"), "{}", text(&r));
+    // --max-change-mm widens the tolerance.
+    let r = gate(0.02, &["--max-change-mm", "0.03"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
 }
 
 #[test]

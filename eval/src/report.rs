@@ -10,8 +10,10 @@
 //! estimated, coverage, mae_mm, rmse_mm, bias_mm, median_abs_mm, p95_abs_mm,
 //! max_abs_mm` (plus `sd_mm`, `loa_low_mm`, `loa_high_mm`), the same over
 //! frames under `frame` (frame errors in mm at the frame's scale, and in px
-//! under `frame.px`), and per scenario `timing`, `decomposition` and the
-//! paper's MAE for the setup. Undefined figures are `null`. Coverage stands
+//! under `frame.px`), and per scenario `timing`, `decomposition`, the
+//! paper's MAE for the setup and `per_sequence` (each sequence's index,
+//! seed, cell, true depth, estimate, error and reason: what the
+//! regression gate compares). Undefined figures are `null`. Coverage stands
 //! beside every error figure in every table.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -246,6 +248,45 @@ pub struct ScenarioReport {
     pub sweep_keys: Vec<String>,
     /// Sweep cells in first-appearance order; empty outside sweeps.
     pub cells: Vec<CellReport>,
+    /// Every sequence's estimate, in sequence order: what the regression
+    /// gate compares sequence by sequence ([`crate::gate`]). Absent from
+    /// reports of earlier versions (read as empty).
+    #[serde(default)]
+    pub per_sequence: Vec<SequenceReport>,
+}
+
+/// One sequence's row of `per_sequence` (the estimate columns of
+/// `samples.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequenceReport {
+    /// Sequence index within the scenario (`sequences/NNNN`).
+    pub sequence: u32,
+    /// Its seed.
+    pub seed: u64,
+    /// Sweep cell label; `null` outside sweeps.
+    pub cell: Option<String>,
+    /// True depth, mm.
+    pub true_depth_mm: f64,
+    /// The estimate, mm; `null` when there is none.
+    pub estimate_mm: Option<f64>,
+    /// estimate − truth, mm.
+    pub error_mm: Option<f64>,
+    /// Why there is no estimate (or a note beside one).
+    pub reason: Option<String>,
+}
+
+impl From<&SequenceOutcome> for SequenceReport {
+    fn from(o: &SequenceOutcome) -> Self {
+        Self {
+            sequence: o.sequence,
+            seed: o.seed,
+            cell: o.cell.clone(),
+            true_depth_mm: o.true_depth_mm,
+            estimate_mm: o.estimate_mm,
+            error_mm: o.error_mm(),
+            reason: o.reason.clone(),
+        }
+    }
 }
 
 /// The whole report.json.
@@ -348,6 +389,7 @@ fn scenario_report(run: &ScenarioRun) -> ScenarioReport {
         paper_mae_mm: paper.map(|(_, m)| m),
         sweep_keys: run.sweep_keys.clone(),
         cells,
+        per_sequence: run.outcomes.iter().map(SequenceReport::from).collect(),
     }
 }
 

@@ -173,13 +173,21 @@ pub fn measure_scenario(
     scenario_path: &Path,
     req: &EvalRequest,
 ) -> Result<MeasuredScenario, EvalError> {
-    let scenario = Scenario::load(scenario_path)?;
+    measure_loaded(scenario_path, &Scenario::load(scenario_path)?, req)
+}
+
+/// [`measure_scenario`] of a scenario already loaded from `scenario_path`.
+fn measure_loaded(
+    scenario_path: &Path,
+    scenario: &Scenario,
+    req: &EvalRequest,
+) -> Result<MeasuredScenario, EvalError> {
     for w in scenario.warnings() {
         eprintln!("warning: {w}");
     }
     let (dataset, truth, render_s, frames_rendered) = prepare_dataset(
         scenario_path,
-        &scenario,
+        scenario,
         req.dataset.as_deref(),
         &req.out,
         req.sequences,
@@ -194,7 +202,7 @@ pub fn measure_scenario(
         results,
         run: ScenarioRun {
             name: scenario.name().to_owned(),
-            sweep_keys: sweep_keys(&scenario),
+            sweep_keys: sweep_keys(scenario),
             outcomes,
             timing: Timing {
                 render_s,
@@ -294,6 +302,30 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
             "--dataset goes with exactly one scenario".into(),
         ));
     }
+    // Every input is checked before the first render: the configuration,
+    // every scenario (and that their names differ), the dataset folder.
+    req.config.validate()?;
+    let mut loaded: Vec<Scenario> = Vec::new();
+    for path in &req.scenarios {
+        let scenario = Scenario::load(path)?;
+        if loaded.iter().any(|s| s.name() == scenario.name()) {
+            return Err(EvalError::Duplicate {
+                what: "scenario",
+                name: scenario.name().to_owned(),
+            });
+        }
+        loaded.push(scenario);
+    }
+    if let Some(dataset) = &req.dataset {
+        let sequences = dataset.join("sequences");
+        if !sequences.is_dir() {
+            return Err(EvalError::Dataset {
+                path: sequences,
+                message: "no such folder: --dataset expects a folder written by `tireeye render`"
+                    .into(),
+            });
+        }
+    }
     let stale = req.out.join("report.json");
     if stale.exists() {
         std::fs::remove_file(&stale).map_err(|source| EvalError::Io {
@@ -302,18 +334,8 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
         })?;
     }
     let mut scenarios = Vec::new();
-    for path in &req.scenarios {
-        let m = measure_scenario(path, req)?;
-        if scenarios
-            .iter()
-            .any(|s: &MeasuredScenario| s.run.name == m.run.name)
-        {
-            return Err(EvalError::Duplicate {
-                what: "scenario",
-                name: m.run.name,
-            });
-        }
-        scenarios.push(m);
+    for (path, scenario) in req.scenarios.iter().zip(&loaded) {
+        scenarios.push(measure_loaded(path, scenario, req)?);
     }
     let mut overlays = Vec::new();
     for m in &scenarios {
@@ -365,8 +387,50 @@ pub struct TuneOutput {
     pub files: Vec<PathBuf>,
 }
 
+/// The grid's cells (lo < hi) as configurations: median size, then lo,
+/// then hi, each checked ([`MeasureConfig::validate`]). An error names the
+/// first bad value; a grid without a cell is an error.
+fn tune_grid(req: &TuneRequest) -> Result<Vec<MeasureConfig>, EvalError> {
+    // The edge-intensity range steers only the paper's edge curves; the
+    // traced outline does not use the Canny edges (see crate::tune).
+    let grid_base = MeasureConfig {
+        outline: OutlineMode::Curves,
+        ..req.config.clone()
+    };
+    let mut configs = Vec::new();
+    for &median in &req.median_sizes {
+        for &lo in &req.intensity_lo {
+            for &hi in &req.intensity_hi {
+                if lo >= hi {
+                    continue;
+                }
+                let mut config = grid_base.clone();
+                config.intensity_lo = lo;
+                config.intensity_hi = hi;
+                config.median_size = median;
+                config.validate().map_err(|e| {
+                    EvalError::BadArgument(format!(
+                        "tuning grid cell median {median}, intensity [{lo}, {hi}]: {e}"
+                    ))
+                })?;
+                configs.push(config);
+            }
+        }
+    }
+    if configs.is_empty() {
+        return Err(EvalError::BadArgument(
+            "the tuning grid has no cell with intensity lo < hi".into(),
+        ));
+    }
+    Ok(configs)
+}
+
 /// Runs `tireeye tune`: one dataset, measured once per grid cell (lo < hi).
+/// The grid and the base configuration are checked before anything is
+/// rendered or measured.
 pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
+    req.config.validate()?;
+    let configs = tune_grid(req)?;
     let (dataset, truth, name) = if req.input.is_dir() {
         let truth = read_dataset_truth(&req.input)?;
         let name = truth
@@ -388,12 +452,6 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
         // prepare_dataset puts it under OUT/dataset/datasets/<name>.
         (dir, truth, scenario.name().to_owned())
     };
-    // The edge-intensity range steers only the paper's edge curves; the
-    // traced outline does not use the Canny edges (see crate::tune).
-    let grid_base = MeasureConfig {
-        outline: OutlineMode::Curves,
-        ..req.config.clone()
-    };
     let reference = if req.config.outline == OutlineMode::Curves {
         None
     } else {
@@ -405,35 +463,17 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
         Some(join_dataset(&name, &dataset, &truth, &results)?)
     };
     let mut cells = Vec::new();
-    let mut configs = Vec::new();
-    for &median in &req.median_sizes {
-        for &lo in &req.intensity_lo {
-            for &hi in &req.intensity_hi {
-                if lo >= hi {
-                    continue;
-                }
-                let mut config = grid_base.clone();
-                config.intensity_lo = lo;
-                config.intensity_hi = hi;
-                config.median_size = median;
-                config.validate()?;
-                eprintln!("tune: median {median}, intensity [{lo}, {hi}]");
-                let (results, _) = measure_for(&dataset, &truth, &config, req.progress)?;
-                let outcomes = join_dataset(&name, &dataset, &truth, &results)?;
-                cells.push(TuneCell {
-                    lo,
-                    hi,
-                    median_size: median as u32,
-                    outcomes,
-                });
-                configs.push(config);
-            }
-        }
-    }
-    if cells.is_empty() {
-        return Err(EvalError::BadArgument(
-            "the tuning grid has no cell with intensity lo < hi".into(),
-        ));
+    for config in &configs {
+        let (lo, hi, median) = (config.intensity_lo, config.intensity_hi, config.median_size);
+        eprintln!("tune: median {median}, intensity [{lo}, {hi}]");
+        let (results, _) = measure_for(&dataset, &truth, config, req.progress)?;
+        let outcomes = join_dataset(&name, &dataset, &truth, &results)?;
+        cells.push(TuneCell {
+            lo,
+            hi,
+            median_size: median as u32,
+            outcomes,
+        });
     }
     let report = score_in(
         &cells,
