@@ -203,6 +203,16 @@ fn join_pass(
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)
         .ok_or("pass without measured frames")?;
+    // Positions from results.json: beyond the truth's frames they would
+    // bound the walks below by nothing the dataset holds.
+    if let Some(bad) = pass
+        .frames
+        .iter()
+        .chain(&pass.adjacent_frames)
+        .find(|&&i| i >= truth.frames.len())
+    {
+        return Err(format!("pass frame {bad} is not in frames.jsonl"));
+    }
     let first = *pass.frames.iter().min().ok_or("empty pass")?;
     let last = *pass.frames.iter().max().ok_or("empty pass")?;
     let usable = |i: usize| {
@@ -437,6 +447,27 @@ mod tests {
     #[test]
     fn the_fixture_joins() {
         join_texts(TRUTH, FRAMES, RESULTS).unwrap();
+    }
+
+    /// Findings of the fuzzing below, kept: a pass frame of u64::MAX in
+    /// results.json overflowed `last + 1` (and, as any index past the
+    /// sequence, walked from it towards 0 looking for adjacent frames).
+    #[test]
+    fn fuzz_findings_join() {
+        for field in ["frames", "adjacent_frames"] {
+            let mut results: serde_json::Value = serde_json::from_str(RESULTS).unwrap();
+            let pass = &mut results["sequences"][0]["passes"][0];
+            assert!(pass[field].is_array(), "{field}: {pass}");
+            pass[field][0] = serde_json::json!(u64::MAX);
+            let start = std::time::Instant::now();
+            let r = join_texts(TRUTH, FRAMES, &results.to_string());
+            assert!(
+                start.elapsed().as_secs() < 10,
+                "{field}: {:?}",
+                start.elapsed()
+            );
+            r.unwrap();
+        }
     }
 
     /// A JSON value in place of a leaf: wild numbers among them.
