@@ -615,10 +615,13 @@ fn locate_side(
         }
         let e = x - 1;
         let deep: Vec<usize> = (s..=e).filter(|&c| class[c] == Class::Deep).collect();
+        // Without deep columns there is no notch, whatever the least width.
+        let (Some(&fd), Some(&ld)) = (deep.first(), deep.last()) else {
+            continue;
+        };
         if deep.len() * 2 < p.min_width_px {
             continue;
         }
-        let (fd, ld) = (deep[0], deep[deep.len() - 1]);
         // A U-notch is mostly floor: deep columns fill most of the span between the walls.
         if (deep.len() as f64) < 0.5 * (ld - fd + 1) as f64 {
             continue;
@@ -742,6 +745,9 @@ fn locate_side(
 /// Absent values are the extremum's identity (±∞), so the profile must
 /// hold no infinite or NaN value (depths are finite).
 fn sliding_extremum(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
+    // A window reaching past both ends covers the whole profile, as does
+    // one of radius `n`: the padding is never larger than the profile.
+    let r = r.min(v.len());
     let (n, len) = (v.len(), 2 * r + 1);
     let absent = if max {
         f64::NEG_INFINITY

@@ -30,6 +30,8 @@ pub mod error;
 pub mod exact;
 pub mod fit;
 pub mod frame;
+#[cfg(test)]
+mod fuzz;
 pub mod groove;
 pub mod image;
 pub mod median;
