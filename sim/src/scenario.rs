@@ -1340,11 +1340,9 @@ impl MotionParams {
 
     /// Frames per trigger window (all frames without windows).
     pub fn window_frames(&self) -> usize {
-        if self.twi_windows == 0 {
-            self.frames
-        } else {
-            self.frames / self.twi_windows
-        }
+        self.frames
+            .checked_div(self.twi_windows)
+            .unwrap_or(self.frames)
     }
 
     fn profile_terms(&self) -> Option<(f64, f64, f64)> {
@@ -2012,7 +2010,7 @@ fn resolve(
                 ),
             ));
         }
-        if frames % twi_windows != 0 || frames / twi_windows < 2 {
+        if !frames.is_multiple_of(twi_windows) || frames / twi_windows < 2 {
             return Err(err(
                 "motion.twi_windows",
                 format!("{frames} frames do not split into {twi_windows} windows of 2 or more"),
