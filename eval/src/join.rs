@@ -324,13 +324,8 @@ fn exact_angles(
         })
     };
     let mut est: Vec<f64> = adjacent.iter().filter_map(|&i| measured(i)).collect();
-    est.sort_by(f64::total_cmp);
-    let n = est.len();
-    let floor_rad_est = match n {
-        0 => return Err("no measured adjacent frame for the exact angles".into()),
-        _ if n % 2 == 1 => est[n / 2],
-        _ => 0.5 * (est[n / 2 - 1] + est[n / 2]),
-    };
+    let floor_rad_est = crate::metrics::median(&mut est)
+        .ok_or("no measured adjacent frame for the exact angles")?;
     let floor_true: Vec<f64> = adjacent.iter().filter_map(|&i| analytic(i)).collect();
     Ok(crate::ExactAngles {
         outer_radius_mm: cal

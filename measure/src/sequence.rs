@@ -350,14 +350,17 @@ pub fn measure_sequence_with(
 ) -> SequenceEstimate {
     let (frames, switched) = select_track(frames, config);
     let frames = frames.as_slice();
-    let angles = calibration.map(|c| ray_angles(frames, c));
-    let geometry = match (config.method.needs_calibration(), calibration, &angles) {
-        (true, Some(c), Some(a)) => Geometry::Exact {
-            outer_radius_mm: c.tire().map(|t| t.outer_radius_mm()),
-            angles: a,
-        },
-        (true, _, _) => Geometry::Missing,
-        (false, _, _) => Geometry::Pixels,
+    let angles: Vec<Option<f64>>;
+    let geometry = match calibration.filter(|_| config.method.needs_calibration()) {
+        Some(c) => {
+            angles = ray_angles(frames, c);
+            Geometry::Exact {
+                outer_radius_mm: c.tire().map(|t| t.outer_radius_mm()),
+                angles: &angles,
+            }
+        }
+        None if config.method.needs_calibration() => Geometry::Missing,
+        None => Geometry::Pixels,
     };
     let mut dp: Vec<Option<f64>> = frames
         .iter()
