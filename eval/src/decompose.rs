@@ -1,4 +1,4 @@
-//! Error decomposition: where the millimetres are lost (issue 4, item 4).
+//! Error decomposition: where the millimetres are lost.
 //!
 //! The paper's calibration for one TWI pass is
 //! `F(h, dp, r) = h · dp / r`, with `h` the TWI height (nominal 1.6 mm),

@@ -1,7 +1,7 @@
 //! The committed scenarios load and respect DESIGN.md's figures: the paper's
 //! tires and depths, at least 20 sequences per setup, each with a TWI pass
 //! inside the sequence and enough frames around it for the method's
-//! adjacent-frame reference; sweeps cover the ranges issue 4 names.
+//! adjacent-frame reference; sweeps cover DESIGN.md's ranges ("Physical figures").
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,

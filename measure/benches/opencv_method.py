@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """An independent OpenCV implementation of the TireEye method (PHM Society
 2022, Section 3): the reference that `tireeye measure` is compared with
-(issue 3, "Robustness"). Not a test dependency; CI never runs it.
+(the reference of `measure/benches/README-opencv.md`). Not a test dependency; CI never runs it.
 
     python3 measure/benches/opencv_method.py DIR --out results.json [--config measure.toml]
 

@@ -1,4 +1,4 @@
-//! CPU cost of the thin-lens defocus (issue 5) on one 1080p frame whose
+//! CPU cost of the thin-lens defocus on one 1080p frame whose
 //! depth map is shaped like setup III's (a sharp band of tread at the focus
 //! distance, the tire curving away above it, the road behind from 110 mm to
 //! far away below): `cargo bench -p tireeye-sim --bench defocus`.

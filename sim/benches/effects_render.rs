@@ -1,4 +1,4 @@
-//! Render frames/s at 1080p with every setup-III effect on (issue 5): the
+//! Render frames/s at 1080p with every setup-III effect on: the
 //! sub-frame renders of one frame (motion blur), then the sensor pipeline
 //! (defocus, soiling, noise, tone, JPEG), as the dataset writer does them
 //! (here in one thread: the writer overlaps develop with the next renders).

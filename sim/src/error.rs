@@ -88,7 +88,7 @@ pub enum SimError {
         /// What is wrong, including the value.
         message: String,
     },
-    /// An effect of issue 5 rejected its parameters or inputs.
+    /// An effect (`sim::effects`) rejected its parameters or inputs.
     #[error("effect: {0}")]
     Effect(#[from] crate::effects::EffectError),
     /// A sequence or frame index beyond the scenario's count.

@@ -24,7 +24,7 @@
 //! wheel angle follows the speed changes; sub-frame times (motion blur) use
 //! the same continuous `α(t)`.
 //!
-//! # Effects (issue 5)
+//! # Effects
 //! * Vibration: the sequence's signal ([`effects::vibration::Vibration`],
 //!   sequence seed) is sampled at each frame's (or sub-frame's) time and
 //!   moves the camera in its own axes
@@ -603,7 +603,7 @@ impl SceneModel {
         vib.apply_to_camera(&self.camera)
     }
 
-    /// Frame `i` with the camera displaced by `vib` (issue 5's vibration
+    /// Frame `i` with the camera displaced by `vib` (the vibration effect
     /// samples it; the truth is solved for the displaced camera and records
     /// the offsets).
     pub fn frame_with_vibration(

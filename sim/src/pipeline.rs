@@ -1,4 +1,4 @@
-//! The camera's sensor pipeline of the dataset writer (issue 5, item 4):
+//! The camera's sensor pipeline of the dataset writer (DESIGN.md, the setups' "sensor" row):
 //! from the renderer's sub-frame renders of one frame to the image written.
 //!
 //! Order (see [`crate::effects::sensor`]): the sub-frames at

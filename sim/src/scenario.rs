@@ -28,10 +28,10 @@
 //! `(i+1)`-th output of a SplitMix64 stream started at the scenario seed
 //! ([`sequence_seed`]). Each section draws from its own `ChaCha8Rng` seeded
 //! with `splitmix64(sequence_seed ^ fnv1a64(section))`, so adding a section
-//! (issue 5's effects) never changes the draws of the others.
+//! (the effects) never changes the draws of the others.
 //!
 //! # Extending
-//! Effects of issue 5 (vibration, sensor, dirt, debris, soiling, steer, wet
+//! Effects (vibration, sensor, dirt, debris, soiling, steer, wet
 //! patches, speed profile) become new sections read by new `read_*`
 //! functions and new fields of [`SequenceParams`]; until then their keys are
 //! unknown keys (errors), never silently ignored.
@@ -1316,7 +1316,7 @@ pub struct MotionParams {
     pub twi_windows: usize,
 }
 
-/// Speed over a sequence (issue 5: setting off, stopping).
+/// Speed over a sequence (setting off, stopping).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SpeedProfile {
@@ -1461,7 +1461,7 @@ pub struct SequenceParams {
     pub arch: bool,
     /// Render options.
     pub render: RenderParams,
-    /// The effects of issue 5 (all off without an `[effects]` section,
+    /// The effects (all off without an `[effects]` section,
     /// except that `tire.twi` always draws the TWI heights).
     #[serde(default)]
     pub effects: EffectsParams,

@@ -29,7 +29,7 @@ pub enum MaterialId {
     Arch = 6,
     /// Stones and debris.
     Debris = 7,
-    /// Snow or mud filling a main groove (issue 5).
+    /// Snow or mud filling a main groove.
     Fill = 8,
 }
 

@@ -35,7 +35,7 @@
 //! Shoulders (a circular arc) and sidewalls (down to the rim) are a fixed
 //! profile independent of `ψ`.
 //!
-//! Snow or mud in a groove ([`GrooveFill`], issue 5) is not rubber: the
+//! Snow or mud in a groove ([`GrooveFill`]) is not rubber: the
 //! radius function [`TireGeometry::tread_radius`] (and so the groove depth
 //! and the true outlines) ignores it, while
 //! [`TireGeometry::visible_radius`] — what the mesh and a perfect edge
@@ -66,7 +66,7 @@ use crate::scene::{MaterialId, Mesh};
 pub const NEW_TREAD_DEPTH_MM: f64 = 8.0;
 /// Legal minimum depth and nominal TWI height, mm (UNECE R30).
 pub const TWI_HEIGHT_MM: f64 = 1.6;
-/// Required bound on the mesh silhouette error, mm (issue 2).
+/// Required bound on the mesh silhouette error, mm.
 pub const SILHOUETTE_TOLERANCE_MM: f64 = 0.005;
 /// Sagitta the column spacing is chosen for: below the tolerance with room
 /// for f32 rounding of the vertex positions (≈ 3e-5 mm at 320 mm).

@@ -32,7 +32,7 @@
 //! - `dp_px` = floor line − tread line (v, pixels, positive);
 //! - `twi_raise_px` = floor line without TWIs − floor line with them.
 //!
-//! # Perceived outlines (issue 5: snow, mud, debris)
+//! # Perceived outlines (snow, mud, debris)
 //! What a perfect edge detector sees where something that is not rubber
 //! occludes the outline, beside the true (rubber) values above, from the
 //! same solver:
@@ -362,7 +362,7 @@ impl CameraLabel {
     }
 }
 
-/// Camera–tire relative motion applied in this frame (issue 5's
+/// Camera–tire relative motion applied in this frame (the vibration effect's
 /// vibration): the offset of the camera in its own (untilted) axes, see
 /// [`crate::effects::vibration::VibrationOffset`]; zeros without vibration.
 pub type Vibration = crate::effects::vibration::VibrationOffset;
@@ -373,20 +373,20 @@ pub struct FrameFlags {
     /// A TWI of the centred groove raises the floor outline at the truth
     /// column (`twi_raise_px` > [`TWI_IN_VIEW_PX`]).
     pub twi_in_view: bool,
-    /// A stone lies near the grazing line of the centred groove (issue 5).
+    /// A stone lies near the grazing line of the centred groove.
     pub debris_in_view: bool,
-    /// The lens is soiled (spots or a veiling film, issue 5).
+    /// The lens is soiled (spots or a veiling film).
     pub soiling: bool,
     /// Steering angle of the frame, degrees; non-zero means the paper's
     /// measurement does not apply.
     #[serde(default)]
     pub steer_deg: f64,
     /// Snow or mud in the centred groove raises the visible floor outline at
-    /// the truth column (`fill_raise_px` > [`TWI_IN_VIEW_PX`], issue 5).
+    /// the truth column (`fill_raise_px` > [`TWI_IN_VIEW_PX`]).
     #[serde(default)]
     pub fill_in_view: bool,
     /// A blob on the tread bar puts a bump on its outline
-    /// (`tread_debris_px` not empty, issue 5).
+    /// (`tread_debris_px` not empty).
     #[serde(default)]
     pub tread_debris_in_view: bool,
 }
@@ -443,7 +443,7 @@ pub struct FrameTruth {
     pub twi_raise_px: f64,
     /// Perceived groove-floor outline at the truth column (snow or mud on
     /// the floor; equal to `floor_line_px` when none reaches the rays), px.
-    /// `None` only in datasets written before issue 5 added it.
+    /// `None` only in datasets written without perceived outlines.
     #[serde(default)]
     pub perceived_floor_line_px: Option<[f64; 2]>,
     /// `perceived floor v − tread v`, px: what a perfect edge detector
@@ -922,10 +922,10 @@ pub struct SequenceTruth {
     /// The paper's estimate from perfect pixels and its error (perspective).
     pub perspective: PerspectiveTruth,
     /// Snow or mud in the grooves (tire frame; not rubber, so not in the
-    /// depths), issue 5.
+    /// depths).
     #[serde(default)]
     pub fills: Vec<crate::tire::GrooveFill>,
-    /// Blobs on the tread bar (spheres, tire frame), issue 5.
+    /// Blobs on the tread bar (spheres, tire frame).
     #[serde(default)]
     pub tread_debris: Vec<crate::effects::dirt::BlobPlacement>,
     /// The error of the camera calibration written to `calibration.json`

@@ -1,4 +1,4 @@
-//! Issue 5's effects through the whole pipeline (scenario → model →
+//! The effects through the whole pipeline (scenario → model →
 //! renderer → sensor pipeline → dataset files) on small images (lavapipe in
 //! CI): effects off leave the render unchanged, noise adds the model's
 //! variance, motion blur grows with speed × exposure, soiling lowers the

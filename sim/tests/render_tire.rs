@@ -1,4 +1,4 @@
-//! GPU tests of the real tire (issue 2, item 7): the rendered material mask
+//! GPU tests of the real tire: the rendered material mask
 //! of the `tests/fixtures/tiny.toml` scenario's tire against the analytic
 //! truth lines, and a 320×180 golden image of that scene.
 //!

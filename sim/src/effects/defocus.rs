@@ -1,4 +1,4 @@
-//! Defocus (issue 5, item 4): the shallow depth of field of a phone lens
+//! Defocus (DESIGN.md setup III, sensor): the shallow depth of field of a phone lens
 //! focused at ~0.1 m blurs the road behind the grazing line. Thin-lens
 //! circle of confusion per pixel from a depth map, applied as a
 //! variable-radius blur built from a few precomputed blur levels.
@@ -10,7 +10,7 @@ use super::{EffectError, LinearImage, check_range};
 use crate::camera::Intrinsics;
 
 /// Thin-lens defocus; `Default` is off. The defaults are a phone main
-/// camera (f = 4.25 mm, f/1.8) focused at 100 mm, as issue 5 asks.
+/// camera (f = 4.25 mm, f/1.8) focused at 100 mm.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DefocusConfig {

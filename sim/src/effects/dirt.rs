@@ -1,5 +1,5 @@
 //! Dirt and debris that the scene model turns into geometry and albedo
-//! (issue 5, item 5; DESIGN.md setup III: "dusty tire, stones in the groove
+//! (DESIGN.md setup III: "dusty tire, stones in the groove
 //! in some runs", surfaces with "wet patches, dirt"). Pure functions only:
 //! the model applies the results to meshes and textures.
 //!

@@ -1,8 +1,8 @@
-//! Hard-condition effects of setups II and III (issue 5): pure, seeded
+//! Hard-condition effects of setups II and III (DESIGN.md, "Physical figures"): pure, seeded
 //! maths and image processing that the scene model and the dataset writer
 //! call.
 //!
-//! | module | effect | DESIGN.md / issue 5 figure |
+//! | module | effect | DESIGN.md figure |
 //! |---|---|---|
 //! | [`vibration`] | camera–wheel relative motion, continuous in time | II: σ ≈ 0.3 mm at 5–20 Hz, ±0.1°; III: engine 20–50 Hz 0.1–0.3 mm + suspension 1–2 Hz 2–5 mm |
 //! | [`motion_blur`] | average of sub-frame renders over the exposure; blur length | III: motion blur from exposure; ≤ 1 km/h at 30 fps |
@@ -10,7 +10,7 @@
 //! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90 |
 //! | [`soiling`] | lens soiling: blurred spots + veiling film | III: light lens soiling |
 //! | [`tolerance`] | per-TWI production height | 1.6 mm + N(0, 0.025) mm, sweep to +0.6 mm |
-//! | [`dirt`] | dusty tread, wet road patches, stone placement, snow/mud in the groove, debris on the tread bar | III: dusty tire, wet patches, stones in the groove; issue 5 item 5 |
+//! | [`dirt`] | dusty tread, wet road patches, stone placement, snow/mud in the groove, debris on the tread bar | III: dusty tire, wet patches, stones in the groove; snow, mud and tread-bar debris |
 //!
 //! # Conventions
 //!

@@ -1,4 +1,4 @@
-//! Motion blur (issue 5, item 4; DESIGN.md: setup III "motion blur from
+//! Motion blur (DESIGN.md: setup III "motion blur from
 //! exposure"): the frame is the average, in linear light, of renders at
 //! sub-frame times spread over the exposure, so everything that moves —
 //! the tread, the road, the vibrating camera — smears by its own image

@@ -1,4 +1,4 @@
-//! The camera's sensor and processing (issue 5, item 4): Poisson–Gaussian
+//! The camera's sensor and processing (DESIGN.md, the setups' "sensor" row): Poisson–Gaussian
 //! noise with an ISO gain from the light level, the tone curve and JPEG.
 //! The optics are in [`super::motion_blur`] and [`super::defocus`].
 //!

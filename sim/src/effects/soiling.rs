@@ -1,4 +1,4 @@
-//! Lens soiling (issue 5, item 5; DESIGN.md: "light lens soiling" in
+//! Lens soiling (DESIGN.md: "light lens soiling" in
 //! setup III): a few blurred dark or bright spots plus a contrast-reducing
 //! veiling film.
 //!

@@ -1,4 +1,4 @@
-//! Production tolerance of the tread wear indicators (issue 5, item 6).
+//! Production tolerance of the tread wear indicators (DESIGN.md: 1.6 mm, UNECE R30 +0.6/−0).
 //!
 //! Physical model: each TWI's height is drawn independently,
 //! `h = nominal_mm + mean_offset_mm + N(0, sd_mm)`. DESIGN.md: the legal TWI
@@ -85,7 +85,7 @@ impl Default for TwiToleranceConfig {
 }
 
 impl TwiToleranceConfig {
-    /// Issue 5's default for all three setups: 1.6 mm + N(0, 0.025) mm.
+    /// The default for all three setups: 1.6 mm + N(0, 0.025) mm.
     pub fn paper() -> Self {
         Self {
             sd_mm: PAPER_SD_MM,

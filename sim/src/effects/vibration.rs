@@ -1,4 +1,4 @@
-//! Relative motion between the body-mounted camera and the wheel (issue 5,
+//! Relative motion between the body-mounted camera and the wheel (
 //! item 1), as a continuous-time signal.
 //!
 //! Physical model: the offset is a sum of components (surface-driven

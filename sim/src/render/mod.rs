@@ -8,7 +8,7 @@
 //! static meshes in the world frame. Lighting is Lambertian: per-pixel linear
 //! value = exposure · albedo · (ambient + sun · max(0, n·l) · visibility),
 //! plus, on road texels with a specular strength (the texture's alpha is
-//! `1 − strength`; wet patches, issue 5), a water film's sun highlight
+//! `1 − strength`; wet patches), a water film's sun highlight
 //! (Schlick Fresnel, normalised Blinn–Phong, see `scene.wgsl`),
 //! with the sun's visibility from an orthographic shadow map fitted to the
 //! visible region (3×3 PCF of 2×2 comparisons); then a tone curve (linear

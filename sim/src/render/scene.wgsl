@@ -137,7 +137,7 @@ fn road_texel(world: vec3<f32>) -> vec4<f32> {
     return textureSample(road_tex, road_sampler, uv);
 }
 
-// Wet road patches (issue 5): the road texture's alpha is 1 − the texel's
+// Wet road patches: the road texture's alpha is 1 − the texel's
 // specular strength (dry = 1). A water film reflects the sun with Schlick's
 // Fresnel term from water's normal-incidence reflectance and a normalised
 // Blinn–Phong lobe, in the same units as the Lambert term above (which
