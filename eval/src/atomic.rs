@@ -1,16 +1,14 @@
-//! Atomic file output: every file eval writes goes to a temp name in the same
-//! folder and is renamed into place, so a reader (or a crashed run) never sees
-//! a half-written report presented as complete.
+//! Atomic file output: every file eval writes goes through `tireeye_fsio`
+//! (a temp file in the same folder, `fsync`, rename), so a reader (or a
+//! crashed run) never sees a half-written report presented as complete.
 
 use std::path::Path;
 
 use crate::EvalError;
 
-/// Temp name beside `path`: same folder (rename must not cross file systems),
-/// hidden, and unique per process so parallel runs do not clobber each other.
-/// Writes `bytes` to `path` through a temporary file in the same folder and
-/// a rename (the simulator's [`tireeye_sim::fsio::write_atomic`]), creating
-/// the folder first.
+/// Writes `bytes` to `path` atomically and durably
+/// ([`tireeye_fsio::write_atomic`]), creating the folder first; errors name
+/// the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     let io = |source| EvalError::Io {
         path: path.to_path_buf(),
@@ -19,7 +17,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(io)?;
     }
-    tireeye_sim::fsio::write_atomic(path, bytes).map_err(io)
+    tireeye_fsio::write_atomic(path, bytes).map_err(io)
 }
 
 #[cfg(test)]

@@ -100,22 +100,13 @@ pub struct Results {
 }
 
 impl Results {
-    /// Writes pretty JSON to a temp file beside `path`, then renames it over `path`.
+    /// Writes pretty JSON to `path` atomically and durably
+    /// ([`tireeye_fsio::write_atomic`]).
     pub fn write_atomic(&self, path: &Path) -> Result<(), MeasureError> {
         let json = serde_json::to_vec_pretty(self)?;
-        let file_name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
-        let io = |source| MeasureError::Io {
+        tireeye_fsio::write_atomic(path, &json).map_err(|source| MeasureError::Io {
             path: path.to_path_buf(),
             source,
-        };
-        std::fs::write(&tmp, json).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
         })
     }
 }

@@ -13,7 +13,7 @@
 //! Resumability: a sequence is built in `DIR/.partial/NNNN/` (outside
 //! `sequences/`, so nobody reads it as a dataset) and renamed to
 //! `DIR/sequences/NNNN` only when every file is in place. Every file is
-//! written atomically ([`crate::fsio`]). A rerun skips complete sequences
+//! written atomically and durably (`tireeye_fsio`). A rerun skips complete sequences
 //! and, inside a partial one, frames whose image is already there; truth is
 //! recomputed from geometry, so the result equals an uninterrupted run's.
 //!
@@ -29,11 +29,11 @@ use std::thread;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
+use tireeye_fsio::{rename_durable, write_atomic, write_atomic_with};
 
 use crate::assets::{self, ArchPlacement};
 use crate::effects::dirt;
 use crate::error::SimError;
-use crate::fsio::{self, write_atomic};
 use crate::model::SceneModel;
 use crate::pipeline::{SensorPipeline, frame_seed};
 use crate::render::{AdapterSummary, RenderOptions, RenderedFrame, Renderer};
@@ -379,7 +379,7 @@ fn render_sequence(
     let p = partial.join("calibration.json");
     write_atomic(&p, &calibration).map_err(io_err(&p))?;
     let dest = out.join("sequences").join(&name);
-    fs::rename(&partial, &dest).map_err(io_err(&dest))?;
+    rename_durable(&partial, &dest).map_err(io_err(&dest))?;
     Ok(rendered)
 }
 
@@ -482,19 +482,13 @@ fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Resul
         Encoding::FAST_LOSSLESS,
         AnyChannels::sort(SmallVec::from_vec(vec![channel])),
     ));
-    let tmp = fsio::temp_path(path);
-    let result = image
-        .write()
-        .to_file(&tmp)
-        .map_err(|e| SimError::Encode {
+    write_atomic_with(path, |w| image.write().to_buffered(w)).map_err(|e| match e {
+        exr::error::Error::Io(source) => write_error(path, source),
+        e => SimError::Encode {
             path: path.to_path_buf(),
             message: e.to_string(),
-        })
-        .and_then(|()| fs::rename(&tmp, path).map_err(|e| write_error(path, e)));
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+        },
+    })
 }
 
 fn write_error(path: &Path, source: std::io::Error) -> SimError {

@@ -78,7 +78,7 @@ pub fn export_scenario_tire(scenario: &Path, out: &Path) -> Result<(), SimError>
 
 /// Writes `bytes` to a temporary file beside `path` and renames it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    crate::fsio::write_atomic(path, bytes).map_err(|source| SimError::Io {
+    tireeye_fsio::write_atomic(path, bytes).map_err(|source| SimError::Io {
         action: "cannot write",
         path: path.to_path_buf(),
         source,

@@ -8,7 +8,6 @@ pub mod dataset;
 pub mod effects;
 pub mod error;
 pub mod export;
-pub mod fsio;
 #[cfg(test)]
 mod fuzz;
 pub mod model;

@@ -1,0 +1,160 @@
+#![doc = include_str!("../README.md")]
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+/// Suffix of temporary files: readers that pick files by extension (frames
+/// by `.png`/`.jpg`, labels by `.json`) never take one for a finished file.
+pub const TEMP_SUFFIX: &str = ".tmp";
+
+/// Writes `bytes` to `path` atomically and durably.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Writes through `fill` into a temporary file beside `path`, then flushes,
+/// `fsync`s and renames it over `path` and `fsync`s the folder. The writer
+/// is buffered and seekable (for encoders that patch headers). On any error
+/// — `fill`'s included — the temporary file is removed and `path` is left
+/// as it was.
+pub fn write_atomic_with<E: From<io::Error>>(
+    path: &Path,
+    fill: impl FnOnce(&mut BufWriter<&File>) -> Result<(), E>,
+) -> Result<(), E> {
+    let dir = parent_dir(path);
+    let prefix = format!(
+        ".{}.",
+        path.file_name().unwrap_or_default().to_string_lossy()
+    );
+    let tmp = tempfile::Builder::new()
+        .prefix(&prefix)
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(dir)?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        fill(&mut w)?;
+        w.flush()?;
+    }
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    sync_dir(dir)?;
+    Ok(())
+}
+
+/// Renames `from` to `to` (a file or a whole folder, within one file
+/// system) and `fsync`s the destination's folder so the rename is durable.
+pub fn rename_durable(from: &Path, to: &Path) -> io::Result<()> {
+    fs::rename(from, to)?;
+    sync_dir(parent_dir(to))
+}
+
+/// The folder `path` lives in (`.` for a bare file name).
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// `fsync` of a folder, so that the entries just created or renamed in it
+/// survive a crash. Folders cannot be opened for syncing on every platform
+/// (Windows); there the rename is as durable as the file system makes it.
+fn sync_dir(dir: &Path) -> io::Result<()> {
+    if cfg!(unix) {
+        File::open(dir)?.sync_all()
+    } else {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn writes_and_replaces_leaving_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.json");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"two");
+        assert_eq!(names(dir.path()), ["a.json"]);
+    }
+
+    #[test]
+    fn failed_fill_leaves_the_old_file_and_no_temp() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("b.bin");
+        write_atomic(&p, b"old").unwrap();
+        let err = write_atomic_with(&p, |w| {
+            w.write_all(b"partial")?;
+            Err(io::Error::other("interrupted"))
+        });
+        assert_eq!(err.unwrap_err().to_string(), "interrupted");
+        assert_eq!(fs::read(&p).unwrap(), b"old");
+        assert_eq!(names(dir.path()), ["b.bin"]);
+    }
+
+    #[test]
+    fn temp_file_is_hidden_beside_the_destination() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("000001.png");
+        write_atomic_with(&p, |w| -> io::Result<()> {
+            w.write_all(b"x")?;
+            let during = names(dir.path());
+            assert_eq!(during.len(), 1, "{during:?}");
+            assert!(during[0].starts_with(".000001.png."), "{during:?}");
+            assert!(during[0].ends_with(TEMP_SUFFIX), "{during:?}");
+            Ok(())
+        })
+        .unwrap();
+    }
+
+    #[test]
+    fn seekable_writer_patches_earlier_bytes() {
+        use std::io::{Seek, SeekFrom};
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.bin");
+        write_atomic_with(&p, |w| -> io::Result<()> {
+            w.write_all(b"hello world")?;
+            w.seek(SeekFrom::Start(0))?;
+            w.write_all(b"J")
+        })
+        .unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"Jello world");
+    }
+
+    #[test]
+    fn missing_folder_is_an_error_and_creates_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("no/such/dir/d.json");
+        assert_eq!(
+            write_atomic(&p, b"x").unwrap_err().kind(),
+            io::ErrorKind::NotFound
+        );
+        assert!(names(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn renames_a_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let from = dir.path().join(".partial");
+        fs::create_dir(&from).unwrap();
+        write_atomic(&from.join("f"), b"1").unwrap();
+        let to = dir.path().join("done");
+        rename_durable(&from, &to).unwrap();
+        assert_eq!(fs::read(to.join("f")).unwrap(), b"1");
+        assert_eq!(names(dir.path()), ["done"]);
+    }
+}
