@@ -219,7 +219,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             shard,
             seed,
         } => {
-            let req = tireeye_sim::dataset::RenderRequest {
+            let req = tireeye_sim::io::dataset::RenderRequest {
                 scenario,
                 out,
                 sequences,
@@ -227,7 +227,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 seed,
                 progress,
             };
-            let s = tireeye_sim::dataset::render_dataset(&req).map_err(sim_failure)?;
+            let s = tireeye_sim::io::dataset::render_dataset(&req).map_err(sim_failure)?;
             eprintln!(
                 "rendered {} sequences ({} frames) in {:.1} s, skipped {} complete; adapter: {}",
                 s.rendered_sequences, s.rendered_frames, s.seconds, s.skipped_sequences, s.adapter
@@ -342,7 +342,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let scenario = tireeye_sim::scenario::Scenario::load(&scenario).map_err(sim_failure)?;
             let params = scenario.sequence(sequence).map_err(sim_failure)?;
             let model = tireeye_sim::model::SceneModel::new(&params).map_err(sim_failure)?;
-            tireeye_sim::export::export_mesh(&model.tire_mesh(), &out).map_err(sim_failure)?;
+            tireeye_sim::io::export::export_mesh(&model.tire_mesh(), &out).map_err(sim_failure)?;
             eprintln!("wrote {}", out.display());
         }
     }

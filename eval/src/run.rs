@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use tireeye_measure::{MeasureConfig, OutlineMode, Results, measure_dataset};
-use tireeye_sim::dataset::{RenderRequest, frame_stem, render_dataset};
+use tireeye_sim::io::dataset::{RenderRequest, frame_stem, render_dataset};
 use tireeye_sim::scenario::Scenario;
 
 use crate::join::{SequenceTruthFiles, join_dataset, read_dataset_truth};

@@ -27,8 +27,8 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group};
-use tireeye_sim::dataset::{render_options, sequence_scene};
 use tireeye_sim::effects::{LinearImage, defocus};
+use tireeye_sim::io::dataset::{render_options, sequence_scene};
 use tireeye_sim::model::SceneModel;
 use tireeye_sim::pipeline::{SensorPipeline, frame_seed};
 use tireeye_sim::render::{RenderedFrame, Renderer};

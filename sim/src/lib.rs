@@ -1,15 +1,13 @@
-//! tireeye-sim: scene model, meshes, the headless wgpu renderer and the
-//! dataset writer.
+#![doc = include_str!("../README.md")]
 
 pub mod assets;
 pub mod calibration;
 pub mod camera;
-pub mod dataset;
 pub mod effects;
 pub mod error;
-pub mod export;
 #[cfg(test)]
 mod fuzz;
+pub mod io;
 pub mod model;
 pub mod pipeline;
 pub mod render;

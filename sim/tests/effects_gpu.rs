@@ -11,9 +11,9 @@ mod render_support;
 use std::path::Path;
 
 use render_support::gpu;
-use tireeye_sim::dataset::{RenderRequest, render_dataset, render_options, sequence_scene};
 use tireeye_sim::effects::LinearImage;
 use tireeye_sim::effects::sensor::{Developed, noise_variance};
+use tireeye_sim::io::dataset::{RenderRequest, render_dataset, render_options, sequence_scene};
 use tireeye_sim::model::SceneModel;
 use tireeye_sim::pipeline::{SensorPipeline, frame_seed};
 use tireeye_sim::render::{RenderedFrame, Renderer};

@@ -20,7 +20,7 @@ use std::path::Path;
 use glam::{DVec2, DVec3};
 use render_support::*;
 use tireeye_sim::camera::{Camera, Intrinsics};
-use tireeye_sim::dataset::sequence_scene;
+use tireeye_sim::io::dataset::sequence_scene;
 use tireeye_sim::model::SceneModel;
 use tireeye_sim::render::{RenderOptions, RenderedFrame, Renderer};
 use tireeye_sim::scenario::Scenario;

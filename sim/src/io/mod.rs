@@ -1,0 +1,8 @@
+//! What `tireeye render` and `tireeye export-mesh` write: the labelled
+//! dataset ([`dataset`]: frames, `frames.jsonl`, `truth.json`,
+//! `calibration.json`, `manifest.json`, resumable and shardable) and tire
+//! meshes as OBJ or glb ([`export`]). Every file goes through
+//! `tireeye_fsio`'s atomic, durable write.
+
+pub mod dataset;
+pub mod export;
