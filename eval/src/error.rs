@@ -88,7 +88,8 @@ pub enum EvalError {
     /// A command-line argument is unusable.
     #[error("{0}")]
     BadArgument(String),
-    /// Encoding a PNG failed.
+    /// Encoding a PNG, or turning an overlay PNG into its JPEG thumbnail,
+    /// failed.
     #[error("PNG {path}: {source}")]
     Image {
         /// The file that was being written.
