@@ -98,13 +98,13 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             link(
                 black_box(&hy.edges),
-                img.width,
+                img.width(),
                 cfg.gap_px,
                 cfg.min_curve_px,
             )
         })
     });
-    let curves = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
+    let curves = link(&hy.edges, img.width(), cfg.gap_px, cfg.min_curve_px);
     let gp = cfg.groove_params();
     // `g` holds only strengths after the fused Sobel+NMS: the search reads
     // its gradients on demand.
@@ -116,7 +116,7 @@ fn bench(c: &mut Criterion) {
     // both polarities, and the whole traced groove search; and with the
     // raw frame's map and only the bands around the paths smoothed
     // (`outline_map_smoothing = "none"`).
-    let op = cfg.outline_params(img.height);
+    let op = cfg.outline_params(img.height());
     let map = op.boundary_map(&smooth);
     group.bench_function("outline_map", |b| {
         b.iter(|| op.boundary_map(black_box(&smooth)))
@@ -180,17 +180,17 @@ fn kornia(
 ) {
     use kornia_image::{Image, ImageSize};
     let size = ImageSize {
-        width: img.width,
-        height: img.height,
+        width: img.width(),
+        height: img.height(),
     };
     if let (Ok(k_src), Ok(mut k_dst)) = (
-        Image::<u8, 1>::new(size, img.data.clone()),
-        Image::<u8, 1>::new(size, vec![0; img.data.len()]),
+        Image::<u8, 1>::new(size, img.data().to_vec()),
+        Image::<u8, 1>::new(size, vec![0; img.data().len()]),
     ) {
         group.bench_function("kornia_median5", |b| {
             b.iter(|| kornia_imgproc::filter::median_blur(black_box(&k_src), &mut k_dst, 5))
         });
-        let smooth_k = Image::<u8, 1>::new(size, smooth.data.clone());
+        let smooth_k = Image::<u8, 1>::new(size, smooth.data().to_vec());
         if let Ok(smooth_k) = smooth_k {
             group.bench_function("kornia_canny_50_100_l2", |b| {
                 b.iter(|| {
@@ -204,10 +204,10 @@ fn kornia(
                 })
             });
         }
-        let f: Vec<f32> = med.data.iter().map(|&v| f32::from(v)).collect();
+        let f: Vec<f32> = med.data().iter().map(|&v| f32::from(v)).collect();
         if let (Ok(k_f), Ok(mut k_fd)) = (
             Image::<f32, 1>::new(size, f),
-            Image::<f32, 1>::new(size, vec![0.0; img.data.len()]),
+            Image::<f32, 1>::new(size, vec![0.0; img.data().len()]),
         ) {
             group.bench_function("kornia_gaussian_f32_9x9", |b| {
                 b.iter(|| {

@@ -16,7 +16,7 @@ fn main() {
         std::process::exit(2);
     }
     let gray = GrayImage::load(std::path::Path::new(&args[1])).unwrap();
-    let (w, h) = (gray.width as u32, gray.height as u32);
+    let (w, h) = (gray.width() as u32, gray.height() as u32);
     let cfg = match args.get(3) {
         Some(p) => MeasureConfig::load(std::path::Path::new(p)).unwrap(),
         None => MeasureConfig::default(),
@@ -26,12 +26,12 @@ fn main() {
     println!("{}", serde_json::to_string_pretty(&r).unwrap());
     let curves = link(
         &m.hysteresis.edges,
-        gray.width,
+        gray.width(),
         cfg.gap_px,
         cfg.min_curve_px,
     );
     let mut rgb: Vec<u8> = gray
-        .data
+        .data()
         .iter()
         .flat_map(|&v| [v / 2, v / 2, v / 2])
         .collect();
@@ -41,7 +41,7 @@ fn main() {
     }
     // The traced outlines (road above: yellow, road below: magenta), on
     // the map of the frame the measurement traces (`outline_map_smoothing`).
-    let op = cfg.outline_params(gray.height);
+    let op = cfg.outline_params(gray.height());
     let map_input = match cfg.outline_map_smoothing {
         tireeye_measure::MapSmoothing::None => gray.clone(),
         tireeye_measure::MapSmoothing::Gaussian => {
@@ -60,9 +60,9 @@ fn main() {
     ] {
         if let Some(t) = trace(&c, pol, op) {
             println!("{pol:?} score {}", t.score);
-            for x in 0..gray.width {
+            for x in 0..gray.width() {
                 if let Some(Some(y)) = t.rows.get(x / t.stride) {
-                    let i = (*y as usize * gray.width + x) * 3;
+                    let i = (*y as usize * gray.width() + x) * 3;
                     rgb[i..i + 3].copy_from_slice(&colour);
                 }
             }
@@ -70,10 +70,10 @@ fn main() {
     }
     for (line, colour) in [(r.tread_line, [255, 0, 0]), (r.floor_line, [0, 128, 255])] {
         if let Some(l) = line {
-            for x in 0..gray.width {
+            for x in 0..gray.width() {
                 let y = l.y_at(x as f64).round();
-                if y >= 0.0 && (y as usize) < gray.height {
-                    let i = (y as usize * gray.width + x) * 3;
+                if y >= 0.0 && (y as usize) < gray.height() {
+                    let i = (y as usize * gray.width() + x) * 3;
                     rgb[i..i + 3].copy_from_slice(&colour);
                 }
             }

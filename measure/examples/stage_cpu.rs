@@ -152,7 +152,7 @@ fn main() {
         s2.weak,
     ) == (&s.keep, &s.candidates, &s.candidate_mag2, &s.hist, s.weak)
         && g2.mag2 == g.mag2;
-    let c = link(&hy.edges, img.width, cfg.gap_px, cfg.min_curve_px);
+    let c = link(&hy.edges, img.width(), cfg.gap_px, cfg.min_curve_px);
     let mut hc = 0xcbf2_9ce4_8422_2325u64;
     for (&p, &l) in c.pixels.iter().zip(&c.labels) {
         hc = fnv(fnv(hc, u64::from(p)), u64::from(l));
@@ -162,7 +162,7 @@ fn main() {
         c.lengths.len(),
         c.pixels.len()
     );
-    let op = cfg.outline_params(img.height);
+    let op = cfg.outline_params(img.height());
     let gp = cfg.groove_params();
     let mut m = Measurer::new();
     let cfg_curves = MeasureConfig {
@@ -184,10 +184,10 @@ fn main() {
             let reach = tireeye_measure::groove::refinement_reach(op);
             let band = SmoothedBand::around(&img, cfg.smoothing(), &path, reach);
             let mut out = Vec::new();
-            for (x, y0, y1) in plan_refinement(&path, img.width, img.height, reach) {
+            for (x, y0, y1) in plan_refinement(&path, img.width(), img.height(), reach) {
                 tireeye_measure::groove::GradientAt::column(&band, x, y0, y1, &mut out);
             }
-            band_px.push(band.smoothed_pixels() as f64 / (img.width * img.height) as f64);
+            band_px.push(band.smoothed_pixels() as f64 / (img.width() * img.height()) as f64);
         }
     }
     println!("bands smooth {band_px:.3?} of the frame");
@@ -243,7 +243,7 @@ fn main() {
         }
         "curves" => drop(black_box(link(
             &hy.edges,
-            img.width,
+            img.width(),
             cfg.gap_px,
             cfg.min_curve_px,
         ))),

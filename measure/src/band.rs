@@ -22,9 +22,9 @@
 use std::cell::RefCell;
 
 use crate::blur::kernel;
-use crate::groove::{GradientAt, SobelAt, plan_refinement};
+use crate::gradient::{GradientAt, SobelAt};
 use crate::image::GrayImage;
-use crate::outline::Traced;
+use crate::outline::{Traced, plan_refinement};
 use crate::smooth::median_gaussian_into;
 
 /// Columns per tile: wide enough that the margins (2 × 7 columns with the
@@ -105,7 +105,7 @@ pub struct SmoothedBand<'a> {
 impl<'a> SmoothedBand<'a> {
     /// A band of `raw` with no rows planned or smoothed yet.
     pub fn new(raw: &'a GrayImage, smoothing: Smoothing) -> Self {
-        let n = raw.width.div_ceil(TILE_COLS);
+        let n = raw.width().div_ceil(TILE_COLS);
         Self {
             raw,
             smoothing,
@@ -116,11 +116,11 @@ impl<'a> SmoothedBand<'a> {
     }
 
     /// A band of `raw` planned for refining `path` with `reach`
-    /// ([`crate::groove::plan_refinement`]): what
+    /// ([`crate::outline::plan_refinement`]): what
     /// [`crate::groove::locate_traced`] is given to read a path's gradients.
     pub fn around(raw: &'a GrayImage, smoothing: Smoothing, path: &Traced, reach: usize) -> Self {
         let mut band = Self::new(raw, smoothing);
-        for (x, y0, y1) in plan_refinement(path, raw.width, raw.height, reach) {
+        for (x, y0, y1) in plan_refinement(path, raw.width(), raw.height(), reach) {
             band.plan(x, y0, y1);
         }
         band
@@ -130,7 +130,7 @@ impl<'a> SmoothedBand<'a> {
     /// rows `y0 − 1 ..= y1` with their neighbours): a tile's planned rows
     /// are merged into spans and each span is smoothed once, at its first read.
     pub fn plan(&mut self, x: usize, y0: usize, y1: usize) {
-        let (w, h) = (self.raw.width, self.raw.height);
+        let (w, h) = (self.raw.width(), self.raw.height());
         if x >= w || y0 >= y1 || h == 0 {
             return;
         }
@@ -146,7 +146,7 @@ impl<'a> SmoothedBand<'a> {
             .iter()
             .flat_map(|t| &t.spans)
             .filter_map(|s| s.pixels.as_ref())
-            .map(|p| p.data.len())
+            .map(|p| p.data().len())
             .sum()
     }
 
@@ -197,7 +197,7 @@ impl<'a> SmoothedBand<'a> {
 
     /// Smooths `span` of tile `t` from a crop of the raw frame.
     fn smooth(&self, t: usize, span: &mut Span) {
-        let (w, h) = (self.raw.width, self.raw.height);
+        let (w, h) = (self.raw.width(), self.raw.height());
         let m = self.radius;
         // Stored columns: the tile's and one each side; rows lo..hi. The
         // crop adds the filters' margin inside the frame.
@@ -209,11 +209,10 @@ impl<'a> SmoothedBand<'a> {
         let (y0, y1) = (span.lo.saturating_sub(m), (span.hi + m).min(h));
         let mut s = self.scratch.borrow_mut();
         let Scratch { crop, blur } = &mut *s;
-        crop.width = x1 - x0;
-        crop.height = y1 - y0;
-        crop.data.clear();
+        let data = crop.buffer_for(x1 - x0, y1 - y0);
+        data.clear();
         for y in y0..y1 {
-            crop.data.extend_from_slice(&self.raw.row(y)[x0..x1]);
+            data.extend_from_slice(&self.raw.row(y)[x0..x1]);
         }
         let mut pixels = GrayImage::default();
         self.smoothing.apply_into(crop, &mut pixels, blur);
@@ -240,7 +239,7 @@ const CROP_LANES: usize = 64;
 
 impl GradientAt for SmoothedBand<'_> {
     fn size(&self) -> (usize, usize) {
-        (self.raw.width, self.raw.height)
+        (self.raw.width(), self.raw.height())
     }
 
     fn at(&self, x: usize, y: usize) -> (i32, i32) {
@@ -251,7 +250,7 @@ impl GradientAt for SmoothedBand<'_> {
 
     fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
         out.clear();
-        if y0 < y1 && y1 <= self.raw.height {
+        if y0 < y1 && y1 <= self.raw.height() {
             out.resize(y1 - y0, (0, 0));
             self.sobel_into(x, y0, out);
         }
@@ -262,9 +261,9 @@ impl SmoothedBand<'_> {
     /// The Sobel responses of rows `y0 .. y0 + out.len()` of column `x`
     /// into `out` (left as it is when they are not inside the frame).
     fn sobel_into(&self, x: usize, y0: usize, out: &mut [(i32, i32)]) {
-        let h = self.raw.height;
+        let h = self.raw.height();
         let y1 = y0 + out.len();
-        if out.is_empty() || x >= self.raw.width || y1 > h {
+        if out.is_empty() || x >= self.raw.width() || y1 > h {
             return;
         }
         let t = x / TILE_COLS;
@@ -280,7 +279,7 @@ impl SmoothedBand<'_> {
             pixels,
             x0: span.x0,
             y0: span.y0,
-            frame_w: self.raw.width,
+            frame_w: self.raw.width(),
             frame_h: h,
         };
         crop.column(x, y0, out);
@@ -381,15 +380,15 @@ mod tests {
             sigma: 1.4,
         };
         let mut band = SmoothedBand::new(&raw, smoothing);
-        for x in 0..raw.width {
+        for x in 0..raw.width() {
             band.plan(x, 190, 210);
         }
         let mut out = Vec::new();
-        for x in 0..raw.width {
+        for x in 0..raw.width() {
             band.column(x, 192, 208, &mut out);
             assert_eq!(out.len(), 16);
         }
-        let frac = band.smoothed_pixels() as f64 / (raw.width * raw.height) as f64;
+        let frac = band.smoothed_pixels() as f64 / (raw.width() * raw.height()) as f64;
         assert!(
             frac > 0.05 && frac < 0.15,
             "smoothed {frac:.3} of the frame"

@@ -161,21 +161,20 @@ fn gaussian_blur_lanes_of<const L: usize>(
     scratch: &mut Vec<u8>,
 ) {
     let k = kernel(sigma);
-    out.width = image.width;
-    out.height = image.height;
-    out.data.clear();
-    if k.len() == 1 || image.width == 0 || image.height == 0 {
-        out.data.extend_from_slice(&image.data);
+    let (w, h) = (image.width(), image.height());
+    let data = out.buffer_for(w, h);
+    data.clear();
+    if k.len() == 1 || w == 0 || h == 0 {
+        data.extend_from_slice(image.data());
         return;
     }
-    let (w, h) = (image.width, image.height);
-    out.data.reserve_exact(w * h);
+    data.reserve_exact(w * h);
     let mut ring = RowBlur::new(&k, w, h, scratch);
     for y in 0..h {
         ring.push::<L>(y, image.row(y));
-        ring.emit_ready::<L>(&mut out.data);
+        ring.emit_ready::<L>(data);
     }
-    ring.finish::<L>(&mut out.data);
+    ring.finish::<L>(data);
 }
 
 /// The separable blur streamed row by row: rows pushed in order, output
@@ -434,15 +433,15 @@ mod tests {
     fn naive_fixed(image: &GrayImage, sigma: f64) -> GrayImage {
         let k = kernel(sigma);
         let r = (k.len() / 2) as isize;
-        let (w, h) = (image.width as isize, image.height as isize);
-        let mut tmp = vec![0u8; image.data.len()];
+        let (w, h) = (image.width() as isize, image.height() as isize);
+        let mut tmp = vec![0u8; image.data().len()];
         for y in 0..h {
             for x in 0..w {
                 let mut s: u32 = 128;
                 for t in -r..=r {
                     let sx = (x + t).clamp(0, w - 1);
                     s += u32::from(k[(t + r) as usize])
-                        * u32::from(image.data[(y * w + sx) as usize]);
+                        * u32::from(image.data()[(y * w + sx) as usize]);
                 }
                 tmp[(y * w + x) as usize] = (s >> 8) as u8;
             }
@@ -455,7 +454,7 @@ mod tests {
                     let sy = (y + t).clamp(0, h - 1);
                     s += u32::from(k[(t + r) as usize]) * u32::from(tmp[(sy * w + x) as usize]);
                 }
-                out.data[(y * w + x) as usize] = (s >> 8) as u8;
+                out.data_mut()[(y * w + x) as usize] = (s >> 8) as u8;
             }
         }
         out
@@ -468,8 +467,8 @@ mod tests {
             .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
             .collect();
         let s: f64 = g.iter().sum();
-        let (w, h) = (image.width as isize, image.height as isize);
-        let mut out = vec![0.0; image.data.len()];
+        let (w, h) = (image.width() as isize, image.height() as isize);
+        let mut out = vec![0.0; image.data().len()];
         for y in 0..h {
             for x in 0..w {
                 let mut acc = 0.0;
@@ -479,7 +478,7 @@ mod tests {
                         let sy = (y + dy).clamp(0, h - 1);
                         acc += g[(dx + r) as usize]
                             * g[(dy + r) as usize]
-                            * f64::from(image.data[(sy * w + sx) as usize]);
+                            * f64::from(image.data()[(sy * w + sx) as usize]);
                     }
                 }
                 out[(y * w + x) as usize] = acc / (s * s);
@@ -545,7 +544,7 @@ mod tests {
         fn blur_is_close_to_float_gaussian(img in arb_image(), sigma in 0.8f64..2.5) {
             let fast = gaussian_blur(&img, sigma);
             let exact = naive_float(&img, sigma);
-            for (a, b) in fast.data.iter().zip(&exact) {
+            for (a, b) in fast.data().iter().zip(&exact) {
                 // Weight quantisation (≤ 0.5/256 per tap) and two roundings.
                 prop_assert!((f64::from(*a) - b).abs() <= 3.0, "{} vs {}", a, b);
             }

@@ -1,4 +1,5 @@
-//! Canny edge detection, steps 2–4: Sobel gradients, non-maximum
+//! Canny edge detection, steps 2–4: Sobel gradients (from
+//! [`crate::gradient`], here also fused with the suppression), non-maximum
 //! suppression (NMS) and hysteresis — separately, so that the adaptive
 //! search ([`crate::adaptive`]) computes gradients and NMS once per frame
 //! and repeats only the hysteresis.
@@ -29,134 +30,11 @@
 //! `2|gy|(|gx|+|gy|) < m²` and `2|gx|(|gx|+|gy|) < m²`, the same tests
 //! with `m² = gx² + gy²` substituted.
 
+use crate::gradient::SobelRows;
 use crate::image::GrayImage;
 
-/// Sobel gradients and squared L2 strength of an image.
-#[derive(Debug, Clone, Default)]
-pub struct Gradients {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// Horizontal Sobel response (right − left), ±1020; empty after
-    /// [`sobel_suppress_into`], which keeps only `mag2`.
-    pub gx: Vec<i16>,
-    /// Vertical Sobel response (below − above), ±1020; empty after
-    /// [`sobel_suppress_into`].
-    pub gy: Vec<i16>,
-    /// `gx² + gy²`.
-    pub mag2: Vec<u32>,
-}
-
-impl Gradients {
-    /// Edge strength at pixel index `i` (`sqrt(mag2)`).
-    #[inline]
-    pub fn magnitude(&self, i: usize) -> f64 {
-        f64::from(self.mag2[i]).sqrt()
-    }
-}
-
-simd_dispatch! {
-    /// Computes Sobel gradients into `g` (reusing its buffers).
-    pub fn sobel_into(image: &GrayImage, g: &mut Gradients);
-    avx2: sobel_into_portable(image, g);
-    portable: sobel_into_portable(image, g);
-}
-
-/// Sizes the gradient buffers for `image` (contents are overwritten).
-fn size_gradients(image: &GrayImage, g: &mut Gradients) {
-    let n = image.width * image.height;
-    g.width = image.width;
-    g.height = image.height;
-    g.gx.resize(n, 0);
-    g.gy.resize(n, 0);
-    g.mag2.resize(n, 0);
-}
-
-/// Row buffers of the separable Sobel: the vertical smoothing `a + 2b + c`
-/// and difference `c − a` of three image rows, one padded column each side.
-#[derive(Debug, Default)]
-struct SobelRows {
-    smooth: Vec<i16>,
-    diff: Vec<i16>,
-}
-
-impl SobelRows {
-    fn new(w: usize) -> Self {
-        Self {
-            smooth: vec![0; w + 2],
-            diff: vec![0; w + 2],
-        }
-    }
-
-    /// Sobel of image row `y` into the row slices `gx`, `gy`, `m2` (each
-    /// `width` long). Separable and exact: `gx = S[x+1] − S[x−1]` with `S`
-    /// the vertical smoothing, `gy = D[x−1] + 2D[x] + D[x+1]` with `D` the
-    /// vertical difference.
-    #[inline(always)]
-    fn row(&mut self, image: &GrayImage, y: usize, gx: &mut [i16], gy: &mut [i16], m2: &mut [u32]) {
-        let (w, h) = (image.width, image.height);
-        let (a, b, c) = (
-            image.row(y.saturating_sub(1)),
-            image.row(y),
-            image.row((y + 1).min(h - 1)),
-        );
-        let (a, b, c) = (&a[..w], &b[..w], &c[..w]);
-        let (sm, df) = (&mut self.smooth[..w + 2], &mut self.diff[..w + 2]);
-        for x in 0..w {
-            let (p, q, r) = (i16::from(a[x]), i16::from(b[x]), i16::from(c[x]));
-            sm[x + 1] = p + 2 * q + r;
-            df[x + 1] = r - p;
-        }
-        // Replicated border columns: the padded column equals the edge column.
-        sm[0] = sm[1];
-        df[0] = df[1];
-        sm[w + 1] = sm[w];
-        df[w + 1] = df[w];
-        let (gx, gy, m2) = (&mut gx[..w], &mut gy[..w], &mut m2[..w]);
-        // One loop: split into a 16-bit loop (twice as wide) and a loop for
-        // the squares it runs fewer instructions but is slower (it reads the
-        // gradients back).
-        for x in 0..w {
-            let dx = sm[x + 2] - sm[x];
-            let dy = df[x] + 2 * df[x + 1] + df[x + 2];
-            gx[x] = dx;
-            gy[x] = dy;
-            // |d| ≤ 1020: the masks are no-ops that tell LLVM the factors
-            // fit 15 bits, so the squares become `pmaddwd`, not `pmulld`.
-            let (ax, ay) = (i32::from(dx).abs() & 0x7FF, i32::from(dy).abs() & 0x7FF);
-            m2[x] = (ax * ax + ay * ay) as u32;
-        }
-    }
-}
-
-/// [`sobel_into`] for any CPU (SSE2 on x86-64); always inlined into both builds.
-#[inline(always)]
-pub(crate) fn sobel_into_portable(image: &GrayImage, g: &mut Gradients) {
-    size_gradients(image, g);
-    if image.width == 0 || image.height == 0 {
-        return;
-    }
-    let mut rows = SobelRows::new(image.width);
-    let w = image.width;
-    for y in 0..image.height {
-        let r = y * w..(y + 1) * w;
-        rows.row(
-            image,
-            y,
-            &mut g.gx[r.clone()],
-            &mut g.gy[r.clone()],
-            &mut g.mag2[r],
-        );
-    }
-}
-
-/// Sobel gradients of `image`.
-pub fn sobel(image: &GrayImage) -> Gradients {
-    let mut g = Gradients::default();
-    sobel_into(image, &mut g);
-    g
-}
+// Canny's first step, also at this path for its callers.
+pub use crate::gradient::{Gradients, sobel, sobel_into};
 
 /// Result of non-maximum suppression: the surviving pixels.
 #[derive(Debug, Clone, Default)]
@@ -422,7 +300,7 @@ simd_dispatch! {
     /// [`suppress_into`], but each row is suppressed right after the row below
     /// it got its gradients, while the three rows it reads are still in cache.
     /// `g.gx` and `g.gy` are left **empty** (each row's are used at once and
-    /// not kept); [`crate::groove::SobelAt`] gives them at single pixels.
+    /// not kept); [`crate::gradient::SobelAt`] gives them at single pixels.
     pub fn sobel_suppress_into(image: &GrayImage, g: &mut Gradients, s: &mut Suppressed);
     avx512: sobel_suppress_into_portable(image, g, s);
     avx2: sobel_suppress_into_portable(image, g, s);
@@ -436,7 +314,7 @@ pub(crate) fn sobel_suppress_into_portable(
     g: &mut Gradients,
     s: &mut Suppressed,
 ) {
-    let (w, h) = (image.width, image.height);
+    let (w, h) = (image.width(), image.height());
     // Only the strengths are kept for the whole frame (hysteresis reads
     // them); each row's gx and gy are used by NMS right away, from one row
     // buffer, which spares writing 8 bytes a pixel.
@@ -543,7 +421,7 @@ pub fn suppress(g: &Gradients) -> Suppressed {
 
 /// The integer test value for threshold `t`: `m ≥ t ⇔ m² ≥ threshold_sq(t)`.
 #[inline]
-pub fn threshold_sq(t: f64) -> u32 {
+pub(crate) fn threshold_sq(t: f64) -> u32 {
     let t2 = (t.max(0.0) * t.max(0.0)).ceil();
     if t2 >= f64::from(u32::MAX) {
         u32::MAX
@@ -656,27 +534,28 @@ pub fn canny_smoothed(smoothed: &GrayImage, low: f64, high: f64) -> GrayImage {
     sobel_suppress_into(smoothed, &mut g, &mut s);
     let mut hy = Hysteresis::default();
     hy.run(&g, &s, low, high);
-    GrayImage {
-        width: smoothed.width,
-        height: smoothed.height,
-        data: hy.marks.iter().map(|&m| m * 255).collect(),
-    }
+    GrayImage::from_kernel(
+        smoothed.width(),
+        smoothed.height(),
+        hy.marks.iter().map(|&m| m * 255).collect(),
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gradient::sobel_into_portable;
     use proptest::prelude::*;
 
     /// Naive references: direct Sobel by definition with clamped borders,
     /// NMS by atan2 sectors, hysteresis by repeated relaxation to a fixed point.
     fn naive_sobel(img: &GrayImage) -> (Vec<i32>, Vec<i32>) {
-        let (w, h) = (img.width as isize, img.height as isize);
+        let (w, h) = (img.width() as isize, img.height() as isize);
         let px = |x: isize, y: isize| {
             i32::from(img.get(x.clamp(0, w - 1) as usize, y.clamp(0, h - 1) as usize))
         };
-        let mut gx = vec![0; img.data.len()];
-        let mut gy = vec![0; img.data.len()];
+        let mut gx = vec![0; img.data().len()];
+        let mut gy = vec![0; img.data().len()];
         for y in 0..h {
             for x in 0..w {
                 let i = (y * w + x) as usize;
@@ -695,7 +574,7 @@ mod tests {
 
     fn naive_nms(img: &GrayImage) -> Vec<f64> {
         let (gx, gy) = naive_sobel(img);
-        let (w, h) = (img.width, img.height);
+        let (w, h) = (img.width(), img.height());
         let m: Vec<f64> = gx
             .iter()
             .zip(&gy)
@@ -730,7 +609,7 @@ mod tests {
     }
 
     fn naive_canny(img: &GrayImage, low: f64, high: f64) -> Vec<u8> {
-        let (w, h) = (img.width, img.height);
+        let (w, h) = (img.width(), img.height());
         let nms = naive_nms(img);
         let mut e: Vec<u8> = nms
             .iter()
@@ -873,7 +752,7 @@ mod tests {
         fn canny_matches_naive(img in arb_smooth_image(), low in 1.0f64..300.0, ratio in 1.0f64..3.0) {
             let fast = canny_smoothed(&img, low, low * ratio);
             let slow = naive_canny(&img, low, low * ratio);
-            let fast01: Vec<u8> = fast.data.iter().map(|&v| u8::from(v > 0)).collect();
+            let fast01: Vec<u8> = fast.data().iter().map(|&v| u8::from(v > 0)).collect();
             prop_assert_eq!(fast01, slow);
         }
     }
@@ -902,7 +781,7 @@ mod tests {
     fn flat_image_has_no_edges() {
         let img = GrayImage::filled(50, 40, 128);
         let e = canny_smoothed(&img, 1.0, 2.0);
-        assert!(e.data.iter().all(|&v| v == 0));
+        assert!(e.data().iter().all(|&v| v == 0));
     }
 
     #[test]
@@ -910,7 +789,7 @@ mod tests {
         let mut img = GrayImage::filled(40, 20, 10);
         for y in 0..20 {
             for x in 20..40 {
-                img.data[y * 40 + x] = 200;
+                img.data_mut()[y * 40 + x] = 200;
             }
         }
         let e = canny_smoothed(&img, 50.0, 100.0);

@@ -310,7 +310,7 @@ pub fn measure_dataset(
             |(m, loader, img), job| {
                 let r = loader
                     .load_into(&job.path, img)
-                    .map(|()| (m.measure(img, config), (img.width, img.height)));
+                    .map(|()| (m.measure(img, config), (img.width(), img.height())));
                 bar.inc(1);
                 r
             },

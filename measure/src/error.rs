@@ -8,6 +8,18 @@ use std::path::{Path, PathBuf};
 /// input (exit code 2 in DESIGN.md) and which are failures of the run (1).
 #[derive(Debug, thiserror::Error)]
 pub enum MeasureError {
+    /// Pixel data whose length is not the image's `width * height`.
+    #[error(
+        "image data of {len} values for {width} × {height} pixels: expected width × height values"
+    )]
+    ImageSize {
+        /// The width given, pixels.
+        width: usize,
+        /// The height given, pixels.
+        height: usize,
+        /// The data's length.
+        len: usize,
+    },
     /// The configuration file could not be read.
     #[error("cannot read config {path}: {source}")]
     ConfigIo {

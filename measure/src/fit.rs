@@ -33,7 +33,7 @@ impl Line {
 }
 
 /// Ordinary least squares; `None` for fewer than 2 points or one column only.
-pub fn least_squares(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+pub(crate) fn least_squares(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
     let n = pts.len() as f64;
     if pts.len() < 2 {
         return None;
@@ -72,7 +72,7 @@ fn finish(pts: &[(f64, f64)], a: f64, b: f64) -> Line {
 }
 
 /// Robust fit of a free line; `None` with fewer than `min_points` inliers.
-pub fn robust_line(pts: &[(f64, f64)], tol: f64, min_points: usize) -> Option<Line> {
+pub(crate) fn robust_line(pts: &[(f64, f64)], tol: f64, min_points: usize) -> Option<Line> {
     if pts.len() < min_points.max(2) {
         return None;
     }
@@ -117,7 +117,12 @@ pub fn robust_line(pts: &[(f64, f64)], tol: f64, min_points: usize) -> Option<Li
 }
 
 /// Robust fit of a line with a given slope `b` (only the intercept is free).
-pub fn robust_intercept(pts: &[(f64, f64)], b: f64, tol: f64, min_points: usize) -> Option<Line> {
+pub(crate) fn robust_intercept(
+    pts: &[(f64, f64)],
+    b: f64,
+    tol: f64,
+    min_points: usize,
+) -> Option<Line> {
     if pts.len() < min_points.max(1) {
         return None;
     }
@@ -143,7 +148,7 @@ pub fn robust_intercept(pts: &[(f64, f64)], b: f64, tol: f64, min_points: usize)
 /// (outliers dropped beyond `tol`, starting from the robust line), returned
 /// as its tangent line at `x_ref`; `None` with fewer than `min_points`
 /// inliers or a degenerate spread of columns.
-pub fn robust_parabola_tangent(
+pub(crate) fn robust_parabola_tangent(
     pts: &[(f64, f64)],
     x_ref: f64,
     tol: f64,

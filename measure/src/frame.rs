@@ -6,13 +6,12 @@ use serde::{Deserialize, Serialize};
 use crate::adaptive::{self, SearchParams};
 use crate::band::SmoothedBand;
 use crate::blur::gaussian_blur_into;
-use crate::canny::{Gradients, Hysteresis, Suppressed, sobel_suppress_into};
+use crate::canny::{Hysteresis, Suppressed, sobel_suppress_into};
 use crate::config::{MapSmoothing, MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
-use crate::groove::{
-    Groove, GrooveFailure, OutlineBuffers, RoadSide, SobelAt, locate, locate_traced_in,
-};
+use crate::gradient::{Gradients, SobelAt};
+use crate::groove::{Groove, GrooveFailure, OutlineBuffers, RoadSide, locate, locate_traced_in};
 use crate::image::GrayImage;
 
 /// Why a frame produced no measurement.
@@ -195,7 +194,7 @@ impl Measurer {
 
     /// Measures one frame.
     pub fn measure(&mut self, image: &GrayImage, config: &MeasureConfig) -> FrameMeasurement {
-        if image.width < 3 || image.height < 3 {
+        if image.width() < 3 || image.height() < 3 {
             return FrameMeasurement::invalid(FrameReason::TooSmall);
         }
         if image.p99_below(config.min_p99_luma) {
@@ -253,12 +252,12 @@ impl Measurer {
             MapSmoothing::Full => smoothed,
         };
         let params = config.groove_params();
-        let outline = config.outline_params(image.height);
+        let outline = config.outline_params(image.height());
         let located = match config.outline {
             OutlineMode::Curves => {
                 let curves = link(
                     &self.hysteresis.edges,
-                    image.width,
+                    image.width(),
                     config.gap_px,
                     config.min_curve_px,
                 );

@@ -46,12 +46,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::canny::Gradients;
-use crate::config::TreadModel;
 use crate::curves::Curves;
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
+use crate::gradient::subpixel_y;
 use crate::image::GrayImage;
+use crate::outline::refine::{OutlinePoint, refine_on_gradients};
 use crate::outline::{BoundaryMap, OutlineParams, Polarity, TraceBuffers, Traced, trace_both_in};
+
+// The groove search's inputs, also at this path for its callers.
+pub use crate::gradient::{GradientAt, SobelAt};
+pub use crate::outline::{plan_refinement, refinement_reach};
 
 /// Where the road is in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,6 +65,22 @@ pub enum RoadSide {
     Top,
     /// Road below the tire: the notch reaches up.
     Bottom,
+}
+
+/// The shape fitted to the outline points of the ribs adjoining the groove.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TreadModel {
+    /// A straight line through both ribs (the paper's tread line): biased
+    /// into the tire by the outline's curvature × the mean squared distance
+    /// of the rib points from the groove centre.
+    Line,
+    /// A parabola through both ribs, used as its tangent at the groove
+    /// centre: removes the curvature bias of the chord. Default: on the
+    /// rendered setup-i sequence 0 (1080p) mean dp error −0.16 px, max
+    /// |error| 0.28 px, against −0.46 / 0.55 px for the line (flank 1.0).
+    #[default]
+    Parabola,
 }
 
 /// A located groove and its lines.
@@ -115,145 +135,10 @@ const MIN_FLOOR_INLIER_FRAC: f64 = 0.6;
 /// At least this many flank columns each side, for narrow grooves.
 const MIN_FLANK_PX: f64 = 20.0;
 
-#[derive(Clone, Copy)]
-struct OutlinePoint {
-    y: f64,
-    strength: u32,
-}
-
-/// Sobel responses at single pixels (the conventions of [`crate::canny`]):
-/// from a frame's full [`Gradients`], or computed on demand from the
-/// smoothed image ([`SobelAt`]) where only a band around the traced
-/// outline is read.
-pub trait GradientAt {
-    /// Width and height in pixels.
-    fn size(&self) -> (usize, usize);
-    /// `(gx, gy)` at column `x`, row `y` (inside the image).
-    fn at(&self, x: usize, y: usize) -> (i32, i32);
-    /// `gx² + gy²` at column `x`, row `y`.
-    fn mag2(&self, x: usize, y: usize) -> u32 {
-        let (gx, gy) = self.at(x, y);
-        (gx * gx + gy * gy) as u32
-    }
-
-    /// `(gx, gy)` of rows `y0..y1` of column `x` into `out` (cleared first).
-    fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
-        out.clear();
-        out.extend((y0..y1).map(|y| self.at(x, y)));
-    }
-}
-
-/// From [`crate::canny::sobel_into`]'s full arrays (after
-/// [`crate::canny::sobel_suppress_into`], which keeps only `mag2`, read
-/// the gradients through [`SobelAt`] instead).
-impl GradientAt for Gradients {
-    fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-
-    #[inline]
-    fn at(&self, x: usize, y: usize) -> (i32, i32) {
-        let i = y * self.width + x;
-        (i32::from(self.gx[i]), i32::from(self.gy[i]))
-    }
-
-    #[inline]
-    fn mag2(&self, x: usize, y: usize) -> u32 {
-        self.mag2[y * self.width + x]
-    }
-}
-
-/// The 3×3 Sobel of an image at single pixels, computed when asked, with
-/// [`crate::canny::sobel`]'s replicated borders: the same values.
-#[derive(Debug, Clone, Copy)]
-pub struct SobelAt<'a>(pub &'a GrayImage);
-
-impl SobelAt<'_> {
-    /// The column sums of [`GradientAt::column`] for rows `y0 .. y0 +
-    /// out.len()` into `out`, from `row(y)` = (right − left, left +
-    /// 2·centre + right) of image row `y` (clamped into the image by
-    /// `row`; `y0 − 1` is asked for as `y0.saturating_sub(1)`).
-    pub(crate) fn column_from_rows(
-        row: impl Fn(usize) -> (i32, i32),
-        y0: usize,
-        out: &mut [(i32, i32)],
-    ) {
-        let mut above = row(y0.saturating_sub(1));
-        let mut here = row(y0);
-        for (y, o) in (y0..).zip(out.iter_mut()) {
-            let below = row(y + 1);
-            *o = (above.0 + 2 * here.0 + below.0, below.1 - above.1);
-            (above, here) = (here, below);
-        }
-    }
-}
-
-impl GradientAt for SobelAt<'_> {
-    fn size(&self) -> (usize, usize) {
-        (self.0.width, self.0.height)
-    }
-
-    /// Down the column, from each image row's left, centre and right
-    /// pixel once (3 reads a row instead of 8): `gx` sums the rows'
-    /// `right − left` with weights 1, 2, 1, `gy` differences the rows'
-    /// `left + 2·centre + right` below and above.
-    fn column(&self, x: usize, y0: usize, y1: usize, out: &mut Vec<(i32, i32)>) {
-        out.clear();
-        if y0 >= y1 {
-            return;
-        }
-        let img = self.0;
-        let (w, h) = (img.width, img.height);
-        let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
-        out.resize(y1 - y0, (0, 0));
-        if y0 >= 1 && y1 < h && xr < w {
-            // Rows y0 − 1 ..= y1, all inside the image: each row's three
-            // pixels from one slice of them (one bounds check a row).
-            let rows = img.data[(y0 - 1) * w..(y1 + 1) * w].chunks_exact(w);
-            let mut sums = rows.map(|r| {
-                let r = &r[xl..=xr];
-                let (l, c, rr) = (
-                    i32::from(r[0]),
-                    i32::from(r[x - xl]),
-                    i32::from(r[r.len() - 1]),
-                );
-                (rr - l, l + 2 * c + rr)
-            });
-            let (Some(mut above), Some(mut here)) = (sums.next(), sums.next()) else {
-                return;
-            };
-            for (o, below) in out.iter_mut().zip(sums) {
-                *o = (above.0 + 2 * here.0 + below.0, below.1 - above.1);
-                (above, here) = (here, below);
-            }
-            return;
-        }
-        // (right − left, left + 2·centre + right) of row yy, clamped.
-        let row = |yy: usize| {
-            let r = img.row(yy.min(h - 1));
-            let (l, c, rr) = (i32::from(r[xl]), i32::from(r[x]), i32::from(r[xr]));
-            (rr - l, l + 2 * c + rr)
-        };
-        Self::column_from_rows(row, y0, out);
-    }
-
-    #[inline]
-    fn at(&self, x: usize, y: usize) -> (i32, i32) {
-        let img = self.0;
-        let (w, h) = (img.width, img.height);
-        let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
-        let (yu, yd) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        let p = |xx: usize, yy: usize| i32::from(img.get(xx, yy));
-        let gx = p(xr, yu) + 2 * p(xr, y) + p(xr, yd) - p(xl, yu) - 2 * p(xl, y) - p(xl, yd);
-        let gy = p(xl, yd) + 2 * p(x, yd) + p(xr, yd) - p(xl, yu) - 2 * p(x, yu) - p(xr, yu);
-        (gx, gy)
-    }
-}
-
 /// Locates the groove among the curve pixels: the groove measured first,
 /// then the other candidates of every try. `g` gives the Sobel responses
-/// at the curve pixels: the frame's full [`Gradients`]
-/// ([`crate::canny::sobel_into`]) or [`SobelAt`].
+/// at the curve pixels: the frame's full [`crate::gradient::Gradients`]
+/// ([`crate::gradient::sobel_into`]) or [`SobelAt`].
 pub fn locate(
     curves: &Curves,
     g: &impl GradientAt,
@@ -348,21 +233,21 @@ pub fn locate_traced<G: GradientAt>(
 /// between frames (megabytes at 1080p: fresh ones each frame cost a page
 /// fault per 4 kB).
 #[derive(Debug, Default)]
-pub struct OutlineBuffers {
+pub(crate) struct OutlineBuffers {
     /// The last frame's boundary map.
     pub map: BoundaryMap,
     trace: TraceBuffers,
 }
 
 /// [`locate_traced`] in `buffers`.
-pub fn locate_traced_in<G: GradientAt>(
+pub(crate) fn locate_traced_in<G: GradientAt>(
     image: &GrayImage,
     mut gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
     buffers: &mut OutlineBuffers,
 ) -> Result<Vec<Groove>, GrooveFailure> {
-    if image.width == 0 || image.height < 3 {
+    if image.width() == 0 || image.height() < 3 {
         return Err(GrooveFailure::NotFound);
     }
     op.boundary_map_into(image, &mut buffers.map);
@@ -378,7 +263,7 @@ pub fn locate_traced_in<G: GradientAt>(
     let mut refined = Vec::with_capacity(traced.len());
     for (polarity, path) in &traced {
         let g = gradients(path, reach);
-        if g.size() != (image.width, image.height) {
+        if g.size() != (image.width(), image.height()) {
             return Err(GrooveFailure::NotFound);
         }
         refined.push((*polarity, refine_on_gradients(path, &g, *polarity, reach)));
@@ -391,167 +276,6 @@ pub fn locate_traced_in<G: GradientAt>(
         sides.map(|road| (cols.as_slice(), road))
     });
     all_grooves(tries, p)
-}
-
-/// Rows either side of the traced path that the refinement searches.
-pub fn refinement_reach(op: OutlineParams) -> usize {
-    op.box_height_px.div_ceil(2).max(op.stride + 1)
-}
-
-/// The path rows that image column `x` is refined next to: those of the
-/// grid columns either side of it (between them, one may be across a
-/// groove wall), the second `None` when it is the same row.
-fn path_rows(rows: &[Option<u32>], stride: usize, x: usize) -> [Option<u32>; 2] {
-    let last = rows.len().saturating_sub(1);
-    let i0 = (x / stride.max(1)).min(last);
-    let i1 = (i0 + 1).min(last);
-    let (r0, r1) = (
-        rows.get(i0).copied().flatten(),
-        rows.get(i1).copied().flatten(),
-    );
-    [r0, r1.filter(|&r| Some(r) != r0)]
-}
-
-/// Rows `lo..=hi` of the ridge search next to path row `yb` (interior
-/// rows within `reach`), `None` when there are none.
-fn ridge_rows(yb: usize, reach: usize, h: usize) -> Option<(usize, usize)> {
-    let lo = yb.saturating_sub(reach).max(1);
-    let hi = (yb + reach).min(h.saturating_sub(2));
-    (lo <= hi).then_some((lo, hi))
-}
-
-/// Every Sobel read of refining `traced` in a `width × height` frame
-/// with `reach` ([`locate_traced`]): `(x, y0, y1)`, rows `y0..y1` of column
-/// `x` (the ridge search's rows and their neighbours, which the local
-/// maxima and the sub-pixel fit read). A [`crate::band::SmoothedBand`]
-/// planned with them smooths each tile once.
-pub fn plan_refinement(
-    traced: &Traced,
-    width: usize,
-    height: usize,
-    reach: usize,
-) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
-    (0..width).flat_map(move |x| {
-        path_rows(&traced.rows, traced.stride, x)
-            .into_iter()
-            .flatten()
-            .filter_map(move |yb| ridge_rows(yb as usize, reach, height))
-            .map(move |(lo, hi)| (x, lo - 1, hi + 2))
-    })
-}
-
-/// Per column, the Sobel ridge of the traced boundary: within `reach` rows
-/// of the path row, the local maxima along the column of the
-/// near-horizontal Sobel response with the polarity's sign; of those at least half as strong as the strongest, the one
-/// nearest the path, sub-pixel. `None` where there is none (groove walls,
-/// no path). Nearest rather than strongest: a stone touching the outline
-/// is a stronger edge than the outline next to it.
-fn refine_on_gradients(
-    traced: &Traced,
-    g: &impl GradientAt,
-    polarity: Polarity,
-    reach: usize,
-) -> Vec<Option<OutlinePoint>> {
-    let (w, h) = g.size();
-    // gy = below − above: negative where it is darker below.
-    let sign = match polarity {
-        Polarity::BrighterAbove => -1,
-        Polarity::BrighterBelow => 1,
-    };
-    let response = |(gx, gy): (i32, i32)| {
-        if gy.abs() >= 2 * gx.abs() {
-            (sign * gy).max(0)
-        } else {
-            0
-        }
-    };
-    let (rows, stride) = (&traced.rows, traced.stride.max(1));
-    // Gradients and responses of rows lo − 1 ..= hi + 1 of the column
-    // being refined.
-    let mut grads: Vec<(i32, i32)> = Vec::with_capacity(2 * reach + 3);
-    let mut resp: Vec<i32> = Vec::with_capacity(2 * reach + 3);
-    let mut peaks: Vec<usize> = Vec::with_capacity(2 * reach + 3);
-    // The Sobel ridge within `reach` of row yb in column x: (row,
-    // response, the strengths `gx² + gy²` of the rows above, at and below
-    // it, from the column just read).
-    let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32, [u32; 3])> {
-        let (lo, hi) = ridge_rows(yb, reach, h)?;
-        g.column(x, lo - 1, hi + 2, &mut grads);
-        resp.clear();
-        resp.extend(grads.iter().map(|&d| response(d)));
-        // Local maxima: resp[i] is row lo − 1 + i; collected with the
-        // strongest in one pass.
-        peaks.clear();
-        let mut strongest = 0;
-        for (i, win) in resp.windows(3).enumerate() {
-            let v = win[1];
-            if v > 0 && v >= win[0] && v > win[2] {
-                peaks.push(i + 1);
-                strongest = strongest.max(v);
-            }
-        }
-        if peaks.is_empty() {
-            return None;
-        }
-        // The boundary at the top of row yb lies at yb − 0.5.
-        let dist = |i: usize| ((lo - 1 + i) as f64 - (yb as f64 - 0.5)).abs();
-        let mag2 = |(gx, gy): (i32, i32)| (gx * gx + gy * gy) as u32;
-        peaks
-            .iter()
-            .copied()
-            .filter(|&i| 2 * resp[i] >= strongest)
-            .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
-            .map(|i| {
-                (
-                    lo - 1 + i,
-                    resp[i],
-                    [-1isize, 0, 1].map(|d| mag2(grads[i.wrapping_add_signed(d)])),
-                )
-            })
-    };
-    (0..w)
-        .map(|x| {
-            // Between two grid columns (one may be across a groove wall):
-            // the ridge next to either path row, the stronger one.
-            let mut best: Option<(usize, i32, [u32; 3])> = None;
-            for yb in path_rows(rows, stride, x).into_iter().flatten() {
-                if let Some(r) = ridge(x, yb as usize) {
-                    // The later one on equal responses, as `max_by_key`.
-                    if best.is_none_or(|b| r.1 >= b.1) {
-                        best = Some(r);
-                    }
-                }
-            }
-            // Ridge rows are interior (ridge_rows), so the strengths either
-            // side are those subpixel_y reads.
-            let (y, _, m) = best?;
-            Some(OutlinePoint {
-                y: subpixel_from(y, m),
-                strength: m[1],
-            })
-        })
-        .collect()
-}
-
-/// Sub-pixel row of the strength maximum at column `x`, row `y`, along
-/// the column.
-fn subpixel_y(g: &impl GradientAt, x: usize, y: usize) -> f64 {
-    let (_, h) = g.size();
-    if y == 0 || y + 1 >= h {
-        return y as f64;
-    }
-    subpixel_from(y, [y - 1, y, y + 1].map(|yy| g.mag2(x, yy)))
-}
-
-/// [`subpixel_y`] from the strengths `gx² + gy²` of rows `y − 1`, `y`,
-/// `y + 1`: the vertex of the parabola through their square roots.
-fn subpixel_from(y: usize, m2: [u32; 3]) -> f64 {
-    let [mu, m0, md] = m2.map(|m| f64::from(m).sqrt());
-    let denom = mu - 2.0 * m0 + md;
-    if denom >= 0.0 {
-        return y as f64;
-    }
-    y as f64 + (0.5 * (mu - md) / denom).clamp(-0.5, 0.5)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -802,37 +526,6 @@ fn closing(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-
-    /// A column for start row `y0` (every column is visited over the rows).
-    fn x_of(y0: usize, w: usize) -> usize {
-        (y0 * 7) % w
-    }
-
-    proptest! {
-        /// On-demand Sobel against the full-frame kernel, border pixels included.
-        #[test]
-        fn sobel_at_matches_the_frame_gradients(
-            w in 1usize..24, h in 1usize..24, data in proptest::collection::vec(any::<u8>(), 576)
-        ) {
-            let img = GrayImage::from_raw(w, h, data[..w * h].to_vec()).unwrap();
-            let full = crate::canny::sobel(&img);
-            let at = SobelAt(&img);
-            prop_assert_eq!(at.size(), full.size());
-            for y in 0..h {
-                for x in 0..w {
-                    prop_assert_eq!(at.at(x, y), full.at(x, y), "({}, {})", x, y);
-                    prop_assert_eq!(at.mag2(x, y), full.mag2(x, y));
-                }
-                // Whole column runs, from every start row.
-                let (mut a, mut b) = (Vec::new(), Vec::new());
-                for y0 in 0..h {
-                    at.column(x_of(y0, w), y0, h, &mut a);
-                    full.column(x_of(y0, w), y0, h, &mut b);
-                    prop_assert_eq!(&a, &b, "column {} from row {}", x_of(y0, w), y0);
-                }
-            }
-        }
-    }
 
     fn naive(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
         (0..v.len())

@@ -14,15 +14,16 @@ use std::path::Path;
 use crate::error::MeasureError;
 
 /// An 8-bit single-channel image, row-major without padding (default:
-/// 0 × 0, e.g. a buffer to be filled by a `*_into` kernel).
+/// 0 × 0, e.g. a buffer to be filled by a `*_into` kernel). Its data is
+/// always `width * height` values: the constructors check it.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct GrayImage {
     /// Width in pixels.
-    pub width: usize,
+    width: usize,
     /// Height in pixels.
-    pub height: usize,
+    height: usize,
     /// `width * height` luma values, row by row.
-    pub data: Vec<u8>,
+    data: Vec<u8>,
 }
 
 impl GrayImage {
@@ -35,13 +36,75 @@ impl GrayImage {
         }
     }
 
-    /// Wraps `data`; `None` when its length is not `width * height`.
-    pub fn from_raw(width: usize, height: usize, data: Vec<u8>) -> Option<Self> {
-        (data.len() == width * height).then_some(Self {
+    /// Wraps `data`, row by row; [`MeasureError::ImageSize`] when its
+    /// length is not `width * height`.
+    pub fn from_raw(width: usize, height: usize, data: Vec<u8>) -> Result<Self, MeasureError> {
+        if width.checked_mul(height) != Some(data.len()) {
+            return Err(MeasureError::ImageSize {
+                width,
+                height,
+                len: data.len(),
+            });
+        }
+        Ok(Self {
             width,
             height,
             data,
         })
+    }
+
+    /// Wraps `data` that a kernel of this crate computed for a `width ×
+    /// height` image (panics when its length differs: a bug).
+    pub(crate) fn from_kernel(width: usize, height: usize, data: Vec<u8>) -> Self {
+        assert_eq!(
+            data.len(),
+            width * height,
+            "kernel output of the wrong size"
+        );
+        Self {
+            width,
+            height,
+            data,
+        }
+    }
+
+    /// Width in pixels.
+    #[inline]
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    #[inline]
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The `width * height` luma values, row by row.
+    #[inline]
+    pub fn data(&self) -> &[u8] {
+        &self.data
+    }
+
+    /// The luma values, row by row, taken out of the image.
+    pub fn into_data(self) -> Vec<u8> {
+        self.data
+    }
+
+    /// The luma values, to write in place (the size stays).
+    #[inline]
+    pub fn data_mut(&mut self) -> &mut [u8] {
+        &mut self.data
+    }
+
+    /// Sets the size to `width × height` and hands the pixel buffer (its
+    /// old contents kept) to a `*_into` kernel of this crate, which leaves
+    /// it `width * height` values long.
+    #[inline]
+    pub(crate) fn buffer_for(&mut self, width: usize, height: usize) -> &mut Vec<u8> {
+        self.width = width;
+        self.height = height;
+        &mut self.data
     }
 
     /// The pixel at column `x`, row `y` (panics when out of bounds: a bug).
@@ -234,16 +297,10 @@ impl FrameLoader {
         self.decoded.resize(bytes, 0);
         image::ImageDecoder::read_image(decoder, &mut self.decoded)
             .map_err(|e| image_error(e.to_string()))?;
-        out.width = width;
-        out.height = height;
-        out.data.resize(width * height, 0);
+        let data = out.buffer_for(width, height);
+        data.resize(width * height, 0);
         // `image` takes every decoded frame to be sRGB.
-        if !luma_into(
-            &self.decoded,
-            layout,
-            image::metadata::Cicp::SRGB,
-            &mut out.data,
-        ) {
+        if !luma_into(&self.decoded, layout, image::metadata::Cicp::SRGB, data) {
             return Err(image_error("image has no sRGB luma weights".into()));
         }
         Ok(())

@@ -1,19 +1,4 @@
-//! tireeye-measure: the TireEye method (PHM Society 2022, Section 3) on
-//! images only — it never sees labels or truth.
-//!
-//! Per frame ([`measure_frame`]): median filter ([`median`]) → Gaussian
-//! ([`blur`]) → Sobel, non-maximum suppression, hysteresis ([`canny`]) with
-//! thresholds searched to reach an edge-intensity range ([`adaptive`]) →
-//! edge curves with gap tolerance and short-curve removal ([`curves`]) →
-//! U-groove localisation and robust line fits giving a sub-pixel `dp_px`
-//! ([`groove`], [`fit`]). Per sequence ([`measure_sequence`]): TWI frames,
-//! `h_twi_px = dp − dp_min`, `depth_mm = 1.6 · dp / h_twi_px` ([`sequence`]).
-//! Per dataset ([`measure_dataset`]): what `tireeye measure` writes to
-//! `results.json` ([`dataset`]). Every tunable is in [`MeasureConfig`]
-//! (`measure.toml`).
-//!
-//! Image conventions: row-major 8-bit luma, pixel centres at integer
-//! coordinates, x right, y down.
+#![doc = include_str!("../README.md")]
 
 #[macro_use]
 mod simd;
@@ -32,8 +17,11 @@ pub mod fit;
 pub mod frame;
 #[cfg(test)]
 mod fuzz;
+pub mod gradient;
 pub mod groove;
 pub mod image;
+#[cfg(test)]
+mod layers;
 pub mod median;
 pub mod outline;
 pub mod sequence;

@@ -43,7 +43,7 @@ fn median_gaussian_lanes_of<const LM: usize, const LG: usize>(
     scratch: &mut Vec<u8>,
 ) {
     let k = kernel(sigma);
-    let (w, h) = (image.width, image.height);
+    let (w, h) = (image.width(), image.height());
     let fused = k.len() > 1 && matches!(median_size, 3 | 5) && w > 0 && h > 0;
     if !fused {
         // One of the two is the identity (or the image is empty).
@@ -57,16 +57,14 @@ fn median_gaussian_lanes_of<const LM: usize, const LG: usize>(
         }
         return;
     }
-    out.width = w;
-    out.height = h;
-    out.data.clear();
-    out.data.reserve_exact(w * h);
+    let out = out.buffer_for(w, h);
+    out.clear();
+    out.reserve_exact(w * h);
     let mut median_out = median_out.map(|m| {
-        m.width = w;
-        m.height = h;
-        m.data.clear();
-        m.data.reserve_exact(w * h);
-        &mut m.data
+        let m = m.buffer_for(w, h);
+        m.clear();
+        m.reserve_exact(w * h);
+        m
     });
     let mut ring = RowBlur::new(&k, w, h, scratch);
     // Column-sorted planes of the 5×5 median, and one pair of median rows.
@@ -85,10 +83,10 @@ fn median_gaussian_lanes_of<const LM: usize, const LG: usize>(
                 m.extend_from_slice(row);
             }
             ring.push::<LG>(y + i, row);
-            ring.emit_ready::<LG>(&mut out.data);
+            ring.emit_ready::<LG>(out);
         }
     }
-    ring.finish::<LG>(&mut out.data);
+    ring.finish::<LG>(out);
 }
 
 #[cfg(test)]

@@ -48,7 +48,7 @@ fn search_finds_a_threshold_in_range_exactly_when_one_exists() {
         let img = gaussian_blur(&median5(&scene.draw()), 1.4);
         let g = sobel(&img);
         let s = suppress(&g);
-        let n = (img.width * img.height) as f64;
+        let n = (img.width() * img.height()) as f64;
         let mut hy = Hysteresis::default();
         // Brute force over the whole grid, from high to low: intensity never decreases.
         let mut prev = 0usize;

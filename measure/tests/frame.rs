@@ -345,7 +345,7 @@ fn a_second_notch_is_kept_as_an_alternative() {
     }
     .draw();
     let mut img = wide.draw();
-    for (p, q) in img.data.iter_mut().zip(&second.data) {
+    for (p, q) in img.data_mut().iter_mut().zip(second.data()) {
         *p = (*p).max(*q);
     }
     let m = measure_frame(&img, &MeasureConfig::default());

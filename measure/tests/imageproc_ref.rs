@@ -17,7 +17,8 @@ use tireeye_measure::GrayImage;
 use tireeye_measure::canny::{canny_smoothed, sobel};
 
 fn to_ip(img: &GrayImage) -> image::GrayImage {
-    image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data.clone()).unwrap()
+    image::GrayImage::from_raw(img.width() as u32, img.height() as u32, img.data().to_vec())
+        .unwrap()
 }
 
 fn inputs() -> Vec<GrayImage> {
@@ -43,12 +44,13 @@ fn inputs() -> Vec<GrayImage> {
 fn equal_thresholds_differ_only_at_ties() {
     for (k, img) in inputs().iter().enumerate() {
         let blurred_ip = gaussian_blur_f32(&to_ip(img), 1.4);
-        let blurred = GrayImage::from_raw(img.width, img.height, blurred_ip.into_raw()).unwrap();
+        let blurred =
+            GrayImage::from_raw(img.width(), img.height(), blurred_ip.into_raw()).unwrap();
         let g = sobel(&blurred);
         for t in [20.0f32, 60.0, 150.0] {
             let theirs = imageproc::edges::canny(&to_ip(img), t, t).into_raw();
-            let ours = canny_smoothed(&blurred, f64::from(t), f64::from(t)).data;
-            let w = img.width;
+            let ours = canny_smoothed(&blurred, f64::from(t), f64::from(t)).into_data();
+            let w = img.width();
             let mut diffs = 0;
             let mut edges = 0;
             for i in 0..ours.len() {
@@ -59,7 +61,7 @@ fn equal_thresholds_differ_only_at_ties() {
                 diffs += 1;
                 let (x, y) = (i % w, i / w);
                 let m = g.mag2[i];
-                let tie = (y.saturating_sub(1)..=(y + 1).min(img.height - 1))
+                let tie = (y.saturating_sub(1)..=(y + 1).min(img.height() - 1))
                     .flat_map(|yy| {
                         (x.saturating_sub(1)..=(x + 1).min(w - 1)).map(move |xx| yy * w + xx)
                     })
@@ -112,13 +114,14 @@ fn six_neighbour_hysteresis(cand: &[u8], strong: &[u8], w: usize, h: usize) -> V
 fn hysteresis_maps_agree_up_to_documented_differences() {
     for (k, img) in inputs().iter().enumerate() {
         let blurred_ip = gaussian_blur_f32(&to_ip(img), 1.4);
-        let blurred = GrayImage::from_raw(img.width, img.height, blurred_ip.into_raw()).unwrap();
-        let (w, h) = (img.width, img.height);
+        let blurred =
+            GrayImage::from_raw(img.width(), img.height(), blurred_ip.into_raw()).unwrap();
+        let (w, h) = (img.width(), img.height());
         for (lo, hi) in [(20.0f32, 60.0f32), (50.0, 100.0)] {
             let theirs = imageproc::edges::canny(&to_ip(img), lo, hi).into_raw();
-            let ours = canny_smoothed(&blurred, f64::from(lo), f64::from(hi)).data;
-            let cand = canny_smoothed(&blurred, f64::from(lo), f64::from(lo)).data;
-            let strong = canny_smoothed(&blurred, f64::from(hi), f64::from(hi)).data;
+            let ours = canny_smoothed(&blurred, f64::from(lo), f64::from(hi)).into_data();
+            let cand = canny_smoothed(&blurred, f64::from(lo), f64::from(lo)).into_data();
+            let strong = canny_smoothed(&blurred, f64::from(hi), f64::from(hi)).into_data();
             let six = six_neighbour_hysteresis(&cand, &strong, w, h);
             // Following 8 neighbours finds everything 6 find.
             assert!(

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Generates `median5_network` in measure/src/median.rs: the median of a
+"""Generates `median5_network` in measure/src/median/mod.rs: the median of a
 5x5 window whose columns are already sorted, as a straight-line sequence
 of lane-wise min/max steps.
 

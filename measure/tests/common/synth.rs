@@ -201,7 +201,7 @@ pub fn blur_f64(img: &[f64], w: usize, h: usize, sigma: f64) -> Vec<f64> {
 
 /// Saves as an 8-bit grey PNG.
 pub fn save_png(img: &GrayImage, path: &std::path::Path) {
-    image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
+    image::GrayImage::from_raw(img.width() as u32, img.height() as u32, img.data().to_vec())
         .unwrap()
         .save(path)
         .unwrap();

@@ -1,0 +1,200 @@
+use super::*;
+use crate::frame::Measurer;
+use crate::image::GrayImage;
+use proptest::prelude::*;
+
+/// Writes `text` as `measure.toml` in a temp dir and loads it.
+fn load_text(text: &str) -> (tempfile::TempDir, Result<MeasureConfig, MeasureError>) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("measure.toml");
+    std::fs::write(&path, text).unwrap();
+    let r = MeasureConfig::load(&path);
+    (dir, r)
+}
+
+/// Values that once passed and then aborted the process (memory
+/// allocation failed) or silently disabled a check are refused,
+/// naming the file and the key.
+#[test]
+fn sizes_that_abort_and_nan_are_refused_naming_file_and_key() {
+    for (line, key) in [
+        ("max_groove_width_px = 1000000000000", "max_groove_width_px"),
+        (
+            "outline_box_height_px = 4000000000",
+            "outline_box_height_px",
+        ),
+        ("max_depth_mm = nan", "max_depth_mm"),
+        ("max_depth_mm = inf", "max_depth_mm"),
+        ("twi_recovery_frac = nan", "twi_recovery_frac"),
+        ("outline_noise_floor = nan", "outline_noise_floor"),
+        (
+            "twi_merge_gap_frames = 18446744073709551615",
+            "twi_merge_gap_frames",
+        ),
+    ] {
+        let (_dir, r) = load_text(&format!("{line}\n"));
+        let e = r.unwrap_err();
+        assert!(e.is_bad_input(), "{line}: {e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("measure.toml") && msg.contains(key) && msg.contains("expected"),
+            "{line}: {msg}"
+        );
+    }
+    // The largest pixel size is accepted.
+    let (_dir, r) = load_text(&format!("max_groove_width_px = {MAX_PX}\n"));
+    assert_eq!(r.unwrap().max_groove_width_px, MAX_PX);
+}
+
+/// The keys of the configuration with their default values.
+fn default_keys() -> Vec<(String, toml::Value)> {
+    let toml::Value::Table(t) = toml::Value::try_from(MeasureConfig::default()).unwrap() else {
+        panic!("the configuration serialises to a table")
+    };
+    t.into_iter().collect()
+}
+
+/// Every numeric key refuses NaN, infinities, negative and huge
+/// values by name (a TOML type error names it too).
+#[test]
+fn every_numeric_key_refuses_wild_values_by_name() {
+    let keys = default_keys();
+    assert!(keys.len() > 40, "{}", keys.len());
+    for (key, default) in &keys {
+        let wild: &[&str] = match default {
+            toml::Value::Float(_) => &["nan", "inf", "-inf", "-1.0", "1e300"],
+            toml::Value::Integer(_) => &["-1", "4000000000", "1000000000000"],
+            _ => continue,
+        };
+        for v in wild {
+            let (_dir, r) = load_text(&format!("{key} = {v}\n"));
+            let msg = match r {
+                Ok(c) => panic!("{key} = {v} accepted: {c:?}"),
+                Err(e) => e.to_string(),
+            };
+            assert!(msg.contains(key.as_str()), "{key} = {v}: {msg}");
+        }
+    }
+}
+
+/// A 96 × 64 frame: bright road over a dark tire, a 16-column notch.
+fn frame() -> GrayImage {
+    let (w, h) = (96, 64);
+    let mut img = GrayImage::filled(w, h, 40);
+    for x in 0..w {
+        let edge = if (40..56).contains(&x) { 42 } else { 30 };
+        for y in 0..edge {
+            img.data_mut()[y * w + x] = 180 + ((x * 7 + y * 3) % 11) as u8;
+        }
+    }
+    img
+}
+
+/// One `key = value` line of a fuzzed measure.toml: a real key (or a
+/// made-up one) with a value of any type, biased to the ranges'
+/// edges.
+fn line() -> impl Strategy<Value = String> {
+    let keys: Vec<String> = default_keys().into_iter().map(|(k, _)| k).collect();
+    let key = prop_oneof![
+        9 => proptest::sample::select(keys),
+        1 => "[a-z_]{1,12}",
+    ];
+    let value = prop_oneof![
+        (0u64..20).prop_map(|v| v.to_string()),
+        (0u64..70_000).prop_map(|v| v.to_string()),
+        proptest::sample::select(vec![
+            0u64,
+            1,
+            2,
+            16,
+            256,
+            65_535,
+            65_536,
+            65_537,
+            4_000_000_000,
+            1_000_000_000_000,
+            u64::MAX >> 1
+        ])
+        .prop_map(|v| v.to_string()),
+        any::<i64>().prop_map(|v| v.to_string()),
+        (-1.0f64..2.0).prop_map(|v| format!("{v:?}")),
+        (-10.0f64..1e5).prop_map(|v| format!("{v:?}")),
+        any::<f64>().prop_map(|v| format!("{v:?}")),
+        proptest::sample::select(vec!["nan", "inf", "-inf", "0.0", "-0.0", "1e308"])
+            .prop_map(str::to_owned),
+        any::<bool>().prop_map(|b| b.to_string()),
+        proptest::sample::select(vec![
+            "\"paper\"",
+            "\"path\"",
+            "\"curves\"",
+            "\"none\"",
+            "\"gaussian\"",
+            "\"full\"",
+            "\"line\"",
+            "\"parabola\"",
+            "\"\"",
+            "[]",
+            "{}",
+        ])
+        .prop_map(str::to_owned),
+    ];
+    (key, value).prop_map(|(k, v)| format!("{k} = {v}"))
+}
+
+proptest! {
+    #![proptest_config(crate::fuzz::config(48))]
+
+    /// Any measure.toml is an error or a configuration, and any
+    /// configuration it gives measures a frame and a short sequence:
+    /// no panic, no abort, no allocation sized by a wild value.
+    #[test]
+    fn fuzz_measure_toml_is_refused_or_measures(lines in proptest::collection::vec(line(), 0..5)) {
+        let text = lines.join("\n");
+        let (_dir, r) = load_text(&text);
+        if let Ok(config) = r {
+            let mut m = Measurer::new();
+            let img = frame();
+            let frames: Vec<_> = (0..5).map(|_| m.measure(&img, &config)).collect();
+            let est = crate::sequence::measure_sequence(&frames, &config);
+            prop_assert!(est.depth_mm.is_none_or(|d| d.is_finite()));
+        }
+    }
+
+    /// Arbitrary bytes as measure.toml: an error or a configuration.
+    #[test]
+    fn fuzz_measure_toml_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..256)) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("measure.toml");
+        std::fs::write(&path, &bytes).unwrap();
+        let _ = MeasureConfig::load(&path);
+    }
+}
+
+/// Findings of the fuzzing above, kept: each configuration measures.
+#[test]
+fn fuzz_findings_measure() {
+    // `min_groove_width_px = 0` indexed the first deep column of a run
+    // without any (groove.rs), panicking.
+    let findings: &[&str] = &["min_groove_width_px = 0"];
+    for text in findings {
+        let (_dir, r) = load_text(text);
+        let config = r.unwrap();
+        let mut m = Measurer::new();
+        let frames: Vec<_> = (0..5).map(|_| m.measure(&frame(), &config)).collect();
+        let _ = crate::sequence::measure_sequence(&frames, &config);
+    }
+}
+
+/// A frame-height scale beyond the frame's (outline_scale_rows = 1 on
+/// a 64-row frame) keeps the boxes within twice the frame's height.
+#[test]
+fn scaled_outline_boxes_stay_within_the_frame() {
+    let config = MeasureConfig {
+        outline_scale_rows: 1,
+        outline_box_height_px: MAX_PX,
+        ..MeasureConfig::default()
+    };
+    config.validate().unwrap();
+    assert_eq!(config.outline_params(64).box_height_px, 128);
+    let _ = Measurer::new().measure(&frame(), &config);
+}

@@ -1,0 +1,180 @@
+//! The groove's track through a sequence: which (road side, centre) the
+//! sequence's groove is at ([`select_track`], reading a frame from its
+//! alternative where that lies on the track), and which frames are still
+//! off it ([`off_track`]).
+
+use super::median;
+use crate::config::MeasureConfig;
+use crate::frame::FrameMeasurement;
+use crate::groove::RoadSide;
+
+/// The sequence's groove track and, per frame, the reading on it: the
+/// frames (in time order) with each valid frame whose groove lies off the
+/// track but which holds an alternative on it
+/// ([`FrameMeasurement::alternatives`]) switched to that alternative (the
+/// groove measured first becomes an alternative), and the positions of
+/// the switched frames. The track is a (road side, groove centre): the
+/// one most frames measure first where that is more than half the
+/// measured frames, else the one most frames hold a groove at, measured
+/// or alternative (ties to the one more frames measure first); a groove
+/// is on it with its centre within `max_groove_shift_px` and its width
+/// within `max_groove_width_change_frac` of the track's median width.
+/// The camera does not move relative to the tire, so the
+/// groove is at about the same place in every frame, while the notch a
+/// frame measures first (the first traced path and road side holding a
+/// U) changes with the light: under the wheel-arch shadow of setup III it
+/// is a shoulder notch or a shadow edge in most frames, and the groove is
+/// an alternative. With `track_from_alternatives = false`, the frames as
+/// given.
+pub fn select_track(
+    frames: &[FrameMeasurement],
+    config: &MeasureConfig,
+) -> (Vec<FrameMeasurement>, Vec<usize>) {
+    let mut out = frames.to_vec();
+    if !config.track_from_alternatives {
+        return (out, Vec::new());
+    }
+    // Per frame its grooves (road side, centre, width): the measured one
+    // first, then the alternatives.
+    let candidates = |f: &FrameMeasurement| -> Vec<(RoadSide, f64, f64)> {
+        match f.reading() {
+            Some(read) => std::iter::once(&read)
+                .chain(&f.alternatives)
+                .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px))
+                .collect(),
+            None => Vec::new(),
+        }
+    };
+    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let shift = config.max_groove_shift_px;
+    let near =
+        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
+    // Each candidate seeds a track; its support is (frames holding a
+    // candidate near it, frames measuring one near it first).
+    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
+    for cands in &all {
+        for &(side, c, _) in cands {
+            let support = all.iter().fold((0, 0), |(any, first), cs| {
+                (
+                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
+                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
+                )
+            });
+            seeds.push((support, side, c));
+        }
+    }
+    // The track most frames measure first, where that is most of the
+    // measured frames (a static notch — the wheel arch, the car body —
+    // that every frame holds must not outvote a groove measured first
+    // and missed in a few frames); else the track most frames hold.
+    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
+    let by_first = seeds
+        .iter()
+        .max_by_key(|s| (s.0.1, s.0.0))
+        .copied()
+        .filter(|s| 2 * s.0.1 > measured);
+    let best = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied());
+    let Some((_, side, seed)) = best else {
+        return (out, Vec::new());
+    };
+    // The track: median centre and width of the candidates near the seed.
+    let near_seed: Vec<(f64, f64)> = all
+        .iter()
+        .flatten()
+        .filter(|a| near(a, side, seed))
+        .map(|a| (a.1, a.2))
+        .collect();
+    let (Some(centre), Some(width)) = (
+        median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>()),
+        median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>()),
+    ) else {
+        return (out, Vec::new());
+    };
+    let on_track = |a: &(RoadSide, f64, f64)| {
+        near(a, side, centre) && (a.2 - width).abs() <= config.max_groove_width_change_frac * width
+    };
+    let mut switched = Vec::new();
+    for (i, cands) in all.iter().enumerate() {
+        if cands.is_empty() || on_track(&cands[0]) {
+            continue;
+        }
+        // The alternative on the track nearest its centre.
+        let Some(k) = (1..cands.len())
+            .filter(|&k| on_track(&cands[k]))
+            .min_by(|&a, &b| {
+                (cands[a].1 - centre)
+                    .abs()
+                    .total_cmp(&(cands[b].1 - centre).abs())
+            })
+        else {
+            continue;
+        };
+        let f = &mut out[i];
+        let Some(measured) = f.reading() else {
+            continue;
+        };
+        // The alternative becomes the reading, the reading an alternative.
+        let alt = std::mem::replace(&mut f.alternatives[k - 1], measured);
+        f.set_reading(alt);
+        switched.push(i);
+    }
+    (out, switched)
+}
+
+/// Valid frames that measured another notch than the sequence's groove,
+/// which moves smoothly across frames and keeps its side and width:
+/// 1. frames whose road side is that of the minority of the valid frames
+///    (the camera does not move relative to the tire; on a tie none);
+/// 2. of the rest, frames whose groove centre lies more than
+///    `max_groove_shift_px` from, or whose groove width differs by more
+///    than `max_groove_width_change_frac` × from, the median over the
+///    remaining frames within `twi_baseline_half_window` positions
+///    (itself included).
+pub(super) fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> Vec<usize> {
+    let valid = |f: &FrameMeasurement| f.valid && f.dp_px.is_some();
+    let count = |side: RoadSide| {
+        frames
+            .iter()
+            .filter(|f| valid(f) && f.road_side == Some(side))
+            .count()
+    };
+    let (top, bottom) = (count(RoadSide::Top), count(RoadSide::Bottom));
+    let minority = match top.cmp(&bottom) {
+        std::cmp::Ordering::Greater => Some(RoadSide::Bottom),
+        std::cmp::Ordering::Less => Some(RoadSide::Top),
+        std::cmp::Ordering::Equal => None,
+    };
+    let wrong_side = |f: &FrameMeasurement| minority.is_some() && f.road_side == minority;
+    // (centre, width) of the frames on the majority side.
+    let groove: Vec<Option<(f64, f64)>> = frames
+        .iter()
+        .map(|f| {
+            f.groove_center_x_px
+                .zip(f.groove_width_px)
+                .filter(|_| valid(f) && !wrong_side(f))
+        })
+        .collect();
+    let hw = config.twi_baseline_half_window;
+    let n = frames.len();
+    let window_median = |i: usize, part: fn((f64, f64)) -> f64| {
+        let mut nb: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+            .filter_map(|j| groove[j].map(part))
+            .collect();
+        median(&mut nb)
+    };
+    (0..n)
+        .filter(|&i| {
+            if valid(&frames[i]) && wrong_side(&frames[i]) {
+                return true;
+            }
+            let Some((c, w)) = groove[i] else {
+                return false;
+            };
+            let off_centre = window_median(i, |g| g.0)
+                .is_some_and(|m| (c - m).abs() > config.max_groove_shift_px);
+            let off_width = window_median(i, |g| g.1)
+                .is_some_and(|m| (w - m).abs() > config.max_groove_width_change_frac * m);
+            off_centre || off_width
+        })
+        .collect()
+}
