@@ -1,4 +1,4 @@
-//! Sobel gradients (steps 2 of Canny, and the outline refinement's
+//! Sobel gradients (step 2 of Canny, and the outline refinement's
 //! ridge search): the whole frame's arrays ([`sobel_into`]) and single
 //! pixels or column runs on demand ([`GradientAt`], [`SobelAt`]).
 //!
