@@ -544,9 +544,23 @@ mod tests {
         fn blur_is_close_to_float_gaussian(img in arb_image(), sigma in 0.8f64..2.5) {
             let fast = gaussian_blur(&img, sigma);
             let exact = naive_float(&img, sigma);
+            // Each pass is off by at most 127.5 · Σ|Δw| (the quantised and
+            // the float weights both sum to 1, so the error is Σ Δw·(x − 127.5))
+            // plus 0.5 for its rounding; the second pass passes the first's
+            // error on unamplified.
+            let r = (3.0 * sigma).round() as i32;
+            let g: Vec<f64> = (-r..=r)
+                .map(|k| (-f64::from(k * k) / (2.0 * sigma * sigma)).exp())
+                .collect();
+            let sum: f64 = g.iter().sum();
+            let dw: f64 = kernel(sigma)
+                .iter()
+                .zip(&g)
+                .map(|(&q, &w)| (f64::from(q) / 256.0 - w / sum).abs())
+                .sum();
+            let bound = 2.0 * (127.5 * dw + 0.5) + 1e-6;
             for (a, b) in fast.data().iter().zip(&exact) {
-                // Weight quantisation (≤ 0.5/256 per tap) and two roundings.
-                prop_assert!((f64::from(*a) - b).abs() <= 3.0, "{} vs {}", a, b);
+                prop_assert!((f64::from(*a) - b).abs() <= bound, "{} vs {} (bound {})", a, b, bound);
             }
         }
     }
