@@ -17,6 +17,7 @@ pub mod render;
 pub mod road;
 pub mod scenario;
 pub mod scene;
+pub mod seed;
 pub mod tire;
 pub mod truth;
 

@@ -111,13 +111,9 @@ pub enum EffectError {
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective, well-mixed
-/// map of `u64`, used to derive independent sub-seeds.
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+/// map of `u64`, used to derive independent sub-seeds (the seed module's
+/// rules in [`crate::seed`]).
+pub use crate::seed::splitmix64;
 
 /// The sub-seed of one effect: `splitmix64(seed ^ salt)`.
 pub fn sub_seed(seed: u64, salt: u64) -> u64 {
