@@ -10,10 +10,12 @@
 use std::path::Path;
 
 use super::draw::draw_effects;
-use super::{
-    CameraParams, Cell, LightParams, MotionParams, RenderParams, SequenceParams, SpeedProfile,
+use super::params::{
+    CameraParams, LightParams, MotionParams, RenderParams, SequenceParams, SpeedProfile, SweepCell,
     TiltDeg,
 };
+use super::schema::Document;
+use super::tree::Node;
 use crate::effects::{self, EffectError};
 use crate::error::SimError;
 use crate::seed::section_rng;
@@ -29,14 +31,13 @@ const MAX_TILT_DEG: f64 = 10.0;
 /// [`sequence_seed`](crate::seed::sequence_seed)) and checks the drawn
 /// values; `err` names a key's file and line.
 pub(super) fn resolve(
-    cell: &Cell,
-    file: &Path,
-    name: &str,
-    index: usize,
-    seed: u64,
+    spec: &Document,
+    effects_tree: Option<&Node>,
+    cell: &SweepCell,
+    (file, name): (&Path, &str),
+    (index, seed): (usize, u64),
     err: &dyn Fn(&str, String) -> SimError,
 ) -> Result<SequenceParams, SimError> {
-    let spec = &cell.doc;
     let t = &spec.tire;
     let mut rng = section_rng(seed, "tire");
     let tire_spec = TireSpec::parse(&t.size).map_err(|e| err("tire.size", e.to_string()))?;
@@ -326,7 +327,7 @@ pub(super) fn resolve(
     let mut rng = section_rng(seed, "scene");
     let surface = spec.scene.surface.draw(&mut rng);
     let r = &spec.render;
-    let mut effects = draw_effects(file, cell.effects.as_ref(), seed)?;
+    let mut effects = draw_effects(file, effects_tree, seed)?;
     effects.twi_tolerance = twi_tolerance;
     if effects.fill.stretches > 0 && effects.fill.height_mm > tread.new_depth_mm {
         return Err(err(
@@ -340,8 +341,8 @@ pub(super) fn resolve(
     Ok(SequenceParams {
         scenario: name.to_string(),
         index,
-        cell: cell.info.index,
-        cell_label: cell.info.label.clone(),
+        cell: cell.index,
+        cell_label: cell.label.clone(),
         seed,
         tire_size: t.size.clone(),
         tread,

@@ -14,8 +14,8 @@ use serde::ser::SerializeStruct;
 use serde::{Deserialize, Serialize};
 
 use super::param::{Param, Pick};
+use super::params::{MotionMode, SpeedProfile, Surface};
 use super::tree::Origin;
-use super::{MotionMode, SpeedProfile, Surface};
 use crate::effects::tolerance::TwiLimit;
 use crate::error::SimError;
 use crate::tire::{LateralRibs, NEW_TREAD_DEPTH_MM, TWI_HEIGHT_MM, TireSpec};

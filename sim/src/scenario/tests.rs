@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
 
 use super::*;
-use crate::effects;
+use crate::effects::{self, EffectsParams};
 
 fn parse(text: &str) -> Result<Scenario, SimError> {
     Scenario::parse(text, Path::new("test.toml"))
