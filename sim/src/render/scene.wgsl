@@ -1,23 +1,34 @@
 // Scene passes: the sun's shadow map (depth only) and the multisampled main
 // pass (linear Lambert shading, a specular film on wet road texels, exposure,
 // tone curve; the sRGB encoding is done by the Rgba8UnormSrgb target).
-// Conventions in render/mod.rs.
+// Conventions in render/mod.rs; the Rust side of `Frame` is
+// `gpu::FrameUniform`.
 
 struct Frame {
     view_proj: mat4x4<f32>,
     light_view_proj: mat4x4<f32>,
     tire_model: mat4x4<f32>,
-    // xyz: unit vector towards the sun; w: sun irradiance (0 = no sun).
-    sun: vec4<f32>,
-    // x: ambient irradiance, y: exposure, z: shadow normal offset (mm),
-    // w: one shadow-map texel in texture coordinates.
-    params: vec4<f32>,
-    // xy: road texture offset (mm, world x / y), z: 1 / (texel_mm · height)
-    // (world x → texture v), w: 1 / (texel_mm · width) (world y → texture u).
-    road: vec4<f32>,
-    // xyz: camera centre, world (mm), for the wet road's specular and the
-    // illuminator; w: illuminator irradiance at ILLUMINATOR_REF_MM (0 = none).
-    camera: vec4<f32>,
+    // Unit vector towards the sun.
+    sun_dir: vec3<f32>,
+    // Sun irradiance (0 = no sun).
+    sun_irradiance: f32,
+    ambient: f32,
+    exposure: f32,
+    // Receiver offset along the normal against shadow acne (mm).
+    shadow_normal_offset_mm: f32,
+    // One shadow-map texel in texture coordinates.
+    shadow_texel_uv: f32,
+    // Road texture offset (mm, world x / y).
+    road_offset_mm: vec2<f32>,
+    // 1 / (texel_mm · height): world x → texture v.
+    road_inv_period_x: f32,
+    // 1 / (texel_mm · width): world y → texture u.
+    road_inv_period_y: f32,
+    // Camera centre, world (mm), for the wet road's specular and the
+    // illuminator.
+    camera_centre: vec3<f32>,
+    // Illuminator irradiance at ILLUMINATOR_REF_MM (0 = none).
+    illuminator_irradiance: f32,
     albedo: array<vec4<f32>, 9>,
 }
 
@@ -47,7 +58,7 @@ fn vertex_common(world: vec3<f32>, normal: vec3<f32>, material: u32) -> VertexOu
     out.world = world;
     out.normal = normal;
     // Normal offset against shadow acne on surfaces grazed by the sun.
-    let s = frame.light_view_proj * vec4<f32>(world + normal * frame.params.z, 1.0);
+    let s = frame.light_view_proj * vec4<f32>(world + normal * frame.shadow_normal_offset_mm, 1.0);
     out.shadow = vec3<f32>(s.x * 0.5 + 0.5, 0.5 - s.y * 0.5, s.z);
     out.material = min(material, 8u);
     return out;
@@ -81,7 +92,7 @@ fn sun_visibility(s: vec3<f32>) -> f32 {
     if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z <= 0.0) {
         return 1.0;
     }
-    let texel = frame.params.w;
+    let texel = frame.shadow_texel_uv;
     var sum = 0.0;
     for (var j = 0; j < 2; j += 1) {
         for (var i = 0; i < 2; i += 1) {
@@ -104,36 +115,36 @@ fn tone(x: vec3<f32>) -> vec3<f32> {
 }
 
 // Distance from the camera at which the illuminator's irradiance is
-// frame.camera.w (mm).
+// frame.illuminator_irradiance (mm).
 const ILLUMINATOR_REF_MM: f32 = 100.0;
 
 // Irradiance from a point illuminator at the camera centre: inverse square
 // of the distance, cosine of incidence. Nothing lies between the lamp and
 // what the camera sees, so it casts no visible shadow.
 fn illuminator(world: vec3<f32>, n: vec3<f32>) -> f32 {
-    if (frame.camera.w <= 0.0) {
+    if (frame.illuminator_irradiance <= 0.0) {
         return 0.0;
     }
-    let to_lamp = frame.camera.xyz - world;
+    let to_lamp = frame.camera_centre - world;
     let d2 = max(dot(to_lamp, to_lamp), 1.0);
     let ndl = max(dot(n, to_lamp * inverseSqrt(d2)), 0.0);
-    return frame.camera.w * ILLUMINATOR_REF_MM * ILLUMINATOR_REF_MM / d2 * ndl;
+    return frame.illuminator_irradiance * ILLUMINATOR_REF_MM * ILLUMINATOR_REF_MM / d2 * ndl;
 }
 
 fn shade(albedo: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>, world: vec3<f32>) -> vec4<f32> {
     let n = normalize(normal);
-    let ndl = max(dot(n, frame.sun.xyz), 0.0);
+    let ndl = max(dot(n, frame.sun_dir), 0.0);
     var sun = 0.0;
-    if (ndl > 0.0 && frame.sun.w > 0.0) {
-        sun = frame.sun.w * ndl * sun_visibility(shadow);
+    if (ndl > 0.0 && frame.sun_irradiance > 0.0) {
+        sun = frame.sun_irradiance * ndl * sun_visibility(shadow);
     }
-    let irradiance = frame.params.x + sun + illuminator(world, n);
-    return vec4<f32>(tone(albedo * irradiance * frame.params.y), 1.0);
+    let irradiance = frame.ambient + sun + illuminator(world, n);
+    return vec4<f32>(tone(albedo * irradiance * frame.exposure), 1.0);
 }
 
 fn road_texel(world: vec3<f32>) -> vec4<f32> {
-    let rel = world.xy - frame.road.xy;
-    let uv = vec2<f32>(rel.y * frame.road.w, rel.x * frame.road.z);
+    let rel = world.xy - frame.road_offset_mm;
+    let uv = vec2<f32>(rel.y * frame.road_inv_period_y, rel.x * frame.road_inv_period_x);
     return textureSample(road_tex, road_sampler, uv);
 }
 
@@ -154,37 +165,37 @@ const MIN_SPECULAR: f32 = 1.0 / 510.0;
 
 fn wet_specular(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>, strength: f32) -> f32 {
     let n = normalize(normal);
-    let l = frame.sun.xyz;
+    let l = frame.sun_dir;
     let ndl = dot(n, l);
-    if (ndl <= 0.0 || frame.sun.w <= 0.0) {
+    if (ndl <= 0.0 || frame.sun_irradiance <= 0.0) {
         return 0.0;
     }
-    let v = normalize(frame.camera.xyz - world);
+    let v = normalize(frame.camera_centre - world);
     let h = normalize(l + v);
     let ndh = max(dot(n, h), 0.0);
     let vdh = clamp(dot(v, h), 0.0, 1.0);
     let fresnel = WATER_F0 + (1.0 - WATER_F0) * pow(1.0 - vdh, 5.0);
     let lobe = (WET_GLOSS_EXPONENT + 8.0) / 8.0 * pow(ndh, WET_GLOSS_EXPONENT);
-    return strength * fresnel * lobe * frame.sun.w * ndl * sun_visibility(shadow);
+    return strength * fresnel * lobe * frame.sun_irradiance * ndl * sun_visibility(shadow);
 }
 
 fn shade_road(world: vec3<f32>, normal: vec3<f32>, shadow: vec3<f32>) -> vec4<f32> {
     let texel = road_texel(world);
     let albedo = texel.rgb * frame.albedo[5].rgb;
     let strength = 1.0 - texel.a;
-    if (strength < MIN_SPECULAR || frame.sun.w <= 0.0) {
+    if (strength < MIN_SPECULAR || frame.sun_irradiance <= 0.0) {
         // Dry: exactly the meshes' Lambert shading.
         return shade(albedo, normal, shadow, world);
     }
     let n = normalize(normal);
-    let ndl = max(dot(n, frame.sun.xyz), 0.0);
+    let ndl = max(dot(n, frame.sun_dir), 0.0);
     var sun = 0.0;
     if (ndl > 0.0) {
-        sun = frame.sun.w * ndl * sun_visibility(shadow);
+        sun = frame.sun_irradiance * ndl * sun_visibility(shadow);
     }
-    let irradiance = frame.params.x + sun + illuminator(world, n);
+    let irradiance = frame.ambient + sun + illuminator(world, n);
     let spec = wet_specular(world, normal, shadow, strength);
-    return vec4<f32>(tone((albedo * irradiance + vec3<f32>(spec)) * frame.params.y), 1.0);
+    return vec4<f32>(tone((albedo * irradiance + vec3<f32>(spec)) * frame.exposure), 1.0);
 }
 
 struct MaskedOut {
