@@ -479,7 +479,13 @@ fn write_depth_exr(path: &Path, width: u32, height: u32, depth: &[f32]) -> Resul
     let image = Image::from_layer(Layer::new(
         (w, h),
         LayerAttributes::named("depth_mm"),
-        Encoding::FAST_LOSSLESS,
+        // Tiles in increasing order: with the default unspecified order the
+        // parallel compressor writes tiles as they finish, so the same depth
+        // map gave different bytes from run to run.
+        Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        },
         AnyChannels::sort(SmallVec::from_vec(vec![channel])),
     ));
     write_atomic_with(path, |w| image.write().to_buffered(w)).map_err(|e| match e {
@@ -567,4 +573,31 @@ pub fn sequence_scene(model: &SceneModel) -> Result<SequenceScene, SimError> {
         )?);
     }
     model.sequence_scene(road, statics)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests fail loudly on unexpected errors")]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn depth_exr_bytes_are_the_same_every_time_and_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (640u32, 360u32);
+        let depth: Vec<f32> = (0..w * h)
+            .map(|i| 100.0 + (i % 977) as f32 * 0.37)
+            .collect();
+        let first = dir.path().join("first.exr");
+        write_depth_exr(&first, w, h, &depth).unwrap();
+        let bytes = fs::read(&first).unwrap();
+        for k in 0..8 {
+            let again = dir.path().join(format!("{k}.exr"));
+            write_depth_exr(&again, w, h, &depth).unwrap();
+            assert!(fs::read(&again).unwrap() == bytes, "write {k} differs");
+        }
+        let image = exr::prelude::read_first_flat_layer_from_file(&first).unwrap();
+        let samples = &image.layer_data.channel_data.list[0].sample_data;
+        assert_eq!(samples.len(), depth.len());
+        assert_eq!(samples.value_by_flat_index(1234).to_f32(), depth[1234]);
+    }
 }
