@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use tireeye_eval::plots;
-use tireeye_eval::report::{ScenarioRun, Timing, write_report};
+use tireeye_eval::report::{ScenarioRun, Timing, error_groups, write_report};
 use tireeye_eval::tune::{TuneCell, score, write_tune};
 use tireeye_eval::{FrameOutcome, SequenceOutcome, TWI_NOMINAL_HEIGHT_MM, TwiPass};
 
@@ -188,18 +188,7 @@ fn main() {
     let written = write_report(&out, &runs, &[overlay]).unwrap();
     print!("{}", tireeye_eval::report::summary_table(&written.report));
 
-    let groups: Vec<plots::ErrorGroup> = runs
-        .iter()
-        .map(|r| plots::ErrorGroup {
-            name: r.name.clone(),
-            errors_mm: r
-                .outcomes
-                .iter()
-                .filter_map(SequenceOutcome::error_mm)
-                .collect(),
-            sequences: r.outcomes.len(),
-        })
-        .collect();
+    let groups = error_groups(&runs);
     plots::png(
         &out.join("png/error-distribution.png"),
         plots::PLOT_SIZE,

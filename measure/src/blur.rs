@@ -461,11 +461,17 @@ mod tests {
     }
 
     /// Naive floating-point Gaussian (the mathematical definition).
+    /// The unnormalised float Gaussian of radius `round(3σ)`.
+    fn float_kernel(sigma: f64) -> Vec<f64> {
+        let r = (3.0 * sigma).round() as isize;
+        (-r..=r)
+            .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
+            .collect()
+    }
+
     fn naive_float(image: &GrayImage, sigma: f64) -> Vec<f64> {
         let r = (3.0 * sigma).round() as isize;
-        let g: Vec<f64> = (-r..=r)
-            .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
-            .collect();
+        let g = float_kernel(sigma);
         let s: f64 = g.iter().sum();
         let (w, h) = (image.width() as isize, image.height() as isize);
         let mut out = vec![0.0; image.data().len()];
@@ -548,10 +554,7 @@ mod tests {
             // the float weights both sum to 1, so the error is Σ Δw·(x − 127.5))
             // plus 0.5 for its rounding; the second pass passes the first's
             // error on unamplified.
-            let r = (3.0 * sigma).round() as i32;
-            let g: Vec<f64> = (-r..=r)
-                .map(|k| (-f64::from(k * k) / (2.0 * sigma * sigma)).exp())
-                .collect();
+            let g = float_kernel(sigma);
             let sum: f64 = g.iter().sum();
             let dw: f64 = kernel(sigma)
                 .iter()

@@ -61,11 +61,9 @@ fn slug(s: &str) -> String {
         .collect()
 }
 
-/// Draws every plot of the report.
-pub fn render_plots(runs: &[ScenarioRun]) -> Result<Vec<Plot>, EvalError> {
-    let mut out = Vec::new();
-    let groups: Vec<ErrorGroup> = runs
-        .iter()
+/// Each scenario's sequence errors, for the error-distribution plot.
+pub fn error_groups(runs: &[ScenarioRun]) -> Vec<ErrorGroup> {
+    runs.iter()
         .map(|r| ErrorGroup {
             name: r.name.clone(),
             errors_mm: r
@@ -75,7 +73,13 @@ pub fn render_plots(runs: &[ScenarioRun]) -> Result<Vec<Plot>, EvalError> {
                 .collect(),
             sequences: r.outcomes.len(),
         })
-        .collect();
+        .collect()
+}
+
+/// Draws every plot of the report.
+pub fn render_plots(runs: &[ScenarioRun]) -> Result<Vec<Plot>, EvalError> {
+    let mut out = Vec::new();
+    let groups = error_groups(runs);
     out.push(Plot {
         file_name: "error-distribution.svg".into(),
         title: "Error distribution per scenario (the paper's Figure 5)".into(),

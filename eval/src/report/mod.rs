@@ -42,7 +42,7 @@ mod tests;
 use std::path::{Path, PathBuf};
 
 pub use csv::samples_csv;
-pub use figures::{Plot, render_plots, sweep_points};
+pub use figures::{Plot, error_groups, render_plots, sweep_points};
 pub use html::{THUMBNAIL_JPEG_QUALITY, THUMBNAIL_WIDTH_PX, Thumbnail, html, thumbnail};
 pub use markdown::markdown;
 pub use schema::{
