@@ -33,9 +33,11 @@ enum Command {
         /// Number of sequences (default: the scenario's).
         #[arg(long)]
         sequences: Option<usize>,
-        /// Render only shard K of N (sequences with index % N == K), e.g. 0/2.
+        /// Render only shard K of N (sequences with index % N == K), e.g. 0/2;
+        /// `auto/N` takes K from a Kubernetes Indexed Job (JOB_COMPLETION_INDEX)
+        /// or a Slurm array (SLURM_ARRAY_TASK_ID), `auto` also N from Slurm.
         #[arg(long, value_parser = parse_shard)]
-        shard: Option<(usize, usize)>,
+        shard: Option<tireeye_sim::io::shard::Shard>,
         /// Override the scenario seed.
         #[arg(long)]
         seed: Option<u64>,
@@ -114,22 +116,8 @@ enum Command {
     },
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (k, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("expected K/N, got {s:?}"))?;
-    let k: usize = k
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
-    let n: usize = n
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected K/N with integers, got {s:?}"))?;
-    if n == 0 || k >= n {
-        return Err(format!("expected K/N with 0 <= K < N, got {s:?}"));
-    }
-    Ok((k, n))
+fn parse_shard(s: &str) -> Result<tireeye_sim::io::shard::Shard, String> {
+    tireeye_sim::io::shard::Shard::parse(s, |key| std::env::var(key).ok())
 }
 
 /// An error with the exit code it maps to.

@@ -8,7 +8,7 @@
 )]
 
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
@@ -155,27 +155,145 @@ fn render_writes_the_dataset_layout_and_a_rerun_skips_it() {
     assert!(stderr(&again).contains("skipped 2"), "{}", stderr(&again));
 }
 
+/// `tireeye render` as a child process with extra environment variables.
+fn spawn_render(scenario: &Path, out: &Path, args: &[&str], env: &[(&str, &str)]) -> Child {
+    let mut c = bin();
+    c.arg("render")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(args);
+    for key in [
+        "JOB_COMPLETION_INDEX",
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+    ] {
+        c.env_remove(key);
+    }
+    c.envs(env.iter().copied())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
-fn shards_together_equal_the_unsharded_run() {
+fn shards_rendered_at_once_into_one_folder_equal_the_unsharded_run() {
     let tmp = tempfile::tempdir().unwrap();
     let whole = tmp.path().join("whole");
     let sharded = tmp.path().join("sharded");
-    assert!(render(&fixture("tiny.toml"), &whole, &[]).status.success());
-    assert!(
-        render(&fixture("tiny.toml"), &sharded, &["--shard", "1/2"])
-            .status
-            .success()
-    );
-    assert!(
-        !sharded.join("sequences/0000").exists(),
-        "shard 1/2 renders only odd sequences"
-    );
-    assert!(
-        render(&fixture("tiny.toml"), &sharded, &["--shard", "0/2"])
-            .status
-            .success()
-    );
+    let scenario = tmp.path().join("tiny3.toml");
+    let tiny = std::fs::read_to_string(fixture("tiny.toml")).unwrap();
+    assert!(tiny.contains("\nsequences = 2\n"));
+    std::fs::write(
+        &scenario,
+        tiny.replace("\nsequences = 2\n", "\nsequences = 3\n"),
+    )
+    .unwrap();
+    let three = ["--sequences", "3"];
+    assert!(render(&scenario, &whole, &three).status.success());
+
+    // Three processes at once, each told its shard another way: explicitly,
+    // by a Kubernetes Indexed Job's index, by a 1-based Slurm array.
+    let children = [
+        spawn_render(
+            &scenario,
+            &sharded,
+            &["--sequences", "3", "--shard", "0/3"],
+            &[],
+        ),
+        spawn_render(
+            &scenario,
+            &sharded,
+            &["--sequences", "3", "--shard", "auto/3"],
+            &[("JOB_COMPLETION_INDEX", "1")],
+        ),
+        spawn_render(
+            &scenario,
+            &sharded,
+            &["--sequences", "3", "--shard", "auto"],
+            &[
+                ("SLURM_ARRAY_TASK_ID", "3"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+        ),
+    ];
+    for child in children {
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
     assert_sequences_equal(&whole.join("sequences"), &sharded.join("sequences"));
+    assert_eq!(
+        std::fs::read(whole.join("manifest.json")).unwrap(),
+        std::fs::read(sharded.join("manifest.json")).unwrap(),
+        "one manifest, the unsharded run's"
+    );
+    for (k, held) in [(0, 0), (1, 1), (2, 2)] {
+        let record: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(sharded.join(format!("shards/{k}-of-3.json"))).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(record["shard"], format!("{k}/3"));
+        assert_eq!(record["sequences"], serde_json::json!([held]));
+        assert_eq!(record["rendered_sequences"], 1);
+    }
+    assert!(!sharded.join(".partial/0000").exists());
+
+    // The merged folder scores as the unsharded one does.
+    let score = |dataset: &Path, out: &Path| {
+        let mut c = bin();
+        c.arg("eval")
+            .arg(&scenario)
+            .arg("--dataset")
+            .arg(dataset)
+            .arg("--out")
+            .arg(out);
+        assert!(run(c).status.success());
+        std::fs::read_to_string(out.join("samples.csv")).unwrap()
+    };
+    let merged = score(&sharded, &tmp.path().join("eval-sharded"));
+    assert_eq!(merged, score(&whole, &tmp.path().join("eval-whole")));
+    assert_eq!(
+        merged.lines().count(),
+        4,
+        "a header and three sequences:\n{merged}"
+    );
+}
+
+#[test]
+fn a_shard_of_another_seed_is_refused_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    let scenario = fixture("tiny.toml");
+    assert!(
+        render(&scenario, &out, &["--sequences", "1", "--shard", "0/2"])
+            .status
+            .success()
+    );
+    let manifest = std::fs::read(out.join("manifest.json")).unwrap();
+    let other = render(
+        &scenario,
+        &out,
+        &["--sequences", "1", "--shard", "1/2", "--seed", "7"],
+    );
+    assert_eq!(other.status.code(), Some(2), "{}", stderr(&other));
+    assert!(
+        stderr(&other).contains("manifest.json"),
+        "{}",
+        stderr(&other)
+    );
+    assert_eq!(std::fs::read(out.join("manifest.json")).unwrap(), manifest);
+    assert!(!out.join("shards/1-of-2.json").exists());
+    let no_engine = spawn_render(&scenario, &out, &["--shard", "auto/2"], &[])
+        .wait_with_output()
+        .unwrap();
+    assert_eq!(no_engine.status.code(), Some(2));
+    assert!(
+        stderr(&no_engine).contains("JOB_COMPLETION_INDEX"),
+        "{}",
+        stderr(&no_engine)
+    );
 }
 
 #[test]

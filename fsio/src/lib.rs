@@ -14,6 +14,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes))
 }
 
+/// Writes `bytes` to `path` atomically and durably unless `path` already
+/// exists. Returns `true` when this call created it, `false` when another
+/// writer got there first (its file is left untouched). Of several
+/// processes racing to create the same file exactly one gets `true`
+/// (tempfile's `persist_noclobber`: a hard link, which fails on an existing
+/// name).
+pub fn write_new_atomic(path: &Path, bytes: &[u8]) -> io::Result<bool> {
+    let tmp = filled_temp(path, |w| w.write_all(bytes))?;
+    match tmp.persist_noclobber(path) {
+        Ok(_) => {
+            sync_dir(parent_dir(path))?;
+            Ok(true)
+        }
+        Err(e) if e.error.kind() == io::ErrorKind::AlreadyExists => Ok(false),
+        Err(e) => Err(e.error),
+    }
+}
+
 /// Writes through `fill` into a temporary file beside `path`, then flushes,
 /// `fsync`s and renames it over `path` and `fsync`s the folder. The writer
 /// is buffered and seekable (for encoders that patch headers). On any error
@@ -23,7 +41,18 @@ pub fn write_atomic_with<E: From<io::Error>>(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<&File>) -> Result<(), E>,
 ) -> Result<(), E> {
-    let dir = parent_dir(path);
+    let tmp = filled_temp(path, fill)?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    sync_dir(parent_dir(path))?;
+    Ok(())
+}
+
+/// A hidden temporary file beside `path`, filled through `fill`, flushed
+/// and `fsync`ed; removed again when dropped unpersisted.
+fn filled_temp<E: From<io::Error>>(
+    path: &Path,
+    fill: impl FnOnce(&mut BufWriter<&File>) -> Result<(), E>,
+) -> Result<tempfile::NamedTempFile, E> {
     let prefix = format!(
         ".{}.",
         path.file_name().unwrap_or_default().to_string_lossy()
@@ -31,16 +60,14 @@ pub fn write_atomic_with<E: From<io::Error>>(
     let tmp = tempfile::Builder::new()
         .prefix(&prefix)
         .suffix(TEMP_SUFFIX)
-        .tempfile_in(dir)?;
+        .tempfile_in(parent_dir(path))?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         fill(&mut w)?;
         w.flush()?;
     }
     tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    sync_dir(dir)?;
-    Ok(())
+    Ok(tmp)
 }
 
 /// Renames `from` to `to` (a file or a whole folder, within one file
@@ -144,6 +171,35 @@ mod tests {
             io::ErrorKind::NotFound
         );
         assert!(names(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn write_new_creates_once_and_never_replaces() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("manifest.json");
+        assert!(write_new_atomic(&p, b"first").unwrap());
+        assert!(!write_new_atomic(&p, b"second").unwrap());
+        assert_eq!(fs::read(&p).unwrap(), b"first");
+        assert_eq!(names(dir.path()), ["manifest.json"]);
+    }
+
+    #[test]
+    fn of_racing_creators_exactly_one_wins() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.json");
+        let wins: Vec<bool> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..8u8)
+                .map(|i| {
+                    let p = &p;
+                    s.spawn(move || write_new_atomic(p, &[b'0' + i]).unwrap())
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(wins.iter().filter(|w| **w).count(), 1, "{wins:?}");
+        let winner = wins.iter().position(|w| *w).unwrap() as u8;
+        assert_eq!(fs::read(&p).unwrap(), [b'0' + winner]);
+        assert_eq!(names(dir.path()), ["m.json"]);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! DIR/manifest.json                     tool version, scenario, seed, counts, camera model, adapter
+//! DIR/shards/K-of-N.json                what the last run of shard K/N rendered, where and how fast
 //! DIR/sequences/NNNN/truth.json         per-sequence geometry and truth
 //! DIR/sequences/NNNN/frames.jsonl       one JSON line per frame
 //! DIR/sequences/NNNN/frames/NNNNNN.png  camera images (.jpg where the sensor compresses)
@@ -17,6 +18,13 @@
 //! and, inside a partial one, frames whose image is already there; truth is
 //! recomputed from geometry, so the result equals an uninterrupted run's.
 //!
+//! Shards ([`super::shard`]): processes rendering different shards of one
+//! dataset may share its folder, at the same time or one after another.
+//! Their sequences are disjoint; `manifest.json` is created once, by
+//! whichever starts first, and every later run checks that it renders the
+//! same scenario, seed and sequence count; each shard records its own run
+//! in `shards/`.
+//!
 //! Pipelining: the renderer keeps frames in flight on the GPU while a
 //! writer thread encodes and writes the previous ones; the channel between
 //! them is bounded so memory stays flat over long runs.
@@ -29,7 +37,9 @@ use std::thread;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use tireeye_fsio::{rename_durable, write_atomic, write_atomic_with};
+use tireeye_fsio::{rename_durable, write_atomic, write_atomic_with, write_new_atomic};
+
+use super::shard::Shard;
 
 use crate::assets::{self, ArchPlacement};
 use crate::effects::dirt;
@@ -57,8 +67,8 @@ pub struct RenderRequest {
     pub out: PathBuf,
     /// Number of sequences (default: the scenario's).
     pub sequences: Option<usize>,
-    /// `(k, n)`: render only sequences with index % n == k.
-    pub shard: Option<(usize, usize)>,
+    /// Render only this shard's sequences (default: all).
+    pub shard: Option<Shard>,
     /// Seed override.
     pub seed: Option<u64>,
     /// Show a progress bar.
@@ -82,8 +92,28 @@ pub struct Manifest {
     pub sequences: usize,
     /// Camera model and conventions.
     pub camera_model: String,
-    /// The adapter that rendered (of the run that wrote the manifest).
+    /// The adapter that rendered (of the run that created the manifest;
+    /// each shard's is in `shards/`).
     pub adapter: String,
+}
+
+/// `shards/K-of-N.json`: the last run of one shard.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ShardRecord {
+    /// `K/N`.
+    pub shard: String,
+    /// The sequence indices this shard holds.
+    pub sequences: Vec<usize>,
+    /// Sequences this run rendered; the others were complete already.
+    pub rendered_sequences: usize,
+    /// Frames this run rendered.
+    pub rendered_frames: usize,
+    /// Wall time of the run, s.
+    pub seconds: f64,
+    /// The adapter that rendered.
+    pub adapter: String,
+    /// `tireeye` version.
+    pub tool_version: String,
 }
 
 /// What a render run did.
@@ -119,13 +149,8 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
         scenario.set_seed(seed)?;
     }
     let total = req.sequences.unwrap_or_else(|| scenario.sequence_count());
-    let (k, n) = req.shard.unwrap_or((0, 1));
-    if n == 0 || k >= n {
-        return Err(SimError::BadArgument(format!(
-            "--shard {k}/{n}: expected K/N with 0 <= K < N"
-        )));
-    }
-    let indices: Vec<usize> = (0..total).filter(|i| i % n == k).collect();
+    let shard = req.shard.unwrap_or(Shard::ALL);
+    let indices: Vec<usize> = (0..total).filter(|&i| shard.holds(i)).collect();
 
     let out_err = |path: &Path, e: std::io::Error| write_error(path, e);
     fs::create_dir_all(req.out.join("sequences")).map_err(|e| out_err(&req.out, e))?;
@@ -173,7 +198,34 @@ pub fn render_dataset(req: &RenderRequest) -> Result<RenderSummary, SimError> {
     }
     bar.finish_and_clear();
     summary.seconds = start.elapsed().as_secs_f64();
+    write_shard_record(&req.out, shard, &indices, &summary)?;
     Ok(summary)
+}
+
+/// Writes `shards/K-of-N.json` for this run.
+fn write_shard_record(
+    out: &Path,
+    shard: Shard,
+    indices: &[usize],
+    summary: &RenderSummary,
+) -> Result<(), SimError> {
+    let dir = out.join("shards");
+    fs::create_dir_all(&dir).map_err(|e| write_error(&dir, e))?;
+    let path = dir.join(format!("{}-of-{}.json", shard.index, shard.count));
+    let record = ShardRecord {
+        shard: shard.to_string(),
+        sequences: indices.to_vec(),
+        rendered_sequences: summary.rendered_sequences,
+        rendered_frames: summary.rendered_frames,
+        seconds: summary.seconds,
+        adapter: summary.adapter.clone(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    let bytes = serde_json::to_vec_pretty(&record).map_err(|e| SimError::Dataset {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    write_atomic(&path, &bytes).map_err(|e| write_error(&path, e))
 }
 
 fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
@@ -209,34 +261,30 @@ fn write_manifest(
             .to_string(),
         adapter: adapter.to_string(),
     };
-    if let Ok(text) = fs::read_to_string(&path) {
-        let old: Manifest = serde_json::from_str(&text).map_err(|e| SimError::Dataset {
-            path: path.clone(),
-            message: format!("cannot read the existing manifest: {e}"),
-        })?;
-        if old.scenario != manifest.scenario
-            || old.seed != manifest.seed
-            || old.sequences != manifest.sequences
-        {
-            return Err(SimError::Dataset {
-                path,
-                message: "holds a dataset of another scenario, seed or sequence count; \
-                          choose another --out folder"
-                    .to_string(),
-            });
-        }
-        if !adapter.is_empty() && old.adapter == adapter {
-            return Ok(());
-        }
-        if adapter.is_empty() {
-            return Ok(());
-        }
-    }
     let bytes = serde_json::to_vec_pretty(&manifest).map_err(|e| SimError::Dataset {
         path: path.clone(),
         message: e.to_string(),
     })?;
-    write_atomic(&path, &bytes).map_err(|e| write_error(&path, e))
+    if write_new_atomic(&path, &bytes).map_err(|e| write_error(&path, e))? {
+        return Ok(());
+    }
+    let text = fs::read_to_string(&path).map_err(|e| write_error(&path, e))?;
+    let old: Manifest = serde_json::from_str(&text).map_err(|e| SimError::Dataset {
+        path: path.clone(),
+        message: format!("cannot read the existing manifest: {e}"),
+    })?;
+    if old.scenario != manifest.scenario
+        || old.seed != manifest.seed
+        || old.sequences != manifest.sequences
+    {
+        return Err(SimError::Dataset {
+            path,
+            message: "holds a dataset of another scenario, seed or sequence count; \
+                      choose another --out folder"
+                .to_string(),
+        });
+    }
+    Ok(())
 }
 
 /// A rendered frame on its way to the writer thread.
