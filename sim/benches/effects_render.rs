@@ -4,7 +4,11 @@
 //! (here in one thread: the writer overlaps develop with the next renders).
 //! The scene is sequence 0 of `scenarios/setup-iii.toml` as the scenario
 //! draws it (speed, exposure, camera height, light, every effect); a second
-//! case switches defocus off to show its share.
+//! case switches defocus off to show its share, and the reference case
+//! renders every sub-frame multisampled instead of jittering all but the
+//! middle one at one sample per pixel
+//! (`tireeye_sim::effects::motion_blur::subframe_jitter`): the ratio of the
+//! two is the jittered sub-frames' speed-up, measured in the same run.
 //!
 //! `cargo bench -p tireeye-sim --bench effects_render`; frames/s = 1 / time.
 //!
@@ -14,7 +18,8 @@
 //! (user + system, all threads, lavapipe's included) per frame and per
 //! stage: the sub-frame renders, `develop`, and defocus alone (axial depth
 //! from the distance map and the blur, as `develop` runs them, once more on
-//! the same frame) —
+//! the same frame), for the jittered and the all-multisampled sub-frames,
+//! and their ratio —
 //!
 //! ```text
 //! EFFECTS_BENCH_FRAMES=4 NODEVICE_SELECT=1 \
@@ -57,9 +62,12 @@ struct Case {
     renderer: Renderer,
     pipe: SensorPipeline,
     seed: u64,
+    /// Jitter sub-frames as the dataset writer does (false: the reference,
+    /// every sub-frame multisampled).
+    jitter: bool,
 }
 
-fn case(p: &SequenceParams, name: &str) -> Case {
+fn case(p: &SequenceParams, name: &str, jitter: bool) -> Case {
     let model = SceneModel::new(p).unwrap();
     let mut renderer = Renderer::new(&render_options(p)).unwrap();
     renderer
@@ -87,25 +95,37 @@ fn case(p: &SequenceParams, name: &str) -> Case {
         renderer,
         pipe,
         seed: p.seed,
+        jitter,
     }
 }
 
 impl Case {
     fn render(&mut self, f: usize) -> Vec<RenderedFrame> {
         self.pipe
-            .subframe_times(&self.model, f)
+            .subframe_renders(&self.model, f)
             .iter()
-            .map(|&t| self.renderer.render(&self.model.subframe_scene(t)).unwrap())
+            .map(|&(t, jitter)| {
+                self.renderer
+                    .render_subframe(
+                        &self.model.subframe_scene(t),
+                        jitter.filter(|_| self.jitter),
+                    )
+                    .unwrap()
+            })
             .collect()
     }
 }
 
 fn bench(c: &mut Criterion) {
     let p = setup_iii();
-    for (name, defocus) in [("setup_iii_all", true), ("setup_iii_no_defocus", false)] {
+    for (name, defocus, jitter) in [
+        ("setup_iii_all", true, true),
+        ("setup_iii_all_multisampled_subframes", true, false),
+        ("setup_iii_no_defocus", false, true),
+    ] {
         let mut q = p.clone();
         q.effects.defocus.enabled = defocus;
-        let mut cs = case(&q, name);
+        let mut cs = case(&q, name, jitter);
         let mut f = 0;
         c.bench_function(&format!("frame_1080p_{name}"), |b| {
             b.iter(|| {
@@ -118,10 +138,24 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-/// `EFFECTS_BENCH_FRAMES=N`: CPU time per frame and stage.
+/// `EFFECTS_BENCH_FRAMES=N`: CPU time per frame and stage, jittered
+/// sub-frames against all multisampled, and their ratio.
 fn cpu_times(n: usize) {
+    let jittered = cpu_time_per_frame(n, "setup_iii_all", true);
+    let reference = cpu_time_per_frame(n, "setup_iii_all_multisampled_subframes", false);
+    eprintln!(
+        "jittered sub-frames: {:.2}x the frames per CPU-second of all-multisampled ones \
+         ({:.0} against {:.0} ms CPU per frame)",
+        reference / jittered,
+        1e3 * jittered,
+        1e3 * reference
+    );
+}
+
+/// CPU s per frame (sub-frame renders + develop) over `n` frames.
+fn cpu_time_per_frame(n: usize, name: &str, jitter: bool) -> f64 {
     let p = setup_iii();
-    let mut cs = case(&p, "setup_iii_all");
+    let mut cs = case(&p, name, jitter);
     let intr = cs.model.camera().intrinsics;
     let t = process_cpu_s();
     let axial = defocus::AxialDepth::new(&intr);
@@ -153,7 +187,7 @@ fn cpu_times(n: usize) {
     let wall_s = wall.elapsed().as_secs_f64();
     let per = |s: f64| 1e3 * s / n as f64;
     eprintln!(
-        "{n} frames, CPU ms per frame: sub-frame renders {:.0}, develop {:.0} (of which defocus {:.0}), \
+        "{name}: {n} frames, CPU ms per frame: sub-frame renders {:.0}, develop {:.0} (of which defocus {:.0}), \
          frame {:.0} => {:.3} frames/s per CPU-second; wall {:.0} ms per frame (defocus run twice)",
         per(render_s),
         per(develop_s),
@@ -162,6 +196,7 @@ fn cpu_times(n: usize) {
         n as f64 / (render_s + develop_s),
         per(wall_s),
     );
+    (render_s + develop_s) / n as f64
 }
 
 criterion_group! {

@@ -202,6 +202,23 @@ impl SensorPipeline {
         motion_blur::subframe_times(model.time_s(frame), self.exposure.exposure_s, n)
     }
 
+    /// The renders frame `frame` is made of: per sub-frame its time, s,
+    /// and its jitter ([`motion_blur::subframe_jitter`]; `None`:
+    /// multisampled), for [`crate::render::Renderer::submit_subframe`].
+    pub fn subframe_renders(
+        &self,
+        model: &SceneModel,
+        frame: usize,
+    ) -> Vec<(f64, Option<[f64; 2]>)> {
+        let times = self.subframe_times(model, frame);
+        let n = times.len();
+        times
+            .into_iter()
+            .enumerate()
+            .map(|(i, t)| (t, motion_blur::subframe_jitter(n, i)))
+            .collect()
+    }
+
     /// Develops one frame from its sub-frame renders.
     pub fn develop(
         &self,

@@ -59,9 +59,9 @@ fn develop_with(
     r.load_sequence(&sequence_scene(&model).unwrap()).unwrap();
     let pipe = SensorPipeline::new(&model).unwrap();
     let subs: Vec<RenderedFrame> = pipe
-        .subframe_times(&model, frame)
+        .subframe_renders(&model, frame)
         .iter()
-        .map(|&t| r.render(&model.subframe_scene(t)).unwrap())
+        .map(|&(t, jitter)| r.render_subframe(&model.subframe_scene(t), jitter).unwrap())
         .collect();
     let plain = r.render(&model.frame(frame).unwrap().0).unwrap();
     let d = pipe.develop(&subs, frame_seed(p.seed, frame)).unwrap();
@@ -168,9 +168,9 @@ fn motion_blur_grows_with_speed_times_exposure() {
     let mut r = Renderer::with_context(gpu().clone(), &render_options(&p)).unwrap();
     r.load_sequence(&sequence_scene(&model).unwrap()).unwrap();
     let subs: Vec<RenderedFrame> = pipe
-        .subframe_times(&model, 1)
+        .subframe_renders(&model, 1)
         .iter()
-        .map(|&t| r.render(&model.subframe_scene(t)).unwrap())
+        .map(|&(t, jitter)| r.render_subframe(&model.subframe_scene(t), jitter).unwrap())
         .collect();
     let fast_img = pipe.develop(&subs, 0).unwrap().image;
     let (e_sharp, e_slow, e_fast) = (

@@ -391,3 +391,67 @@ fn wrong_resolution_and_missing_sequence_are_errors() {
             .is_err()
     );
 }
+
+/// 8-bit sRGB → linear light.
+fn linear(v: u8) -> f64 {
+    let c = f64::from(v) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[test]
+fn jittered_single_sample_subframes_average_to_the_multisampled_frame() {
+    use tireeye_sim::effects::motion_blur::subframe_jitter;
+    let tire = TireLike::default();
+    let cam = wheel_well_camera(&tire, W, H, 150.0, DIST, Tilt::default());
+    let road = road_texture(RoadKind::Asphalt, 42, 256, 1.0);
+    let mut r = renderer(opts(1));
+    r.load_sequence(&sequence(tire.mesh(720, 8), vec![], road))
+        .unwrap();
+    let scene = frame(cam, &tire, sunny(30.0, 150.0));
+    let ms = r.render(&scene).unwrap();
+    // Five sub-frames of a still scene: the middle multisampled, four
+    // jittered over the 4× pattern.
+    let subs: Vec<RenderedFrame> = (0..5)
+        .map(|i| r.render_subframe(&scene, subframe_jitter(5, i)).unwrap())
+        .collect();
+    assert_eq!(subs[2].rgb, ms.rgb, "the middle sub-frame is the frame");
+    assert_eq!(subs[2].mask, ms.mask);
+    let jittered: Vec<&RenderedFrame> = subs
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != 2)
+        .map(|(_, f)| f)
+        .collect();
+    // Mean |difference| in linear light, and the share of channels more
+    // than 4 % of full scale apart, against the multisampled frame.
+    let compare = |img: &dyn Fn(usize) -> f64| {
+        let n = ms.rgb.len();
+        let diffs: Vec<f64> = (0..n).map(|k| (img(k) - linear(ms.rgb[k])).abs()).collect();
+        let mean = diffs.iter().sum::<f64>() / n as f64;
+        let far = diffs.iter().filter(|d| **d > 0.04).count() as f64 / n as f64;
+        (mean, far)
+    };
+    let average = |k: usize| jittered.iter().map(|f| linear(f.rgb[k])).sum::<f64>() / 4.0;
+    let (avg_mean, avg_far) = compare(&average);
+    let (one_mean, one_far) = compare(&|k: usize| linear(jittered[0].rgb[k]));
+    eprintln!(
+        "average of 4: mean {avg_mean:.5} far {avg_far:.5}; one: mean {one_mean:.5} far {one_far:.5}"
+    );
+    assert!(
+        avg_mean < 0.003 && avg_far < 0.001,
+        "4 jittered renders against 4× MSAA: mean {avg_mean}, far {avg_far}"
+    );
+    assert!(
+        one_far > 10.0 * avg_far && one_mean > 2.0 * avg_mean,
+        "one single-sample render aliases (far {one_far}, mean {one_mean}) where \
+         the average does not (far {avg_far}, mean {avg_mean})"
+    );
+    // Each jitter samples elsewhere: no two jittered renders are equal.
+    for (a, b) in [(0, 1), (1, 2), (2, 3)] {
+        assert_ne!(jittered[a].rgb, jittered[b].rgb);
+    }
+}

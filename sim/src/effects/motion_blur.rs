@@ -108,6 +108,37 @@ pub fn subframe_times(frame_time_s: f64, exposure_s: f64, n: usize) -> Vec<f64> 
         .collect()
 }
 
+/// Frames of at least this many sub-frames draw all but the middle one at
+/// one sample per pixel, jittered ([`subframe_jitter`]).
+pub const JITTER_MIN_SUBFRAMES: usize = 4;
+
+/// Offsets from the pixel centre of the standard 4× multisample pattern
+/// (Vulkan, D3D), px, x right, y down.
+const SAMPLE_OFFSETS_4X: [[f64; 2]; 4] = [
+    [-0.125, -0.375],
+    [0.375, -0.125],
+    [-0.375, 0.125],
+    [0.125, 0.375],
+];
+
+/// How sub-frame `i` of `n` is drawn: `None` multisampled (every sub-frame
+/// of a frame with fewer than [`JITTER_MIN_SUBFRAMES`], and always the
+/// middle one, `n / 2`, whose mask and distance label the frame); otherwise
+/// at one sample per pixel with its geometry shifted by the returned
+/// offset, px, so that the pixel is sampled at one of the 4× pattern's
+/// positions, in turn. Averaged, `n ≥ 4` such renders sample every pixel at
+/// least at the four positions one multisampled render does.
+pub fn subframe_jitter(n: usize, i: usize) -> Option<[f64; 2]> {
+    if n < JITTER_MIN_SUBFRAMES || i >= n || i == n / 2 {
+        return None;
+    }
+    // Number the jittered sub-frames 0, 1, … skipping the middle one.
+    let k = if i < n / 2 { i } else { i - 1 };
+    let [x, y] = SAMPLE_OFFSETS_4X[k % SAMPLE_OFFSETS_4X.len()];
+    // Sampling at centre + o is drawing the geometry shifted by −o.
+    Some([-x, -y])
+}
+
 /// Averages sub-frame renders in linear light, one at a time (only the sum
 /// is held).
 #[derive(Debug, Clone, Default)]
@@ -188,6 +219,55 @@ mod tests {
 
     fn flat(v: f32) -> LinearImage {
         LinearImage::filled(64, 64, [v; 3])
+    }
+
+    #[test]
+    fn jittered_subframes_take_the_4x_positions_in_turn_around_a_multisampled_middle() {
+        for n in 1..JITTER_MIN_SUBFRAMES {
+            assert!((0..n).all(|i| subframe_jitter(n, i).is_none()), "{n}");
+        }
+        for n in JITTER_MIN_SUBFRAMES..=16 {
+            let jitters: Vec<Option<[f64; 2]>> = (0..n).map(|i| subframe_jitter(n, i)).collect();
+            assert_eq!(
+                jitters[n / 2],
+                None,
+                "the middle sub-frame labels the frame"
+            );
+            let drawn: Vec<[f64; 2]> = jitters.iter().flatten().copied().collect();
+            assert_eq!(drawn.len(), n - 1);
+            // Consecutive jittered sub-frames take different positions, and
+            // from four on every position is taken.
+            assert!(drawn.windows(2).all(|w| w[0] != w[1]), "{drawn:?}");
+            let distinct = SAMPLE_OFFSETS_4X
+                .iter()
+                .filter(|o| drawn.contains(&[-o[0], -o[1]]))
+                .count();
+            assert_eq!(distinct, (n - 1).min(4), "{n}: {drawn:?}");
+        }
+        assert_eq!(subframe_jitter(8, 8), None);
+    }
+
+    #[test]
+    fn jitter_pattern_is_the_post_pass_sample_pattern() {
+        // post.wgsl's SAMPLE_POS, relative to the texel's top-left corner.
+        let wgsl = include_str!("../render/post.wgsl");
+        let start = wgsl.find("const SAMPLE_POS").unwrap();
+        let block = &wgsl[start..start + wgsl[start..].find(");").unwrap()];
+        let pos: Vec<[f64; 2]> = block
+            .split("vec2<f32>(")
+            .skip(2)
+            .map(|t| {
+                let v: Vec<f64> = t
+                    .split(')')
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .map(|x| x.trim().parse().unwrap())
+                    .collect();
+                [v[0] - 0.5, v[1] - 0.5]
+            })
+            .collect();
+        assert_eq!(pos, SAMPLE_OFFSETS_4X);
     }
 
     #[test]

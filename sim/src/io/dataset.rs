@@ -372,20 +372,20 @@ fn render_sequence(
             if done {
                 continue;
             }
-            let times = pipeline.subframe_times(&model, f);
+            let renders = pipeline.subframe_renders(&model, f);
             in_flight.push_back(WriteJob {
-                frames: Vec::with_capacity(times.len()),
-                need: times.len(),
+                frames: Vec::with_capacity(renders.len()),
+                need: renders.len(),
                 seed: frame_seed(params.seed, f),
                 image,
                 mask,
                 depth,
             });
-            for &t in &times {
-                if times.len() == 1 {
+            for &(t, jitter) in &renders {
+                if renders.len() == 1 {
                     renderer.submit(&scene)?;
                 } else {
-                    renderer.submit(&model.subframe_scene(t))?;
+                    renderer.submit_subframe(&model.subframe_scene(t), jitter)?;
                 }
                 outstanding += 1;
                 if outstanding >= FRAMES_IN_FLIGHT {

@@ -21,7 +21,9 @@
 //! # A frame, pass by pass
 //!
 //! [`Renderer::load_sequence`] uploads a sequence's meshes and road texture
-//! once (`sequence`). [`Renderer::submit`] then, per frame:
+//! once (`sequence`). [`Renderer::submit`] then, per frame (a jittered
+//! motion-blur sub-frame, [`Renderer::submit_subframe`], draws its main pass
+//! at one sample per pixel, colour only, and its post pass colour only):
 //!
 //! 1. reads back the oldest frame first if all [`READBACK_SLOTS`] are in
 //!    flight (`readback`);
@@ -112,7 +114,7 @@ pub use types::{
 use crate::camera::Intrinsics;
 use crate::scene::{FrameScene, SequenceScene};
 use passes::{FramePlan, Passes};
-use pipelines::Pipelines;
+use pipelines::{Pipelines, SingleSamplePipelines};
 use readback::ReadbackRing;
 use resources::Resources;
 use sequence::SequenceGpu;
@@ -130,6 +132,8 @@ pub struct Renderer {
     ready: VecDeque<RenderedFrame>,
     sequence: Option<SequenceGpu>,
     targets: Option<Targets>,
+    /// Built on the first jittered sub-frame.
+    single: Option<SingleSamplePipelines>,
 }
 
 impl std::fmt::Debug for Renderer {
@@ -197,6 +201,7 @@ impl Renderer {
             ready: VecDeque::new(),
             sequence: None,
             targets: None,
+            single: None,
         })
     }
 
@@ -248,6 +253,30 @@ impl Renderer {
     /// Queues one frame. When [`READBACK_SLOTS`] frames are already in
     /// flight, the oldest is read back first (kept for [`Renderer::collect`]).
     pub fn submit(&mut self, frame: &FrameScene) -> Result<(), RenderError> {
+        self.submit_with(frame, None)
+    }
+
+    /// Queues one motion-blur sub-frame: multisampled like any frame for
+    /// `jitter_px = None`; otherwise drawn at one sample per pixel, its
+    /// geometry shifted by `jitter_px` output pixels (right, down), so that
+    /// sub-frames jittered over the 4× pattern's sample positions average
+    /// to the same spatial anti-aliasing as multisampled frames at a
+    /// fraction of the cost. A jittered render's colour is what the
+    /// frame's would be; its mask and distance are not drawn (those outputs
+    /// hold stale values).
+    pub fn submit_subframe(
+        &mut self,
+        frame: &FrameScene,
+        jitter_px: Option<[f64; 2]>,
+    ) -> Result<(), RenderError> {
+        self.submit_with(frame, jitter_px)
+    }
+
+    fn submit_with(
+        &mut self,
+        frame: &FrameScene,
+        jitter_px: Option<[f64; 2]>,
+    ) -> Result<(), RenderError> {
         let k = frame.camera.intrinsics;
         if k.width != self.opts.width || k.height != self.opts.height {
             return Err(RenderError::ResolutionMismatch {
@@ -270,7 +299,9 @@ impl Renderer {
             return Err(RenderError::NoSequence);
         };
 
-        let plan = FramePlan::new(frame, seq, targets, &self.opts);
+        let scale = f64::from(self.opts.supersample);
+        let jitter_internal = jitter_px.map_or([0.0; 2], |[x, y]| [x * scale, y * scale]);
+        let plan = FramePlan::new(frame, seq, targets, &self.opts, jitter_internal);
         let q = &self.ctx.queue;
         q.write_buffer(
             &self.resources.frame_uniform,
@@ -299,9 +330,25 @@ impl Renderer {
             passes.shadow(&mut enc, seq, &plan);
         }
         let out_colour = self.outputs.colour.create_view(&Default::default());
-        passes.scene(&mut enc, seq, targets, &plan, &out_colour);
+        let mut colour_only = None;
+        if jitter_px.is_some() {
+            let single = self
+                .single
+                .get_or_insert_with(|| self.pipelines.single_sample(&self.ctx.device));
+            let depth = targets.single_depth(&self.ctx.device).clone();
+            passes.scene_single_sample(
+                &mut enc,
+                (seq, targets, &plan),
+                single,
+                &depth,
+                &out_colour,
+            );
+            colour_only = Some(&single.post_colour);
+        } else {
+            passes.scene(&mut enc, seq, targets, &plan, &out_colour);
+        }
         if !targets.direct {
-            passes.post(&mut enc, targets, &out_colour);
+            passes.post(&mut enc, targets, &out_colour, colour_only);
         }
         self.readback
             .encode_copies(&mut enc, slot, &self.outputs, &self.opts);
@@ -321,12 +368,21 @@ impl Renderer {
     /// Renders one frame synchronously (submit + collect); for tests and
     /// single images. Panics never; fails if frames are already in flight.
     pub fn render(&mut self, frame: &FrameScene) -> Result<RenderedFrame, RenderError> {
+        self.render_subframe(frame, None)
+    }
+
+    /// [`Renderer::submit_subframe`] + [`Renderer::collect`], synchronously.
+    pub fn render_subframe(
+        &mut self,
+        frame: &FrameScene,
+        jitter_px: Option<[f64; 2]>,
+    ) -> Result<RenderedFrame, RenderError> {
         if self.in_flight() > 0 {
             return Err(RenderError::InvalidOptions(
                 "render() called with frames in flight; collect them first".into(),
             ));
         }
-        self.submit(frame)?;
+        self.submit_with(frame, jitter_px)?;
         self.collect()
     }
 }

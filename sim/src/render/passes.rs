@@ -10,6 +10,9 @@
 //!    the road into the 4× multisampled targets, nearest first so early
 //!    depth rejects the road under the tire, with the colour's hardware
 //!    resolve (in linear light) at the end of the pass;
+//!    For a jittered motion-blur sub-frame, [`Passes::scene_single_sample`]
+//!    draws the same at one sample per pixel, shifted by the sub-frame's
+//!    jitter, straight into the resolved (or output) colour;
 //! 4. [`Passes::post`] (skipped for direct output): each output pixel
 //!    integrates the resolved image over its footprint and takes mask and
 //!    distance from the multisample nearest to its centre.
@@ -22,7 +25,7 @@ use glam::{DMat4, DVec3};
 
 use super::culling::visible_ranges;
 use super::gpu::{FrameUniform, mat_f32};
-use super::pipelines::Pipelines;
+use super::pipelines::{Pipelines, SingleSamplePipelines};
 use super::projection::{light_view_proj, tire_bounds};
 use super::resources::Resources;
 use super::sequence::SequenceGpu;
@@ -47,14 +50,22 @@ pub(super) struct FramePlan {
 }
 
 impl FramePlan {
+    /// The plan of `frame`, its geometry shifted by `jitter_px` internal
+    /// pixels (right, down; zero for an ordinary frame).
     pub(super) fn new(
         frame: &FrameScene,
         seq: &SequenceGpu,
         targets: &Targets,
         opts: &RenderOptions,
+        jitter_px: [f64; 2],
     ) -> Self {
         let layout = targets.layout;
-        let clip = layout.clip_from_world(&frame.camera);
+        let shift = DMat4::from_translation(DVec3::new(
+            2.0 * jitter_px[0] / f64::from(layout.width),
+            -2.0 * jitter_px[1] / f64::from(layout.height),
+            0.0,
+        ));
+        let clip = shift * layout.clip_from_world(&frame.camera);
         let tire_model = DMat4::from_translation(frame.wheel_centre)
             * DMat4::from_rotation_z(frame.steer_rad)
             * DMat4::from_rotation_y(frame.wheel_angle);
@@ -219,40 +230,78 @@ impl Passes<'_> {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_bind_group(0, &seq.scene_bind_group, &[]);
-        // Nearest first, so early depth rejects the road under the tire.
-        draw_meshes(
+        let p = self.pipelines;
+        draw_scene(
             &mut pass,
-            seq,
-            (&self.pipelines.main_tire, &self.pipelines.main_world),
-            &(plan.clip * plan.tire_model),
-            true,
+            (seq, plan, self.resources),
+            (&p.main_tire, &p.main_world, &p.main_road),
         );
-        let (road_vertices, road_indices) = &self.resources.road_quad;
-        pass.set_pipeline(&self.pipelines.main_road);
-        pass.set_vertex_buffer(0, road_vertices.slice(..));
-        pass.set_index_buffer(road_indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..6, 0, 0..1);
+    }
+
+    /// Renders the main pass at one sample per pixel, colour only, into
+    /// `targets.resolved` or, for direct output, into `out_colour`, with
+    /// the single-sample depth buffer `depth`.
+    pub(super) fn scene_single_sample(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        (seq, targets, plan): (&SequenceGpu, &Targets, &FramePlan),
+        single: &SingleSamplePipelines,
+        depth: &wgpu::TextureView,
+        out_colour: &wgpu::TextureView,
+    ) {
+        let colour = if targets.direct {
+            out_colour
+        } else {
+            &targets.resolved
+        };
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("main, single sample"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: colour,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        draw_scene(
+            &mut pass,
+            (seq, plan, self.resources),
+            (&single.main_tire, &single.main_world, &single.main_road),
+        );
     }
 
     /// Renders the output colour (`out_colour`), mask and distance from the
-    /// resolved image and the multisampled mask and depth.
+    /// resolved image and the multisampled mask and depth; with
+    /// `colour_only` (a pipeline drawing only colour), the colour alone.
     pub(super) fn post(
         &self,
         enc: &mut wgpu::CommandEncoder,
         targets: &Targets,
         out_colour: &wgpu::TextureView,
+        colour_only: Option<&wgpu::RenderPipeline>,
     ) {
-        let out_mask = self
-            .outputs
-            .mask
-            .as_ref()
-            .map(|t| t.create_view(&Default::default()));
-        let out_depth = self
-            .outputs
-            .depth
-            .as_ref()
-            .map(|t| t.create_view(&Default::default()));
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let (out_mask, out_depth) = match colour_only {
+            Some(_) => (None, None),
+            None => (
+                self.outputs.mask.as_ref().map(view),
+                self.outputs.depth.as_ref().map(view),
+            ),
+        };
         fn att(view: &wgpu::TextureView) -> Option<wgpu::RenderPassColorAttachment<'_>> {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -279,7 +328,7 @@ impl Passes<'_> {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&self.pipelines.post);
+        pass.set_pipeline(colour_only.unwrap_or(&self.pipelines.post));
         pass.set_bind_group(0, &targets.post_bind_group, &[]);
         pass.draw(0..3, 0..1);
     }
@@ -307,4 +356,30 @@ fn draw_meshes(
         pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..*n, 0, 0..1);
     }
+}
+
+/// Draws the main pass's scene with the (tire, static meshes, road)
+/// pipelines: nearest first, so early depth rejects the road under the tire.
+fn draw_scene(
+    pass: &mut wgpu::RenderPass<'_>,
+    (seq, plan, resources): (&SequenceGpu, &FramePlan, &Resources),
+    (tire, world, road): (
+        &wgpu::RenderPipeline,
+        &wgpu::RenderPipeline,
+        &wgpu::RenderPipeline,
+    ),
+) {
+    pass.set_bind_group(0, &seq.scene_bind_group, &[]);
+    draw_meshes(
+        pass,
+        seq,
+        (tire, world),
+        &(plan.clip * plan.tire_model),
+        true,
+    );
+    let (road_vertices, road_indices) = &resources.road_quad;
+    pass.set_pipeline(road);
+    pass.set_vertex_buffer(0, road_vertices.slice(..));
+    pass.set_index_buffer(road_indices.slice(..), wgpu::IndexFormat::Uint32);
+    pass.draw_indexed(0..6, 0, 0..1);
 }

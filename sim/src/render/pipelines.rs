@@ -35,6 +35,108 @@ pub(super) struct Pipelines {
     pub(super) scene_layout: wgpu::BindGroupLayout,
     pub(super) post_layout: wgpu::BindGroupLayout,
     pub(super) map_layout: wgpu::BindGroupLayout,
+    /// What [`Pipelines::single_sample`] builds from.
+    scene_module: wgpu::ShaderModule,
+    scene_pipeline_layout: wgpu::PipelineLayout,
+    post_module: wgpu::ShaderModule,
+    post_pipeline_layout: wgpu::PipelineLayout,
+}
+
+/// The main pass's pipelines at one sample per pixel, colour only: for
+/// jittered motion-blur sub-frames ([`super::Renderer::submit_jittered`]).
+pub(super) struct SingleSamplePipelines {
+    pub(super) main_tire: wgpu::RenderPipeline,
+    pub(super) main_world: wgpu::RenderPipeline,
+    pub(super) main_road: wgpu::RenderPipeline,
+    /// The post pass into the output colour only.
+    pub(super) post_colour: wgpu::RenderPipeline,
+}
+
+/// The post pass's pipeline: `entry` of post.wgsl into `targets`.
+fn post_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    entry: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_fullscreen"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// A main-pass pipeline: `vs` and `fs` of scene.wgsl at `samples` per
+/// pixel into `targets`, reversed depth (compare greater).
+fn main_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    (vs, fs): (&str, &str),
+    cull: Option<wgpu::Face>,
+    samples: u32,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(vs),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vs),
+            compilation_options: Default::default(),
+            buffers: &[Some(vertex_layout())],
+        },
+        primitive: wgpu::PrimitiveState {
+            front_face: wgpu::FrontFace::Ccw,
+            cull_mode: cull,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Greater),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: wgpu::MultisampleState {
+            count: samples,
+            mask: !0,
+            alpha_to_coverage_enabled: false,
+        },
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fs),
+            compilation_options: Default::default(),
+            targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn colour_target() -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState {
+        format: COLOUR_FORMAT,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })
 }
 
 fn bgl_entry(
@@ -220,11 +322,7 @@ impl Pipelines {
         let shadow_tire = shadow("vs_shadow_tire", None);
         let shadow_world = shadow("vs_shadow_world", None);
 
-        let colour_target = Some(wgpu::ColorTargetState {
-            format: COLOUR_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
+        let colour_target = colour_target();
         let mask_target = Some(wgpu::ColorTargetState {
             format: MASK_FORMAT,
             blend: None,
@@ -241,41 +339,15 @@ impl Pipelines {
             } else {
                 fs.to_owned()
             };
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(vs),
-                layout: Some(&scene_pl),
-                vertex: wgpu::VertexState {
-                    module: &scene_module,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                primitive: wgpu::PrimitiveState {
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: cull,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Greater),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: MSAA_SAMPLES,
-                    mask: !0,
-                    alpha_to_coverage_enabled: false,
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &scene_module,
-                    entry_point: Some(&fs_entry),
-                    compilation_options: Default::default(),
-                    targets: &main_targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+            main_pipeline(
+                device,
+                &scene_module,
+                &scene_pl,
+                (vs, &fs_entry),
+                cull,
+                MSAA_SAMPLES,
+                &main_targets,
+            )
         };
         let main_tire = main("vs_tire", "fs_mesh", Some(wgpu::Face::Back));
         let main_world = main("vs_world", "fs_mesh", Some(wgpu::Face::Back));
@@ -298,27 +370,7 @@ impl Pipelines {
             (false, true) => "fs_post_depth",
             (true, true) => "fs_post_all",
         };
-        let post = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(post_entry),
-            layout: Some(&post_pl),
-            vertex: wgpu::VertexState {
-                module: &post_module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &post_module,
-                entry_point: Some(post_entry),
-                compilation_options: Default::default(),
-                targets: &post_targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let post = post_pipeline(device, &post_module, &post_pl, post_entry, &post_targets);
         let build_map = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("build_map"),
             layout: Some(&map_pl),
@@ -338,6 +390,38 @@ impl Pipelines {
             scene_layout,
             post_layout,
             map_layout,
+            scene_module,
+            scene_pipeline_layout: scene_pl,
+            post_module,
+            post_pipeline_layout: post_pl,
+        }
+    }
+
+    /// Builds the single-sample, colour-only main-pass pipelines.
+    pub(super) fn single_sample(&self, device: &wgpu::Device) -> SingleSamplePipelines {
+        let targets = [colour_target()];
+        let main = |vs: &str, fs: &str, cull: Option<wgpu::Face>| {
+            main_pipeline(
+                device,
+                &self.scene_module,
+                &self.scene_pipeline_layout,
+                (vs, fs),
+                cull,
+                1,
+                &targets,
+            )
+        };
+        SingleSamplePipelines {
+            main_tire: main("vs_tire", "fs_mesh", Some(wgpu::Face::Back)),
+            main_world: main("vs_world", "fs_mesh", Some(wgpu::Face::Back)),
+            main_road: main("vs_world", "fs_road", None),
+            post_colour: post_pipeline(
+                device,
+                &self.post_module,
+                &self.post_pipeline_layout,
+                "fs_post",
+                &targets,
+            ),
         }
     }
 }

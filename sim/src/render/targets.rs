@@ -87,6 +87,27 @@ pub(super) struct Targets {
     /// The main pass resolves straight into the output colour target and the
     /// post pass is skipped (see [`direct_output`]).
     pub(super) direct: bool,
+    /// Depth buffer of single-sample (jittered sub-frame) renders, made on
+    /// first use.
+    pub(super) single_depth: Option<wgpu::TextureView>,
+}
+
+impl Targets {
+    /// The single-sample depth buffer, created on first use.
+    pub(super) fn single_depth(&mut self, device: &wgpu::Device) -> &wgpu::TextureView {
+        let size = (self.layout.width, self.layout.height);
+        self.single_depth.get_or_insert_with(|| {
+            texture(
+                device,
+                "single-sample depth",
+                size,
+                1,
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+            .create_view(&Default::default())
+        })
+    }
 }
 
 /// Whether frames of intrinsics `k` skip the post pass: with no lens
@@ -216,6 +237,7 @@ impl Targets {
             map_bind_group,
             map_pending: !direct,
             direct,
+            single_depth: None,
         })
     }
 }
