@@ -52,14 +52,30 @@ enum Command {
         config: Option<PathBuf>,
     },
     /// Render, measure and score scenarios; write the report (report.json/md/html, plots, samples.csv).
+    ///
+    /// Splits: a scenario's own seed is its development split (tuning and
+    /// defaults are chosen on it); `--split test` renders the test split, a
+    /// seed derived from the scenario's by a fixed rule (never the dev seed),
+    /// and `--seed S` renders seed S. Figures to quote come from a test split.
+    /// The report records each scenario's split and seed.
     Eval {
         /// Scenario TOML files.
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
-        /// Output folder (datasets are rendered into OUT/datasets/<name>).
+        /// Output folder (datasets are rendered into OUT/datasets/<name>-<split>-<seed>).
         #[arg(long)]
         out: PathBuf,
-        /// Reuse this dataset instead of rendering (one scenario only).
+        /// Split to render: dev (each scenario's own seed; the default) or
+        /// test (the seed derived from it: splitmix64(seed ^ fnv1a64("test")) >> 1).
+        #[arg(long, value_enum, conflicts_with = "seed")]
+        split: Option<SplitArg>,
+        /// Render every scenario with this seed instead (sequences derive
+        /// theirs from it and their index); split "dev" where it is the
+        /// scenario's own seed, else "test".
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Reuse this dataset instead of rendering (one scenario only); its
+        /// seed is its manifest's (a --split or --seed beside it must name it).
         #[arg(long)]
         dataset: Option<PathBuf>,
         /// Measurement configuration (measure.toml).
@@ -68,7 +84,8 @@ enum Command {
         /// Sequences per scenario (default: the scenario's).
         #[arg(long)]
         sequences: Option<usize>,
-        /// Baseline report.json for the regression gate.
+        /// Baseline report.json for the regression gate (refused, exit 2,
+        /// when its split or seed differs from the run's).
         #[arg(long, requires = "max_regression_mm")]
         baseline: Option<PathBuf>,
         /// Largest allowed rise of a scenario's MAE over the baseline, mm.
@@ -78,25 +95,45 @@ enum Command {
         #[arg(long, requires = "baseline", default_value_t = tireeye_eval::gate::DEFAULT_MAX_CHANGE_MM)]
         max_change_mm: f64,
     },
-    /// Grid-search the edge-intensity range and median size on one dataset.
+    /// Tune the configured method's own parameters: pick on dev, report the winner beside the base configuration on test.
+    ///
+    /// With outline = "curves": median size x edge-intensity range; with
+    /// outline = "path" (the default): the outline's noise floor, jump cost
+    /// and least gain. Every cell is measured on the development dataset,
+    /// the best picked there; the winner and the base configuration are
+    /// then measured on the test dataset.
     Tune {
-        /// Scenario TOML file (rendered once into OUT/dataset) or a dataset folder.
+        /// Scenario TOML file (its dev and test splits are rendered into
+        /// OUT/datasets/) or a dataset folder (the dev dataset; needs --test-dataset).
         input: PathBuf,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Base measurement configuration (measure.toml).
+        /// Test dataset: the same scenario rendered with another seed
+        /// (default with a scenario input: its test split, rendered).
+        #[arg(long)]
+        test_dataset: Option<PathBuf>,
+        /// Base measurement configuration (measure.toml); its outline mode picks the grid.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Lower edge-intensity bounds, comma-separated.
-        #[arg(long, value_delimiter = ',', default_values_t = [0.002, 0.005, 0.01])]
-        intensity_lo: Vec<f64>,
-        /// Upper edge-intensity bounds, comma-separated.
-        #[arg(long, value_delimiter = ',', default_values_t = [0.015, 0.02, 0.04])]
-        intensity_hi: Vec<f64>,
-        /// Median filter sizes, comma-separated (0, 1, 3 or 5).
-        #[arg(long, value_delimiter = ',', default_values_t = [3, 5])]
-        median: Vec<usize>,
+        /// outline = "curves": median filter sizes, comma-separated (0, 1, 3 or 5) [default: 3,5].
+        #[arg(long, value_delimiter = ',')]
+        median: Option<Vec<usize>>,
+        /// outline = "curves": lower edge-intensity bounds [default: 0.002,0.005].
+        #[arg(long, value_delimiter = ',')]
+        intensity_lo: Option<Vec<f64>>,
+        /// outline = "curves": upper edge-intensity bounds [default: 0.008,0.02].
+        #[arg(long, value_delimiter = ',')]
+        intensity_hi: Option<Vec<f64>>,
+        /// outline = "path": outline_noise_floor values [default: 16].
+        #[arg(long, value_delimiter = ',')]
+        noise_floor: Option<Vec<f64>>,
+        /// outline = "path": outline_jump_cost values [default: 6,10,16].
+        #[arg(long, value_delimiter = ',')]
+        jump_cost: Option<Vec<f64>>,
+        /// outline = "path": outline_min_gain values [default: 0.3,0.5].
+        #[arg(long, value_delimiter = ',')]
+        min_gain: Option<Vec<f64>>,
         /// Sequences to render (scenario input only; default: the scenario's).
         #[arg(long)]
         sequences: Option<usize>,
@@ -112,6 +149,24 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         sequence: usize,
     },
+}
+
+/// `--split` of `tireeye eval`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum SplitArg {
+    /// Each scenario's own seed.
+    Dev,
+    /// The seed derived from each scenario's own.
+    Test,
+}
+
+impl From<SplitArg> for tireeye_eval::split::Split {
+    fn from(s: SplitArg) -> Self {
+        match s {
+            SplitArg::Dev => Self::Dev,
+            SplitArg::Test => Self::Test,
+        }
+    }
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -259,6 +314,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Eval {
             scenarios,
             out,
+            split,
+            seed,
             dataset,
             config,
             sequences,
@@ -282,14 +339,28 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 _ => None,
             };
             create_output_folder(&out)?;
+            let seed = match (split, seed) {
+                (_, Some(s)) => Some(tireeye_eval::split::SeedChoice::Fixed(s)),
+                (Some(s), None) => Some(tireeye_eval::split::SeedChoice::Split(s.into())),
+                (None, None) => None,
+            };
             let req = tireeye_eval::run::EvalRequest {
                 scenarios,
                 out: out.clone(),
                 dataset,
                 config: load_config(config.as_deref())?,
                 sequences,
+                seed,
                 progress,
             };
+            let plan = tireeye_eval::run::plan_eval(&req).map_err(eval_failure)?;
+            if let Some((_, baseline_report, _)) = &gate {
+                let run: Vec<_> = plan
+                    .iter()
+                    .map(|(s, split)| (s.name().to_owned(), *split))
+                    .collect();
+                tireeye_eval::gate::check_split(baseline_report, &run).map_err(eval_failure)?;
+            }
             let output = tireeye_eval::run::run_eval(&req).map_err(eval_failure)?;
             println!("{}", output.table);
             eprintln!("report: {}", out.join("report.html").display());
@@ -310,20 +381,30 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Tune {
             input,
             out,
+            test_dataset,
             config,
+            median,
             intensity_lo,
             intensity_hi,
-            median,
+            noise_floor,
+            jump_cost,
+            min_gain,
             sequences,
         } => {
             create_output_folder(&out)?;
             let req = tireeye_eval::run::TuneRequest {
                 input,
+                test_dataset,
                 out: out.clone(),
                 config: load_config(config.as_deref())?,
-                intensity_lo,
-                intensity_hi,
-                median_sizes: median,
+                grid: tireeye_eval::run::TuneGrid {
+                    median_sizes: median.map(|v| v.into_iter().map(|m| m as f64).collect()),
+                    intensity_lo,
+                    intensity_hi,
+                    noise_floor,
+                    jump_cost,
+                    min_gain,
+                },
                 sequences,
                 progress,
             };

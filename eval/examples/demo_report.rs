@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use tireeye_eval::plots;
 use tireeye_eval::report::{ScenarioRun, Timing, error_groups, write_report};
-use tireeye_eval::tune::{TuneCell, score, write_tune};
+use tireeye_eval::tune::{TuneCell, TunedParams, score, write_tune};
 use tireeye_eval::{FrameOutcome, SequenceOutcome, TWI_NOMINAL_HEIGHT_MM, TwiPass};
 
 /// Deterministic pseudo-noise in [−1, 1].
@@ -107,6 +107,7 @@ fn main() {
                 frames_rendered: 30 * n as usize,
                 frames_measured: 30 * n as usize,
             },
+            split: None,
         });
     }
     let mut sweep = Vec::new();
@@ -129,6 +130,7 @@ fn main() {
         sweep_keys: vec!["depth_mm".into()],
         outcomes: sweep,
         timing: Timing::default(),
+        split: None,
     });
     // a synthetic frame (grey gradient: road above, tire below) with lines over it
     let (w, h) = (640u32, 360u32);
@@ -201,45 +203,60 @@ fn main() {
     })
     .unwrap();
 
+    let tune_outcomes = |spread: f64, missing: u32, key: u64| -> Vec<SequenceOutcome> {
+        (0..10u32)
+            .map(|s| {
+                outcome(
+                    "tune",
+                    None,
+                    s,
+                    6.0,
+                    spread,
+                    s < missing,
+                    u64::from(s) + key,
+                )
+            })
+            .collect()
+    };
     let mut cells = Vec::new();
     for (i, lo) in [0.05, 0.1, 0.2].into_iter().enumerate() {
         for (j, hi) in [0.3, 0.4, 0.6].into_iter().enumerate() {
-            let outcomes = (0..10u32)
-                .map(|s| {
-                    outcome(
-                        "tune",
-                        None,
-                        s,
-                        6.0,
-                        0.2 + 0.2 * (i + j) as f64,
-                        s < i as u32 * 2,
-                        u64::from(s) + 1000,
-                    )
-                })
-                .collect();
             cells.push(TuneCell {
-                lo,
-                hi,
-                median_size: 3,
-                outcomes,
+                values: [3.0, lo, hi],
+                outcomes: tune_outcomes(0.2 + 0.2 * (i + j) as f64, i as u32 * 2, 1000),
             });
         }
     }
-    let tune = score(&cells).unwrap();
+    let params = TunedParams::of(tireeye_measure::OutlineMode::Curves);
+    let base = tune_outcomes(0.5, 0, 1000);
+    let tune = score(params, &cells, ([3.0, 0.1, 0.4], &base), Some(1))
+        .unwrap()
+        .with_test(
+            Some(2),
+            &tune_outcomes(0.5, 0, 2000),
+            &tune_outcomes(0.3, 1, 2000),
+        )
+        .unwrap();
     write_tune(&out.join("tune"), &tune).unwrap();
     let heat: Vec<plots::HeatCell> = tune
         .cells
         .iter()
         .map(|c| plots::HeatCell {
-            lo: c.lo,
-            hi: c.hi,
+            x: c.values[1],
+            y: c.values[2],
             mae_mm: c.stats.mae,
             coverage: c.stats.coverage,
         })
         .collect();
-    let best = tune.best.map(|i| (tune.cells[i].lo, tune.cells[i].hi));
+    let best = tune.winner().map(|c| (c.values[1], c.values[2]));
     plots::png(&out.join("png/tune.png"), plots::PLOT_SIZE, |root| {
-        plots::draw_heatmap(root, "tuning, median 3 px", &heat, best)
+        plots::draw_heatmap(
+            root,
+            "tuning, median 3 px",
+            ("edge intensity lo", "edge intensity hi"),
+            &heat,
+            best,
+        )
     })
     .unwrap();
     let series: Vec<plots::BlandAltmanSeries> = runs

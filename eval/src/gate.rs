@@ -17,17 +17,23 @@
 //! in one report are listed; they fail the gate only with `fail_on_missing`
 //! (running a subset of the scenarios against a full baseline is normal).
 //!
-//! The gate reads only `scenarios[].name`, `mae_mm`, `coverage` and
-//! `per_sequence[].{sequence, seed, estimate_mm}`, so a baseline from an
-//! older tool version with other fields still works; one without
-//! `per_sequence` is compared per scenario only, with a note to
-//! regenerate it.
+//! Before anything is rendered, [`check_split`] refuses a baseline whose
+//! split or scenario seed differs from the run's in a scenario both hold
+//! (or that records none): its figures are of other sequences, and the
+//! committed baseline comes from a test split.
+//!
+//! The gate reads only `scenarios[].name`, `split`, `seed`, `mae_mm`,
+//! `coverage` and `per_sequence[].{sequence, seed, estimate_mm}`, so a
+//! baseline from an older tool version with other fields still works for
+//! [`check`]; one without `per_sequence` is compared per scenario only,
+//! with a note to regenerate it.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
 use crate::EvalError;
+use crate::split::{Split, SplitSeed};
 
 /// Coverage differences below this count as equal: coverage is a ratio of
 /// counts written with 17 digits; this only absorbs float round-off.
@@ -43,6 +49,12 @@ pub const DEFAULT_MAX_CHANGE_MM: f64 = 0.01;
 pub struct GateScenario {
     /// Scenario name.
     pub name: String,
+    /// The split of the run (`null` in reports of earlier versions).
+    #[serde(default)]
+    pub split: Option<Split>,
+    /// The scenario seed in force (`null` in reports of earlier versions).
+    #[serde(default)]
+    pub seed: Option<u64>,
     /// MAE, mm (`null` when nothing was estimated).
     pub mae_mm: Option<f64>,
     /// Coverage, 0–1 (`null` for no sequences).
@@ -491,6 +503,36 @@ pub fn check(baseline: &GateReport, new: &GateReport, options: GateOptions) -> G
     result
 }
 
+/// Checks that the baseline is of the same split and scenario seed as the
+/// run in every scenario both hold (`run`: name, split and seed of each of
+/// the run's scenarios); the error ([`EvalError::BadArgument`], exit 2)
+/// names the scenario and both, or says the baseline records none.
+pub fn check_split(baseline: &GateReport, run: &[(String, SplitSeed)]) -> Result<(), EvalError> {
+    for (name, split) in run {
+        let Some(b) = baseline.scenarios.iter().find(|b| &b.name == name) else {
+            continue;
+        };
+        match (b.split, b.seed) {
+            (Some(bs), Some(seed)) if bs == split.split && seed == split.seed => {}
+            (Some(bs), Some(seed)) => {
+                return Err(EvalError::BadArgument(format!(
+                    "baseline scenario {name:?} is of the {bs} split, seed {seed}; this run is of the {} \
+                     split, seed {}: the figures are of other sequences (the committed baseline \
+                     comes from `--split test`)",
+                    split.split, split.seed
+                )));
+            }
+            _ => {
+                return Err(EvalError::BadArgument(format!(
+                    "baseline scenario {name:?} records no split and seed (a report of an earlier \
+                     version): regenerate it with `tireeye eval --split test`"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads both reports and compares them.
 pub fn check_files(
     baseline: &Path,
@@ -514,6 +556,8 @@ mod tests {
                 .iter()
                 .map(|(n, m, c)| GateScenario {
                     name: (*n).into(),
+                    split: None,
+                    seed: None,
                     mae_mm: *m,
                     coverage: *c,
                     per_sequence: Vec::new(),
@@ -537,6 +581,8 @@ mod tests {
         GateReport {
             scenarios: vec![GateScenario {
                 name: "s".into(),
+                split: None,
+                seed: None,
                 mae_mm: Some(0.1),
                 coverage: Some(estimates.iter().flatten().count() as f64 / n),
                 per_sequence,
@@ -638,6 +684,52 @@ mod tests {
         assert!(r.passed(), "{}", r.summary());
         assert_eq!(r.without_sequences, vec!["s"]);
         assert!(r.summary().contains("regenerate it"), "{}", r.summary());
+    }
+
+    #[test]
+    fn a_baseline_of_another_split_or_seed_or_of_none_is_refused() {
+        let mut baseline = sequences(&[Some(6.0)]);
+        baseline.scenarios[0].split = Some(Split::Test);
+        baseline.scenarios[0].seed = Some(77);
+        let run = |split, seed| vec![("s".to_owned(), SplitSeed { split, seed })];
+        assert!(check_split(&baseline, &run(Split::Test, 77)).is_ok());
+        let e = check_split(&baseline, &run(Split::Dev, 2022)).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let t = e.to_string();
+        assert!(
+            t.contains("\"s\" is of the test split, seed 77")
+                && t.contains("this run is of the dev split, seed 2022"),
+            "{t}"
+        );
+        let e = check_split(&baseline, &run(Split::Test, 78)).unwrap_err();
+        assert!(e.to_string().contains("seed 78"), "{e}");
+        // Scenarios only in the run are not checked.
+        assert!(
+            check_split(
+                &baseline,
+                &[(
+                    "other".to_owned(),
+                    SplitSeed {
+                        split: Split::Dev,
+                        seed: 1
+                    }
+                )]
+            )
+            .is_ok()
+        );
+        // A baseline without a split: regenerate it.
+        let old = sequences(&[Some(6.0)]);
+        let e = check_split(&old, &run(Split::Test, 77)).unwrap_err();
+        assert!(e.to_string().contains("regenerate"), "{e}");
+        // The fields are read from report.json.
+        let r: GateReport = serde_json::from_str(
+            r#"{"scenarios":[{"name":"s","split":"test","seed":77,"mae_mm":0.1,"coverage":1.0}]}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            (r.scenarios[0].split, r.scenarios[0].seed),
+            (Some(Split::Test), Some(77))
+        );
     }
 
     #[test]

@@ -511,6 +511,7 @@ mod tests {
             sweep_keys: Vec::new(),
             outcomes,
             timing: crate::report::Timing::default(),
+            split: None,
         };
         let report = crate::report::build_report(std::slice::from_ref(&run))?;
         let _ = crate::report::samples_csv(std::slice::from_ref(&run));

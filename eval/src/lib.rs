@@ -16,6 +16,7 @@ pub mod overlay;
 pub mod plots;
 pub mod report;
 pub mod run;
+pub mod split;
 pub mod tune;
 
 pub use error::EvalError;

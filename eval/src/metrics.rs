@@ -8,7 +8,10 @@
 //! - median |e| and P95 |e| by linear interpolation between the closest ranks
 //!   (percentile p of sorted x₀…x_{m−1} sits at rank p/100 · (m − 1); numpy's
 //!   default, R type 7); max |e|;
-//! - limits of agreement (Bland–Altman) = bias ± 1.96 sd.
+//! - limits of agreement (Bland–Altman) = bias ± 1.96 sd;
+//! - gross errors = estimates with |e| > [`GROSS_ERROR_MM`] (0.5; the
+//!   report's figures are in mm, where an estimate that far off is a wrong
+//!   depth rather than an imprecise one).
 //!
 //! Every figure is `None` where it is undefined: all of them for zero
 //! estimates, coverage for n = 0, sd and the limits for fewer than two
@@ -21,6 +24,9 @@ pub const LOA_Z: f64 = 1.96;
 
 /// Percentile reported as "P95".
 pub const P95: f64 = 95.0;
+
+/// |error| beyond which an estimate counts as a gross error, mm.
+pub const GROSS_ERROR_MM: f64 = 0.5;
 
 /// Statistics of one set of signed errors, in the errors' unit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -49,6 +55,9 @@ pub struct ErrorStats {
     pub loa_low: Option<f64>,
     /// Upper limit of agreement, bias + 1.96 sd.
     pub loa_high: Option<f64>,
+    /// Estimates with |e| > [`GROSS_ERROR_MM`].
+    #[serde(default)]
+    pub gross: usize,
 }
 
 /// Percentile `p` (0–100) of `sorted` (ascending, finite) by linear
@@ -88,6 +97,7 @@ pub fn error_stats(n: usize, errors: &[f64]) -> ErrorStats {
             max_abs: None,
             loa_low: None,
             loa_high: None,
+            gross: 0,
         };
     }
     let mf = m as f64;
@@ -113,6 +123,7 @@ pub fn error_stats(n: usize, errors: &[f64]) -> ErrorStats {
         max_abs: abs.last().copied(),
         loa_low: sd.map(|s| bias - LOA_Z * s),
         loa_high: sd.map(|s| bias + LOA_Z * s),
+        gross: abs.iter().filter(|e| **e > GROSS_ERROR_MM).count(),
     }
 }
 
@@ -198,6 +209,23 @@ mod tests {
     }
 
     #[test]
+    fn gross_errors_count_estimates_beyond_half_a_millimetre() {
+        // 0.5 itself is not gross; the sign does not matter; a missing
+        // estimate (NaN) is not an estimate and so not a gross error.
+        let s = error_stats(7, &[0.5, -0.5, 0.51, -0.7, 0.1, 3.0, f64::NAN]);
+        assert_eq!((s.estimated, s.gross), (6, 3));
+        assert_eq!(error_stats(4, &[]).gross, 0);
+        use crate::outcome::fixtures::sequence;
+        let seqs = [
+            sequence("a", 0, 6.0, Some(6.6)),
+            sequence("a", 1, 6.0, Some(5.45)),
+            sequence("a", 2, 6.0, Some(6.4)),
+            sequence("a", 3, 6.0, None),
+        ];
+        assert_eq!(sequence_stats(&seqs).gross, 2);
+    }
+
+    #[test]
     fn single_estimate_has_no_spread() {
         let s = error_stats(1, &[-0.5]);
         assert!(close(s.mae, 0.5) && close(s.bias, -0.5) && close(s.p95_abs, 0.5));
@@ -280,6 +308,7 @@ mod tests {
             prop_assert!(close(s.median_abs, med));
             prop_assert!(close(s.p95_abs, p95));
             prop_assert!(close(s.max_abs, max));
+            prop_assert_eq!(s.gross, errors.iter().filter(|e| e.abs() > GROSS_ERROR_MM).count());
             prop_assert!(s.median_abs <= s.p95_abs && s.p95_abs <= s.max_abs);
             prop_assert!(s.mae <= s.rmse.map(|r| r + 1e-12));
         }

@@ -72,10 +72,10 @@ pub struct BlandAltmanSeries {
 /// One cell of a tuning heatmap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeatCell {
-    /// Lower edge-intensity bound.
-    pub lo: f64,
-    /// Upper edge-intensity bound.
-    pub hi: f64,
+    /// Value of the parameter on the x axis.
+    pub x: f64,
+    /// Value of the parameter on the y axis.
+    pub y: f64,
     /// MAE of the cell, mm.
     pub mae_mm: Option<f64>,
     /// Coverage of the cell, 0–1.
@@ -511,10 +511,12 @@ fn ramp(t: f64) -> RGBColor {
     RGBColor(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
 }
 
-/// Tuning heatmap: one cell per (lo, hi); `best` (if any) is outlined.
+/// Tuning heatmap: one cell per (x, y) pair of two tuned parameters, named
+/// by `axes` (x, y); `best` (if any) is outlined.
 pub fn draw_heatmap<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
+    axes: (&str, &str),
     cells: &[HeatCell],
     best: Option<(f64, f64)>,
 ) -> Result<(), EvalError> {
@@ -526,8 +528,8 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         v.dedup();
         v
     };
-    let los = sorted_unique(cells.iter().map(|c| c.lo).collect());
-    let his = sorted_unique(cells.iter().map(|c| c.hi).collect());
+    let los = sorted_unique(cells.iter().map(|c| c.x).collect());
+    let his = sorted_unique(cells.iter().map(|c| c.y).collect());
     let pos = |vals: &[f64], v: f64| vals.iter().position(|x| *x == v).unwrap_or(0) as f64;
     let (m0, m1) = padded_range(cells.iter().filter_map(|c| c.mae_mm), (0.0, 1.0));
     let nx = los.len().max(1);
@@ -558,13 +560,13 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         .y_labels(ny)
         .x_label_formatter(&fx)
         .y_label_formatter(&fy)
-        .x_desc("edge intensity lo")
-        .y_desc("edge intensity hi")
+        .x_desc(axes.0)
+        .y_desc(axes.1)
         .label_style((fonts::FONT_FAMILY, LABEL_PX))
         .draw()
         .map_err(&err)?;
     for c in cells {
-        let (x, y) = (pos(&los, c.lo), pos(&his, c.hi));
+        let (x, y) = (pos(&los, c.x), pos(&his, c.y));
         let fill = match c.mae_mm {
             Some(m) => ramp((m - m0) / (m1 - m0)),
             None => RGBColor(200, 200, 200),
@@ -599,7 +601,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
                 Text::new(cov, (x, y - 0.12), font),
             ])
             .map_err(&err)?;
-        if best == Some((c.lo, c.hi)) {
+        if best == Some((c.x, c.y)) {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(x - 0.47, y - 0.47), (x + 0.47, y + 0.47)],
@@ -714,26 +716,32 @@ mod tests {
     fn heatmap_writes_cell_figures() {
         let cells = [
             HeatCell {
-                lo: 0.1,
-                hi: 0.3,
+                x: 0.1,
+                y: 0.3,
                 mae_mm: Some(0.12),
                 coverage: Some(0.9),
             },
             HeatCell {
-                lo: 0.2,
-                hi: 0.3,
+                x: 0.2,
+                y: 0.3,
                 mae_mm: Some(0.30),
                 coverage: Some(1.0),
             },
             HeatCell {
-                lo: 0.1,
-                hi: 0.5,
+                x: 0.1,
+                y: 0.5,
                 mae_mm: None,
                 coverage: Some(0.0),
             },
         ];
         let s = svg(PLOT_SIZE, |root| {
-            draw_heatmap(root, "tuning", &cells, Some((0.1, 0.3)))
+            draw_heatmap(
+                root,
+                "tuning",
+                ("edge intensity lo", "edge intensity hi"),
+                &cells,
+                Some((0.1, 0.3)),
+            )
         })
         .unwrap();
         for label in ["0.120 mm", "cov 90 %", "no estimate", "cov 0 %"] {

@@ -2,8 +2,16 @@
 //! dataset, measure it, join truth and results ([`crate::join`]), score and
 //! write the report.
 //!
-//! Layout: `OUT/datasets/<scenario name>` holds each rendered dataset (a
-//! rerun resumes it and skips complete sequences). `OUT/report.json` of an
+//! Seeds: each scenario renders with the seed its split gives
+//! ([`crate::split`]: `--split dev`, the default, its own seed; `--split
+//! test` the derived test seed; `--seed S` S), or, with `--dataset`, the
+//! seed in the dataset's manifest (a `--split` or `--seed` given beside it
+//! must name that seed). The report records the split and seed of every
+//! scenario.
+//!
+//! Layout: `OUT/datasets/<scenario name>-<split>-<seed>` holds each rendered
+//! dataset (a rerun resumes it and skips complete sequences; a dev and a
+//! test run never share frames). `OUT/report.json` of an
 //! earlier run is removed before anything else, so a failed run never leaves
 //! a report that looks complete; the report files are written only after
 //! every scenario has been joined without error.
@@ -24,7 +32,8 @@ use crate::overlay::{FittedLine, OverlayLines, overlay_png_bytes};
 use crate::report::{
     OverlayImage, ScenarioRun, Timing, WrittenReport, summary_table, worst_sequences, write_report,
 };
-use crate::tune::{TuneCell, TuneReport, score_in, write_tune};
+use crate::split::{SeedChoice, Split, SplitSeed, dataset_seed};
+use crate::tune::{TuneCell, TuneReport, TunedParams, mode_name, score, write_tune};
 use crate::{EvalError, SequenceOutcome};
 
 /// Worst sequences per scenario drawn as overlays.
@@ -43,6 +52,9 @@ pub struct EvalRequest {
     pub config: MeasureConfig,
     /// Sequences per scenario (default: the scenario's).
     pub sequences: Option<usize>,
+    /// The seeds (`--split`, `--seed`); `None`: the dev split, or the
+    /// dataset's seed with `dataset`.
+    pub seed: Option<SeedChoice>,
     /// Show progress bars.
     pub progress: bool,
 }
@@ -52,6 +64,8 @@ pub struct EvalRequest {
 pub struct MeasuredScenario {
     /// Dataset folder.
     pub dataset: PathBuf,
+    /// The split and seed of its sequences.
+    pub split: SplitSeed,
     /// The truth files read.
     pub truth: Vec<SequenceTruthFiles>,
     /// Measure's results.
@@ -86,33 +100,83 @@ fn sweep_keys(scenario: &Scenario) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Renders (unless `dataset` is given) and loads a scenario's dataset truth.
-/// Returns the dataset folder, the truth of the first `count` sequences and
-/// the render timing.
+/// The split and seed of a scenario's run: the dataset manifest's seed
+/// with `dataset` (which `choice`, when given, must name), else the seed of
+/// `choice` (default the dev split). Reads nothing but the manifest.
+pub fn resolve_split(
+    scenario: &Scenario,
+    dataset: Option<&Path>,
+    choice: Option<SeedChoice>,
+) -> Result<SplitSeed, EvalError> {
+    let own = scenario.seed();
+    let Some(dir) = dataset else {
+        return Ok(SplitSeed::new(
+            choice.unwrap_or_default().seed_for(own),
+            own,
+        ));
+    };
+    let seed = dataset_seed(dir)?;
+    if let Some(choice) = choice {
+        let wanted = choice.seed_for(own);
+        if wanted != seed {
+            return Err(EvalError::BadArgument(format!(
+                "{} asks for seed {wanted} of scenario {:?} (own seed {own}), but --dataset {} \
+                 was rendered with seed {seed}: leave {} out to score the dataset as it is, \
+                 or leave --dataset out to render that split",
+                choice.flag(),
+                scenario.name(),
+                dir.display(),
+                choice.flag()
+            )));
+        }
+    }
+    Ok(SplitSeed::new(seed, own))
+}
+
+/// A rendered or reused dataset and its truth.
+struct PreparedDataset {
+    /// Dataset folder.
+    dir: PathBuf,
+    /// The truth of the first `count` sequences.
+    truth: Vec<SequenceTruthFiles>,
+    /// Render wall time, s (0 when nothing was rendered).
+    render_s: f64,
+    /// Frames rendered.
+    frames_rendered: usize,
+}
+
+/// Renders (unless `dataset` is given) and loads a scenario's dataset truth:
+/// a rendered dataset goes to `OUT/datasets/<name>-<split>-<seed>` and uses
+/// `split`'s seed.
 fn prepare_dataset(
     scenario_path: &Path,
     scenario: &Scenario,
     dataset: Option<&Path>,
+    split: SplitSeed,
     out: &Path,
     sequences: Option<usize>,
     progress: bool,
-) -> Result<(PathBuf, Vec<SequenceTruthFiles>, f64, usize), EvalError> {
+) -> Result<PreparedDataset, EvalError> {
     let count = sequences.unwrap_or_else(|| scenario.sequence_count());
     let (dir, render_s, frames_rendered) = match dataset {
         Some(d) => (d.to_path_buf(), 0.0, 0),
         None => {
-            let dir = out.join("datasets").join(scenario.name());
+            let dir = out
+                .join("datasets")
+                .join(split.dataset_folder(scenario.name()));
             let summary = render_dataset(&RenderRequest {
                 scenario: scenario_path.to_path_buf(),
                 out: dir.clone(),
                 sequences: Some(count),
                 shard: None,
-                seed: None,
+                seed: Some(split.seed),
                 progress,
             })?;
             eprintln!(
-                "{}: rendered {} sequences ({} frames) in {:.1} s, {} complete ones reused; adapter: {}",
+                "{} ({} split, seed {}): rendered {} sequences ({} frames) in {:.1} s, {} complete ones reused; adapter: {}",
                 scenario.name(),
+                split.split,
+                split.seed,
                 summary.rendered_sequences,
                 summary.rendered_frames,
                 summary.seconds,
@@ -149,7 +213,12 @@ fn prepare_dataset(
             });
         }
     }
-    Ok((dir, truth, render_s, frames_rendered))
+    Ok(PreparedDataset {
+        dir,
+        truth,
+        render_s,
+        frames_rendered,
+    })
 }
 
 /// Measures `dir` and keeps the sequences of `truth` only.
@@ -173,22 +242,32 @@ pub fn measure_scenario(
     scenario_path: &Path,
     req: &EvalRequest,
 ) -> Result<MeasuredScenario, EvalError> {
-    measure_loaded(scenario_path, &Scenario::load(scenario_path)?, req)
+    let scenario = Scenario::load(scenario_path)?;
+    let split = resolve_split(&scenario, req.dataset.as_deref(), req.seed)?;
+    measure_loaded(scenario_path, &scenario, split, req)
 }
 
-/// [`measure_scenario`] of a scenario already loaded from `scenario_path`.
+/// [`measure_scenario`] of a scenario already loaded from `scenario_path`,
+/// with its split and seed.
 fn measure_loaded(
     scenario_path: &Path,
     scenario: &Scenario,
+    split: SplitSeed,
     req: &EvalRequest,
 ) -> Result<MeasuredScenario, EvalError> {
     for w in scenario.warnings() {
         eprintln!("warning: {w}");
     }
-    let (dataset, truth, render_s, frames_rendered) = prepare_dataset(
+    let PreparedDataset {
+        dir: dataset,
+        truth,
+        render_s,
+        frames_rendered,
+    } = prepare_dataset(
         scenario_path,
         scenario,
         req.dataset.as_deref(),
+        split,
         &req.out,
         req.sequences,
         req.progress,
@@ -198,6 +277,7 @@ fn measure_loaded(
     let frames_measured = results.sequences.iter().map(|s| s.frames.len()).sum();
     Ok(MeasuredScenario {
         dataset,
+        split,
         truth,
         results,
         run: ScenarioRun {
@@ -210,6 +290,7 @@ fn measure_loaded(
                 frames_rendered,
                 frames_measured,
             },
+            split: Some(split),
         },
     })
 }
@@ -292,8 +373,11 @@ fn overlay_for(
     }))
 }
 
-/// Runs `tireeye eval` (see the module doc).
-pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
+/// Checks every input of `tireeye eval` before the first render: the
+/// configuration, every scenario (and that their names differ), the
+/// dataset folder, and each scenario's split and seed. Returns the loaded
+/// scenarios with their split and seed, in request order.
+pub fn plan_eval(req: &EvalRequest) -> Result<Vec<(Scenario, SplitSeed)>, EvalError> {
     if req.scenarios.is_empty() {
         return Err(EvalError::BadArgument("no scenario given".into()));
     }
@@ -302,20 +386,7 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
             "--dataset goes with exactly one scenario".into(),
         ));
     }
-    // Every input is checked before the first render: the configuration,
-    // every scenario (and that their names differ), the dataset folder.
     req.config.validate()?;
-    let mut loaded: Vec<Scenario> = Vec::new();
-    for path in &req.scenarios {
-        let scenario = Scenario::load(path)?;
-        if loaded.iter().any(|s| s.name() == scenario.name()) {
-            return Err(EvalError::Duplicate {
-                what: "scenario",
-                name: scenario.name().to_owned(),
-            });
-        }
-        loaded.push(scenario);
-    }
     if let Some(dataset) = &req.dataset {
         let sequences = dataset.join("sequences");
         if !sequences.is_dir() {
@@ -326,6 +397,24 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
             });
         }
     }
+    let mut loaded: Vec<(Scenario, SplitSeed)> = Vec::new();
+    for path in &req.scenarios {
+        let scenario = Scenario::load(path)?;
+        if loaded.iter().any(|(s, _)| s.name() == scenario.name()) {
+            return Err(EvalError::Duplicate {
+                what: "scenario",
+                name: scenario.name().to_owned(),
+            });
+        }
+        let split = resolve_split(&scenario, req.dataset.as_deref(), req.seed)?;
+        loaded.push((scenario, split));
+    }
+    Ok(loaded)
+}
+
+/// Runs `tireeye eval` (see the module doc).
+pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
+    let loaded = plan_eval(req)?;
     let stale = req.out.join("report.json");
     if stale.exists() {
         std::fs::remove_file(&stale).map_err(|source| EvalError::Io {
@@ -334,8 +423,8 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
         })?;
     }
     let mut scenarios = Vec::new();
-    for (path, scenario) in req.scenarios.iter().zip(&loaded) {
-        scenarios.push(measure_loaded(path, scenario, req)?);
+    for (path, (scenario, split)) in req.scenarios.iter().zip(&loaded) {
+        scenarios.push(measure_loaded(path, scenario, *split, req)?);
     }
     let mut overlays = Vec::new();
     for m in &scenarios {
@@ -355,21 +444,53 @@ pub fn run_eval(req: &EvalRequest) -> Result<EvalOutput, EvalError> {
     })
 }
 
+/// Default grid of the paper's edge curves: median sizes.
+pub const DEFAULT_MEDIAN_SIZES: [f64; 2] = [3.0, 5.0];
+/// Default grid of the paper's edge curves: lower edge-intensity bounds.
+pub const DEFAULT_INTENSITY_LO: [f64; 2] = [0.002, 0.005];
+/// Default grid of the paper's edge curves: upper edge-intensity bounds.
+pub const DEFAULT_INTENSITY_HI: [f64; 2] = [0.008, 0.02];
+/// Default grid of the traced outline: the boundary map's variance floor.
+pub const DEFAULT_NOISE_FLOOR: [f64; 1] = [16.0];
+/// Default grid of the traced outline: the cost of a step.
+pub const DEFAULT_JUMP_COST: [f64; 3] = [6.0, 10.0, 16.0];
+/// Default grid of the traced outline: the least gain that earns.
+pub const DEFAULT_MIN_GAIN: [f64; 2] = [0.3, 0.5];
+
+/// The grid's values as given on the command line; `None` takes the
+/// default. Only the values of the base configuration's outline mode may be
+/// given ([`crate::tune::TunedParams`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TuneGrid {
+    /// Median sizes (`outline = "curves"`).
+    pub median_sizes: Option<Vec<f64>>,
+    /// Lower edge-intensity bounds (`outline = "curves"`).
+    pub intensity_lo: Option<Vec<f64>>,
+    /// Upper edge-intensity bounds (`outline = "curves"`).
+    pub intensity_hi: Option<Vec<f64>>,
+    /// Variance floors (`outline = "path"`).
+    pub noise_floor: Option<Vec<f64>>,
+    /// Step costs (`outline = "path"`).
+    pub jump_cost: Option<Vec<f64>>,
+    /// Least gains (`outline = "path"`).
+    pub min_gain: Option<Vec<f64>>,
+}
+
 /// What `tireeye tune` was asked to do.
 #[derive(Debug, Clone)]
 pub struct TuneRequest {
-    /// A scenario file (rendered into `OUT/dataset`) or a dataset folder.
+    /// A scenario file (its dev split is rendered into `OUT/datasets/`) or
+    /// a dataset folder: the development dataset.
     pub input: PathBuf,
+    /// The test dataset; `None`: the scenario's test split, rendered into
+    /// `OUT/datasets/` (a dataset `input` then needs one).
+    pub test_dataset: Option<PathBuf>,
     /// Output folder.
     pub out: PathBuf,
-    /// Base configuration; the grid varies its intensity range and median size.
+    /// Base configuration; the grid varies its outline mode's parameters.
     pub config: MeasureConfig,
-    /// Lower edge-intensity bounds.
-    pub intensity_lo: Vec<f64>,
-    /// Upper edge-intensity bounds.
-    pub intensity_hi: Vec<f64>,
-    /// Median filter sizes.
-    pub median_sizes: Vec<usize>,
+    /// The grid.
+    pub grid: TuneGrid,
     /// Sequences to render (scenario input only).
     pub sequences: Option<usize>,
     /// Show progress bars.
@@ -379,7 +500,7 @@ pub struct TuneRequest {
 /// What `tireeye tune` produced.
 #[derive(Debug, Clone)]
 pub struct TuneOutput {
-    /// The scored grid.
+    /// The scored grid, with the test comparison.
     pub report: TuneReport,
     /// The best cell's full configuration, if any cell estimated anything.
     pub best_config: Option<MeasureConfig>,
@@ -387,110 +508,248 @@ pub struct TuneOutput {
     pub files: Vec<PathBuf>,
 }
 
-/// The grid's cells (lo < hi) as configurations: median size, then lo,
-/// then hi, each checked ([`MeasureConfig::validate`]). An error names the
-/// first bad value; a grid without a cell is an error.
-fn tune_grid(req: &TuneRequest) -> Result<Vec<MeasureConfig>, EvalError> {
-    // The edge-intensity range steers only the paper's edge curves; the
-    // traced outline does not use the Canny edges (see crate::tune).
-    let grid_base = MeasureConfig {
-        outline: OutlineMode::Curves,
-        ..req.config.clone()
+/// A grid cell: the tuned parameters' values and the configuration with them.
+pub type GridCell = ([f64; 3], MeasureConfig);
+
+/// The grid's cells as (values, configuration), first parameter outermost;
+/// cells [`TunedParams::admits`] leaves out are skipped. An error names the
+/// first bad value, a grid without a cell, or a flag of the other outline
+/// mode (after checking its values).
+pub fn tune_grid(
+    config: &MeasureConfig,
+    grid: &TuneGrid,
+) -> Result<(TunedParams, Vec<GridCell>), EvalError> {
+    let flags = |mode: OutlineMode| match mode {
+        OutlineMode::Curves => [
+            ("--median", &grid.median_sizes, &DEFAULT_MEDIAN_SIZES[..]),
+            (
+                "--intensity-lo",
+                &grid.intensity_lo,
+                &DEFAULT_INTENSITY_LO[..],
+            ),
+            (
+                "--intensity-hi",
+                &grid.intensity_hi,
+                &DEFAULT_INTENSITY_HI[..],
+            ),
+        ],
+        OutlineMode::Path => [
+            ("--noise-floor", &grid.noise_floor, &DEFAULT_NOISE_FLOOR[..]),
+            ("--jump-cost", &grid.jump_cost, &DEFAULT_JUMP_COST[..]),
+            ("--min-gain", &grid.min_gain, &DEFAULT_MIN_GAIN[..]),
+        ],
     };
-    let mut configs = Vec::new();
-    for &median in &req.median_sizes {
-        for &lo in &req.intensity_lo {
-            for &hi in &req.intensity_hi {
-                if lo >= hi {
-                    continue;
+    let cells_for = |config: &MeasureConfig| -> Result<Vec<GridCell>, EvalError> {
+        let params = TunedParams::of(config.outline);
+        let axes = flags(config.outline).map(|(_, v, d)| v.clone().unwrap_or_else(|| d.to_vec()));
+        let mut cells: Vec<GridCell> = Vec::new();
+        for &a in &axes[0] {
+            for &b in &axes[1] {
+                for &c in &axes[2] {
+                    let v = [a, b, c];
+                    if !params.admits(v) || cells.iter().any(|(w, _)| *w == v) {
+                        continue;
+                    }
+                    cells.push((v, params.apply(config, v)?));
                 }
-                let mut config = grid_base.clone();
-                config.intensity_lo = lo;
-                config.intensity_hi = hi;
-                config.median_size = median;
-                config.validate().map_err(|e| {
-                    EvalError::BadArgument(format!(
-                        "tuning grid cell median {median}, intensity [{lo}, {hi}]: {e}"
-                    ))
-                })?;
-                configs.push(config);
             }
         }
+        if cells.is_empty() {
+            return Err(EvalError::BadArgument(
+                "the tuning grid has no cell (with the edge curves: none with intensity lo < hi)"
+                    .into(),
+            ));
+        }
+        Ok(cells)
+    };
+    let params = TunedParams::of(config.outline);
+    for other in [OutlineMode::Curves, OutlineMode::Path] {
+        if other == config.outline {
+            continue;
+        }
+        if let Some((flag, ..)) = flags(other).iter().find(|(_, v, _)| v.is_some()) {
+            cells_for(&MeasureConfig {
+                outline: other,
+                ..config.clone()
+            })?;
+            return Err(EvalError::BadArgument(format!(
+                "{flag} tunes outline = \"{}\", but the configuration measures with outline = \"{}\" \
+                 (tune varies the configured method's own parameters: {}; set outline in --config)",
+                mode_name(other),
+                mode_name(config.outline),
+                params.keys.join(", ")
+            )));
+        }
     }
-    if configs.is_empty() {
-        return Err(EvalError::BadArgument(
-            "the tuning grid has no cell with intensity lo < hi".into(),
-        ));
-    }
-    Ok(configs)
+    Ok((params, cells_for(config)?))
 }
 
-/// Runs `tireeye tune`: one dataset, measured once per grid cell (lo < hi).
-/// The grid and the base configuration are checked before anything is
-/// rendered or measured.
-pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
-    req.config.validate()?;
-    let configs = tune_grid(req)?;
-    let (dataset, truth, name) = if req.input.is_dir() {
-        let truth = read_dataset_truth(&req.input)?;
+/// A dataset ready to measure: folder, truth, scenario name and seed.
+struct TuneDataset {
+    dir: PathBuf,
+    truth: Vec<SequenceTruthFiles>,
+    name: String,
+    seed: Option<u64>,
+}
+
+impl TuneDataset {
+    /// A dataset folder as it is (its seed from the manifest, when it has one).
+    fn existing(dir: &Path) -> Result<Self, EvalError> {
+        let truth = read_dataset_truth(dir)?;
         let name = truth
             .first()
             .map(|t| t.truth.params.scenario.clone())
             .unwrap_or_else(|| "dataset".into());
-        (req.input.clone(), truth, name)
-    } else {
-        let scenario = Scenario::load(&req.input)?;
-        let out = req.out.join("dataset");
-        let (dir, truth, ..) = prepare_dataset(
-            &req.input,
-            &scenario,
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            truth,
+            name,
+            seed: dataset_seed(dir).ok(),
+        })
+    }
+
+    /// The split `choice` of `scenario`, rendered under `out/datasets/`.
+    fn rendered(
+        path: &Path,
+        scenario: &Scenario,
+        choice: SeedChoice,
+        req: &TuneRequest,
+    ) -> Result<Self, EvalError> {
+        let split = resolve_split(scenario, None, Some(choice))?;
+        let p = prepare_dataset(
+            path,
+            scenario,
             None,
-            &out,
+            split,
+            &req.out,
             req.sequences,
             req.progress,
         )?;
-        // prepare_dataset puts it under OUT/dataset/datasets/<name>.
-        (dir, truth, scenario.name().to_owned())
-    };
-    let reference = if req.config.outline == OutlineMode::Curves {
-        None
+        Ok(Self {
+            dir: p.dir,
+            truth: p.truth,
+            name: scenario.name().to_owned(),
+            seed: Some(split.seed),
+        })
+    }
+
+    /// Outcomes of measuring it with `config`.
+    fn measure(
+        &self,
+        config: &MeasureConfig,
+        progress: bool,
+    ) -> Result<Vec<SequenceOutcome>, EvalError> {
+        let (results, _) = measure_for(&self.dir, &self.truth, config, progress)?;
+        join_dataset(&self.name, &self.dir, &self.truth, &results)
+    }
+}
+
+/// Runs `tireeye tune`: every grid cell and the base configuration on the
+/// development dataset, the pick there, then the winner and the base
+/// configuration on the test dataset. The grid, the base configuration and
+/// the datasets' pairing (one scenario, different seeds) are checked before
+/// anything is measured.
+pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
+    req.config.validate()?;
+    let (params, configs) = tune_grid(&req.config, &req.grid)?;
+    let base_values = params.values(&req.config);
+    let (dev, test) = if req.input.is_dir() {
+        let Some(test) = &req.test_dataset else {
+            return Err(EvalError::BadArgument(format!(
+                "tune {}: a dataset folder needs --test-dataset DIR (the same scenario rendered \
+                 with another seed, e.g. `tireeye render --seed S`), or give the scenario file to \
+                 render both splits",
+                req.input.display()
+            )));
+        };
+        (
+            TuneDataset::existing(&req.input)?,
+            TuneDataset::existing(test)?,
+        )
     } else {
-        eprintln!(
-            "tune: the base configuration's traced outline does not use the edge-intensity range; \
-             the grid measures the paper's edge curves (outline = \"curves\"), the base configuration once for comparison"
-        );
-        let (results, _) = measure_for(&dataset, &truth, &req.config, req.progress)?;
-        Some(join_dataset(&name, &dataset, &truth, &results)?)
+        let scenario = Scenario::load(&req.input)?;
+        let test = match &req.test_dataset {
+            Some(t) => TuneDataset::existing(t)?,
+            None => {
+                TuneDataset::rendered(&req.input, &scenario, SeedChoice::Split(Split::Test), req)?
+            }
+        };
+        let dev = TuneDataset::rendered(&req.input, &scenario, SeedChoice::Split(Split::Dev), req)?;
+        (dev, test)
     };
+    if test.name != dev.name {
+        return Err(EvalError::BadArgument(format!(
+            "the test dataset {} holds scenario {:?}, the development dataset scenario {:?}",
+            test.dir.display(),
+            test.name,
+            dev.name
+        )));
+    }
+    let same_seed = match (dev.seed, test.seed) {
+        (Some(a), Some(b)) => a == b,
+        _ => dev.dir == test.dir,
+    };
+    if same_seed {
+        return Err(EvalError::BadArgument(format!(
+            "the test dataset {} has the development dataset's seed{}: the test figures must come \
+             from sequences the grid was not picked on",
+            test.dir.display(),
+            dev.seed.map(|s| format!(" {s}")).unwrap_or_default()
+        )));
+    }
     let mut cells = Vec::new();
-    for config in &configs {
-        let (lo, hi, median) = (config.intensity_lo, config.intensity_hi, config.median_size);
-        eprintln!("tune: median {median}, intensity [{lo}, {hi}]");
-        let (results, _) = measure_for(&dataset, &truth, config, req.progress)?;
-        let outcomes = join_dataset(&name, &dataset, &truth, &results)?;
+    let mut base_dev = None;
+    for (values, config) in &configs {
+        eprintln!("tune (dev): {}", params.label(*values));
+        let outcomes = dev.measure(config, req.progress)?;
+        if *values == base_values {
+            base_dev = Some(outcomes.clone());
+        }
         cells.push(TuneCell {
-            lo,
-            hi,
-            median_size: median as u32,
+            values: *values,
             outcomes,
         });
     }
-    let report = score_in(
-        &cells,
-        OutlineMode::Curves,
-        reference
-            .as_deref()
-            .map(|outcomes| (req.config.outline, outcomes)),
-    )?;
+    let base_dev = match base_dev {
+        Some(o) => o,
+        None => {
+            eprintln!(
+                "tune (dev): the base configuration, {}",
+                params.label(base_values)
+            );
+            dev.measure(&req.config, req.progress)?
+        }
+    };
+    let report = score(params, &cells, (base_values, &base_dev), dev.seed)?;
+    let best_config = report.best.map(|i| configs[i].1.clone());
+    let report = match &best_config {
+        Some(winner) => {
+            eprintln!(
+                "tune (test): the base configuration, {}",
+                params.label(base_values)
+            );
+            let base_test = test.measure(&req.config, req.progress)?;
+            let winner_values = params.values(winner);
+            let winner_test = if winner_values == base_values {
+                base_test.clone()
+            } else {
+                eprintln!("tune (test): the winner, {}", params.label(winner_values));
+                test.measure(winner, req.progress)?
+            };
+            report.with_test(test.seed, &base_test, &winner_test)?
+        }
+        None => report,
+    };
     let mut files = write_tune(&req.out, &report)?;
-    let best_config = report.best.map(|i| configs[i].clone());
-    if let Some(c) = &best_config {
+    if let (Some(c), Some(w)) = (&best_config, report.winner()) {
+        let test_line = report.test_comment().unwrap_or_default();
         let text = format!(
-            "# Best setting of `tireeye tune` on {name}: median {} px, edge intensity [{}, {}].\n\
+            "# Best setting of `tireeye tune` on {} (picked on dev, seed {}): {}.\n{test_line}\
              # A full measure.toml: `tireeye measure --config` reads it.\n{}",
-            c.median_size,
-            c.intensity_lo,
-            c.intensity_hi,
+            dev.name,
+            dev.seed
+                .map_or_else(|| "unknown".to_owned(), |s| s.to_string()),
+            params.label(w.values),
             toml::to_string(c)?
         );
         let path = req.out.join("measure.toml");

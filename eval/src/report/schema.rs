@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::SequenceOutcome;
 use crate::decompose::DecompositionSummary;
-use crate::metrics::ErrorStats;
+use crate::metrics::{ErrorStats, GROSS_ERROR_MM};
+use crate::split::{Split, SplitSeed};
 
 /// `tool` field of report.json.
 pub const TOOL: &str = "tireeye eval";
@@ -45,6 +46,9 @@ pub struct ScenarioRun {
     pub outcomes: Vec<SequenceOutcome>,
     /// Timing of the run.
     pub timing: Timing,
+    /// The split and scenario seed the sequences were rendered with;
+    /// `None` for outcomes that do not come from a rendered scenario.
+    pub split: Option<SplitSeed>,
 }
 
 /// An overlay image for the report (PNG bytes from [`crate::overlay`]).
@@ -83,6 +87,10 @@ pub struct MmMetrics {
     pub loa_low_mm: Option<f64>,
     /// bias + 1.96 sd.
     pub loa_high_mm: Option<f64>,
+    /// Estimates off by more than [`Report::gross_error_mm`] (|e| > 0.5 mm):
+    /// wrong depths rather than imprecise ones; the target is zero.
+    #[serde(default)]
+    pub gross_errors: usize,
 }
 
 impl From<ErrorStats> for MmMetrics {
@@ -99,6 +107,7 @@ impl From<ErrorStats> for MmMetrics {
             max_abs_mm: s.max_abs,
             loa_low_mm: s.loa_low,
             loa_high_mm: s.loa_high,
+            gross_errors: s.gross,
         }
     }
 }
@@ -212,6 +221,13 @@ pub struct CellReport {
 pub struct ScenarioReport {
     /// Scenario name.
     pub name: String,
+    /// The split of the seed in force: `dev` (the scenario's own seed) or
+    /// `test` ([`crate::split`]); `null` when not from a rendered scenario.
+    #[serde(default)]
+    pub split: Option<Split>,
+    /// The scenario seed in force (the dataset manifest's for `--dataset`).
+    #[serde(default)]
+    pub seed: Option<u64>,
     /// Sequences.
     pub sequences: usize,
     /// Sequence-level figures.
@@ -284,8 +300,16 @@ pub struct Report {
     pub tool: String,
     /// Version of the crate that wrote it.
     pub version: String,
+    /// |error| beyond which an estimate counts in `gross_errors`, mm.
+    #[serde(default = "gross_error_mm")]
+    pub gross_error_mm: f64,
     /// Per-scenario figures, in run order.
     pub scenarios: Vec<ScenarioReport>,
+}
+
+/// [`GROSS_ERROR_MM`], the threshold of reports that do not record one.
+fn gross_error_mm() -> f64 {
+    GROSS_ERROR_MM
 }
 
 impl OverlayImage {

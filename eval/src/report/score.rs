@@ -111,6 +111,8 @@ fn scenario_report(run: &ScenarioRun) -> ScenarioReport {
     let paper = paper_figure(&run.name);
     ScenarioReport {
         name: run.name.clone(),
+        split: run.split.map(|s| s.split),
+        seed: run.split.map(|s| s.seed),
         sequences: run.outcomes.len(),
         metrics: sequence_stats(&run.outcomes).into(),
         frame: frame_metrics(&run.outcomes),
@@ -142,6 +144,7 @@ pub fn build_report(runs: &[ScenarioRun]) -> Result<Report, EvalError> {
     Ok(Report {
         tool: TOOL.to_owned(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
+        gross_error_mm: crate::metrics::GROSS_ERROR_MM,
         scenarios: runs.iter().map(scenario_report).collect(),
     })
 }

@@ -14,6 +14,9 @@ use crate::SequenceOutcome;
 /// Sequences shown in the "worst sequences" table.
 pub const WORST_SHOWN: usize = 10;
 
+/// Column heading of the gross-error count ([`crate::metrics::GROSS_ERROR_MM`]).
+const GROSS_HEADER: &str = "|e| > 0.5 mm";
+
 /// "0.071" or "–" for an undefined figure.
 fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "–".to_owned(), |v| format!("{v:.digits$}"))
@@ -24,8 +27,8 @@ fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_owned(), |v| format!("{:.1} %", 100.0 * v))
 }
 
-/// Terminal summary: scenario, sequences, coverage, MAE, P95, bias, beside
-/// the paper's MAE for the setup.
+/// Terminal summary: scenario, split and seed, sequences, coverage, gross
+/// errors, MAE, P95, bias, beside the paper's MAE for the setup.
 pub fn summary_table(report: &Report) -> String {
     let width = report
         .scenarios
@@ -37,10 +40,13 @@ pub fn summary_table(report: &Report) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
+        "{:<width$}  {:>5}  {:>20}  {:>9}  {:>8}  {:>12}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
         "scenario",
+        "split",
+        "seed",
         "sequences",
         "coverage",
+        "|e| > 0.5 mm",
         "MAE mm",
         "P95 mm",
         "bias mm",
@@ -54,10 +60,13 @@ pub fn summary_table(report: &Report) -> String {
         };
         let _ = writeln!(
             t,
-            "{:<width$}  {:>9}  {:>8}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
+            "{:<width$}  {:>5}  {:>20}  {:>9}  {:>8}  {:>12}  {:>8}  {:>8}  {:>9}  {:>12}  {:>16}",
             s.name,
+            s.split.map_or("–", |s| s.name()),
+            s.seed.map_or_else(|| "–".to_owned(), |s| s.to_string()),
             s.sequences,
             pct(s.metrics.coverage),
+            s.metrics.gross_errors,
             fmt(s.metrics.mae_mm, 3),
             fmt(s.metrics.p95_abs_mm, 3),
             fmt(s.metrics.bias_mm, 3),
@@ -84,6 +93,7 @@ fn metric_header(first: &str, count: &str) -> Vec<String> {
         count,
         "estimated",
         "coverage",
+        GROSS_HEADER,
         "MAE mm",
         "RMSE mm",
         "bias mm",
@@ -104,6 +114,7 @@ fn metric_row(name: &str, count: usize, m: &MmMetrics) -> Vec<String> {
         count.to_string(),
         m.estimated.to_string(),
         pct(m.coverage),
+        m.gross_errors.to_string(),
         fmt(m.mae_mm, 3),
         fmt(m.rmse_mm, 3),
         fmt(m.bias_mm, 3),
@@ -120,6 +131,43 @@ fn metric_row(name: &str, count: usize, m: &MmMetrics) -> Vec<String> {
 /// The report's sections as (heading, explanation, table).
 pub(super) fn sections(report: &Report, runs: &[ScenarioRun]) -> Vec<(String, String, Table)> {
     let mut out = Vec::new();
+    let mut split = Table {
+        header: [
+            "scenario",
+            "split",
+            "seed",
+            "sequences",
+            "estimated",
+            "coverage",
+            GROSS_HEADER,
+        ]
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect(),
+        rows: vec![],
+    };
+    for s in &report.scenarios {
+        split.rows.push(vec![
+            s.name.clone(),
+            s.split.map_or("–", |s| s.name()).to_owned(),
+            s.seed.map_or_else(|| "–".to_owned(), |s| s.to_string()),
+            s.sequences.to_string(),
+            s.metrics.estimated.to_string(),
+            pct(s.metrics.coverage),
+            s.metrics.gross_errors.to_string(),
+        ]);
+    }
+    out.push((
+        "Split and gross errors".to_owned(),
+        format!(
+            "dev = the scenario's own seed (what tuning and defaults are chosen on); test = any other \
+             seed (`--split test`: a fixed derivation of the scenario's seed; `--seed S`). Sequences \
+             derive their seeds from (seed, index). Gross errors: estimates with |error| > {} mm, \
+             a wrong depth rather than an imprecise one; the target is 0.",
+            report.gross_error_mm
+        ),
+        split,
+    ));
     let mut summary = Table {
         header: metric_header("scenario", "sequences"),
         rows: vec![],

@@ -36,12 +36,17 @@ fn runs() -> Vec<ScenarioRun> {
             frames_rendered: 40,
             frames_measured: 40,
         },
+        split: Some(crate::split::SplitSeed {
+            split: crate::split::Split::Test,
+            seed: 77,
+        }),
     };
     let mut sweep = ScenarioRun {
         name: "sweep-depth".into(),
         sweep_keys: vec!["depth_mm".into()],
         outcomes: vec![],
         timing: Timing::default(),
+        split: None,
     };
     for (i, (d, e)) in [
         (1.6, Some(0.1)),
@@ -144,12 +149,69 @@ fn json_has_design_fields_and_round_trips() {
 }
 
 #[test]
+fn split_seed_and_gross_errors_are_recorded_in_every_format() {
+    let mut r = runs();
+    // Two gross errors (|e| > 0.5 mm) in the first scenario, one exactly 0.5.
+    let truth = r[0].outcomes[0].true_depth_mm;
+    let n = r[0].outcomes.len() as u32;
+    let first = r[0].name.clone();
+    for (i, e) in [0.7, -0.9, 0.5].into_iter().enumerate() {
+        r[0].outcomes
+            .push(sequence(&first, n + i as u32, truth, Some(truth + e)));
+    }
+    let written = {
+        let dir = tempfile::tempdir().unwrap();
+        let w = crate::report::write_report(dir.path(), &r, &[]).unwrap();
+        let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+                .unwrap();
+        (w, md, html, json)
+    };
+    let (w, md, html, json) = written;
+    let s = &json["scenarios"][0];
+    assert_eq!(s["split"], "test");
+    assert_eq!(s["seed"], 77);
+    assert_eq!(s["gross_errors"], 2);
+    assert_eq!(json["gross_error_mm"], 0.5);
+    // Outcomes not from a rendered scenario record none.
+    assert!(json["scenarios"][2]["split"].is_null() && json["scenarios"][2]["seed"].is_null());
+    let name = &w.report.scenarios[0].name;
+    let row = format!("| {name} | test | 77 | {} |", r[0].outcomes.len());
+    assert!(
+        md.contains("## Split and gross errors") && md.contains(&row),
+        "{md}"
+    );
+    assert!(md.contains("|e\\| > 0.5 mm"), "{md}");
+    assert!(html.contains("<th>|e| &gt; 0.5 mm</th>") && html.contains("<td>test</td><td>77</td>"));
+    let table = summary_table(&w.report);
+    assert!(
+        table.contains("|e| > 0.5 mm") && table.contains(" test "),
+        "{table}"
+    );
+    // Older reports without the fields still read.
+    let mut old = json.clone();
+    old.as_object_mut().unwrap().remove("gross_error_mm");
+    for s in old["scenarios"].as_array_mut().unwrap() {
+        let s = s.as_object_mut().unwrap();
+        s.remove("split");
+        s.remove("seed");
+        s.remove("gross_errors");
+    }
+    let back: Report = serde_json::from_value(old).unwrap();
+    assert_eq!(back.gross_error_mm, 0.5);
+    assert_eq!(back.scenarios[0].metrics.gross_errors, 0);
+}
+
+#[test]
 fn empty_scenario_is_null_not_nan() {
     let run = ScenarioRun {
         name: "setup-ii".into(),
         sweep_keys: vec![],
         outcomes: vec![sequence("setup-ii", 0, 3.2, None)],
         timing: Timing::default(),
+        split: None,
     };
     let r = build_report(std::slice::from_ref(&run)).unwrap();
     let json = serde_json::to_string(&r).unwrap();
