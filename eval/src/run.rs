@@ -653,6 +653,30 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
     req.config.validate()?;
     let (params, configs) = tune_grid(&req.config, &req.grid)?;
     let base_values = params.values(&req.config);
+    // The test dataset must be of the dev dataset's scenario and of
+    // another seed; checked before the dev split is rendered.
+    let check_pair = |name: &str, seed: Option<u64>, dir: Option<&Path>, test: &TuneDataset| {
+        if test.name != name {
+            return Err(EvalError::BadArgument(format!(
+                "the test dataset {} holds scenario {:?}, the development dataset scenario {name:?}",
+                test.dir.display(),
+                test.name,
+            )));
+        }
+        let same_seed = match (seed, test.seed) {
+            (Some(a), Some(b)) => a == b,
+            _ => dir == Some(test.dir.as_path()),
+        };
+        if same_seed {
+            return Err(EvalError::BadArgument(format!(
+                "the test dataset {} has the development dataset's seed{}: the test figures must \
+                 come from sequences the grid was not picked on",
+                test.dir.display(),
+                seed.map(|s| format!(" {s}")).unwrap_or_default()
+            )));
+        }
+        Ok(())
+    };
     let (dev, test) = if req.input.is_dir() {
         let Some(test) = &req.test_dataset else {
             return Err(EvalError::BadArgument(format!(
@@ -662,14 +686,20 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
                 req.input.display()
             )));
         };
-        (
+        let (dev, test) = (
             TuneDataset::existing(&req.input)?,
             TuneDataset::existing(test)?,
-        )
+        );
+        check_pair(&dev.name, dev.seed, Some(&dev.dir), &test)?;
+        (dev, test)
     } else {
         let scenario = Scenario::load(&req.input)?;
         let test = match &req.test_dataset {
-            Some(t) => TuneDataset::existing(t)?,
+            Some(t) => {
+                let test = TuneDataset::existing(t)?;
+                check_pair(scenario.name(), Some(scenario.seed()), None, &test)?;
+                test
+            }
             None => {
                 TuneDataset::rendered(&req.input, &scenario, SeedChoice::Split(Split::Test), req)?
             }
@@ -677,26 +707,6 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
         let dev = TuneDataset::rendered(&req.input, &scenario, SeedChoice::Split(Split::Dev), req)?;
         (dev, test)
     };
-    if test.name != dev.name {
-        return Err(EvalError::BadArgument(format!(
-            "the test dataset {} holds scenario {:?}, the development dataset scenario {:?}",
-            test.dir.display(),
-            test.name,
-            dev.name
-        )));
-    }
-    let same_seed = match (dev.seed, test.seed) {
-        (Some(a), Some(b)) => a == b,
-        _ => dev.dir == test.dir,
-    };
-    if same_seed {
-        return Err(EvalError::BadArgument(format!(
-            "the test dataset {} has the development dataset's seed{}: the test figures must come \
-             from sequences the grid was not picked on",
-            test.dir.display(),
-            dev.seed.map(|s| format!(" {s}")).unwrap_or_default()
-        )));
-    }
     let mut cells = Vec::new();
     let mut base_dev = None;
     for (values, config) in &configs {
@@ -761,4 +771,117 @@ pub fn run_tune(req: &TuneRequest) -> Result<TuneOutput, EvalError> {
         best_config,
         files,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_follows_the_configured_outline_and_refuses_the_other_modes_flags() {
+        let path = MeasureConfig::default();
+        assert_eq!(path.outline, OutlineMode::Path);
+        let (params, cells) = tune_grid(&path, &TuneGrid::default()).unwrap();
+        assert_eq!(params, TunedParams::of(OutlineMode::Path));
+        assert_eq!(cells.len(), 6);
+        // The default grid holds the base configuration's own values.
+        assert!(cells.iter().any(|(v, _)| *v == params.values(&path)));
+        assert!(cells.iter().all(|(v, c)| params.values(c) == *v));
+        let e = tune_grid(
+            &path,
+            &TuneGrid {
+                intensity_lo: Some(vec![0.003]),
+                ..TuneGrid::default()
+            },
+        )
+        .unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        assert!(
+            e.to_string()
+                .contains("--intensity-lo tunes outline = \"curves\""),
+            "{e}"
+        );
+        let curves = MeasureConfig {
+            outline: OutlineMode::Curves,
+            ..MeasureConfig::default()
+        };
+        let (params, cells) = tune_grid(&curves, &TuneGrid::default()).unwrap();
+        assert_eq!(params.keys[0], "median_size");
+        assert_eq!(cells.len(), 8);
+        // lo >= hi cells are left out; none left is an error.
+        let grid = TuneGrid {
+            intensity_lo: Some(vec![0.01, 0.03]),
+            intensity_hi: Some(vec![0.02]),
+            median_sizes: Some(vec![5.0]),
+            ..TuneGrid::default()
+        };
+        assert_eq!(tune_grid(&curves, &grid).unwrap().1.len(), 1);
+        let none = TuneGrid {
+            intensity_lo: Some(vec![0.03]),
+            ..grid
+        };
+        assert!(
+            tune_grid(&curves, &none)
+                .unwrap_err()
+                .to_string()
+                .contains("no cell")
+        );
+        let e = tune_grid(
+            &curves,
+            &TuneGrid {
+                jump_cost: Some(vec![-2.0]),
+                ..TuneGrid::default()
+            },
+        )
+        .unwrap_err();
+        // The other mode's values are checked first, then the flag refused.
+        assert!(e.to_string().contains("outline_jump_cost = -2"), "{e}");
+    }
+
+    #[test]
+    fn a_dataset_split_must_name_the_manifest_seed() {
+        let scenario = Scenario::load(&std::path::PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/fixtures/tiny.toml"
+        )))
+        .unwrap();
+        assert_eq!(
+            resolve_split(&scenario, None, None).unwrap(),
+            SplitSeed::new(2022, 2022)
+        );
+        let t = crate::split::test_seed(2022);
+        assert_eq!(
+            resolve_split(&scenario, None, Some(SeedChoice::Split(Split::Test))).unwrap(),
+            SplitSeed::new(t, 2022)
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let manifest = tireeye_sim::io::dataset::Manifest {
+            format: 1,
+            tool_version: String::new(),
+            scenario_file: String::new(),
+            scenario: serde_json::json!({}),
+            seed: t,
+            sequences: 2,
+            camera_model: String::new(),
+            adapter: String::new(),
+        };
+        std::fs::write(
+            dir.path().join("manifest.json"),
+            serde_json::to_string(&manifest).unwrap(),
+        )
+        .unwrap();
+        let d = Some(dir.path());
+        let got = resolve_split(&scenario, d, None).unwrap();
+        assert_eq!((got.split, got.seed), (Split::Test, t));
+        assert!(resolve_split(&scenario, d, Some(SeedChoice::Split(Split::Test))).is_ok());
+        assert!(resolve_split(&scenario, d, Some(SeedChoice::Fixed(t))).is_ok());
+        let e = resolve_split(&scenario, d, Some(SeedChoice::Split(Split::Dev))).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        assert!(
+            e.to_string()
+                .contains("--split dev asks for seed 2022 of scenario \"tiny\"")
+                && e.to_string().contains(&format!("rendered with seed {t}")),
+            "{e}"
+        );
+    }
 }
