@@ -855,21 +855,7 @@ mod tests {
             SplitSeed::new(t, 2022)
         );
         let dir = tempfile::tempdir().unwrap();
-        let manifest = tireeye_sim::io::dataset::Manifest {
-            format: 1,
-            tool_version: String::new(),
-            scenario_file: String::new(),
-            scenario: serde_json::json!({}),
-            seed: t,
-            sequences: 2,
-            camera_model: String::new(),
-            adapter: String::new(),
-        };
-        std::fs::write(
-            dir.path().join("manifest.json"),
-            serde_json::to_string(&manifest).unwrap(),
-        )
-        .unwrap();
+        crate::split::write_manifest(dir.path(), t);
         let d = Some(dir.path());
         let got = resolve_split(&scenario, d, None).unwrap();
         assert_eq!((got.split, got.seed), (Split::Test, t));

@@ -139,6 +139,23 @@ pub fn dataset_seed(dir: &Path) -> Result<u64, EvalError> {
     Ok(manifest.seed)
 }
 
+/// Writes a `manifest.json` of scenario seed `seed` into `dir` (tests).
+#[cfg(test)]
+pub(crate) fn write_manifest(dir: &Path, seed: u64) {
+    let manifest = Manifest {
+        format: 1,
+        tool_version: String::new(),
+        scenario_file: String::new(),
+        scenario: serde_json::json!({}),
+        seed,
+        sequences: 1,
+        camera_model: String::new(),
+        adapter: String::new(),
+    };
+    let text = serde_json::to_string(&manifest).expect("a manifest serialises");
+    std::fs::write(dir.join("manifest.json"), text).expect("the test folder is writable");
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -191,21 +208,7 @@ mod tests {
         std::fs::write(dir.path().join("manifest.json"), "{\"seed\": 3}").unwrap();
         let e = dataset_seed(dir.path()).unwrap_err();
         assert!(e.to_string().contains("manifest"), "{e}");
-        let manifest = Manifest {
-            format: 1,
-            tool_version: "0".into(),
-            scenario_file: "s.toml".into(),
-            scenario: serde_json::json!({}),
-            seed: 4242,
-            sequences: 1,
-            camera_model: String::new(),
-            adapter: String::new(),
-        };
-        std::fs::write(
-            dir.path().join("manifest.json"),
-            serde_json::to_string(&manifest).unwrap(),
-        )
-        .unwrap();
+        write_manifest(dir.path(), 4242);
         assert_eq!(dataset_seed(dir.path()).unwrap(), 4242);
     }
 }
