@@ -25,7 +25,8 @@
 //! Rule for the best cell ([`pick_best`]): among cells with at least one
 //! estimate, keep those whose coverage is within [`COVERAGE_SLACK`] (5
 //! percentage points) of the highest coverage; of these, the lowest MAE
-//! wins; ties go to the higher coverage, then to the smaller values in the
+//! wins; ties go to the higher coverage, then to the base configuration's
+//! cell (no change without evidence), then to the smaller values in the
 //! parameters' order. Coverage comes first because a cell that estimates
 //! only the easy sequences would otherwise win on MAE.
 
@@ -213,7 +214,7 @@ pub fn score(
     }
     Ok(TuneReport {
         params,
-        best: pick_best(&scored),
+        best: pick_best(&scored, Some(base.0)),
         cells: scored,
         dev_seed,
         base: CellScore {
@@ -224,8 +225,9 @@ pub fn score(
     })
 }
 
-/// Applies the rule of the module doc.
-pub fn pick_best(cells: &[CellScore]) -> Option<usize> {
+/// Applies the rule of the module doc; `base` holds the base
+/// configuration's values, which win a tie when a cell has them.
+pub fn pick_best(cells: &[CellScore], base: Option<[f64; 3]>) -> Option<usize> {
     let best_coverage = cells
         .iter()
         .filter(|c| c.stats.mae.is_some())
@@ -242,6 +244,10 @@ pub fn pick_best(cells: &[CellScore]) -> Option<usize> {
             mae(a)
                 .total_cmp(&mae(b))
                 .then(cov(b).total_cmp(&cov(a)))
+                .then_with(|| {
+                    let is_base = |c: &CellScore| Some(c.values) == base;
+                    is_base(b).cmp(&is_base(a))
+                })
                 .then_with(|| {
                     a.values
                         .iter()
@@ -382,7 +388,8 @@ impl TuneReport {
         );
         s.push_str(
             "Best cell: among cells within 5 percentage points of the highest coverage, the lowest \
-             dev MAE (ties: higher coverage, then smaller values in the order above).\n\n",
+             dev MAE (ties: higher coverage, then the base configuration's cell, then smaller values \
+             in the order above).\n\n",
         );
         let _ = writeln!(s, "## Winner and base configuration\n");
         let _ = writeln!(
@@ -664,7 +671,7 @@ mod tests {
     }
 
     #[test]
-    fn ties_go_to_coverage_then_smaller_values_in_order() {
+    fn ties_go_to_coverage_then_the_base_then_smaller_values_in_order() {
         let cells = [
             cell(5.0, 0.3, 0.5, 10, &[0.1; 10]),
             cell(5.0, 0.2, 0.5, 10, &[0.1; 10]),
@@ -676,6 +683,14 @@ mod tests {
             cell(3.0, 0.3, 0.5, 10, &[0.1; 10]),
         ];
         assert_eq!(scored(&cells).best, Some(1));
+        // A tie with the base configuration's cell keeps the base.
+        let cells = [
+            cell(3.0, 0.001, 0.008, 10, &[0.1; 10]),
+            cell(5.0, 0.002, 0.008, 10, &[0.1; 10]),
+            cell(5.0, 0.003, 0.008, 10, &[0.2; 10]),
+        ];
+        assert_eq!(scored(&cells).best, Some(1));
+        assert_eq!(pick_best(&scored(&cells).cells, None), Some(0));
     }
 
     #[test]
