@@ -255,7 +255,7 @@ mod tests {
         let block = &wgsl[start..start + wgsl[start..].find(");").unwrap()];
         let pos: Vec<[f64; 2]> = block
             .split("vec2<f32>(")
-            .skip(2)
+            .skip(1)
             .map(|t| {
                 let v: Vec<f64> = t
                     .split(')')
