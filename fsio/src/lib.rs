@@ -32,6 +32,77 @@ pub fn write_new_atomic(path: &Path, bytes: &[u8]) -> io::Result<bool> {
     }
 }
 
+/// A file written piece by piece that appears under its name only when
+/// [`AtomicFile::commit`] is called: the pieces go to a hidden temporary
+/// file beside it, which commit flushes, `fsync`s, renames over the
+/// destination and makes durable like [`write_atomic`]. Dropped without a
+/// commit (an error, a panic), the temporary file is removed and the
+/// destination is left as it was. For files too long to hold in memory
+/// first (a long sequence's `frames.jsonl`).
+#[derive(Debug)]
+pub struct AtomicFile {
+    path: std::path::PathBuf,
+    writer: BufWriter<tempfile::NamedTempFile>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path` (its folder must exist).
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let tmp = temp_beside(path)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: BufWriter::new(tmp),
+        })
+    }
+
+    /// Puts the file in place, durably.
+    pub fn commit(self) -> io::Result<()> {
+        let tmp = self.writer.into_inner().map_err(|e| e.into_error())?;
+        tmp.as_file().sync_all()?;
+        tmp.persist(&self.path).map_err(|e| e.error)?;
+        sync_dir(parent_dir(&self.path))
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.writer.write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.writer.flush()
+    }
+}
+
+/// Removes the temporary files an interrupted writer left in `dir` (hidden
+/// `.NAME.XXXXXX.tmp` files, not in subfolders) and returns how many. A
+/// resumed run calls it before writing into a folder again.
+pub fn remove_stray_temps(dir: &Path) -> io::Result<usize> {
+    let mut removed = 0;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with('.') && name.ends_with(TEMP_SUFFIX) && entry.file_type()?.is_file() {
+            fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// A hidden temporary file `.NAME.XXXXXX.tmp` beside `path`.
+fn temp_beside(path: &Path) -> io::Result<tempfile::NamedTempFile> {
+    let prefix = format!(
+        ".{}.",
+        path.file_name().unwrap_or_default().to_string_lossy()
+    );
+    tempfile::Builder::new()
+        .prefix(&prefix)
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(parent_dir(path))
+}
+
 /// Writes through `fill` into a temporary file beside `path`, then flushes,
 /// `fsync`s and renames it over `path` and `fsync`s the folder. The writer
 /// is buffered and seekable (for encoders that patch headers). On any error
@@ -53,14 +124,7 @@ fn filled_temp<E: From<io::Error>>(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<&File>) -> Result<(), E>,
 ) -> Result<tempfile::NamedTempFile, E> {
-    let prefix = format!(
-        ".{}.",
-        path.file_name().unwrap_or_default().to_string_lossy()
-    );
-    let tmp = tempfile::Builder::new()
-        .prefix(&prefix)
-        .suffix(TEMP_SUFFIX)
-        .tempfile_in(parent_dir(path))?;
+    let tmp = temp_beside(path)?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         fill(&mut w)?;
@@ -200,6 +264,46 @@ mod tests {
         let winner = wins.iter().position(|w| *w).unwrap() as u8;
         assert_eq!(fs::read(&p).unwrap(), [b'0' + winner]);
         assert_eq!(names(dir.path()), ["m.json"]);
+    }
+
+    #[test]
+    fn atomic_file_appears_only_on_commit() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("frames.jsonl");
+        write_atomic(&p, b"old\n").unwrap();
+        let mut f = AtomicFile::create(&p).unwrap();
+        for i in 0..1000 {
+            writeln!(f, "line {i}").unwrap();
+        }
+        assert_eq!(fs::read(&p).unwrap(), b"old\n", "not before the commit");
+        f.commit().unwrap();
+        let text = fs::read_to_string(&p).unwrap();
+        assert_eq!(text.lines().count(), 1000);
+        assert_eq!(text.lines().last(), Some("line 999"));
+        assert_eq!(names(dir.path()), ["frames.jsonl"]);
+
+        let mut dropped = AtomicFile::create(&p).unwrap();
+        writeln!(dropped, "half").unwrap();
+        drop(dropped);
+        assert_eq!(
+            fs::read_to_string(&p).unwrap(),
+            text,
+            "a dropped file changes nothing"
+        );
+        assert_eq!(names(dir.path()), ["frames.jsonl"]);
+    }
+
+    #[test]
+    fn stray_temps_of_an_interrupted_writer_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let kept = dir.path().join("frames.jsonl");
+        write_atomic(&kept, b"x").unwrap();
+        let interrupted = AtomicFile::create(&dir.path().join("other.jsonl")).unwrap();
+        std::mem::forget(interrupted); // as a killed process leaves it
+        fs::write(dir.path().join("plain.tmp"), b"not ours").unwrap();
+        assert_eq!(names(dir.path()).len(), 3);
+        assert_eq!(remove_stray_temps(dir.path()).unwrap(), 1);
+        assert_eq!(names(dir.path()), ["frames.jsonl", "plain.tmp"]);
     }
 
     #[test]

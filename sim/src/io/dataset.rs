@@ -31,13 +31,17 @@
 
 use std::collections::VecDeque;
 use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, mpsc};
 use std::thread;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use tireeye_fsio::{rename_durable, write_atomic, write_atomic_with, write_new_atomic};
+use tireeye_fsio::{
+    AtomicFile, remove_stray_temps, rename_durable, write_atomic, write_atomic_with,
+    write_new_atomic,
+};
 
 use super::shard::Shard;
 
@@ -322,8 +326,11 @@ fn render_sequence(
         if wanted {
             let d = partial.join(sub);
             fs::create_dir_all(&d).map_err(io_err(&d))?;
+            remove_stray_temps(&d).map_err(io_err(&d))?;
         }
     }
+    // What an interrupted run was writing when it stopped.
+    remove_stray_temps(&partial).map_err(io_err(&partial))?;
 
     let model = SceneModel::new(params)?;
     renderer.load_sequence(&sequence_scene(&model)?)?;
@@ -343,7 +350,10 @@ fn render_sequence(
         Ok(())
     });
 
-    let mut lines = String::new();
+    // One line per frame, streamed to disk so memory stays flat over long
+    // sequences; the file appears only when every line is in.
+    let jsonl_path = partial.join("frames.jsonl");
+    let mut lines = AtomicFile::create(&jsonl_path).map_err(io_err(&jsonl_path))?;
     let mut in_flight: VecDeque<WriteJob> = VecDeque::new();
     let mut outstanding = 0;
     let mut rendered = 0;
@@ -354,8 +364,7 @@ fn render_sequence(
                 path: partial.clone(),
                 message: e.to_string(),
             })?;
-            lines.push_str(&line);
-            lines.push('\n');
+            writeln!(lines, "{line}").map_err(io_err(&jsonl_path))?;
             let stem = frame_stem(f);
             let image = partial.join("frames").join(format!("{stem}.{ext}"));
             let mask = opts
@@ -417,8 +426,7 @@ fn render_sequence(
         })?;
     let p = partial.join("truth.json");
     write_atomic(&p, &truth).map_err(io_err(&p))?;
-    let p = partial.join("frames.jsonl");
-    write_atomic(&p, lines.as_bytes()).map_err(io_err(&p))?;
+    lines.commit().map_err(io_err(&jsonl_path))?;
     let calibration =
         serde_json::to_vec_pretty(&model.calibration().0).map_err(|e| SimError::Dataset {
             path: partial.clone(),
