@@ -109,7 +109,7 @@ fn bench(c: &mut Criterion) {
     // `g` holds only strengths after the fused Sobel+NMS: the search reads
     // its gradients on demand.
     group.bench_function("groove", |b| {
-        b.iter(|| locate(black_box(&curves), &SobelAt(&smooth), gp))
+        b.iter(|| locate(black_box(&curves), &SobelAt(&smooth), &img, gp))
     });
     // The traced outline (the default `outline = "path"`): its map (of
     // the smoothed frame, `outline_map_smoothing = "full"`), the trace of
@@ -125,13 +125,14 @@ fn bench(c: &mut Criterion) {
         b.iter(|| trace_both(black_box(&map), op))
     });
     group.bench_function("groove_traced", |b| {
-        b.iter(|| locate_traced(black_box(&smooth), |_, _| SobelAt(&smooth), gp, op))
+        b.iter(|| locate_traced(black_box(&smooth), &img, |_, _| SobelAt(&smooth), gp, op))
     });
     let smoothing = cfg.smoothing();
     group.bench_function("groove_traced_band", |b| {
         b.iter(|| {
             locate_traced(
                 black_box(&img),
+                &img,
                 |path, reach| SmoothedBand::around(&img, smoothing, path, reach),
                 gp,
                 op,

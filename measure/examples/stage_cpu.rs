@@ -251,11 +251,13 @@ fn main() {
         "trace" => drop(black_box(trace_both(&map, op))),
         "outline" => drop(black_box(locate_traced(
             &smooth,
+            &img,
             |_, _| SobelAt(&smooth),
             gp,
             op,
         ))),
         "outline_band" => drop(black_box(locate_traced(
+            &img,
             &img,
             |path, reach| SmoothedBand::around(&img, cfg.smoothing(), path, reach),
             gp,

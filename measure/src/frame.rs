@@ -262,12 +262,13 @@ impl Measurer {
                     config.min_curve_px,
                 );
                 m.curves = Some(curves.lengths.len());
-                locate(&curves, &SobelAt(smoothed), params)
+                locate(&curves, &SobelAt(smoothed), image, params)
             }
             // The fused Sobel keeps only the strengths: gradients at the
             // pixels the search reads are computed there.
             OutlineMode::Path if whole => locate_traced_in(
                 map_image,
+                image,
                 |_, _| SobelAt(smoothed),
                 params,
                 outline,
@@ -275,6 +276,7 @@ impl Measurer {
             ),
             OutlineMode::Path => locate_traced_in(
                 map_image,
+                image,
                 |path, reach| SmoothedBand::around(image, smoothing, path, reach),
                 params,
                 outline,

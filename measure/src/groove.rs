@@ -9,10 +9,11 @@
 //! Steps:
 //! 1. Outline points: among the kept curve pixels, those of a near-horizontal
 //!    edge (`|gy| ≥ 2|gx|`, within ~27° of horizontal) whose dark side is
-//!    the tire side; per column the strongest one, refined to sub-pixel by
-//!    a parabola through the strengths of the rows above and below. The
-//!    tire side is the dark side of the majority of such pixels (weighted
-//!    by strength); when no groove is found that way the other side is tried.
+//!    the tire side; per column the strongest one, placed sub-pixel by the
+//!    step's area on the raw frame ([`crate::edge`]; or by a parabola
+//!    through the strengths of the rows above and below). The tire side
+//!    is the dark side of the majority of such pixels (weighted by
+//!    strength); when no groove is found that way the other side is tried.
 //! 2. Tread envelope: a morphological opening of the outline's depth
 //!    profile (into the tire positive) with a flat window of
 //!    `max_groove_width_px` columns. It removes notches narrower than the
@@ -29,7 +30,8 @@
 //!    are tried deepest (median depth) first; one that touches the image's
 //!    left or right side is cut off.
 //! 4. Fits: the tread over the ribs adjoining the groove — tread columns
-//!    outward from each wall, up to `tread_flank_widths` × the width or the
+//!    outward from each wall, past `tread_wall_margin_frac` × the width
+//!    (the rib's rounded edge) up to `tread_flank_widths` × the width or the
 //!    next run of `min_groove_width_px` non-tread columns (next groove,
 //!    lateral groove) — both sides together, as a line (the paper's chord)
 //!    or as a parabola taken as its tangent at the groove centre
@@ -47,10 +49,11 @@
 use serde::{Deserialize, Serialize};
 
 use crate::curves::Curves;
+use crate::edge::{EdgeParams, StepEdge};
 use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::gradient::subpixel_y;
 use crate::image::GrayImage;
-use crate::outline::refine::{OutlinePoint, refine_on_gradients};
+use crate::outline::refine::{OutlinePoint, refine_on_gradients, subpixel_row};
 use crate::outline::{BoundaryMap, OutlineParams, Polarity, TraceBuffers, Traced, trace_both_in};
 
 // The groove search's inputs, also at this path for its callers.
@@ -118,6 +121,9 @@ pub struct GrooveParams {
     pub min_width_px: usize,
     /// Fraction of the width left out of the floor fit beside each wall.
     pub wall_margin_frac: f64,
+    /// Fraction of the width left out of the tread fit beside each wall
+    /// (the ribs' rounded edges).
+    pub tread_wall_margin_frac: f64,
     /// Outlier distance of the line fits, pixels.
     pub outlier_px: f64,
     /// Widest groove in pixels: the window of the tread envelope.
@@ -126,6 +132,10 @@ pub struct GrooveParams {
     pub flank_widths: f64,
     /// Shape fitted to the adjoining ribs.
     pub tread_model: TreadModel,
+    /// The sub-pixel outline rows: the step's area on the raw frame
+    /// ([`crate::edge`]) with these parameters, or (`None`) the parabola
+    /// through the Sobel strengths either side of the ridge.
+    pub edge: Option<EdgeParams>,
 }
 
 /// Fewest points per side of the tread fit, and in the floor fit.
@@ -138,10 +148,13 @@ const MIN_FLANK_PX: f64 = 20.0;
 /// Locates the groove among the curve pixels: the groove measured first,
 /// then the other candidates of every try. `g` gives the Sobel responses
 /// at the curve pixels: the frame's full [`crate::gradient::Gradients`]
-/// ([`crate::gradient::sobel_into`]) or [`SobelAt`].
+/// ([`crate::gradient::sobel_into`]) or [`SobelAt`]; `raw` is the frame
+/// before smoothing, which the area estimate of the sub-pixel rows reads
+/// (`p.edge`).
 pub fn locate(
     curves: &Curves,
     g: &impl GradientAt,
+    raw: &GrayImage,
     p: GrooveParams,
 ) -> Result<Vec<Groove>, GrooveFailure> {
     let (w, _) = g.size();
@@ -149,7 +162,8 @@ pub fn locate(
         return Err(GrooveFailure::NotFound);
     }
     // Column outlines for both dark sides: [tire below (gy < 0), tire above (gy > 0)].
-    let mut cols: [Vec<Option<OutlinePoint>>; 2] = [vec![None; w], vec![None; w]];
+    // The strongest pixel per column and side: (row, strength).
+    let mut best: [Vec<Option<(usize, u32)>>; 2] = [vec![None; w], vec![None; w]];
     let mut votes = [0u64; 2];
     for &pi in &curves.pixels {
         let i = pi as usize;
@@ -161,13 +175,27 @@ pub fn locate(
         let side = usize::from(gy > 0);
         let m = g.mag2(x, y);
         votes[side] += u64::from(m).isqrt();
-        if cols[side][x].is_none_or(|o| m > o.strength) {
-            cols[side][x] = Some(OutlinePoint {
-                y: subpixel_y(g, x, y),
-                strength: m,
-            });
+        if best[side][x].is_none_or(|(_, s)| m > s) {
+            best[side][x] = Some((y, m));
         }
     }
+    let step = p.edge.map(StepEdge::new);
+    let edge = step
+        .as_ref()
+        .filter(|_| (raw.width(), raw.height()) == g.size())
+        .map(|e| (raw, e));
+    // Side 0 is the tire below (gy < 0): brighter above.
+    let cols = [0, 1].map(|side| {
+        best[side]
+            .iter()
+            .enumerate()
+            .map(|(x, b)| {
+                b.map(|(y, _)| OutlinePoint {
+                    y: subpixel_row(edge, x, y, side == 0, || subpixel_y(g, x, y)),
+                })
+            })
+            .collect::<Vec<_>>()
+    });
     let first = if votes[0] >= votes[1] { 0 } else { 1 };
     let road = |side: usize| {
         if side == 0 {
@@ -219,14 +247,17 @@ fn all_grooves<'a>(
 /// ([`plan_refinement`] lists them) — [`SobelAt`] on the frame smoothed
 /// whole, or a [`crate::band::SmoothedBand`] that smooths only those rows.
 /// The boundary map is built on `image` as given (the raw frame: its box
-/// statistics need no smoothing).
+/// statistics need no smoothing; or the frame smoothed); `raw` is the
+/// frame before smoothing, which the area estimate of the sub-pixel rows
+/// reads (`p.edge`).
 pub fn locate_traced<G: GradientAt>(
     image: &GrayImage,
+    raw: &GrayImage,
     gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
 ) -> Result<Vec<Groove>, GrooveFailure> {
-    locate_traced_in(image, gradients, p, op, &mut OutlineBuffers::default())
+    locate_traced_in(image, raw, gradients, p, op, &mut OutlineBuffers::default())
 }
 
 /// The boundary map and the trace's arrays of [`locate_traced`], kept
@@ -242,6 +273,7 @@ pub(crate) struct OutlineBuffers {
 /// [`locate_traced`] in `buffers`.
 pub(crate) fn locate_traced_in<G: GradientAt>(
     image: &GrayImage,
+    raw: &GrayImage,
     mut gradients: impl FnMut(&Traced, usize) -> G,
     p: GrooveParams,
     op: OutlineParams,
@@ -261,12 +293,20 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
     // Every path is refined (the later ones' grooves are the frame's
     // alternatives), best score first.
     let mut refined = Vec::with_capacity(traced.len());
+    let step = p.edge.map(StepEdge::new);
+    let edge = step
+        .as_ref()
+        .filter(|_| raw.width() == image.width() && raw.height() == image.height())
+        .map(|e| (raw, e));
     for (polarity, path) in &traced {
         let g = gradients(path, reach);
         if g.size() != (image.width(), image.height()) {
             return Err(GrooveFailure::NotFound);
         }
-        refined.push((*polarity, refine_on_gradients(path, &g, *polarity, reach)));
+        refined.push((
+            *polarity,
+            refine_on_gradients(path, &g, *polarity, reach, edge),
+        ));
     }
     let tries = refined.iter().flat_map(|(polarity, cols)| {
         let sides = match polarity {
@@ -380,6 +420,7 @@ fn locate_side(
     let measure = |c: &Cand| -> Option<Groove> {
         let width = c.right - c.left;
         let flank = (p.flank_widths * width).max(MIN_FLANK_PX);
+        let rib_edge = p.tread_wall_margin_frac * width;
         let stop_run = p.min_width_px.max(1);
         // The ribs adjoining the groove: tread columns outward from each wall,
         // up to `flank` pixels or the next non-tread run of `stop_run` columns
@@ -393,7 +434,7 @@ fn locate_side(
                 }
                 if class[x] == Class::Tread {
                     gap = 0;
-                    if let Some(o) = col[x] {
+                    if let Some(o) = col[x].filter(|_| (x as f64 - wall as f64).abs() >= rib_edge) {
                         pts.push((x as f64, o.y));
                     }
                 } else {
@@ -560,6 +601,59 @@ mod tests {
             prop_assert_eq!(sliding_extremum(&v, r, false), naive(&v, r, false));
             prop_assert_eq!(sliding_extremum(&v, r, true), naive(&v, r, true));
         }
+    }
+
+    /// A flat tread at row 100 (road at the top), a groove 60 columns
+    /// wide and 30 deep, and rib edges that round down into the tire by up
+    /// to `round_px` over the `round_cols` columns beside each wall.
+    fn rounded_rib_outline(round_px: f64, round_cols: f64) -> Vec<Option<OutlinePoint>> {
+        (0..600)
+            .map(|x| {
+                let x = f64::from(x);
+                let d = if x < 270.0 { 270.0 - x } else { x - 329.0 };
+                let y = if (270.0..330.0).contains(&x) {
+                    130.0
+                } else if d <= round_cols {
+                    100.0 + round_px * (1.0 - d / round_cols).powi(2)
+                } else {
+                    100.0
+                };
+                Some(OutlinePoint { y })
+            })
+            .collect()
+    }
+
+    fn params(tread_wall_margin_frac: f64) -> GrooveParams {
+        GrooveParams {
+            min_depth_px: 4.0,
+            min_width_px: 8,
+            wall_margin_frac: 0.15,
+            tread_wall_margin_frac,
+            outlier_px: 1.5,
+            max_width_px: 400,
+            flank_widths: 1.0,
+            tread_model: TreadModel::Parabola,
+            edge: None,
+        }
+    }
+
+    #[test]
+    fn the_tread_fit_leaves_out_the_rounded_rib_edges() {
+        // Rounded by 1.5 px (a tread column: within half the least depth)
+        // over 12 columns, a fifth of the width.
+        let col = rounded_rib_outline(1.5, 12.0);
+        let tread_at_centre = |margin: f64| {
+            let g = locate_side(&col, RoadSide::Top, params(margin)).unwrap()[0];
+            g.tread_line.y_at(g.center_x_px)
+        };
+        let kept = tread_at_centre(0.0);
+        let left_out = tread_at_centre(0.25);
+        assert!(kept > 100.05, "the rounding pulls the tread in: {kept}");
+        assert!((left_out - 100.0).abs() < 1e-6, "{left_out}");
+        // Without rounding the margin changes nothing.
+        let flat = rounded_rib_outline(0.0, 12.0);
+        let g = locate_side(&flat, RoadSide::Top, params(0.25)).unwrap()[0];
+        assert!((g.dp_px - 30.0).abs() < 1e-6, "{}", g.dp_px);
     }
 
     #[test]

@@ -18,6 +18,7 @@ const RANKS: &[(&str, u32)] = &[
     ("fit", 2),
     ("calibration", 2),
     ("exact", 2),
+    ("edge", 2),
     ("smooth", 3),
     ("canny", 3),
     ("adaptive", 4),

@@ -11,6 +11,7 @@ pub mod canny;
 pub mod config;
 pub mod curves;
 pub mod dataset;
+pub mod edge;
 pub mod error;
 pub mod exact;
 pub mod fit;
@@ -28,7 +29,9 @@ pub mod sequence;
 pub mod smooth;
 
 pub use calibration::{Calibration, TireSize};
-pub use config::{MapSmoothing, MeasureConfig, Method, OutlineMode, TreadModel};
+pub use config::{
+    Encoding, MapSmoothing, MeasureConfig, Method, OutlineMode, Subpixel, TreadModel,
+};
 pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_dataset};
 pub use error::MeasureError;
 pub use fit::Line;

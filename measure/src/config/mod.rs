@@ -9,6 +9,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::edge::Encoding;
+use crate::edge::MAX_EDGE_ROWS;
 use crate::error::MeasureError;
 pub use crate::groove::TreadModel;
 
@@ -69,6 +71,23 @@ pub enum OutlineMode {
     /// where `curves` finds stones.
     #[default]
     Path,
+}
+
+/// How each column's outline point is placed between pixel rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Subpixel {
+    /// The area under the step's intensity profile in linear light on the
+    /// raw frame ([`crate::edge`]): exact on an anti-aliased or blurred
+    /// step. Default: on the setup-I dev frames frame dp MAE 0.126 →
+    /// see the crate README.
+    #[default]
+    Area,
+    /// The vertex of the parabola through the Sobel strengths of the
+    /// smoothed frame at the ridge row and either side: biased toward the
+    /// darker side on sRGB frames (about 0.1 px on setup I) and between
+    /// pixel centres.
+    Parabola,
 }
 
 /// All parameters of the TireEye method.
@@ -175,9 +194,27 @@ pub struct MeasureConfig {
     /// Columns within this fraction of the groove width next to each wall
     /// are left out of the floor fit (wall fillets, corner blur).
     pub wall_margin_frac: f64,
+    /// Columns within this fraction of the groove width next to each wall
+    /// are left out of the tread fit: the ribs' edges round down into the
+    /// groove (on the setup-I dev frames up to about a quarter of the width
+    /// past the wall at mid-depth), which pulls a tread fit that reaches
+    /// them into the tire.
+    pub tread_wall_margin_frac: f64,
     /// Residual in pixels beyond which an edge point is an outlier in the
     /// robust line fits.
     pub fit_outlier_px: f64,
+    /// How each column's outline point is placed sub-pixel: `"area"` or
+    /// `"parabola"`.
+    pub subpixel: Subpixel,
+    /// The frames' transfer function, which `subpixel = "area"` decodes
+    /// to light: `"srgb"` or `"linear"`.
+    pub subpixel_encoding: Encoding,
+    /// Rows summed either side of the ridge row by `subpixel = "area"`
+    /// (the window holds the blurred step). Default 3.
+    pub subpixel_half_window_px: usize,
+    /// Rows beyond each end of that window whose median is the side's
+    /// level. Default 3.
+    pub subpixel_level_px: usize,
     /// TWI detection: a frame is a TWI frame when its dp is below
     /// `(1 − twi_drop_frac)` × the median dp of its neighbours.
     pub twi_drop_frac: f64,
@@ -286,7 +323,12 @@ impl Default for MeasureConfig {
             tread_flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
+            tread_wall_margin_frac: 0.25,
             fit_outlier_px: 1.5,
+            subpixel: Subpixel::Area,
+            subpixel_encoding: Encoding::Srgb,
+            subpixel_half_window_px: 3,
+            subpixel_level_px: 3,
             twi_drop_frac: 0.1,
             twi_baseline_half_window: 15,
             twi_adjacent_frames: 3,
@@ -314,10 +356,16 @@ impl MeasureConfig {
             min_depth_px: self.min_groove_depth_px,
             min_width_px: self.min_groove_width_px,
             wall_margin_frac: self.wall_margin_frac,
+            tread_wall_margin_frac: self.tread_wall_margin_frac,
             outlier_px: self.fit_outlier_px,
             max_width_px: self.max_groove_width_px,
             flank_widths: self.tread_flank_widths,
             tread_model: self.tread_model,
+            edge: (self.subpixel == Subpixel::Area).then_some(crate::edge::EdgeParams {
+                half_window_px: self.subpixel_half_window_px,
+                level_px: self.subpixel_level_px,
+                encoding: self.subpixel_encoding,
+            }),
         }
     }
 
@@ -403,7 +451,13 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 21] = [
+        let reals: [(&'static str, f64, Bound, Bound); 22] = [
+            (
+                "tread_wall_margin_frac",
+                self.tread_wall_margin_frac,
+                Incl(0.0),
+                Incl(10.0),
+            ),
             ("gaussian_sigma", self.gaussian_sigma, Incl(0.0), Incl(10.0)),
             ("low_high_ratio", self.low_high_ratio, Excl(0.0), Incl(1.0)),
             (
@@ -522,7 +576,19 @@ impl MeasureConfig {
                 return bad(key, value.to_string(), &expected);
             }
         }
-        let counts: [(&'static str, usize, usize, usize); 13] = [
+        let counts: [(&'static str, usize, usize, usize); 15] = [
+            (
+                "subpixel_half_window_px",
+                self.subpixel_half_window_px,
+                1,
+                MAX_EDGE_ROWS,
+            ),
+            (
+                "subpixel_level_px",
+                self.subpixel_level_px,
+                1,
+                MAX_EDGE_ROWS,
+            ),
             ("max_tries", self.max_tries as usize, 1, MAX_TRIES),
             ("gap_px", self.gap_px, 0, MAX_PX),
             ("min_curve_px", self.min_curve_px, 0, MAX_PX),

@@ -4,13 +4,14 @@
 //! [`crate::band::SmoothedBand`] smooths only the rows it needs.
 
 use super::{OutlineParams, Polarity, Traced};
+use crate::edge::StepEdge;
 use crate::gradient::{GradientAt, subpixel_from};
+use crate::image::GrayImage;
 
-/// A column's outline point: sub-pixel row and Sobel strength `gx² + gy²`.
+/// A column's outline point: its sub-pixel row.
 #[derive(Clone, Copy)]
 pub(crate) struct OutlinePoint {
     pub(crate) y: f64,
-    pub(crate) strength: u32,
 }
 
 /// Rows either side of the traced path that the refinement searches.
@@ -63,14 +64,18 @@ pub fn plan_refinement(
 /// Per column, the Sobel ridge of the traced boundary: within `reach` rows
 /// of the path row, the local maxima along the column of the
 /// near-horizontal Sobel response with the polarity's sign; of those at least half as strong as the strongest, the one
-/// nearest the path, sub-pixel. `None` where there is none (groove walls,
-/// no path). Nearest rather than strongest: a stone touching the outline
-/// is a stronger edge than the outline next to it.
+/// nearest the path. `None` where there is none (groove walls, no path).
+/// Nearest rather than strongest: a stone touching the outline is a
+/// stronger edge than the outline next to it. Sub-pixel: with `edge`
+/// (the raw frame and the area estimator), the step's area position in
+/// that column ([`crate::edge`]), else (or where it finds no step) the
+/// parabola through the strengths either side of the ridge.
 pub(crate) fn refine_on_gradients(
     traced: &Traced,
     g: &impl GradientAt,
     polarity: Polarity,
     reach: usize,
+    edge: Option<(&GrayImage, &StepEdge)>,
 ) -> Vec<Option<OutlinePoint>> {
     let (w, h) = g.size();
     // gy = below − above: negative where it is darker below.
@@ -145,10 +150,24 @@ pub(crate) fn refine_on_gradients(
             // Ridge rows are interior (ridge_rows), so the strengths either
             // side are those subpixel_y reads.
             let (y, _, m) = best?;
+            let brighter_above = polarity == Polarity::BrighterAbove;
             Some(OutlinePoint {
-                y: subpixel_from(y, m),
-                strength: m[1],
+                y: subpixel_row(edge, x, y, brighter_above, || subpixel_from(y, m)),
             })
         })
         .collect()
+}
+
+/// Sub-pixel row of the outline in column `x` at ridge row `y`: the area
+/// estimate of `edge` on its raw frame, or `fallback()` (the parabola)
+/// without one or where it finds no step.
+pub(crate) fn subpixel_row(
+    edge: Option<(&GrayImage, &StepEdge)>,
+    x: usize,
+    y: usize,
+    brighter_above: bool,
+    fallback: impl FnOnce() -> f64,
+) -> f64 {
+    edge.and_then(|(raw, e)| e.row(raw, x, y, brighter_above))
+        .unwrap_or_else(fallback)
 }
