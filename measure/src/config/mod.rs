@@ -79,8 +79,9 @@ pub enum OutlineMode {
 pub enum Subpixel {
     /// The area under the step's intensity profile in linear light on the
     /// raw frame ([`crate::edge`]): exact on an anti-aliased or blurred
-    /// step. Default: on the setup-I dev frames frame dp MAE 0.126 →
-    /// see the crate README.
+    /// step. Default: on the setup-I dev frames the floor line's bias
+    /// +0.071 → −0.007 px, the tread's +0.146 → +0.068 px (the same fits;
+    /// the crate README's accuracy table).
     #[default]
     Area,
     /// The vertex of the parabola through the Sobel strengths of the
@@ -185,9 +186,13 @@ pub struct MeasureConfig {
     pub max_groove_width_px: usize,
     /// The tread line is fitted over the ribs adjoining the groove, at most
     /// this many groove widths outward from each wall (less where the next
-    /// groove or lateral feature comes first). Default 1.0: the outline is
-    /// curved (crown drop, perspective), so a short chord evaluated at the
-    /// groove centre stays close to it; see the crate README.
+    /// groove or lateral feature comes first). Default 3.0 (with the
+    /// parabola tangent; in practice the rib up to the next groove): on
+    /// the setup-I dev frames tread-line error MAE 0.024 px against 0.056
+    /// with 1.0 (more columns average the 4× MSAA coverage steps and the
+    /// sipes), and on setup-II dev the median |error| 0.059 px against
+    /// 0.12. With `tread_model = "line"` a short chord stays closer to a
+    /// curved outline; see the crate README.
     pub tread_flank_widths: f64,
     /// Shape fitted to the adjoining ribs: `"line"` or `"parabola"`.
     pub tread_model: TreadModel,
@@ -210,10 +215,13 @@ pub struct MeasureConfig {
     /// to light: `"srgb"` or `"linear"`.
     pub subpixel_encoding: Encoding,
     /// Rows summed either side of the ridge row by `subpixel = "area"`
-    /// (the window holds the blurred step). Default 3.
+    /// (the window must hold the blurred step: 2 holds a blur σ up to
+    /// about 0.7 px). Default 2: on the setup-II dev frames (textured road
+    /// beside sharp steps) frame dp median |error| 0.093 px against 0.110
+    /// with 3; the same on setup I.
     pub subpixel_half_window_px: usize,
     /// Rows beyond each end of that window whose median is the side's
-    /// level. Default 3.
+    /// level. Default 2.
     pub subpixel_level_px: usize,
     /// TWI detection: a frame is a TWI frame when its dp is below
     /// `(1 − twi_drop_frac)` × the median dp of its neighbours.
@@ -320,15 +328,15 @@ impl Default for MeasureConfig {
             min_groove_depth_px: 4.0,
             min_groove_width_px: 8,
             max_groove_width_px: 400,
-            tread_flank_widths: 1.0,
+            tread_flank_widths: 3.0,
             tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
             tread_wall_margin_frac: 0.25,
             fit_outlier_px: 1.5,
             subpixel: Subpixel::Area,
             subpixel_encoding: Encoding::Srgb,
-            subpixel_half_window_px: 3,
-            subpixel_level_px: 3,
+            subpixel_half_window_px: 2,
+            subpixel_level_px: 2,
             twi_drop_frac: 0.1,
             twi_baseline_half_window: 15,
             twi_adjacent_frames: 3,

@@ -117,17 +117,17 @@ impl StepEdge {
         }
         let (lo, hi) = (y - r, y + r);
         let at = |yy: usize| image.data()[yy * w + x];
-        let above = median((lo - l..lo).map(at));
-        let below = median((hi + 1..=hi + l).map(at));
+        let above = self.level((lo - l..lo).map(at));
+        let below = self.level((hi + 1..=hi + l).map(at));
         let step = if brighter_above {
-            i32::from(above) - i32::from(below)
+            above.0 - below.0
         } else {
-            i32::from(below) - i32::from(above)
+            below.0 - above.0
         };
-        if step < i32::from(MIN_STEP_LEVELS) {
+        if step < f32::from(MIN_STEP_LEVELS) {
             return None;
         }
-        let (a, b) = (self.linear[above as usize], self.linear[below as usize]);
+        let (a, b) = (above.1, below.1);
         let inv = 1.0 / (a - b);
         let covered: f32 = (lo..=hi)
             .map(|yy| (self.linear[at(yy) as usize] - b) * inv)
@@ -142,19 +142,27 @@ impl StepEdge {
 /// blurred over more rows than 2·16 + 1 is no sub-pixel edge.
 pub const MAX_EDGE_ROWS: usize = 16;
 
-/// Median of at most [`MAX_EDGE_ROWS`] values (the lower middle one for
-/// an even count; more values than that are not read).
-fn median(values: impl Iterator<Item = u8>) -> u8 {
-    // A handful of values, sorted on the stack (called twice per column).
-    let mut v = [0u8; MAX_EDGE_ROWS];
-    let mut n = 0;
-    for (slot, x) in v.iter_mut().zip(values) {
-        *slot = x;
-        n += 1;
+impl StepEdge {
+    /// The median of at most [`MAX_EDGE_ROWS`] values (more are not
+    /// read), as an 8-bit value and in linear light: for an even count
+    /// the mean of the two middle ones (a lower middle alone would bias
+    /// two-row levels toward the darker value).
+    fn level(&self, values: impl Iterator<Item = u8>) -> (f32, f32) {
+        // A handful of values, sorted on the stack (twice per column).
+        let mut v = [0u8; MAX_EDGE_ROWS];
+        let mut n = 0;
+        for (slot, x) in v.iter_mut().zip(values) {
+            *slot = x;
+            n += 1;
+        }
+        let v = &mut v[..n.max(1)];
+        v.sort_unstable();
+        let (lo, hi) = (v[(v.len() - 1) / 2], v[v.len() / 2]);
+        (
+            0.5 * (f32::from(lo) + f32::from(hi)),
+            0.5 * (self.linear[lo as usize] + self.linear[hi as usize]),
+        )
     }
-    let v = &mut v[..n.max(1)];
-    v.sort_unstable();
-    v[(v.len() - 1) / 2]
 }
 
 #[cfg(test)]
