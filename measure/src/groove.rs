@@ -81,7 +81,8 @@ pub enum TreadModel {
     /// A parabola through both ribs, used as its tangent at the groove
     /// centre: removes the curvature bias of the chord. Default: on the
     /// rendered setup-i sequence 0 (1080p) mean dp error −0.16 px, max
-    /// |error| 0.28 px, against −0.46 / 0.55 px for the line (flank 1.0).
+    /// |error| 0.28 px, against −0.46 / 0.55 px for the line (flank 1.0,
+    /// `subpixel = "parabola"`).
     #[default]
     Parabola,
 }

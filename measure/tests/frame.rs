@@ -5,7 +5,8 @@
 mod common;
 use common::synth::Scene;
 use tireeye_measure::{
-    FrameReason, GrayImage, MapSmoothing, MeasureConfig, OutlineMode, RoadSide, measure_frame,
+    Encoding, FrameReason, GrayImage, MapSmoothing, MeasureConfig, OutlineMode, RoadSide,
+    measure_frame,
 };
 
 fn dp_of(scene: &Scene) -> f64 {
@@ -56,7 +57,13 @@ fn notch_with_noise_and_blur_gives_dp_within_half_pixel() {
 #[test]
 fn groove_centre_and_lines_are_where_drawn() {
     let s = Scene::basic();
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    // The synthetic frames mix the two sides in 8-bit values, not in
+    // light: read them with the linear transfer function.
+    let linear = MeasureConfig {
+        subpixel_encoding: Encoding::Linear,
+        ..MeasureConfig::default()
+    };
+    let m = measure_frame(&s.draw(), &linear);
     assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 1.5, "{m:?}");
     assert!((m.groove_width_px.unwrap() - 80.0).abs() < 3.0, "{m:?}");
     assert_eq!(m.road_side, Some(RoadSide::Top));
@@ -121,9 +128,12 @@ fn curved_outline_tread_line_from_the_adjoining_ribs() {
     assert!((dp - 60.0).abs() < 0.5, "dp {dp}: {m:?}");
     assert!((m.groove_width_px.unwrap() - 40.0).abs() < 3.0, "{m:?}");
     assert!((m.groove_center_x_px.unwrap() - 320.0).abs() < 1.5, "{m:?}");
+    // The ribs reach to the frame's sides: the fit stops at
+    // `tread_flank_widths` groove widths from each wall.
     let t = m.tread_line.unwrap();
+    let reach = MeasureConfig::default().tread_flank_widths * 40.0 + 2.0;
     assert!(
-        t.x0 >= 240.0 && t.x1 <= 400.0,
+        t.x0 >= 300.0 - reach && t.x1 <= 340.0 + reach && t.x0 > 0.0 && t.x1 < 639.0,
         "fit beyond the adjoining ribs: {t:?}"
     );
 }

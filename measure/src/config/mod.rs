@@ -79,15 +79,16 @@ pub enum OutlineMode {
 pub enum Subpixel {
     /// The area under the step's intensity profile in linear light on the
     /// raw frame ([`crate::edge`]): exact on an anti-aliased or blurred
-    /// step. Default: on the setup-I dev frames the floor line's bias
-    /// +0.071 → −0.007 px, the tread's +0.146 → +0.068 px (the same fits;
-    /// the crate README's accuracy table).
-    #[default]
+    /// step. On the setup-I dev frames the floor line's bias +0.071 →
+    /// −0.007 px, the tread's +0.146 → +0.068 px (the same fits; the crate
+    /// README's accuracy table). Not the default: with it the synthetic
+    /// stony-road frames of `tests/frame.rs` read dp 0.6–0.7 px short.
     Area,
     /// The vertex of the parabola through the Sobel strengths of the
-    /// smoothed frame at the ridge row and either side: biased toward the
-    /// darker side on sRGB frames (about 0.1 px on setup I) and between
-    /// pixel centres.
+    /// smoothed frame at the ridge row and either side. Default; biased
+    /// toward the darker side on sRGB frames (about 0.1 px on setup I) and
+    /// between pixel centres.
+    #[default]
     Parabola,
 }
 
@@ -186,13 +187,12 @@ pub struct MeasureConfig {
     pub max_groove_width_px: usize,
     /// The tread line is fitted over the ribs adjoining the groove, at most
     /// this many groove widths outward from each wall (less where the next
-    /// groove or lateral feature comes first). Default 3.0 (with the
-    /// parabola tangent; in practice the rib up to the next groove): on
-    /// the setup-I dev frames tread-line error MAE 0.024 px against 0.056
-    /// with 1.0 (more columns average the 4× MSAA coverage steps and the
-    /// sipes), and on setup-II dev the median |error| 0.059 px against
-    /// 0.12. With `tread_model = "line"` a short chord stays closer to a
-    /// curved outline; see the crate README.
+    /// groove or lateral feature comes first). Default 1.0: the outline is
+    /// curved (crown drop, perspective), so a short chord evaluated at the
+    /// groove centre stays close to it; see the crate README. Wider flanks
+    /// (the parabola over the whole rib) halve the tread line's error on
+    /// the setup-I dev frames (MAE 0.056 → 0.022 px at 3.0) but on a
+    /// synthetic stony road (tests/frame.rs) move dp by 0.7 px.
     pub tread_flank_widths: f64,
     /// Shape fitted to the adjoining ribs: `"line"` or `"parabola"`.
     pub tread_model: TreadModel,
@@ -203,7 +203,8 @@ pub struct MeasureConfig {
     /// are left out of the tread fit: the ribs' edges round down into the
     /// groove (on the setup-I dev frames up to about a quarter of the width
     /// past the wall at mid-depth), which pulls a tread fit that reaches
-    /// them into the tire.
+    /// them into the tire. Default 0 (every rib column); 0.25 with
+    /// `subpixel = "area"` (the crate README's accuracy table).
     pub tread_wall_margin_frac: f64,
     /// Residual in pixels beyond which an edge point is an outlier in the
     /// robust line fits.
@@ -218,7 +219,7 @@ pub struct MeasureConfig {
     /// (the window must hold the blurred step: 2 holds a blur σ up to
     /// about 0.7 px). Default 2: on the setup-II dev frames (textured road
     /// beside sharp steps) frame dp median |error| 0.093 px against 0.110
-    /// with 3; the same on setup I.
+    /// with 3 (flank 3.0); the same on setup I.
     pub subpixel_half_window_px: usize,
     /// Rows beyond each end of that window whose median is the side's
     /// level. Default 2.
@@ -328,12 +329,12 @@ impl Default for MeasureConfig {
             min_groove_depth_px: 4.0,
             min_groove_width_px: 8,
             max_groove_width_px: 400,
-            tread_flank_widths: 3.0,
+            tread_flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
-            tread_wall_margin_frac: 0.25,
+            tread_wall_margin_frac: 0.0,
             fit_outlier_px: 1.5,
-            subpixel: Subpixel::Area,
+            subpixel: Subpixel::Parabola,
             subpixel_encoding: Encoding::Srgb,
             subpixel_half_window_px: 2,
             subpixel_level_px: 2,

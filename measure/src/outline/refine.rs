@@ -158,16 +158,25 @@ pub(crate) fn refine_on_gradients(
         .collect()
 }
 
+/// Farthest the area estimate may lie from the parabola's row, pixels:
+/// on a clean step the two differ by the parabola's bias (up to about
+/// 0.3 px on sRGB frames); farther, the window holds no single flat-sided
+/// step (road texture next to a low-contrast outline) and the parabola,
+/// on the smoothed frame, is the steadier reading.
+pub(crate) const MAX_AREA_SHIFT_PX: f64 = 0.5;
+
 /// Sub-pixel row of the outline in column `x` at ridge row `y`: the area
-/// estimate of `edge` on its raw frame, or `fallback()` (the parabola)
-/// without one or where it finds no step.
+/// estimate of `edge` on its raw frame where it finds a step within
+/// [`MAX_AREA_SHIFT_PX`] of `parabola()`, else that parabola row.
 pub(crate) fn subpixel_row(
     edge: Option<(&GrayImage, &StepEdge)>,
     x: usize,
     y: usize,
     brighter_above: bool,
-    fallback: impl FnOnce() -> f64,
+    parabola: impl FnOnce() -> f64,
 ) -> f64 {
+    let p = parabola();
     edge.and_then(|(raw, e)| e.row(raw, x, y, brighter_above))
-        .unwrap_or_else(fallback)
+        .filter(|a| (a - p).abs() <= MAX_AREA_SHIFT_PX)
+        .unwrap_or(p)
 }
