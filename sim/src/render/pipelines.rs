@@ -94,6 +94,38 @@ fn main_pipeline(
     samples: u32,
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> wgpu::RenderPipeline {
+    let depth = wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(true),
+        depth_compare: Some(wgpu::CompareFunction::Greater),
+        stencil: Default::default(),
+        bias: Default::default(),
+    };
+    mesh_pipeline(
+        device,
+        (module, layout),
+        (vs, cull),
+        depth,
+        samples,
+        Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fs),
+            compilation_options: Default::default(),
+            targets,
+        }),
+    )
+}
+
+/// A pipeline drawing the meshes' vertices (`vertex_layout`) with vertex
+/// entry `vs` of `module`: the shadow and main passes'.
+fn mesh_pipeline(
+    device: &wgpu::Device,
+    (module, layout): (&wgpu::ShaderModule, &wgpu::PipelineLayout),
+    (vs, cull): (&str, Option<wgpu::Face>),
+    depth: wgpu::DepthStencilState,
+    samples: u32,
+    fragment: Option<wgpu::FragmentState<'_>>,
+) -> wgpu::RenderPipeline {
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(vs),
         layout: Some(layout),
@@ -108,24 +140,13 @@ fn main_pipeline(
             cull_mode: cull,
             ..Default::default()
         },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Greater),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
+        depth_stencil: Some(depth),
         multisample: wgpu::MultisampleState {
             count: samples,
             mask: !0,
             alpha_to_coverage_enabled: false,
         },
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(fs),
-            compilation_options: Default::default(),
-            targets,
-        }),
+        fragment,
         multiview_mask: None,
         cache: None,
     })
@@ -285,36 +306,25 @@ impl Pipelines {
         let map_pl = layout(&map_layout, "map");
 
         let shadow = |entry: &str, cull: Option<wgpu::Face>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&shadow_pl),
-                vertex: wgpu::VertexState {
-                    module: &scene_module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
+            let depth = wgpu::DepthStencilState {
+                format: SHADOW_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: Default::default(),
+                bias: wgpu::DepthBiasState {
+                    constant: SHADOW_DEPTH_BIAS,
+                    slope_scale: SHADOW_SLOPE_BIAS,
+                    clamp: 0.0,
                 },
-                primitive: wgpu::PrimitiveState {
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: cull,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: SHADOW_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
-                    stencil: Default::default(),
-                    bias: wgpu::DepthBiasState {
-                        constant: SHADOW_DEPTH_BIAS,
-                        slope_scale: SHADOW_SLOPE_BIAS,
-                        clamp: 0.0,
-                    },
-                }),
-                multisample: Default::default(),
-                fragment: None,
-                multiview_mask: None,
-                cache: None,
-            })
+            };
+            mesh_pipeline(
+                device,
+                (&scene_module, &shadow_pl),
+                (entry, cull),
+                depth,
+                1,
+                None,
+            )
         };
         // No face culling: the tire mesh is an open sheet from rim to rim
         // (no wheel), so sun rays entering the bore would leak through
