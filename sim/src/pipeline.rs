@@ -28,7 +28,7 @@ use crate::camera::Intrinsics;
 use crate::effects::motion_blur::{self, SubframeAccumulator};
 use crate::effects::sensor::{self, Developed, Exposure};
 use crate::effects::soiling::Soiling;
-use crate::effects::{self, EffectsParams, defocus};
+use crate::effects::{self, EffectsParams, LinearImage, defocus};
 use crate::error::SimError;
 use crate::model::SceneModel;
 use crate::render::RenderedFrame;
@@ -236,18 +236,11 @@ impl SensorPipeline {
                     want: mid.width as usize * mid.height as usize * 3,
                 },
             )?;
-            return Ok(Developed { image, jpeg: None });
+            return Ok(Developed::Image(image));
         }
         let mut acc = SubframeAccumulator::new();
         for f in subframes {
-            let img = RgbImage::from_raw(f.width, f.height, f.rgb.clone()).ok_or(
-                effects::EffectError::BufferLength {
-                    what: "rendered frame",
-                    got: f.rgb.len(),
-                    want: f.width as usize * f.height as usize * 3,
-                },
-            )?;
-            acc.add_srgb8(&img)?;
+            acc.add_owned(LinearImage::from_srgb8_rgb(f.width, f.height, &f.rgb)?)?;
         }
         let mut img = acc.finish()?;
         if let (Some(axial), Some(distance)) = (&self.axial, &mid.depth) {

@@ -94,14 +94,14 @@ fn gradient_energy(rgb: &[u8]) -> f64 {
 fn effects_off_leave_the_setup_i_render_unchanged() {
     let (d, plain, pipe) = develop("", 1);
     assert!(pipe.is_identity());
-    assert_eq!(d.image.as_raw(), &plain.rgb);
-    assert!(d.jpeg.is_none());
+    assert!(d.jpeg().is_none());
+    assert_eq!(d.image().unwrap().as_raw(), &plain.rgb);
     // Switched-off sections are off too.
     let (d2, _, _) = develop(
         "[effects.noise]\nenabled = false\n[effects.jpeg]\nenabled = false\n",
         1,
     );
-    assert_eq!(d2.image.as_raw(), &plain.rgb);
+    assert_eq!(d2.image().unwrap().as_raw(), &plain.rgb);
 }
 
 #[test]
@@ -112,7 +112,7 @@ fn noise_adds_the_model_variance_and_is_seeded() {
     let gain = pipe.exposure().gain;
     assert!(gain > 1.0, "dim light raises the ISO: {gain}");
     let clean = linear(&plain.rgb);
-    let noisy = linear(d.image.as_raw());
+    let noisy = linear(d.image().unwrap().as_raw());
     // Pixels far from black, where clipping at 0 does not cut the noise.
     let keep: Vec<usize> = (0..clean.len())
         .filter(|&i| clean[i] > 0.03 && clean[i] < 0.9)
@@ -139,9 +139,9 @@ fn noise_adds_the_model_variance_and_is_seeded() {
     );
     // Same seed, same frame: same bytes; another frame: other noise.
     let (again, _, _) = develop(text, 2);
-    assert_eq!(again.image, d.image);
+    assert_eq!(again, d);
     let (other, plain3, _) = develop(text, 3);
-    let (o_img, o_clean) = (linear(other.image.as_raw()), linear(&plain3.rgb));
+    let (o_img, o_clean) = (linear(other.image().unwrap().as_raw()), linear(&plain3.rgb));
     let o: Vec<f64> = keep.iter().map(|&i| o_img[i] - o_clean[i]).collect();
     assert!(o.iter().zip(&diff).any(|(a, b)| (a - b).abs() > 1e-3));
 }
@@ -172,13 +172,13 @@ fn motion_blur_grows_with_speed_times_exposure() {
         .iter()
         .map(|&(t, jitter)| r.render_subframe(&model.subframe_scene(t), jitter).unwrap())
         .collect();
-    let fast_img = pipe.develop(&subs, 0).unwrap().image;
+    let fast_img = pipe.develop(&subs, 0).unwrap().image().unwrap();
     let (e_sharp, e_slow, e_fast) = (
         gradient_energy(&slow.1.rgb),
-        gradient_energy(slow.0.image.as_raw()),
+        gradient_energy(slow.0.image().unwrap().as_raw()),
         gradient_energy(fast_img.as_raw()),
     );
-    assert_eq!(again.0.image, slow.0.image, "deterministic");
+    assert_eq!(again.0, slow.0, "deterministic");
     assert!(
         e_slow < e_sharp && e_fast < e_slow,
         "{e_sharp} {e_slow} {e_fast}"
@@ -193,7 +193,10 @@ fn soiling_veils_the_image_and_is_flagged() {
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
     };
-    let (s0, s1) = (sd(&linear(&plain.rgb)), sd(&linear(d.image.as_raw())));
+    let (s0, s1) = (
+        sd(&linear(&plain.rgb)),
+        sd(&linear(d.image().unwrap().as_raw())),
+    );
     assert!(s1 < 0.8 * s0, "contrast {s0} → {s1}");
     let p = scenario(text).sequence(0).unwrap();
     let t = SceneModel::new(&p).unwrap().frame(0).unwrap().1;

@@ -225,32 +225,47 @@ impl LinearImage {
     /// Decodes an sRGB-encoded 8-bit image.
     pub fn from_srgb8(img: &RgbImage) -> Self {
         let table = srgb_decode_table();
-        let data = img
-            .as_raw()
-            .iter()
-            .map(|&c| table[usize::from(c)])
-            .collect();
         Self {
             width: img.width(),
             height: img.height(),
-            data,
+            data: img
+                .as_raw()
+                .iter()
+                .map(|&c| table[usize::from(c)])
+                .collect(),
         }
+    }
+
+    /// Decodes an sRGB-encoded RGB8 buffer (a rendered frame's bytes),
+    /// checking its length.
+    pub fn from_srgb8_rgb(width: u32, height: u32, rgb: &[u8]) -> Result<Self, EffectError> {
+        Self::decode_srgb8_px::<3>(width, height, rgb, "rgb8 frame")
     }
 
     /// Decodes an sRGB-encoded RGBA8 buffer (as read back from the GPU),
     /// dropping alpha.
     pub fn from_srgb8_rgba(width: u32, height: u32, rgba: &[u8]) -> Result<Self, EffectError> {
-        let want = width as usize * height as usize * 4;
-        if rgba.len() != want {
+        Self::decode_srgb8_px::<4>(width, height, rgba, "rgba8 frame")
+    }
+
+    /// Decodes `N`-byte pixels whose first three bytes are sRGB R, G, B.
+    fn decode_srgb8_px<const N: usize>(
+        width: u32,
+        height: u32,
+        bytes: &[u8],
+        what: &'static str,
+    ) -> Result<Self, EffectError> {
+        let want = width as usize * height as usize * N;
+        if bytes.len() != want {
             return Err(EffectError::BufferLength {
-                what: "rgba8 frame",
-                got: rgba.len(),
+                what,
+                got: bytes.len(),
                 want,
             });
         }
         let table = srgb_decode_table();
         let mut data = Vec::with_capacity(width as usize * height as usize * 3);
-        for px in rgba.chunks_exact(4) {
+        for px in bytes.chunks_exact(N) {
             data.extend(px[..3].iter().map(|&c| table[usize::from(c)]));
         }
         Ok(Self {

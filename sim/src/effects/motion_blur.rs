@@ -158,31 +158,51 @@ impl SubframeAccumulator {
     /// Adds one linear sub-frame; all must have the first one's size.
     pub fn add(&mut self, img: &LinearImage) -> Result<(), EffectError> {
         if self.count == 0 {
-            self.width = img.width;
-            self.height = img.height;
-            self.sum = img.data.clone();
-        } else {
-            if img.width != self.width || img.height != self.height {
-                return Err(EffectError::SizeMismatch {
-                    what: "sub-frame",
-                    got_w: img.width,
-                    got_h: img.height,
-                    want_w: self.width,
-                    want_h: self.height,
-                });
-            }
-            self.sum
-                .iter_mut()
-                .zip(&img.data)
-                .for_each(|(s, v)| *s += v);
+            self.start(img.width, img.height, img.data.clone());
+            return Ok(());
         }
+        self.check_size(img)?;
+        self.sum
+            .iter_mut()
+            .zip(&img.data)
+            .for_each(|(s, v)| *s += v);
         self.count += 1;
         Ok(())
     }
 
+    /// [`Self::add`] of a sub-frame the accumulator may keep: the first one
+    /// becomes the sum without a copy.
+    pub fn add_owned(&mut self, img: LinearImage) -> Result<(), EffectError> {
+        if self.count == 0 {
+            self.start(img.width, img.height, img.data);
+            return Ok(());
+        }
+        self.add(&img)
+    }
+
     /// Adds one sRGB-encoded sub-frame (decoded to linear first).
     pub fn add_srgb8(&mut self, img: &RgbImage) -> Result<(), EffectError> {
-        self.add(&LinearImage::from_srgb8(img))
+        self.add_owned(LinearImage::from_srgb8(img))
+    }
+
+    fn start(&mut self, width: u32, height: u32, data: Vec<f32>) {
+        self.width = width;
+        self.height = height;
+        self.sum = data;
+        self.count = 1;
+    }
+
+    fn check_size(&self, img: &LinearImage) -> Result<(), EffectError> {
+        if img.width != self.width || img.height != self.height {
+            return Err(EffectError::SizeMismatch {
+                what: "sub-frame",
+                got_w: img.width,
+                got_h: img.height,
+                want_w: self.width,
+                want_h: self.height,
+            });
+        }
+        Ok(())
     }
 
     /// Sub-frames added so far.
@@ -195,8 +215,11 @@ impl SubframeAccumulator {
         if self.count == 0 {
             return Err(EffectError::NoFrames);
         }
-        let k = 1.0 / self.count as f32;
-        let data = self.sum.into_iter().map(|s| s * k).collect();
+        let mut data = self.sum;
+        if self.count > 1 {
+            let k = 1.0 / self.count as f32;
+            data.iter_mut().for_each(|s| *s *= k);
+        }
         Ok(LinearImage {
             width: self.width,
             height: self.height,

@@ -399,14 +399,32 @@ pub struct DevelopConfig {
     pub jpeg: JpegConfig,
 }
 
-/// A developed frame.
+/// A developed frame: what the camera writes.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Developed {
-    /// The frame as a decoder would see it (with JPEG artefacts when
-    /// compressed): write it as PNG, or write `jpeg` instead.
-    pub image: RgbImage,
+pub enum Developed {
+    /// Uncompressed (written as PNG).
+    Image(RgbImage),
     /// The JPEG bytes when compression is on.
-    pub jpeg: Option<Vec<u8>>,
+    Jpeg(Vec<u8>),
+}
+
+impl Developed {
+    /// The frame as a decoder sees it (with JPEG artefacts when
+    /// compressed; decoding them costs a JPEG decode).
+    pub fn image(&self) -> Result<RgbImage, EffectError> {
+        match self {
+            Self::Image(img) => Ok(img.clone()),
+            Self::Jpeg(bytes) => decode_jpeg(bytes),
+        }
+    }
+
+    /// The JPEG bytes when compressed.
+    pub fn jpeg(&self) -> Option<&[u8]> {
+        match self {
+            Self::Image(_) => None,
+            Self::Jpeg(bytes) => Some(bytes),
+        }
+    }
 }
 
 /// Noise at `gain`, tone curve, JPEG: the last steps of a frame. Consumes
@@ -420,16 +438,9 @@ pub fn develop(
     add_noise(&mut img, &cfg.noise, gain, frame_seed)?;
     let encoded = tone_map(&img, &cfg.tone)?;
     if cfg.jpeg.enabled {
-        let bytes = encode_jpeg(&encoded, cfg.jpeg.quality)?;
-        Ok(Developed {
-            image: decode_jpeg(&bytes)?,
-            jpeg: Some(bytes),
-        })
+        Ok(Developed::Jpeg(encode_jpeg(&encoded, cfg.jpeg.quality)?))
     } else {
-        Ok(Developed {
-            image: encoded,
-            jpeg: None,
-        })
+        Ok(Developed::Image(encoded))
     }
 }
 
@@ -553,8 +564,8 @@ mod tests {
         )
         .unwrap();
         assert_eq!(
-            decode_jpeg(dev.jpeg.as_deref().unwrap()).unwrap(),
-            dev.image
+            decode_jpeg(dev.jpeg().unwrap()).unwrap(),
+            dev.image().unwrap()
         );
     }
 
@@ -562,7 +573,9 @@ mod tests {
     fn develop_off_is_the_plain_encoding() {
         let img = textured(40, 30, 8);
         let dev = develop(img.clone(), 1.0, &DevelopConfig::default(), 1).unwrap();
-        assert_eq!(dev.image, tone_map(&img, &ToneConfig::default()).unwrap());
-        assert!(dev.jpeg.is_none());
+        assert_eq!(
+            dev,
+            Developed::Image(tone_map(&img, &ToneConfig::default()).unwrap())
+        );
     }
 }

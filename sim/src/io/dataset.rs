@@ -47,6 +47,7 @@ use super::shard::Shard;
 
 use crate::assets::{self, ArchPlacement};
 use crate::effects::dirt;
+use crate::effects::sensor::Developed;
 use crate::error::SimError;
 use crate::model::SceneModel;
 use crate::pipeline::{SensorPipeline, frame_seed};
@@ -481,12 +482,12 @@ fn write_frame_files(job: &WriteJob, pipeline: &SensorPipeline) -> Result<(), Si
     }
     // The camera image last: its presence marks the frame complete.
     let developed = pipeline.develop(&job.frames, job.seed)?;
-    let bytes = match developed.jpeg {
-        Some(bytes) => bytes,
-        None => encode_png(
+    let bytes = match developed {
+        Developed::Jpeg(bytes) => bytes,
+        Developed::Image(img) => encode_png(
             f.width,
             f.height,
-            developed.image.as_raw(),
+            img.as_raw(),
             image::ExtendedColorType::Rgb8,
         )
         .map_err(|e| encode_error(&job.image, e))?,
