@@ -313,6 +313,14 @@ pub fn tone_value(v: f64, cfg: &ToneConfig) -> f64 {
     }
 }
 
+/// The tone table's entry nearest to linear value `v` (clamped to [0, 1]).
+/// `x + 0.5` truncated is `x.round()` here without the libm call: x ≥ 0 is
+/// an f32 (24 significant bits) times 65535, so x + 0.5 is exact.
+fn tone_lut_index(v: f32) -> usize {
+    let x = f64::from(v).clamp(0.0, 1.0) * (TONE_LUT_SIZE - 1) as f64;
+    ((x + 0.5) as usize).min(TONE_LUT_SIZE - 1)
+}
+
 /// Applies the tone curve (clipping at the sensor's saturation) and
 /// quantises to sRGB 8 bit.
 pub fn tone_map(img: &LinearImage, cfg: &ToneConfig) -> Result<RgbImage, EffectError> {
@@ -326,10 +334,7 @@ pub fn tone_map(img: &LinearImage, cfg: &ToneConfig) -> Result<RgbImage, EffectE
     let bytes: Vec<u8> = img
         .data
         .par_iter()
-        .map(|&v| {
-            let i = (f64::from(v).clamp(0.0, 1.0) * scale).round() as usize;
-            lut[i.min(TONE_LUT_SIZE - 1)]
-        })
+        .map(|&v| lut[tone_lut_index(v)])
         .collect();
     RgbImage::from_raw(img.width, img.height, bytes).ok_or(EffectError::BufferLength {
         what: "tone-mapped image",
@@ -567,6 +572,36 @@ mod tests {
             decode_jpeg(dev.jpeg().unwrap()).unwrap(),
             dev.image().unwrap()
         );
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn tone_lut_index_is_the_rounded_scaled_value(v in proptest::num::f32::ANY) {
+            let naive = (f64::from(v).clamp(0.0, 1.0) * (TONE_LUT_SIZE - 1) as f64).round() as usize;
+            proptest::prop_assert_eq!(tone_lut_index(v), naive.min(TONE_LUT_SIZE - 1));
+        }
+    }
+
+    #[test]
+    fn tone_lut_index_rounds_like_round_over_the_unit_interval() {
+        // Every 1024th f32 in [0, 1], and the values just below each
+        // half-step, where `x + 0.5` could round up where `round` does not.
+        let one = 1.0f32.to_bits();
+        let naive = |v: f32| (f64::from(v) * (TONE_LUT_SIZE - 1) as f64).round() as usize;
+        for bits in (0..=one).step_by(1024) {
+            let v = f32::from_bits(bits);
+            assert_eq!(tone_lut_index(v), naive(v), "{v}");
+        }
+        for k in 0..TONE_LUT_SIZE - 1 {
+            let half = ((k as f64 + 0.5) / (TONE_LUT_SIZE - 1) as f64) as f32;
+            for v in [
+                half,
+                f32::from_bits(half.to_bits() - 1),
+                f32::from_bits(half.to_bits() + 1),
+            ] {
+                assert_eq!(tone_lut_index(v), naive(v), "{v}");
+            }
+        }
     }
 
     #[test]
