@@ -20,8 +20,11 @@ use crate::calibration::Calibration;
 use crate::config::MeasureConfig;
 use crate::error::MeasureError;
 use crate::frame::{FrameMeasurement, Measurer};
+use crate::groove::FrameOutline;
 use crate::image::{FrameLoader, GrayImage};
-use crate::sequence::{PassEstimate, SequenceReason, measure_sequence_with, select_track};
+use crate::sequence::{
+    PassEstimate, SequenceReason, measure_sequence_with, read_on_track, select_track,
+};
 
 /// Image file extensions read, lower case.
 const EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
@@ -53,6 +56,10 @@ pub struct SequenceResult {
     /// (`None` with fewer than two passes).
     #[serde(default)]
     pub depth_sd_mm: Option<f64>,
+    /// Whether the estimate is at or below the legal limit: the TWI reads
+    /// flush with the tread (see [`crate::sequence::SequenceEstimate`]).
+    #[serde(default)]
+    pub at_legal_limit: bool,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Frame indices (from the file names) of the TWI frames found.
@@ -69,6 +76,12 @@ pub struct SequenceResult {
     /// the groove measured first is among their `alternatives`).
     #[serde(default)]
     pub switched_frames: Vec<u64>,
+    /// Frame indices of frames that read no groove on the sequence's
+    /// track and were read from their outline at it
+    /// ([`crate::sequence::read_on_track`]: the groove closed, or nearly,
+    /// over a TWI); their `dp_px` and groove are that reading.
+    #[serde(default)]
+    pub track_read_frames: Vec<u64>,
     /// Frames measured, in index order.
     pub frames: Vec<FrameResult>,
 }
@@ -294,14 +307,19 @@ pub fn measure_dataset(
     {
         bar.set_style(style);
     }
-    let measured: Vec<Result<(FrameMeasurement, FrameSize), MeasureError>> = jobs
+    type Measured = ((FrameMeasurement, FrameOutline), FrameSize);
+    let measured: Vec<Result<Measured, MeasureError>> = jobs
         .par_iter()
         .map_init(
             || (Measurer::new(), FrameLoader::new(), GrayImage::default()),
             |(m, loader, img), job| {
-                let r = loader
-                    .load_into(&job.path, img)
-                    .map(|()| (m.measure(img, config), (img.width(), img.height())));
+                let r = loader.load_into(&job.path, img).map(|()| {
+                    let measurement = m.measure(img, config);
+                    (
+                        (measurement, m.outline().clone()),
+                        (img.width(), img.height()),
+                    )
+                });
                 bar.inc(1);
                 r
             },
@@ -310,6 +328,7 @@ pub fn measure_dataset(
     bar.finish_and_clear();
     let sizes = sequence_sizes(&jobs, &measured, ids.len());
     let mut per_seq: Vec<Vec<FrameResult>> = vec![Vec::new(); ids.len()];
+    let mut outlines: Vec<Vec<FrameOutline>> = vec![Vec::new(); ids.len()];
     for (job, r) in jobs.iter().zip(measured) {
         match r {
             Ok((_, (w, h))) if sizes[job.seq].is_some_and(|s| s != (w, h)) => {
@@ -322,15 +341,18 @@ pub fn measure_dataset(
                     ),
                 });
             }
-            Ok((measurement, _)) => per_seq[job.seq].push(FrameResult {
-                index: job.index,
-                file: job
-                    .path
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
-                measurement,
-            }),
+            Ok(((measurement, outline), _)) => {
+                per_seq[job.seq].push(FrameResult {
+                    index: job.index,
+                    file: job
+                        .path
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    measurement,
+                });
+                outlines[job.seq].push(outline);
+            }
             Err(e) => issues.push(FileIssue {
                 path: job.path.clone(),
                 sequence: ids[job.seq].clone(),
@@ -347,13 +369,16 @@ pub fn measure_dataset(
     }
     let sequences = ids
         .into_iter()
-        .zip(per_seq)
+        .zip(per_seq.into_iter().zip(outlines))
         .zip(calibrations)
-        .map(|((id, mut frames), calibration)| {
+        .map(|((id, (mut frames, outlines)), calibration)| {
             let fm: Vec<FrameMeasurement> = frames.iter().map(|f| f.measurement.clone()).collect();
             // Each frame as read on the sequence's track (the same
-            // selection `measure_sequence` makes, so it switches nothing more).
-            let (fm, switched) = select_track(&fm, config);
+            // selection `measure_sequence` makes, so it switches nothing
+            // more), and where it reads none there, from its outline at
+            // the track (a groove closed over a TWI flush with the tread).
+            let (mut fm, switched) = select_track(&fm, config);
+            let track_read = read_on_track(&mut fm, &outlines, config);
             for (f, m) in frames.iter_mut().zip(&fm) {
                 f.measurement = m.clone();
             }
@@ -377,12 +402,14 @@ pub fn measure_dataset(
                 depth_mm: est.depth_mm,
                 depth_paper_mm: est.depth_paper_mm,
                 depth_sd_mm: est.depth_sd_mm,
+                at_legal_limit: est.at_legal_limit,
                 reason: est.reason,
                 twi_frames: est.twi_frames.iter().map(|&i| to_index(i)).collect(),
                 h_twi_px: est.h_twi_px,
                 passes,
                 off_track_frames: est.off_track_frames.iter().map(|&i| to_index(i)).collect(),
                 switched_frames: switched.iter().map(|&i| to_index(i)).collect(),
+                track_read_frames: track_read.iter().map(|&i| to_index(i)).collect(),
                 frames,
             }
         })

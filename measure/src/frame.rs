@@ -11,7 +11,9 @@ use crate::config::{MapSmoothing, MeasureConfig, OutlineMode};
 use crate::curves::link;
 use crate::fit::Line;
 use crate::gradient::{Gradients, SobelAt};
-use crate::groove::{Groove, GrooveFailure, OutlineBuffers, RoadSide, locate, locate_traced_in};
+use crate::groove::{
+    FrameOutline, Groove, GrooveFailure, OutlineBuffers, RoadSide, locate, locate_traced_in,
+};
 use crate::image::GrayImage;
 
 /// Why a frame produced no measurement.
@@ -194,6 +196,7 @@ impl Measurer {
 
     /// Measures one frame.
     pub fn measure(&mut self, image: &GrayImage, config: &MeasureConfig) -> FrameMeasurement {
+        self.outline.outline.paths.clear();
         if image.width() < 3 || image.height() < 3 {
             return FrameMeasurement::invalid(FrameReason::TooSmall);
         }
@@ -301,6 +304,16 @@ impl Measurer {
             }
         }
         m
+    }
+}
+
+impl Measurer {
+    /// The last frame's outline, on which [`crate::groove::read_at`]
+    /// measures the groove at a place known from other frames: the traced
+    /// paths with `outline = "path"`; empty with `outline = "curves"` and
+    /// for a frame too small or too dark.
+    pub fn outline(&self) -> &FrameOutline {
+        &self.outline.outline
     }
 }
 

@@ -269,6 +269,8 @@ pub(crate) struct OutlineBuffers {
     /// The last frame's boundary map.
     pub map: BoundaryMap,
     trace: TraceBuffers,
+    /// The last frame's refined paths.
+    pub outline: FrameOutline,
 }
 
 /// [`locate_traced`] in `buffers`.
@@ -280,6 +282,7 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
     op: OutlineParams,
     buffers: &mut OutlineBuffers,
 ) -> Result<Vec<Groove>, GrooveFailure> {
+    buffers.outline.paths.clear();
     if image.width() == 0 || image.height() < 3 {
         return Err(GrooveFailure::NotFound);
     }
@@ -309,6 +312,7 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
             refine_on_gradients(path, &g, *polarity, reach, edge),
         ));
     }
+    buffers.outline.keep(&refined);
     let tries = refined.iter().flat_map(|(polarity, cols)| {
         let sides = match polarity {
             Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
@@ -326,6 +330,154 @@ enum Class {
     Other,
 }
 
+/// A column profile's classes against its tread envelope (steps 2 and
+/// 3 of the module doc), and the sign that turns rows into depths into
+/// the tire.
+struct Profile {
+    into_tire: f64,
+    class: Vec<Class>,
+    /// Depth below the envelope per column (into the tire positive).
+    relief: Vec<Option<f64>>,
+}
+
+impl Profile {
+    fn new(col: &[Option<OutlinePoint>], road: RoadSide, p: GrooveParams) -> Self {
+        // Positive depths point into the tire.
+        let into_tire = if road == RoadSide::Top { 1.0 } else { -1.0 };
+        let depth: Vec<Option<f64>> = col.iter().map(|o| o.map(|o| o.y * into_tire)).collect();
+        // Local tread envelope: morphological opening of the depth profile with a
+        // flat window wider than any groove removes the notches (narrow runs
+        // reaching into the tire) and follows the curved, drooping outline.
+        // Spikes toward the road (a stone on the tread bar, a stretch of the
+        // traced path that strayed onto the road) would pull the opening's
+        // erosion toward the road over a whole window; a closing with a window
+        // of a quarter of the widest groove removes them first. Notches (into
+        // the tire) pass a closing unchanged.
+        let closed = closing(&depth, (p.max_width_px / 4).max(1));
+        let envelope = opening(&closed, p.max_width_px.max(p.min_width_px + 1));
+        let relief: Vec<Option<f64>> = closed
+            .iter()
+            .zip(&envelope)
+            .map(|(d, e)| d.zip(*e).map(|(d, e)| d - e))
+            .collect();
+        let class = relief
+            .iter()
+            .map(|r| match r {
+                Some(r) if r.abs() < 0.5 * p.min_depth_px => Class::Tread,
+                Some(r) if *r >= p.min_depth_px => Class::Deep,
+                _ => Class::Other,
+            })
+            .collect();
+        Self {
+            into_tire,
+            class,
+            relief,
+        }
+    }
+}
+
+/// A U-notch candidate: a run of non-tread columns.
+struct Cand {
+    /// First and last column of the run.
+    s: usize,
+    e: usize,
+    left: f64,
+    right: f64,
+    depth: f64,
+    cut: bool,
+}
+
+/// The groove between the walls of `c`, its floor fitted over the columns
+/// between them (`floor_any_class`: every column there, else the deep
+/// ones only, as the search does) and its tread over the ribs beside them
+/// (step 4 of the module doc). `min_depth`: the least tread-to-floor
+/// distance, pixels (`None`: any, even a floor level with the tread).
+fn fit_candidate(
+    col: &[Option<OutlinePoint>],
+    prof: &Profile,
+    c: &Cand,
+    road: RoadSide,
+    p: GrooveParams,
+    floor_any_class: bool,
+    min_depth: Option<f64>,
+) -> Option<Groove> {
+    let (w, class) = (col.len(), &prof.class);
+    if c.s == 0 || c.e + 1 >= w {
+        return None;
+    }
+    let width = c.right - c.left;
+    let flank = (p.flank_widths * width).max(MIN_FLANK_PX);
+    let rib_edge = p.tread_wall_margin_frac * width;
+    let stop_run = p.min_width_px.max(1);
+    // The ribs adjoining the groove: tread columns outward from each wall,
+    // up to `flank` pixels or the next non-tread run of `stop_run` columns
+    // (the next groove, a lateral groove, the shoulder).
+    let flank_pts = |cols: &mut dyn Iterator<Item = usize>, wall: usize| -> Vec<(f64, f64)> {
+        let mut pts = Vec::new();
+        let mut gap = 0;
+        for x in cols {
+            if (x as f64 - wall as f64).abs() > flank {
+                break;
+            }
+            if class[x] == Class::Tread {
+                gap = 0;
+                if let Some(o) = col[x].filter(|_| (x as f64 - wall as f64).abs() >= rib_edge) {
+                    pts.push((x as f64, o.y));
+                }
+            } else {
+                gap += 1;
+                if gap >= stop_run {
+                    break;
+                }
+            }
+        }
+        pts
+    };
+    let left_pts = flank_pts(&mut (0..c.s).rev(), c.s - 1);
+    let right_pts = flank_pts(&mut (c.e + 1..w), c.e + 1);
+    if left_pts.len() < MIN_FIT_POINTS || right_pts.len() < MIN_FIT_POINTS {
+        return None;
+    }
+    let mut both = left_pts;
+    both.extend(right_pts);
+    let center = 0.5 * (c.left + c.right);
+    let tread = match p.tread_model {
+        TreadModel::Line => robust_line(&both, p.outlier_px, 2 * MIN_FIT_POINTS)?,
+        TreadModel::Parabola => {
+            robust_parabola_tangent(&both, center, p.outlier_px, 2 * MIN_FIT_POINTS)?
+        }
+    };
+    let in_range = |x: usize, lo: f64, hi: f64| (x as f64) >= lo && (x as f64) <= hi;
+    let margin = p.wall_margin_frac * width;
+    let floor_pts: Vec<(f64, f64)> = (0..w)
+        .filter(|&x| {
+            (floor_any_class || class[x] == Class::Deep)
+                && in_range(x, c.left + margin, c.right - margin)
+        })
+        .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
+        .collect();
+    let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)?;
+    // A groove floor runs parallel to the tread: most of its points lie
+    // on the fitted line. A slope mistaken for a notch (the shoulder's
+    // droop, a step of the outline) leaves most of them off it.
+    if (floor.points as f64) < MIN_FLOOR_INLIER_FRAC * floor_pts.len() as f64 {
+        return None;
+    }
+    let vertical = (floor.y_at(center) - tread.y_at(center)) * prof.into_tire;
+    if min_depth.is_some_and(|m| vertical < m) {
+        return None;
+    }
+    let dp_px = vertical * tread.b.atan().cos();
+    Some(Groove {
+        tread_line: tread,
+        floor_line: floor,
+        center_x_px: center,
+        width_px: width,
+        dp_px,
+        road_side: road,
+    })
+}
+
 /// The measurable candidates of one (outline, road side) try, deepest first.
 fn locate_side(
     col: &[Option<OutlinePoint>],
@@ -333,40 +485,9 @@ fn locate_side(
     p: GrooveParams,
 ) -> Result<Vec<Groove>, GrooveFailure> {
     let w = col.len();
-    // Positive depths point into the tire.
-    let into_tire = if road == RoadSide::Top { 1.0 } else { -1.0 };
-    let depth: Vec<Option<f64>> = col.iter().map(|o| o.map(|o| o.y * into_tire)).collect();
-    // Local tread envelope: morphological opening of the depth profile with a
-    // flat window wider than any groove removes the notches (narrow runs
-    // reaching into the tire) and follows the curved, drooping outline.
-    // Spikes toward the road (a stone on the tread bar, a stretch of the
-    // traced path that strayed onto the road) would pull the opening's
-    // erosion toward the road over a whole window; a closing with a window
-    // of a quarter of the widest groove removes them first. Notches (into
-    // the tire) pass a closing unchanged.
-    let closed = closing(&depth, (p.max_width_px / 4).max(1));
-    let envelope = opening(&closed, p.max_width_px.max(p.min_width_px + 1));
-    let depth_of = |x: usize| match (closed[x], envelope[x]) {
-        (Some(d), Some(e)) => Some(d - e),
-        _ => None,
-    };
-    let class: Vec<Class> = (0..w)
-        .map(|x| match depth_of(x) {
-            Some(r) if r.abs() < 0.5 * p.min_depth_px => Class::Tread,
-            Some(r) if r >= p.min_depth_px => Class::Deep,
-            _ => Class::Other,
-        })
-        .collect();
+    let prof = Profile::new(col, road, p);
+    let class = &prof.class;
     // Candidates: maximal runs of non-tread columns.
-    struct Cand {
-        /// First and last column of the run.
-        s: usize,
-        e: usize,
-        left: f64,
-        right: f64,
-        depth: f64,
-        cut: bool,
-    }
     let mut cands: Vec<Cand> = Vec::new();
     let mut x = 0;
     while x < w {
@@ -404,7 +525,7 @@ fn locate_side(
         if right - left < p.min_width_px as f64 {
             continue;
         }
-        let mut depths: Vec<f64> = deep.iter().filter_map(|&c| depth_of(c)).collect();
+        let mut depths: Vec<f64> = deep.iter().filter_map(|&c| prof.relief[c]).collect();
         depths.sort_by(f64::total_cmp);
         cands.push(Cand {
             s,
@@ -418,78 +539,10 @@ fn locate_side(
     // The deepest uncut candidate whose ribs and floor can be fitted.
     let mut order: Vec<&Cand> = cands.iter().filter(|c| !c.cut).collect();
     order.sort_by(|a, b| b.depth.total_cmp(&a.depth));
-    let measure = |c: &Cand| -> Option<Groove> {
-        let width = c.right - c.left;
-        let flank = (p.flank_widths * width).max(MIN_FLANK_PX);
-        let rib_edge = p.tread_wall_margin_frac * width;
-        let stop_run = p.min_width_px.max(1);
-        // The ribs adjoining the groove: tread columns outward from each wall,
-        // up to `flank` pixels or the next non-tread run of `stop_run` columns
-        // (the next groove, a lateral groove, the shoulder).
-        let flank_pts = |cols: &mut dyn Iterator<Item = usize>, wall: usize| -> Vec<(f64, f64)> {
-            let mut pts = Vec::new();
-            let mut gap = 0;
-            for x in cols {
-                if (x as f64 - wall as f64).abs() > flank {
-                    break;
-                }
-                if class[x] == Class::Tread {
-                    gap = 0;
-                    if let Some(o) = col[x].filter(|_| (x as f64 - wall as f64).abs() >= rib_edge) {
-                        pts.push((x as f64, o.y));
-                    }
-                } else {
-                    gap += 1;
-                    if gap >= stop_run {
-                        break;
-                    }
-                }
-            }
-            pts
-        };
-        // c.s - 1 and c.e + 1 exist and are tread columns: the candidate is not cut.
-        let left_pts = flank_pts(&mut (0..c.s).rev(), c.s - 1);
-        let right_pts = flank_pts(&mut (c.e + 1..w), c.e + 1);
-        if left_pts.len() < MIN_FIT_POINTS || right_pts.len() < MIN_FIT_POINTS {
-            return None;
-        }
-        let mut both = left_pts;
-        both.extend(right_pts);
-        let center = 0.5 * (c.left + c.right);
-        let tread = match p.tread_model {
-            TreadModel::Line => robust_line(&both, p.outlier_px, 2 * MIN_FIT_POINTS)?,
-            TreadModel::Parabola => {
-                robust_parabola_tangent(&both, center, p.outlier_px, 2 * MIN_FIT_POINTS)?
-            }
-        };
-        let in_range = |x: usize, lo: f64, hi: f64| (x as f64) >= lo && (x as f64) <= hi;
-        let margin = p.wall_margin_frac * width;
-        let floor_pts: Vec<(f64, f64)> = (0..w)
-            .filter(|&x| class[x] == Class::Deep && in_range(x, c.left + margin, c.right - margin))
-            .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
-            .collect();
-        let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)?;
-        // A groove floor runs parallel to the tread: most of its points lie
-        // on the fitted line. A slope mistaken for a notch (the shoulder's
-        // droop, a step of the outline) leaves most of them off it.
-        if (floor.points as f64) < MIN_FLOOR_INLIER_FRAC * floor_pts.len() as f64 {
-            return None;
-        }
-        let vertical = (floor.y_at(center) - tread.y_at(center)) * into_tire;
-        if vertical < p.min_depth_px {
-            return None;
-        }
-        let dp_px = vertical * tread.b.atan().cos();
-        Some(Groove {
-            tread_line: tread,
-            floor_line: floor,
-            center_x_px: center,
-            width_px: width,
-            dp_px,
-            road_side: road,
-        })
-    };
-    let found: Vec<Groove> = order.into_iter().filter_map(measure).collect();
+    let found: Vec<Groove> = order
+        .into_iter()
+        .filter_map(|c| fit_candidate(col, &prof, c, road, p, false, Some(p.min_depth_px)))
+        .collect();
     if !found.is_empty() {
         return Ok(found);
     }
@@ -497,6 +550,69 @@ fn locate_side(
         GrooveFailure::CutOff
     } else {
         GrooveFailure::NotFound
+    })
+}
+
+/// A frame's outline as the groove search read it: per traced path (best
+/// score first) the sub-pixel outline row of each column, NaN where the
+/// path has none. [`read_at`] measures the groove on it at a place known
+/// from other frames, where the search found none there.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameOutline {
+    /// Per path, one row per image column.
+    pub paths: Vec<Vec<f32>>,
+}
+
+impl FrameOutline {
+    fn keep(&mut self, paths: &[(Polarity, Vec<Option<OutlinePoint>>)]) {
+        self.paths = paths
+            .iter()
+            .map(|(_, cols)| {
+                cols.iter()
+                    .map(|o| o.map_or(f32::NAN, |o| o.y as f32))
+                    .collect()
+            })
+            .collect();
+    }
+}
+
+/// The groove at a known place of a frame's outline (a track's centre
+/// column and width between the walls, pixels, and its road side),
+/// measured whatever its depth: the ribs are fitted as by the search (the
+/// tread columns outward from the walls), the floor over every column
+/// between the walls (less `wall_margin_frac` of the width beside each),
+/// and `dp_px` is their distance at the centre — near zero where the
+/// groove is closed (a TWI flush with the tread), negative where the
+/// floor reads above the tread line. The first path (best score first)
+/// whose ribs and floor fit; `None` when none fits, or the walls lie
+/// outside the image.
+pub fn read_at(
+    outline: &FrameOutline,
+    road: RoadSide,
+    center_x_px: f64,
+    width_px: f64,
+    p: GrooveParams,
+) -> Option<Groove> {
+    let (left, right) = (center_x_px - 0.5 * width_px, center_x_px + 0.5 * width_px);
+    outline.paths.iter().find_map(|path| {
+        let col: Vec<Option<OutlinePoint>> = path
+            .iter()
+            .map(|&y| y.is_finite().then_some(OutlinePoint { y: f64::from(y) }))
+            .collect();
+        let w = col.len();
+        if left < 1.0 || right + 1.0 >= w as f64 || width_px < p.min_width_px as f64 {
+            return None;
+        }
+        let prof = Profile::new(&col, road, p);
+        let c = Cand {
+            s: left.ceil() as usize,
+            e: right.floor() as usize,
+            left,
+            right,
+            depth: 0.0,
+            cut: false,
+        };
+        fit_candidate(&col, &prof, &c, road, p, true, None)
     })
 }
 
@@ -655,6 +771,95 @@ mod tests {
         let flat = rounded_rib_outline(0.0, 12.0);
         let g = locate_side(&flat, RoadSide::Top, params(0.25)).unwrap()[0];
         assert!((g.dp_px - 30.0).abs() < 1e-6, "{}", g.dp_px);
+    }
+
+    /// A frame's outline (one path) of a flat tread at row 100, road at
+    /// the top, with a 60-column groove at 270..330 whose floor lies
+    /// `notch_px` below the tread (0: closed, a TWI flush with the tread).
+    fn outline_with_notch(notch_px: f32) -> FrameOutline {
+        FrameOutline {
+            paths: vec![
+                (0..600)
+                    .map(|x| {
+                        if (270..330).contains(&x) {
+                            100.0 + notch_px
+                        } else {
+                            100.0
+                        }
+                    })
+                    .collect(),
+            ],
+        }
+    }
+
+    fn cols(outline: &FrameOutline) -> Vec<Option<OutlinePoint>> {
+        outline.paths[0]
+            .iter()
+            .map(|&y| Some(OutlinePoint { y: f64::from(y) }))
+            .collect()
+    }
+
+    #[test]
+    fn a_closed_groove_reads_level_with_the_tread_at_its_track() {
+        let flush = outline_with_notch(0.0);
+        assert!(locate_side(&cols(&flush), RoadSide::Top, params(0.0)).is_err());
+        let g = read_at(&flush, RoadSide::Top, 299.5, 60.0, params(0.0)).unwrap();
+        assert!(g.dp_px.abs() < 1e-6, "{}", g.dp_px);
+        assert!((g.center_x_px - 299.5).abs() < 1e-9 && (g.width_px - 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_notch_shallower_than_the_search_finds_reads_its_depth_at_its_track() {
+        // 3 px: below `min_depth_px` (4), so the search finds no groove;
+        // at 1.6 · 15 / 12 = 2 mm on a 15 px groove this is a TWI frame's
+        // dp_min, most of dp raised.
+        let shallow = outline_with_notch(3.0);
+        assert!(locate_side(&cols(&shallow), RoadSide::Top, params(0.0)).is_err());
+        let g = read_at(&shallow, RoadSide::Top, 299.5, 60.0, params(0.0)).unwrap();
+        assert!((g.dp_px - 3.0).abs() < 1e-4, "{}", g.dp_px);
+        // Where the search finds the groove, the reading at its track
+        // agrees with it.
+        let deep = outline_with_notch(15.0);
+        let found = locate_side(&cols(&deep), RoadSide::Top, params(0.0)).unwrap()[0];
+        let at = read_at(
+            &deep,
+            RoadSide::Top,
+            found.center_x_px,
+            found.width_px,
+            params(0.0),
+        )
+        .unwrap();
+        assert!(
+            (at.dp_px - found.dp_px).abs() < 1e-4,
+            "{} {}",
+            at.dp_px,
+            found.dp_px
+        );
+    }
+
+    #[test]
+    fn a_track_outside_the_outline_or_over_no_ribs_reads_nothing() {
+        let flush = outline_with_notch(0.0);
+        assert!(read_at(&flush, RoadSide::Top, 10.0, 60.0, params(0.0)).is_none());
+        assert!(read_at(&flush, RoadSide::Top, 599.0, 60.0, params(0.0)).is_none());
+        // No outline points beside the walls: no ribs to fit.
+        let mut bare = outline_with_notch(0.0);
+        for (x, y) in bare.paths[0].iter_mut().enumerate() {
+            if !(270..330).contains(&x) {
+                *y = f32::NAN;
+            }
+        }
+        assert!(read_at(&bare, RoadSide::Top, 299.5, 60.0, params(0.0)).is_none());
+        assert!(
+            read_at(
+                &FrameOutline::default(),
+                RoadSide::Top,
+                299.5,
+                60.0,
+                params(0.0)
+            )
+            .is_none()
+        );
     }
 
     #[test]

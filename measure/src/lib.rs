@@ -36,9 +36,9 @@ pub use dataset::{FileIssue, FrameResult, Results, SequenceResult, measure_datas
 pub use error::MeasureError;
 pub use fit::Line;
 pub use frame::{FrameMeasurement, FrameReason, GrooveAlternative, Measurer, measure_frame};
-pub use groove::RoadSide;
+pub use groove::{FrameOutline, RoadSide};
 pub use image::{FrameLoader, GrayImage};
 pub use sequence::{
     PassEstimate, SequenceEstimate, SequenceReason, measure_sequence, measure_sequence_with,
-    reading_angle, select_track,
+    read_on_track, reading_angle, select_track,
 };

@@ -4,21 +4,28 @@
 
 mod common;
 use common::synth::Scene;
-use tireeye_measure::{MeasureConfig, SequenceReason, measure_frame, measure_sequence};
+use tireeye_measure::{
+    FrameMeasurement, MeasureConfig, SequenceReason, measure_frame, measure_sequence,
+};
+
+/// The drawn frames of a `dp` px groove; at `twi` positions the floor is
+/// raised by `raise` px. Frame `i` is drawn with seed `seed + i`.
+fn scenes(n: usize, dp: f64, twi: &[usize], raise: f64, seed: u64) -> Vec<Scene> {
+    (0..n)
+        .map(|i| Scene {
+            depth_px: if twi.contains(&i) { dp - raise } else { dp },
+            seed: seed + i as u64,
+            ..Scene::basic()
+        })
+        .collect()
+}
 
 /// Frames of a 60 px groove; at `twi` positions the floor is raised by `raise` px.
-fn sequence(n: usize, twi: &[usize], raise: f64) -> Vec<tireeye_measure::FrameMeasurement> {
+fn sequence(n: usize, twi: &[usize], raise: f64) -> Vec<FrameMeasurement> {
     let cfg = MeasureConfig::default();
-    (0..n)
-        .map(|i| {
-            let depth = if twi.contains(&i) { 60.0 - raise } else { 60.0 };
-            let s = Scene {
-                depth_px: depth,
-                seed: 100 + i as u64,
-                ..Scene::basic()
-            };
-            measure_frame(&s.draw(), &cfg)
-        })
+    scenes(n, 60.0, twi, raise, 100)
+        .iter()
+        .map(|s| measure_frame(&s.draw(), &cfg))
         .collect()
 }
 
@@ -708,4 +715,104 @@ fn passes_of_a_revolution_report_their_spread() {
     let sd = (depths.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
     assert!((est.depth_sd_mm.unwrap() - sd).abs() < 1e-12);
     assert!(sd > 0.1 && sd < 0.4, "{sd}");
+}
+
+/// Frames of a `dp` px groove drawn and measured as a dataset does: each
+/// frame's outline kept, the frames read on the sequence's track
+/// ([`tireeye_measure::read_on_track`]); at `twi` positions the floor is
+/// raised by `raise` px. Returns the frames and the positions read from
+/// their outline.
+fn drawn_on_track(
+    n: usize,
+    dp: f64,
+    twi: &[usize],
+    raise: f64,
+) -> (Vec<FrameMeasurement>, Vec<usize>) {
+    let cfg = MeasureConfig::default();
+    let mut m = tireeye_measure::Measurer::new();
+    let (frames, outlines): (Vec<_>, Vec<_>) = scenes(n, dp, twi, raise, 300)
+        .iter()
+        .map(|s| {
+            let f = m.measure(&s.draw(), &cfg);
+            (f, m.outline().clone())
+        })
+        .unzip();
+    let (mut frames, _) = tireeye_measure::select_track(&frames, &cfg);
+    let read = tireeye_measure::read_on_track(&mut frames, &outlines, &cfg);
+    (frames, read)
+}
+
+#[test]
+fn a_twi_flush_with_the_tread_is_a_reading_at_the_legal_limit() {
+    // A 16 px groove (1.6 mm); over the TWI (frames 9–11) the groove is
+    // closed: the frames hold no notch, and their outline at the track
+    // reads it level with the tread.
+    let (frames, read) = drawn_on_track(21, 16.0, &[9, 10, 11], 16.0);
+    assert_eq!(read, vec![9, 10, 11]);
+    for i in [9, 10, 11] {
+        assert!(frames[i].dp_px.unwrap().abs() < 1.0, "{:?}", frames[i]);
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
+    assert!(est.at_legal_limit, "{est:?}");
+    assert!(
+        est.passes.iter().any(|p| p.accepted && p.twi_flush),
+        "{est:?}"
+    );
+    // Without the reading at the track the TWI frames are unread: no
+    // estimate at the very depth a tread sensor exists for.
+    let cfg = MeasureConfig::default();
+    let unread: Vec<FrameMeasurement> = scenes(21, 16.0, &[9, 10, 11], 16.0, 300)
+        .iter()
+        .map(|s| measure_frame(&s.draw(), &cfg))
+        .collect();
+    assert_eq!(
+        measure_sequence(&unread, &MeasureConfig::default()).depth_mm,
+        None
+    );
+}
+
+#[test]
+fn a_twi_that_is_most_of_the_groove_gives_the_depth_above_the_limit() {
+    // 2 mm: a 15 px groove and a TWI raising its floor by 12 px (80 % of
+    // dp), leaving a 3 px notch that the search does not find (under
+    // `min_groove_depth_px`); read at the track: 1.6 · 15 / 12 = 2.0 mm.
+    let (frames, read) = drawn_on_track(21, 15.0, &[9, 10, 11], 12.0);
+    assert_eq!(read, vec![9, 10, 11]);
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 2.0).abs() < 0.15, "{d} {est:?}");
+    assert!(!est.at_legal_limit, "{est:?}");
+    assert!(est.passes.iter().all(|p| !p.twi_flush), "{est:?}");
+}
+
+#[test]
+fn a_long_deep_dip_is_judged_against_the_plateau() {
+    // A slow wheel near the limit: the dip (80 % of dp) spans 14 of 30
+    // frames. The median dp of all frames lies in the dip; that of the
+    // frames that are not TWI frames is the plateau the adjacent frames
+    // agree with. 1.6 · 50 / 40 = 2.0 mm.
+    let mut dps = vec![50.0; 30];
+    for d in &mut dps[8..22] {
+        *d = 10.0;
+    }
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 2.0).abs() < 1e-9, "{d} {est:?}");
+}
+
+#[test]
+fn a_floor_within_the_flush_fraction_of_dp_reads_the_legal_limit() {
+    // dp_min 1 px of 50 (within 0.1 · 50): flush, 1.6 mm, whatever Eq. (3)
+    // gives (1.63); 10 px of 50 is a 2 mm tread (1.6 · 50 / 40).
+    let mut dps = vec![50.0; 20];
+    dps[9] = 1.0;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
+    assert_eq!(est.depth_paper_mm, Some(1.6), "{est:?}");
+    assert!(est.at_legal_limit && est.passes[0].twi_flush, "{est:?}");
+    dps[9] = 10.0;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert!((est.depth_mm.unwrap() - 2.0).abs() < 1e-9, "{est:?}");
+    assert!(!est.at_legal_limit && !est.passes[0].twi_flush, "{est:?}");
 }

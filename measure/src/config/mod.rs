@@ -291,9 +291,21 @@ pub struct MeasureConfig {
     /// A pass whose adjacent dp differs from the median dp of the
     /// sequence's usable frames by more than this fraction of it is
     /// rejected (`adjacent_disagrees`): the frames around it read another
-    /// notch. Default 0.25 (a TWI dip is ~20–35 % of the groove depth and
-    /// the adjacent frames lie past its ramps).
+    /// notch. The median is over the frames that are not TWI frames, so it
+    /// stays at the plateau however much of dp the dip is (a fifth of it
+    /// on a new tire, all of it at the legal limit) and however many
+    /// frames a slow wheel shows the TWI in. Default 0.25: the adjacent
+    /// frames lie past the TWI's ramps, within `twi_plateau_tol_frac` of
+    /// the plateau.
     pub twi_adjacent_max_dev_frac: f64,
+    /// A pass whose lowest dp is at most this fraction of its adjacent dp
+    /// reads the TWI flush with the tread: the groove is closed there, the
+    /// tread is worn to the TWI's height or below, and the pass reports
+    /// `twi_height_mm` flagged as at the legal limit (`twi_flush`;
+    /// Eq. (3) gives at most `twi_height_mm / (1 − this)` there). Default
+    /// 0.1: 1.78 mm with the 1.6 mm TWI, a remaining notch of a tenth of
+    /// the groove's depth in pixels.
+    pub twi_flush_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -352,6 +364,7 @@ impl Default for MeasureConfig {
             max_groove_width_change_frac: 0.5,
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,
+            twi_flush_frac: 0.1,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -460,7 +473,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 22] = [
+        let reals: [(&'static str, f64, Bound, Bound); 23] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -567,6 +580,7 @@ impl MeasureConfig {
                 Incl(MAX_DEPTH_MM),
             ),
             ("twi_drop_frac", self.twi_drop_frac, Excl(0.0), Excl(1.0)),
+            ("twi_flush_frac", self.twi_flush_frac, Incl(0.0), Excl(1.0)),
             (
                 "wall_margin_frac",
                 self.wall_margin_frac,

@@ -53,7 +53,7 @@ use crate::frame::FrameMeasurement;
 mod track;
 
 use track::off_track;
-pub use track::select_track;
+pub use track::{Track, read_on_track, select_track};
 
 /// Why a sequence or a TWI pass gave no depth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -125,6 +125,12 @@ pub struct PassEstimate {
     /// that the grazing rays fit, mm (a check against the mounting).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera_distance_mm: Option<f64>,
+    /// Whether the lowest dp is at most `twi_flush_frac` of the adjacent
+    /// dp: the TWI is flush with the tread (the groove closed over it),
+    /// the tread worn to the TWI's height or below, and `depth_mm` (and
+    /// `depth_paper_mm`) is `twi_height_mm`, the legal limit.
+    #[serde(default)]
+    pub twi_flush: bool,
     /// Whether the pass counts towards the estimate.
     pub accepted: bool,
     /// Why not.
@@ -145,6 +151,12 @@ pub struct SequenceEstimate {
     /// differ by their production tolerance (~1.25 % of the depth each).
     #[serde(default)]
     pub depth_sd_mm: Option<f64>,
+    /// Whether the estimate is at or below the legal limit
+    /// (`depth_mm ≤ twi_height_mm`): the accepted passes that carry the
+    /// weighted median read the TWI flush with the tread
+    /// ([`PassEstimate::twi_flush`]). A reading, never a refusal.
+    #[serde(default)]
+    pub at_legal_limit: bool,
     /// Why there is no estimate.
     pub reason: Option<SequenceReason>,
     /// Positions of all TWI frames found.
@@ -266,6 +278,7 @@ pub fn measure_sequence_with(
         depth_mm: None,
         depth_paper_mm: None,
         depth_sd_mm: None,
+        at_legal_limit: false,
         reason: None,
         twi_frames: Vec::new(),
         h_twi_px: None,
@@ -314,7 +327,12 @@ pub fn measure_sequence_with(
     for g in groups {
         split_at_recoveries(g, &dp, &baseline, config, &mut passes);
     }
-    let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
+    // The plateau: dp over the frames that are not TWI frames (the dip
+    // may be all of dp and span many frames).
+    let mut track: Vec<f64> = (0..n)
+        .filter(|&i| !is_twi[i])
+        .filter_map(|i| dp[i])
+        .collect();
     let track_median_px = median(&mut track);
     for g in passes {
         est.passes.push(estimate_pass(
@@ -347,6 +365,7 @@ pub fn measure_sequence_with(
             .collect::<Vec<_>>(),
     );
     est.h_twi_px = weighted_median(&mut weighted(|p| p.h_twi_px));
+    est.at_legal_limit = est.depth_mm.is_some_and(|d| d <= config.twi_height_mm);
     if est.depth_mm.is_none() {
         est.reason = est.passes.iter().find_map(|p| p.reason);
     }
@@ -537,6 +556,7 @@ fn estimate_pass(
         depth_mm: None,
         depth_paper_mm: None,
         camera_distance_mm: None,
+        twi_flush: false,
         accepted: false,
         reason: None,
     };
@@ -591,6 +611,17 @@ fn estimate_pass(
             pass.reason = Some(SequenceReason::NoCalibration);
             return pass;
         }
+    };
+    // The TWI flush with the tread: the groove is closed over it (its
+    // frames read no notch, or one of a small part of dp), the tread is
+    // at the TWI's height or below it. The legal limit, whatever the
+    // method's geometry makes of a floor that reads at the tread.
+    pass.twi_flush = h > 0.0 && dp_min_px <= config.twi_flush_frac * dp_adj;
+    let depth = if pass.twi_flush {
+        pass.depth_paper_mm = Some(config.twi_height_mm);
+        config.twi_height_mm
+    } else {
+        depth
     };
     pass.depth_mm = (h > 0.0 && depth.is_finite()).then_some(depth);
     // Groove jumps: consecutive valid frames from the first "before" to the last "after".

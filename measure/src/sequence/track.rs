@@ -5,8 +5,133 @@
 
 use super::median;
 use crate::config::MeasureConfig;
-use crate::frame::FrameMeasurement;
-use crate::groove::RoadSide;
+use crate::frame::{FrameMeasurement, GrooveAlternative, MAX_ALTERNATIVES};
+use crate::groove::{FrameOutline, RoadSide, read_at};
+
+/// The groove's place through a sequence (see [`select_track`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// Where the road is.
+    pub road_side: RoadSide,
+    /// Median centre column of the grooves on it, pixels.
+    pub center_x_px: f64,
+    /// Median width between the walls of the grooves on it, pixels.
+    pub width_px: f64,
+}
+
+impl Track {
+    /// Whether a groove (road side, centre, width) lies on the track: its
+    /// centre within `max_groove_shift_px`, its width within
+    /// `max_groove_width_change_frac` of the track's.
+    fn holds(&self, a: &(RoadSide, f64, f64), config: &MeasureConfig) -> bool {
+        a.0 == self.road_side
+            && (a.1 - self.center_x_px).abs() <= config.max_groove_shift_px
+            && (a.2 - self.width_px).abs() <= config.max_groove_width_change_frac * self.width_px
+    }
+}
+
+/// A frame's grooves (road side, centre, width): the measured one first,
+/// then the alternatives.
+fn candidates(f: &FrameMeasurement) -> Vec<(RoadSide, f64, f64)> {
+    match f.reading() {
+        Some(read) => std::iter::once(&read)
+            .chain(&f.alternatives)
+            .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px))
+            .collect(),
+        None => Vec::new(),
+    }
+}
+
+/// The sequence's track from every frame's grooves ([`candidates`]), as
+/// [`select_track`] describes; `None` when no frame holds a groove.
+fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Option<Track> {
+    let shift = config.max_groove_shift_px;
+    let near =
+        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
+    // Each candidate seeds a track; its support is (frames holding a
+    // candidate near it, frames measuring one near it first).
+    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
+    for cands in all {
+        for &(side, c, _) in cands {
+            let support = all.iter().fold((0, 0), |(any, first), cs| {
+                (
+                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
+                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
+                )
+            });
+            seeds.push((support, side, c));
+        }
+    }
+    // The track most frames measure first, where that is most of the
+    // measured frames (a static notch — the wheel arch, the car body —
+    // that every frame holds must not outvote a groove measured first
+    // and missed in a few frames); else the track most frames hold.
+    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
+    let by_first = seeds
+        .iter()
+        .max_by_key(|s| (s.0.1, s.0.0))
+        .copied()
+        .filter(|s| 2 * s.0.1 > measured);
+    let (_, side, seed) = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied())?;
+    // The track: median centre and width of the candidates near the seed.
+    let near_seed: Vec<(f64, f64)> = all
+        .iter()
+        .flatten()
+        .filter(|a| near(a, side, seed))
+        .map(|a| (a.1, a.2))
+        .collect();
+    Some(Track {
+        road_side: side,
+        center_x_px: median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>())?,
+        width_px: median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>())?,
+    })
+}
+
+/// Reads the groove on the sequence's track from the outline of each
+/// frame that does not read it there (no groove found, or another notch
+/// measured and no alternative on the track): [`crate::groove::read_at`]
+/// at the track's centre and width, on the frame's outline
+/// (`outlines[i]`, from [`crate::Measurer::outline`]; an empty one is
+/// skipped). That is the groove where the search finds no notch: over a
+/// TWI whose top is flush with the tread, or lies less than
+/// `min_groove_depth_px` below it, the groove is closed or nearly so, and
+/// its dp is the TWI frame's small `dp_min`. A reading replaces the
+/// frame's (which becomes its first alternative). Returns the positions
+/// of the frames read so. Run after [`select_track`]; frames and outlines
+/// in time order, one outline per frame.
+pub fn read_on_track(
+    frames: &mut [FrameMeasurement],
+    outlines: &[FrameOutline],
+    config: &MeasureConfig,
+) -> Vec<usize> {
+    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let Some(track) = find_track(&all, config) else {
+        return Vec::new();
+    };
+    let params = config.groove_params();
+    let mut read = Vec::new();
+    for (i, (f, outline)) in frames.iter_mut().zip(outlines).enumerate() {
+        if all[i].first().is_some_and(|a| track.holds(a, config)) || outline.paths.is_empty() {
+            continue;
+        }
+        let Some(g) = read_at(
+            outline,
+            track.road_side,
+            track.center_x_px,
+            track.width_px,
+            params,
+        ) else {
+            continue;
+        };
+        if let Some(measured) = f.reading() {
+            f.alternatives.insert(0, measured);
+            f.alternatives.truncate(MAX_ALTERNATIVES);
+        }
+        f.set_reading(GrooveAlternative::from(&g));
+        read.push(i);
+    }
+    read
+}
 
 /// The sequence's groove track and, per frame, the reading on it: the
 /// frames (in time order) with each valid frame whose groove lies off the
@@ -34,65 +159,12 @@ pub fn select_track(
     if !config.track_from_alternatives {
         return (out, Vec::new());
     }
-    // Per frame its grooves (road side, centre, width): the measured one
-    // first, then the alternatives.
-    let candidates = |f: &FrameMeasurement| -> Vec<(RoadSide, f64, f64)> {
-        match f.reading() {
-            Some(read) => std::iter::once(&read)
-                .chain(&f.alternatives)
-                .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px))
-                .collect(),
-            None => Vec::new(),
-        }
-    };
     let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
-    let shift = config.max_groove_shift_px;
-    let near =
-        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
-    // Each candidate seeds a track; its support is (frames holding a
-    // candidate near it, frames measuring one near it first).
-    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
-    for cands in &all {
-        for &(side, c, _) in cands {
-            let support = all.iter().fold((0, 0), |(any, first), cs| {
-                (
-                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
-                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
-                )
-            });
-            seeds.push((support, side, c));
-        }
-    }
-    // The track most frames measure first, where that is most of the
-    // measured frames (a static notch — the wheel arch, the car body —
-    // that every frame holds must not outvote a groove measured first
-    // and missed in a few frames); else the track most frames hold.
-    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
-    let by_first = seeds
-        .iter()
-        .max_by_key(|s| (s.0.1, s.0.0))
-        .copied()
-        .filter(|s| 2 * s.0.1 > measured);
-    let best = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied());
-    let Some((_, side, seed)) = best else {
+    let Some(track) = find_track(&all, config) else {
         return (out, Vec::new());
     };
-    // The track: median centre and width of the candidates near the seed.
-    let near_seed: Vec<(f64, f64)> = all
-        .iter()
-        .flatten()
-        .filter(|a| near(a, side, seed))
-        .map(|a| (a.1, a.2))
-        .collect();
-    let (Some(centre), Some(width)) = (
-        median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>()),
-        median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>()),
-    ) else {
-        return (out, Vec::new());
-    };
-    let on_track = |a: &(RoadSide, f64, f64)| {
-        near(a, side, centre) && (a.2 - width).abs() <= config.max_groove_width_change_frac * width
-    };
+    let centre = track.center_x_px;
+    let on_track = |a: &(RoadSide, f64, f64)| track.holds(a, config);
     let mut switched = Vec::new();
     for (i, cands) in all.iter().enumerate() {
         if cands.is_empty() || on_track(&cands[0]) {
