@@ -44,6 +44,7 @@ fn outcome(
         estimate_mm: estimate,
         paper_estimate_mm: estimate,
         reason: missing.then(|| "no TWI pass found".into()),
+        at_legal_limit: estimate.is_some_and(|e| e <= TWI_NOMINAL_HEIGHT_MM),
         twi_heights_true_mm: vec![h_true; 6],
         passes: if missing {
             vec![]

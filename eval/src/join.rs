@@ -406,6 +406,7 @@ pub fn join_sequence(
         estimate_mm: result.depth_mm,
         paper_estimate_mm: result.depth_paper_mm,
         reason: (!notes.is_empty()).then(|| notes.join("; ")),
+        at_legal_limit: result.at_legal_limit,
         twi_heights_true_mm: groove
             .map(|g| g.twis.iter().map(|t| t.height_mm).collect())
             .unwrap_or_default(),

@@ -51,6 +51,11 @@ pub struct SequenceOutcome {
     pub paper_estimate_mm: Option<f64>,
     /// Why there is no estimate (or a warning beside one), from measure.
     pub reason: Option<String>,
+    /// Whether the estimate is measure's reading at or below the legal
+    /// limit (the TWI flush with the tread; `at_legal_limit` in
+    /// results.json). Scored like any estimate.
+    #[serde(default)]
+    pub at_legal_limit: bool,
     /// True heights of every TWI on the tire, mm (truth.json).
     pub twi_heights_true_mm: Vec<f64>,
     /// The TWI passes the estimate was computed from, with the analytic
@@ -311,6 +316,7 @@ pub(crate) mod fixtures {
             } else {
                 None
             },
+            at_legal_limit: false,
             twi_heights_true_mm: vec![TWI_NOMINAL_HEIGHT_MM; 6],
             passes,
             frames,

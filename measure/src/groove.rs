@@ -297,6 +297,7 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
     // Every path is refined (the later ones' grooves are the frame's
     // alternatives), best score first.
     let mut refined = Vec::with_capacity(traced.len());
+    let mut strengths = Vec::with_capacity(traced.len());
     let step = p.edge.map(StepEdge::new);
     let edge = step
         .as_ref()
@@ -307,12 +308,11 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
         if g.size() != (image.width(), image.height()) {
             return Err(GrooveFailure::NotFound);
         }
-        refined.push((
-            *polarity,
-            refine_on_gradients(path, &g, *polarity, reach, edge),
-        ));
+        let cols = refine_on_gradients(path, &g, *polarity, reach, edge);
+        strengths.push(outline_strength(&cols, &g));
+        refined.push((*polarity, cols));
     }
-    buffers.outline.keep(&refined);
+    buffers.outline.keep(&refined, strengths);
     let tries = refined.iter().flat_map(|(polarity, cols)| {
         let sides = match polarity {
             Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
@@ -555,16 +555,20 @@ fn locate_side(
 
 /// A frame's outline as the groove search read it: per traced path (best
 /// score first) the sub-pixel outline row of each column, NaN where the
-/// path has none. [`read_at`] measures the groove on it at a place known
-/// from other frames, where the search found none there.
+/// path has none, and the edge's strength there. [`read_at`] measures
+/// the groove on it at a place known from other frames, where the search
+/// found none there.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FrameOutline {
     /// Per path, one row per image column.
     pub paths: Vec<Vec<f32>>,
+    /// Per path and column, the smoothed frame's Sobel magnitude at the
+    /// outline's row (0 where it has none).
+    pub strength: Vec<Vec<f32>>,
 }
 
 impl FrameOutline {
-    fn keep(&mut self, paths: &[(Polarity, Vec<Option<OutlinePoint>>)]) {
+    fn keep(&mut self, paths: &[(Polarity, Vec<Option<OutlinePoint>>)], strength: Vec<Vec<f32>>) {
         self.paths = paths
             .iter()
             .map(|(_, cols)| {
@@ -573,7 +577,28 @@ impl FrameOutline {
                     .collect()
             })
             .collect();
+        self.strength = strength;
     }
+}
+
+/// The Sobel magnitude at each column's outline row (0 without one).
+fn outline_strength(cols: &[Option<OutlinePoint>], g: &impl GradientAt) -> Vec<f32> {
+    let (w, h) = g.size();
+    cols.iter()
+        .enumerate()
+        .map(|(x, o)| match o {
+            Some(o) if x < w && o.y >= 0.0 && (o.y.round() as usize) < h => {
+                (g.mag2(x, o.y.round() as usize) as f32).sqrt()
+            }
+            _ => 0.0,
+        })
+        .collect()
+}
+
+/// The median of the present values; `None` when there is none.
+fn median_of(mut v: Vec<f32>) -> Option<f32> {
+    v.sort_by(f32::total_cmp);
+    v.get(v.len() / 2).copied()
 }
 
 /// The groove at a known place of a frame's outline (a track's centre
@@ -583,8 +608,18 @@ impl FrameOutline {
 /// between the walls (less `wall_margin_frac` of the width beside each),
 /// and `dp_px` is their distance at the centre — near zero where the
 /// groove is closed (a TWI flush with the tread), negative where the
-/// floor reads above the tread line. The first path (best score first)
-/// whose ribs and floor fit; `None` when none fits, or the walls lie
+/// floor reads above the tread line. The floor must be an edge as the
+/// ribs are: its median strength ([`FrameOutline::strength`]) at least
+/// `min_contrast_frac` of theirs (the TWI's top is rubber against the
+/// road as the tread is; a path that crosses an open groove at the
+/// tread's level where its floor has too little contrast to be traced
+/// runs over no edge there), and it may not read above the tread line by
+/// more than `p.outlier_px` (the fits' tolerance; a TWI does not rise
+/// above the tread). With `tread_row = Some((row, tol))` the tread line
+/// must pass within `tol` rows of `row` at the centre (where the other
+/// frames see the tread: another path — a shadow's edge, the road's far
+/// side — is another boundary). The first path (best score first) whose
+/// ribs and floor fit so; `None` when none does, or the walls lie
 /// outside the image.
 pub fn read_at(
     outline: &FrameOutline,
@@ -592,9 +627,13 @@ pub fn read_at(
     center_x_px: f64,
     width_px: f64,
     p: GrooveParams,
+    min_contrast_frac: f64,
+    tread_row: Option<(f64, f64)>,
 ) -> Option<Groove> {
     let (left, right) = (center_x_px - 0.5 * width_px, center_x_px + 0.5 * width_px);
-    outline.paths.iter().find_map(|path| {
+    let no_strength = Vec::new();
+    outline.paths.iter().enumerate().find_map(|(k, path)| {
+        let strength = outline.strength.get(k).unwrap_or(&no_strength);
         let col: Vec<Option<OutlinePoint>> = path
             .iter()
             .map(|&y| y.is_finite().then_some(OutlinePoint { y: f64::from(y) }))
@@ -612,7 +651,24 @@ pub fn read_at(
             depth: 0.0,
             cut: false,
         };
-        fit_candidate(&col, &prof, &c, road, p, true, None)
+        let g = fit_candidate(&col, &prof, &c, road, p, true, None)?;
+        let off_tread =
+            tread_row.is_some_and(|(row, tol)| (g.tread_line.y_at(center_x_px) - row).abs() > tol);
+        if g.dp_px < -p.outlier_px || off_tread {
+            return None;
+        }
+        let margin = p.wall_margin_frac * width_px;
+        let span = |lo: f64, hi: f64| -> Vec<f32> {
+            (0..w)
+                .filter(|&x| (x as f64) >= lo && (x as f64) <= hi && col[x].is_some())
+                .filter_map(|x| strength.get(x).copied())
+                .collect()
+        };
+        let floor = median_of(span(left + margin, right - margin))?;
+        let mut ribs = span(left - width_px, left - margin);
+        ribs.extend(span(right + margin, right + width_px));
+        let ribs = median_of(ribs)?;
+        (f64::from(floor) >= min_contrast_frac * f64::from(ribs)).then_some(g)
     })
 }
 
@@ -789,6 +845,7 @@ mod tests {
                     })
                     .collect(),
             ],
+            strength: vec![vec![100.0; 600]],
         }
     }
 
@@ -799,11 +856,25 @@ mod tests {
             .collect()
     }
 
+    /// [`read_at`] at the groove of [`outline_with_notch`] (road at the
+    /// top), strength fraction 0.5, the tread row as given.
+    fn read(outline: &FrameOutline, contrast: f64, row: Option<(f64, f64)>) -> Option<Groove> {
+        read_at(
+            outline,
+            RoadSide::Top,
+            299.5,
+            60.0,
+            params(0.0),
+            contrast,
+            row,
+        )
+    }
+
     #[test]
     fn a_closed_groove_reads_level_with_the_tread_at_its_track() {
         let flush = outline_with_notch(0.0);
         assert!(locate_side(&cols(&flush), RoadSide::Top, params(0.0)).is_err());
-        let g = read_at(&flush, RoadSide::Top, 299.5, 60.0, params(0.0)).unwrap();
+        let g = read(&flush, 0.5, None).unwrap();
         assert!(g.dp_px.abs() < 1e-6, "{}", g.dp_px);
         assert!((g.center_x_px - 299.5).abs() < 1e-9 && (g.width_px - 60.0).abs() < 1e-9);
     }
@@ -815,20 +886,14 @@ mod tests {
         // dp_min, most of dp raised.
         let shallow = outline_with_notch(3.0);
         assert!(locate_side(&cols(&shallow), RoadSide::Top, params(0.0)).is_err());
-        let g = read_at(&shallow, RoadSide::Top, 299.5, 60.0, params(0.0)).unwrap();
+        let g = read(&shallow, 0.5, None).unwrap();
         assert!((g.dp_px - 3.0).abs() < 1e-4, "{}", g.dp_px);
         // Where the search finds the groove, the reading at its track
         // agrees with it.
         let deep = outline_with_notch(15.0);
         let found = locate_side(&cols(&deep), RoadSide::Top, params(0.0)).unwrap()[0];
-        let at = read_at(
-            &deep,
-            RoadSide::Top,
-            found.center_x_px,
-            found.width_px,
-            params(0.0),
-        )
-        .unwrap();
+        let (c, w) = (found.center_x_px, found.width_px);
+        let at = read_at(&deep, RoadSide::Top, c, w, params(0.0), 0.5, None).unwrap();
         assert!(
             (at.dp_px - found.dp_px).abs() < 1e-4,
             "{} {}",
@@ -838,10 +903,30 @@ mod tests {
     }
 
     #[test]
+    fn a_path_over_no_edge_off_the_tread_or_above_it_reads_nothing_at_the_track() {
+        // The path crosses the groove at the tread's level where the
+        // image holds a fifth of the ribs' edge strength: an open groove
+        // whose floor was not traced, not a closed one.
+        let mut untraced = outline_with_notch(0.0);
+        for x in 270..330 {
+            untraced.strength[0][x] = 20.0;
+        }
+        assert!(read(&untraced, 0.5, None).is_none());
+        assert!(read(&untraced, 0.1, None).is_some());
+        // Another boundary than the tread the other frames see.
+        let flush = outline_with_notch(0.0);
+        assert!(read(&flush, 0.5, Some((100.0, 2.0))).is_some());
+        assert!(read(&flush, 0.5, Some((160.0, 2.0))).is_none());
+        // A floor 5 px above the tread line (toward the road).
+        assert!(read(&outline_with_notch(-5.0), 0.5, None).is_none());
+    }
+
+    #[test]
     fn a_track_outside_the_outline_or_over_no_ribs_reads_nothing() {
         let flush = outline_with_notch(0.0);
-        assert!(read_at(&flush, RoadSide::Top, 10.0, 60.0, params(0.0)).is_none());
-        assert!(read_at(&flush, RoadSide::Top, 599.0, 60.0, params(0.0)).is_none());
+        let p = params(0.0);
+        assert!(read_at(&flush, RoadSide::Top, 10.0, 60.0, p, 0.5, None).is_none());
+        assert!(read_at(&flush, RoadSide::Top, 599.0, 60.0, p, 0.5, None).is_none());
         // No outline points beside the walls: no ribs to fit.
         let mut bare = outline_with_notch(0.0);
         for (x, y) in bare.paths[0].iter_mut().enumerate() {
@@ -849,17 +934,8 @@ mod tests {
                 *y = f32::NAN;
             }
         }
-        assert!(read_at(&bare, RoadSide::Top, 299.5, 60.0, params(0.0)).is_none());
-        assert!(
-            read_at(
-                &FrameOutline::default(),
-                RoadSide::Top,
-                299.5,
-                60.0,
-                params(0.0)
-            )
-            .is_none()
-        );
+        assert!(read(&bare, 0.5, None).is_none());
+        assert!(read(&FrameOutline::default(), 0.5, None).is_none());
     }
 
     #[test]

@@ -1,5 +1,7 @@
 //! `samples.csv`: one row per sequence with its scenario, cell, seed, true
-//! depth, estimate, error and reason, its frame counts, its error
+//! depth, estimate, error and reason, whether the estimate is a reading
+//! at the legal limit (`at_legal_limit`: the TWI flush with the tread),
+//! its frame counts, its error
 //! decomposition and its drawn parameters (`param:KEY` columns). Fields
 //! holding a separator, quote or line break are quoted (RFC 4180).
 
@@ -44,6 +46,7 @@ pub fn samples_csv(runs: &[ScenarioRun]) -> String {
         "error_mm",
         "abs_error_mm",
         "reason",
+        "at_legal_limit",
         "twi_heights_true_mm",
         "frames",
         "frames_estimated",
@@ -75,6 +78,7 @@ pub fn samples_csv(runs: &[ScenarioRun]) -> String {
             opt_num(o.error_mm()),
             opt_num(o.error_mm().map(f64::abs)),
             o.reason.clone().unwrap_or_default(),
+            o.at_legal_limit.to_string(),
             o.twi_heights_true_mm
                 .iter()
                 .map(f64::to_string)

@@ -306,6 +306,26 @@ pub struct MeasureConfig {
     /// 0.1: 1.78 mm with the 1.6 mm TWI, a remaining notch of a tenth of
     /// the groove's depth in pixels.
     pub twi_flush_frac: f64,
+    /// A frame that reads no groove on the sequence's track is read from
+    /// its outline at the track (`sequence::read_on_track`) only where the
+    /// outline over the groove is an edge as strong as at least this
+    /// fraction of the ribs' beside it (median Sobel magnitudes): a TWI
+    /// top closing the groove is rubber against the road as the tread
+    /// is, while a traced path that crosses an open groove at the tread's
+    /// level runs over little contrast. Default 0.8: on the rendered
+    /// depth sweep (seed 3000) the frames over a flush or nearly flush TWI
+    /// read 0.98–1.01, a path across an open groove on setup II (seed
+    /// 5151, sequence 23) 0.51.
+    pub track_read_contrast_frac: f64,
+    /// A frame is read from its outline at the track only where that
+    /// outline's tread line passes within this fraction of the track's
+    /// median dp of the row where the frames around it see the tread
+    /// (the tread does not move by a good part of the groove's depth
+    /// between frames; another traced boundary — a shadow's edge — is
+    /// elsewhere). Default 0.25: the tread row scatters by about a tenth
+    /// of dp between frames on the rendered setup II (vibration), by
+    /// under a twentieth on setup I.
+    pub track_read_max_tread_shift_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -365,6 +385,8 @@ impl Default for MeasureConfig {
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,
             twi_flush_frac: 0.1,
+            track_read_contrast_frac: 0.8,
+            track_read_max_tread_shift_frac: 0.25,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -473,7 +495,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 23] = [
+        let reals: [(&'static str, f64, Bound, Bound); 25] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -581,6 +603,18 @@ impl MeasureConfig {
             ),
             ("twi_drop_frac", self.twi_drop_frac, Excl(0.0), Excl(1.0)),
             ("twi_flush_frac", self.twi_flush_frac, Incl(0.0), Excl(1.0)),
+            (
+                "track_read_max_tread_shift_frac",
+                self.track_read_max_tread_shift_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "track_read_contrast_frac",
+                self.track_read_contrast_frac,
+                Incl(0.0),
+                Incl(MAX_RATIO),
+            ),
             (
                 "wall_margin_frac",
                 self.wall_margin_frac,

@@ -92,7 +92,12 @@ fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Opti
 /// measured and no alternative on the track): [`crate::groove::read_at`]
 /// at the track's centre and width, on the frame's outline
 /// (`outlines[i]`, from [`crate::Measurer::outline`]; an empty one is
-/// skipped). That is the groove where the search finds no notch: over a
+/// skipped), its tread line within `track_read_max_tread_shift_frac` of
+/// the track's median dp of the tread's median row at the centre in the
+/// frames within `twi_baseline_half_window` that read the groove on the
+/// track (the camera is fixed to the tire: the tread does not move by a
+/// good part of the groove's depth between frames; another traced
+/// boundary does). That is the groove where the search finds no notch: over a
 /// TWI whose top is flush with the tread, or lies less than
 /// `min_groove_depth_px` below it, the groove is closed or nearly so, and
 /// its dp is the TWI frame's small `dp_min`. A reading replaces the
@@ -109,17 +114,47 @@ pub fn read_on_track(
         return Vec::new();
     };
     let params = config.groove_params();
+    let n = frames.len();
+    let on_track: Vec<bool> = all
+        .iter()
+        .map(|cs| cs.first().is_some_and(|a| track.holds(a, config)))
+        .collect();
+    let mut dps: Vec<f64> = (0..n)
+        .filter(|&i| on_track[i])
+        .filter_map(|i| frames[i].dp_px)
+        .collect();
+    let Some(track_dp) = median(&mut dps) else {
+        return Vec::new();
+    };
+    // The tread's row at the track's centre in the frames within
+    // `twi_baseline_half_window` that read the groove on the track.
+    let hw = config.twi_baseline_half_window;
+    let tread_rows: Vec<Option<f64>> = (0..n)
+        .map(|i| {
+            let mut rows: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+                .filter(|&j| on_track[j])
+                .filter_map(|j| frames[j].tread_line.map(|l| l.y_at(track.center_x_px)))
+                .collect();
+            median(&mut rows)
+        })
+        .collect();
+    let tol = config.track_read_max_tread_shift_frac * track_dp;
     let mut read = Vec::new();
     for (i, (f, outline)) in frames.iter_mut().zip(outlines).enumerate() {
-        if all[i].first().is_some_and(|a| track.holds(a, config)) || outline.paths.is_empty() {
+        if on_track[i] || outline.paths.is_empty() {
             continue;
         }
+        let Some(row) = tread_rows[i] else {
+            continue;
+        };
         let Some(g) = read_at(
             outline,
             track.road_side,
             track.center_x_px,
             track.width_px,
             params,
+            config.track_read_contrast_frac,
+            Some((row, tol)),
         ) else {
             continue;
         };
