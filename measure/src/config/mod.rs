@@ -291,9 +291,41 @@ pub struct MeasureConfig {
     /// A pass whose adjacent dp differs from the median dp of the
     /// sequence's usable frames by more than this fraction of it is
     /// rejected (`adjacent_disagrees`): the frames around it read another
-    /// notch. Default 0.25 (a TWI dip is ~20–35 % of the groove depth and
-    /// the adjacent frames lie past its ramps).
+    /// notch. The median is over the frames that are not TWI frames, so it
+    /// stays at the plateau however much of dp the dip is (a fifth of it
+    /// on a new tire, all of it at the legal limit) and however many
+    /// frames a slow wheel shows the TWI in. Default 0.25: the adjacent
+    /// frames lie past the TWI's ramps, within `twi_plateau_tol_frac` of
+    /// the plateau.
     pub twi_adjacent_max_dev_frac: f64,
+    /// A pass whose lowest dp is at most this fraction of its adjacent dp
+    /// reads the TWI flush with the tread: the groove is closed there, the
+    /// tread is worn to the TWI's height or below, and the pass reports
+    /// `twi_height_mm` flagged as at the legal limit (`twi_flush`;
+    /// Eq. (3) gives at most `twi_height_mm / (1 − this)` there). Default
+    /// 0.1: 1.78 mm with the 1.6 mm TWI, a remaining notch of a tenth of
+    /// the groove's depth in pixels.
+    pub twi_flush_frac: f64,
+    /// A frame that reads no groove on the sequence's track is read from
+    /// its outline at the track (`sequence::read_on_track`) only where the
+    /// outline over the groove is an edge as strong as at least this
+    /// fraction of the ribs' beside it (median Sobel magnitudes): a TWI
+    /// top closing the groove is rubber against the road as the tread
+    /// is, while a traced path that crosses an open groove at the tread's
+    /// level runs over little contrast. Default 0.8: on the rendered
+    /// depth sweep (seed 3000) the frames over a flush or nearly flush TWI
+    /// read 0.98–1.01, a path across an open groove on setup II (seed
+    /// 5151, sequence 23) 0.51.
+    pub track_read_contrast_frac: f64,
+    /// A frame is read from its outline at the track only where that
+    /// outline's tread line passes within this fraction of the track's
+    /// median dp of the row where the frames around it see the tread
+    /// (the tread does not move by a good part of the groove's depth
+    /// between frames; another traced boundary — a shadow's edge — is
+    /// elsewhere). Default 0.25: the tread row scatters by about a tenth
+    /// of dp between frames on the rendered setup II (vibration), by
+    /// under a twentieth on setup I.
+    pub track_read_max_tread_shift_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
     /// Estimates above this depth in mm are physically impossible for a
@@ -352,6 +384,9 @@ impl Default for MeasureConfig {
             max_groove_width_change_frac: 0.5,
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,
+            twi_flush_frac: 0.1,
+            track_read_contrast_frac: 0.8,
+            track_read_max_tread_shift_frac: 0.25,
             twi_height_mm: 1.6,
             max_depth_mm: 12.0,
         }
@@ -460,7 +495,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 22] = [
+        let reals: [(&'static str, f64, Bound, Bound); 25] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -567,6 +602,19 @@ impl MeasureConfig {
                 Incl(MAX_DEPTH_MM),
             ),
             ("twi_drop_frac", self.twi_drop_frac, Excl(0.0), Excl(1.0)),
+            ("twi_flush_frac", self.twi_flush_frac, Incl(0.0), Excl(1.0)),
+            (
+                "track_read_max_tread_shift_frac",
+                self.track_read_max_tread_shift_frac,
+                Excl(0.0),
+                Incl(MAX_RATIO),
+            ),
+            (
+                "track_read_contrast_frac",
+                self.track_read_contrast_frac,
+                Incl(0.0),
+                Incl(MAX_RATIO),
+            ),
             (
                 "wall_margin_frac",
                 self.wall_margin_frac,
