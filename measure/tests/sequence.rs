@@ -789,9 +789,9 @@ fn a_twi_that_is_most_of_the_groove_gives_the_depth_above_the_limit() {
 #[test]
 fn a_long_deep_dip_is_judged_against_the_plateau() {
     // A slow wheel near the limit: the dip (80 % of dp) spans 14 of 30
-    // frames. The median dp of all frames lies in the dip; that of the
-    // frames that are not TWI frames is the plateau the adjacent frames
-    // agree with. 1.6 · 50 / 40 = 2.0 mm.
+    // frames. The plateau still holds most frames, so the sequence's
+    // median dp is the plateau's and the adjacent frames agree with it.
+    // 1.6 · 50 / 40 = 2.0 mm.
     let mut dps = vec![50.0; 30];
     for d in &mut dps[8..22] {
         *d = 10.0;
@@ -799,6 +799,22 @@ fn a_long_deep_dip_is_judged_against_the_plateau() {
     let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 2.0).abs() < 1e-9, "{d} {est:?}");
+}
+
+#[test]
+fn a_steadily_falling_edge_is_not_read_as_a_twi_pass() {
+    // The track is another edge moving through the frames: dp falls
+    // steadily from 500 to 140 px and jumps back, twice (a sawtooth),
+    // while a minority of frames read the groove at 35 px. Its
+    // non-falling frames agree with each other, but not with the
+    // sequence's median dp: no estimate rather than a wrong one.
+    let mut dps: Vec<f64> = Vec::new();
+    for _ in 0..2 {
+        dps.extend((0..12).map(|k| 500.0 - 30.0 * f64::from(k)));
+    }
+    dps.extend([35.0; 8]);
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.depth_mm, None, "{est:?}");
 }
 
 #[test]

@@ -291,12 +291,15 @@ pub struct MeasureConfig {
     /// A pass whose adjacent dp differs from the median dp of the
     /// sequence's usable frames by more than this fraction of it is
     /// rejected (`adjacent_disagrees`): the frames around it read another
-    /// notch. The median is over the frames that are not TWI frames, so it
-    /// stays at the plateau however much of dp the dip is (a fifth of it
-    /// on a new tire, all of it at the legal limit) and however many
-    /// frames a slow wheel shows the TWI in. Default 0.25: the adjacent
-    /// frames lie past the TWI's ramps, within `twi_plateau_tol_frac` of
-    /// the plateau.
+    /// notch. The median is over every usable frame, TWI frames included:
+    /// it is the plateau's dp while the plateau holds most frames, whatever
+    /// part of dp the dip is (a fifth on a new tire, all of it at the legal
+    /// limit). A dip longer than the plateau (a wheel this slow past the
+    /// TWI) is refused rather than read. A median over the non-TWI frames
+    /// alone would agree with a track that is another edge moving steadily
+    /// through the frames, whose sawtooth reads as dips. Default 0.25: the
+    /// adjacent frames lie past the TWI's ramps, within
+    /// `twi_plateau_tol_frac` of the plateau.
     pub twi_adjacent_max_dev_frac: f64,
     /// A pass whose lowest dp is at most this fraction of its adjacent dp
     /// reads the TWI flush with the tread: the groove is closed there, the

@@ -329,10 +329,7 @@ pub fn measure_sequence_with(
     }
     // The plateau: dp over the frames that are not TWI frames (the dip
     // may be all of dp and span many frames).
-    let mut track: Vec<f64> = (0..n)
-        .filter(|&i| !is_twi[i])
-        .filter_map(|i| dp[i])
-        .collect();
+    let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
     let track_median_px = median(&mut track);
     for g in passes {
         est.passes.push(estimate_pass(
