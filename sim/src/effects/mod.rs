@@ -110,6 +110,25 @@ pub enum EffectError {
     Jpeg(String),
 }
 
+/// `Ok` when `got` (width, height) equals `want`, else
+/// [`EffectError::SizeMismatch`] naming `what`.
+pub(crate) fn check_size(
+    what: &'static str,
+    got: (u32, u32),
+    want: (u32, u32),
+) -> Result<(), EffectError> {
+    if got == want {
+        return Ok(());
+    }
+    Err(EffectError::SizeMismatch {
+        what,
+        got_w: got.0,
+        got_h: got.1,
+        want_w: want.0,
+        want_h: want.1,
+    })
+}
+
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective, well-mixed
 /// map of `u64`, used to derive independent sub-seeds (the seed module's
 /// rules in [`crate::seed`]).

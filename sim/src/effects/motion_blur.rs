@@ -193,16 +193,11 @@ impl SubframeAccumulator {
     }
 
     fn check_size(&self, img: &LinearImage) -> Result<(), EffectError> {
-        if img.width != self.width || img.height != self.height {
-            return Err(EffectError::SizeMismatch {
-                what: "sub-frame",
-                got_w: img.width,
-                got_h: img.height,
-                want_w: self.width,
-                want_h: self.height,
-            });
-        }
-        Ok(())
+        super::check_size(
+            "sub-frame",
+            (img.width, img.height),
+            (self.width, self.height),
+        )
     }
 
     /// Sub-frames added so far.

@@ -311,15 +311,11 @@ impl Soiling {
 
     /// Soils one frame in place.
     pub fn apply(&self, img: &mut LinearImage) -> Result<SoilingInfo, EffectError> {
-        if img.width != self.width || img.height != self.height {
-            return Err(EffectError::SizeMismatch {
-                what: "soiled frame",
-                got_w: img.width,
-                got_h: img.height,
-                want_w: self.width,
-                want_h: self.height,
-            });
-        }
+        super::check_size(
+            "soiled frame",
+            (img.width, img.height),
+            (self.width, self.height),
+        )?;
         if !self.spots.is_empty() {
             img.data
                 .par_chunks_mut(3)

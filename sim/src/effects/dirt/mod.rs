@@ -320,15 +320,11 @@ pub fn wet_road(
     mask: &WetMask,
     cfg: &WetConfig,
 ) -> Result<(), EffectError> {
-    if road.width != mask.width || road.height != mask.height {
-        return Err(EffectError::SizeMismatch {
-            what: "wet mask",
-            got_w: mask.width,
-            got_h: mask.height,
-            want_w: road.width,
-            want_h: road.height,
-        });
-    }
+    super::check_size(
+        "wet mask",
+        (mask.width, mask.height),
+        (road.width, road.height),
+    )?;
     for (px, &w) in road.rgba.chunks_exact_mut(4).zip(&mask.wetness) {
         let k = cfg.albedo_factor(w);
         for c in &mut px[..3] {
