@@ -173,9 +173,7 @@ fn cpu_time_per_frame(n: usize, name: &str, jitter: bool) -> f64 {
         let t2 = process_cpu_s();
         // Defocus alone, on the middle sub-frame as develop uses it.
         let mid = &subs[subs.len() / 2];
-        let img = LinearImage::from_srgb8(
-            &image::RgbImage::from_raw(mid.width, mid.height, mid.rgb.clone()).unwrap(),
-        );
+        let img = LinearImage::from_srgb8_rgb(mid.width, mid.height, &mid.rgb).unwrap();
         let t3 = process_cpu_s();
         let z = axial.apply(mid.depth.as_ref().unwrap()).unwrap();
         black_box(defocus::defocus(&img, &z, intr.fx, &p.effects.defocus).unwrap());

@@ -69,7 +69,7 @@ fn develop_with(
 }
 
 fn linear(rgb: &[u8]) -> Vec<f64> {
-    let img = LinearImage::from_srgb8(&image::RgbImage::from_raw(160, 90, rgb.to_vec()).unwrap());
+    let img = LinearImage::from_srgb8_rgb(160, 90, rgb).unwrap();
     img.data.iter().map(|&v| f64::from(v)).collect()
 }
 

@@ -12,7 +12,6 @@
 //! Figures: DESIGN.md's ≤ 1 km/h at 30 fps for TWI capture; at 1 km/h,
 //! 1/60 s exposure and 0.1 mm/px the tread moves 46 px during the exposure.
 
-use image::RgbImage;
 use serde::Deserialize;
 
 use super::vibration::VibrationOffset;
@@ -178,11 +177,6 @@ impl SubframeAccumulator {
             return Ok(());
         }
         self.add(&img)
-    }
-
-    /// Adds one sRGB-encoded sub-frame (decoded to linear first).
-    pub fn add_srgb8(&mut self, img: &RgbImage) -> Result<(), EffectError> {
-        self.add_owned(LinearImage::from_srgb8(img))
     }
 
     fn start(&mut self, width: u32, height: u32, data: Vec<f32>) {

@@ -555,8 +555,10 @@ mod tests {
         let (e95, e80, e40) = (err(95), err(80), err(40));
         assert!(e95 > 0.0 && e95 < e80 && e80 < e40, "{e95} {e80} {e40}");
         assert!(encode_jpeg(&img, 0).is_err());
+        // Noise off (the default): develop compresses the tone-mapped frame.
+        let frame = textured(96, 64, 5);
         let dev = develop(
-            textured(96, 64, 5),
+            frame.clone(),
             1.0,
             &DevelopConfig {
                 jpeg: JpegConfig {
@@ -568,9 +570,12 @@ mod tests {
             0,
         )
         .unwrap();
+        let tone = tone_map(&frame, &ToneConfig::default()).unwrap();
+        assert_eq!(dev, Developed::Jpeg(encode_jpeg(&tone, 80).unwrap()));
         assert_eq!(
-            decode_jpeg(dev.jpeg().unwrap()).unwrap(),
-            dev.image().unwrap()
+            dev.image().unwrap().dimensions(),
+            (96, 64),
+            "the decoder sees the frame's size"
         );
     }
 
