@@ -4,7 +4,7 @@
 //! Order (see [`crate::effects::sensor`]): the sub-frames at
 //! [`SensorPipeline::subframe_times`] (vibration sampled at the same times
 //! by [`SceneModel::subframe_scene`]) are averaged in linear light (motion
-//! blur) → defocus from the depth map of the middle sub-frame (axial depth,
+//! blur) → the brightness gradient across the frame → defocus from the depth map of the middle sub-frame (axial depth,
 //! `fx`) → lens soiling → [`effects::sensor::develop`]: noise with the
 //! frame's seed at the gain auto-exposure picks for the light level, tone
 //! curve, JPEG.
@@ -243,6 +243,7 @@ impl SensorPipeline {
             acc.add_owned(LinearImage::from_srgb8_rgb(f.width, f.height, &f.rgb)?)?;
         }
         let mut img = acc.finish()?;
+        self.effects.shading.apply(&mut img)?;
         if let (Some(axial), Some(distance)) = (&self.axial, &mid.depth) {
             let axial = axial.apply(distance)?;
             img = defocus::defocus(&img, &axial, self.intrinsics.fx, &self.effects.defocus)?;

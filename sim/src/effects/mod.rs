@@ -9,6 +9,7 @@
 //! | [`defocus`] | thin-lens depth of field from a depth map | phone lens focused at ~0.1 m |
 //! | [`sensor`] | Poisson–Gaussian noise with ISO from the light level, tone curve, JPEG | II: noise, JPEG q≈90; III: ISO noise, JPEG q 80–90 |
 //! | [`soiling`] | lens soiling: blurred spots + veiling film | III: light lens soiling |
+//! | [`shading`] | a brightness gradient across the frame | harsh-image sweeps (uneven light) |
 //! | [`tolerance`] | per-TWI production height | 1.6 mm + N(0, 0.025) mm, sweep to +0.6 mm |
 //! | [`dirt`] | dusty tread, wet road patches, stone placement, snow/mud in the groove, debris on the tread bar | III: dusty tire, wet patches, stones in the groove; snow, mud and tread-bar debris |
 //!
@@ -38,6 +39,7 @@ pub mod defocus;
 pub mod dirt;
 pub mod motion_blur;
 pub mod sensor;
+pub mod shading;
 pub mod soiling;
 pub mod tolerance;
 pub mod vibration;
@@ -349,6 +351,8 @@ pub struct EffectsParams {
     pub defocus: defocus::DefocusConfig,
     /// Lens soiling.
     pub soiling: soiling::SoilingConfig,
+    /// Brightness gradient across the frame.
+    pub shading: shading::ShadingConfig,
     /// Noise, tone curve, JPEG.
     pub develop: sensor::DevelopConfig,
     /// Dusty tread.
@@ -375,6 +379,7 @@ impl Default for EffectsParams {
             motion_blur: motion_blur::MotionBlurConfig::default(),
             defocus: defocus::DefocusConfig::default(),
             soiling: soiling::SoilingConfig::default(),
+            shading: shading::ShadingConfig::default(),
             develop: sensor::DevelopConfig::default(),
             dust: dirt::DustConfig::default(),
             wet: dirt::WetConfig::default(),
@@ -453,6 +458,7 @@ impl EffectsParams {
             && !self.defocus.enabled
             && self.soiling.spots == 0
             && self.soiling.film_fraction == 0.0
+            && (!self.shading.enabled || self.shading.ratio == 1.0)
             && !self.develop.noise.enabled
             && self.develop.tone.curve == sensor::ToneCurve::Srgb
             && !self.develop.jpeg.enabled

@@ -1,7 +1,7 @@
 //! `[effects]` drawn for one sequence (DESIGN.md's figures per setup in
 //! `scenarios/effects-presets.md`). Sub-tables: `vibration`
 //! (`[[effects.vibration.components]]`), `exposure`, `motion_blur`,
-//! `defocus`, `soiling`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`,
+//! `defocus`, `soiling`, `shading`, `noise`, `tone`, `jpeg`, `dust`, `wet`, `stones`,
 //! `fill`, `tread_debris`; their keys are the fields of the
 //! [`crate::effects`] configs (with three shorter names, [`RENAMES`]).
 //!
@@ -58,6 +58,7 @@ const SECTIONS: &[&str] = &[
     "motion_blur",
     "defocus",
     "soiling",
+    "shading",
     "noise",
     "tone",
     "jpeg",
@@ -119,6 +120,8 @@ const SOILING: &[(&str, Draw)] = &[
     ("spot_softness_frac", Draw::Num),
     ("film_fraction", Draw::Num),
 ];
+
+const SHADING: &[(&str, Draw)] = &[("ratio", Draw::Num), ("angle_deg", Draw::Num)];
 
 const NOISE: &[(&str, Draw)] = &[("full_well_e", Draw::Num), ("read_noise_e", Draw::Num)];
 
@@ -514,6 +517,10 @@ pub(super) fn draw_effects(
     let (s, mut rng) = section(file, top, seed, "soiling")?;
     e.soiling = s.config(SOILING, false, &mut rng)?;
     s.check(e.soiling.validate())?;
+
+    let (s, mut rng) = section(file, top, seed, "shading")?;
+    e.shading = s.config(SHADING, true, &mut rng)?;
+    s.check(e.shading.validate())?;
 
     let (s, mut rng) = section(file, top, seed, "noise")?;
     e.develop.noise = s.config(NOISE, true, &mut rng)?;

@@ -277,6 +277,25 @@ fn effects_section_resolves_with_draws_per_sequence() {
 }
 
 #[test]
+fn shading_resolves_and_bad_values_name_the_key() {
+    let s =
+        parse("[effects.shading]\nratio = { uniform = [2.0, 4.0] }\nangle_deg = 90.0\n").unwrap();
+    let e = s.sequence(0).unwrap().effects;
+    assert!(e.shading.enabled && (2.0..=4.0).contains(&e.shading.ratio));
+    assert_eq!(e.shading.angle_deg, 90.0);
+    assert!(!e.sensor_is_identity());
+    let off = parse("[effects.shading]\nenabled = false\n").unwrap();
+    assert!(off.sequence(0).unwrap().effects.sensor_is_identity());
+    for (text, key) in [
+        ("[effects.shading]\nratio = 0.5\n", "effects.shading.ratio"),
+        ("[effects.shading]\nangle = 3.0\n", "angle"),
+    ] {
+        let e = parse(text).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("test.toml"), "{e}");
+    }
+}
+
+#[test]
 fn fill_and_tread_debris_keys_resolve_and_bad_values_name_the_key() {
     let s = parse(
         "[effects.fill]\nstretches = 2\nkind = \"snow\"\nheight_mm = { uniform = [1.0, 2.0] }\n[effects.tread_debris]\ncount = 3\n",
@@ -444,6 +463,27 @@ fn effect_presets_and_sweeps_load() {
         let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
         assert!(s.cells().len() >= 4, "{name}");
     }
+    for name in [
+        "noise",
+        "motion-blur",
+        "defocus",
+        "contrast",
+        "roll",
+        "gradient",
+        "jpeg",
+    ] {
+        let s = Scenario::load(&root.join(format!("sweeps/harsh-{name}.toml"))).unwrap();
+        assert!(s.cells().len() >= 4, "{name}");
+    }
+    let iso = Scenario::load(&root.join("sweeps/harsh-noise.toml")).unwrap();
+    let last = iso.sequence(iso.sequence_count() - 1).unwrap();
+    let pipe = crate::pipeline::SensorPipeline::new(&crate::model::SceneModel::new(&last).unwrap())
+        .unwrap();
+    assert!(
+        (pipe.exposure().iso - 3200.0).abs() < 1.0,
+        "{:?}",
+        pipe.exposure()
+    );
     let lamp = Scenario::load(&root.join("sweeps/effects-illuminator.toml")).unwrap();
     let last = lamp.sequence(lamp.sequence_count() - 1).unwrap();
     assert_eq!(last.light.illuminator, 1.0);
