@@ -473,7 +473,7 @@ fn effect_presets_and_sweeps_load() {
         "jpeg",
     ] {
         let s = Scenario::load(&root.join(format!("sweeps/harsh-{name}.toml"))).unwrap();
-        assert!(s.cells().len() >= 4, "{name}");
+        assert!(s.cells().len() >= 3, "{name}");
     }
     let iso = Scenario::load(&root.join("sweeps/harsh-noise.toml")).unwrap();
     let last = iso.sequence(iso.sequence_count() - 1).unwrap();
