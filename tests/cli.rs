@@ -483,7 +483,9 @@ fn bad_measure_toml_values_exit_2_naming_file_and_key_before_measuring() {
     let tmp = tempfile::tempdir().unwrap();
     grey_dataset(tmp.path(), &["000000.png", "000001.png"]);
     for (line, key) in [
-        ("max_groove_width_px = 1000000000000", "max_groove_width_px"),
+        ("max_groove_width_frac = 1e12", "max_groove_width_frac"),
+        // A size in pixels where the key is a fraction names that key.
+        ("min_groove_depth_px = 4.0", "min_groove_depth_frac"),
         (
             "outline_box_height_px = 4000000000",
             "outline_box_height_px",

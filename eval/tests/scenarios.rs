@@ -97,7 +97,7 @@ fn setup_ii_draws_every_surface_and_setup_iii_the_sun_range() {
 }
 
 /// (file, swept key, lowest, highest value).
-const SWEEPS: [(&str, &str, f64, f64); 5] = [
+const SWEEPS: [(&str, &str, f64, f64); 6] = [
     ("scenarios/sweeps/depth.toml", "tire.depth_mm", 1.6, 8.0),
     (
         "scenarios/sweeps/sun.toml",
@@ -113,7 +113,40 @@ const SWEEPS: [(&str, &str, f64, f64); 5] = [
         90.0,
         300.0,
     ),
+    // From a telephoto to an ultra-wide lens: the groove about 230 to
+    // about 20 px wide at 1920x1080.
+    ("scenarios/sweeps/fov.toml", "camera.hfov_deg", 22.0, 130.0),
 ];
+
+/// The resolution files draw the same sequences (tire, camera height and
+/// field of view, motion, light) at 1280x720, 1920x1080 and 3840x2160.
+#[test]
+fn resolution_files_draw_the_same_sequences_at_three_sizes() {
+    let base = load("scenarios/sweeps/resolution.toml");
+    for (rel, size) in [
+        ("scenarios/sweeps/resolution-720.toml", (1280, 720)),
+        ("scenarios/sweeps/resolution.toml", (1920, 1080)),
+        ("scenarios/sweeps/resolution-2160.toml", (3840, 2160)),
+    ] {
+        let s = load(rel);
+        assert_eq!(s.sequence_count(), base.sequence_count(), "{rel}");
+        for i in 0..s.sequence_count() {
+            let (p, q) = (s.sequence(i).unwrap(), base.sequence(i).unwrap());
+            assert_eq!((p.camera.width, p.camera.height), size, "{rel}");
+            assert_eq!(p.seed, q.seed, "{rel} seq {i}");
+            assert_eq!(
+                (p.camera.hfov_deg, p.camera.height_mm, p.tread.depth_mm),
+                (q.camera.hfov_deg, q.camera.height_mm, q.tread.depth_mm),
+                "{rel} seq {i}"
+            );
+            assert_eq!(
+                (p.motion.speed_kmh, p.motion.twi_pass_at),
+                (q.motion.speed_kmh, q.motion.twi_pass_at),
+                "{rel} seq {i}"
+            );
+        }
+    }
+}
 
 #[test]
 fn sweeps_cover_their_ranges() {

@@ -38,17 +38,18 @@ that drive them:
    (cv2.dilate with a (gap_px+1)² square, then
    cv2.connectedComponentsWithStatsWithAlgorithm, 8-connected, Grana);
    curves with fewer than
-   `min_curve_px` edge pixels are removed.
+   `min_curve_frac` × the frame height edge pixels are removed.
 5. U-groove: the outline is the kept curves at least half as wide as the
    widest; for each road side hypothesis (road above or below the tire) the
    profile is, per column, the outline pixel nearest the road. Walls are
-   steps of at least `min_groove_depth_px` over `min_groove_width_px`/2
-   columns (into the tire, then back out); a left and a right wall
-   `min_groove_width_px` … `max_groove_width_px` apart make a U candidate
+   steps of at least `min_groove_depth_frac` over `min_groove_width_frac`/2
+   (fractions of the frame height) columns (into the tire, then back out);
+   a left and a right wall `min_groove_width_frac` … `max_groove_width_frac`
+   apart make a U candidate
    if it has outline points on both adjoining tread bars (up to
    `tread_flank_widths` groove widths beside each wall, `wall_margin_frac`
    of the width left out next to each wall) and on the floor, both walls
-   (median bar level to median floor level) at least `min_groove_depth_px`
+   (median bar level to median floor level) at least `min_groove_depth_frac`
    high and within a factor 2 of each other (symmetric about a vertical
    axis), and a tread line (one robust line through both bars' points:
    cv2.fitLine DIST_HUBER, C = `fit_outlier_px`) and a floor line that are
@@ -96,11 +97,11 @@ DEFAULTS = {
     "max_tries": 16,
     "require_intensity_in_range": False,
     "gap_px": 2,
-    "min_curve_px": 40,
+    "min_curve_frac": 0.037,
     "min_p99_luma": 12,
-    "min_groove_depth_px": 4.0,
-    "min_groove_width_px": 8,
-    "max_groove_width_px": 400,
+    "min_groove_depth_frac": 0.0037,
+    "min_groove_width_frac": 0.0074,
+    "max_groove_width_frac": 0.37,
     "tread_flank_widths": 1.0,
     "tread_model": "line",  # unused: the paper's chord is the only model here
     "wall_margin_frac": 0.15,
@@ -111,12 +112,12 @@ DEFAULTS = {
     "twi_min_adjacent_frames": 1,
     "twi_merge_gap_frames": 1,
     "twi_recovery_frac": 0.5,  # unused: no recovery check in the paper
-    "max_groove_shift_px": 40.0,  # unused: no groove-jump check in the paper
+    "max_groove_shift_frac": 0.6,  # unused: no groove-jump check in the paper
     "max_groove_width_change_frac": 0.5,  # unused: no off-track check in the paper
     "twi_height_mm": 1.6,
     "max_depth_mm": 12.0,
 }
-UNUSED_KEYS = ("tread_model", "twi_recovery_frac", "max_groove_shift_px", "max_groove_width_change_frac")
+UNUSED_KEYS = ("tread_model", "twi_recovery_frac", "max_groove_shift_frac", "max_groove_width_change_frac")
 
 # Largest L2 Sobel (3×3) magnitude of an 8-bit image: 4·255·√2.
 MAX_STRENGTH = 4 * 255 * 2**0.5
@@ -178,6 +179,12 @@ class ConfigError(Exception):
     pass
 
 
+def frame_px(cfg, key, height):
+    """A `_frac` key (a fraction of the frame height) in whole pixels of a
+    frame `height` rows high, as tireeye-measure resolves it."""
+    return int(round(float(cfg[key]) * height))
+
+
 def load_config(path):
     cfg = dict(DEFAULTS)
     if path is None:
@@ -231,7 +238,7 @@ def adaptive_canny(blurred, cfg, start_high):
 
 def link_curves(edges, cfg):
     """Edge pixels linked within gap_px + 1 (Chebyshev); curves shorter than
-    min_curve_px pixels removed. Returns (ys, xs, curve, keep, widths): the
+    min_curve_frac × the frame height removed. Returns (ys, xs, curve, keep, widths): the
     edge pixels (row-major order), each one's curve label, which curves are
     kept, and each curve's horizontal extent in px."""
     k = int(cfg["gap_px"]) + 1
@@ -243,7 +250,7 @@ def link_curves(edges, cfg):
     xs, ys = pts[:, 0], pts[:, 1]
     curve = labels[ys, xs]
     counts = np.bincount(curve, minlength=n)
-    keep = counts >= cfg["min_curve_px"]
+    keep = counts >= frame_px(cfg, "min_curve_frac", edges.shape[0])
     keep[0] = False
     # the dilation widens each curve by k - 1 columns
     widths = stats[:, cv2.CC_STAT_WIDTH] - (k - 1)
@@ -320,8 +327,10 @@ def find_groove(outline, shape, cfg, road_side):
     if len(cols) < 2:
         return None, "no_groove"
     filled = np.interp(np.arange(width), cols, inward[cols]).astype(np.float32)
-    span = max(int(cfg["min_groove_width_px"]) // 2, 1)
-    min_depth = float(cfg["min_groove_depth_px"])
+    min_width = frame_px(cfg, "min_groove_width_frac", height)
+    max_width = max(frame_px(cfg, "max_groove_width_frac", height), 1)
+    span = max(min_width // 2, 1)
+    min_depth = float(cfg["min_groove_depth_frac"]) * height
     step = np.zeros(width, np.float32)
     step[:-span] = filled[span:] - filled[:-span]  # step[x] = h(x + span) − h(x)
     lefts = wall_tops(step, min_depth, span, +1)  # wall top at x, floor from x + span
@@ -331,7 +340,7 @@ def find_groove(outline, shape, cfg, road_side):
     xl, xr = np.meshgrid(lefts, rights, indexing="ij")
     xl, xr = xl.ravel(), xr.ravel()
     gw = xr + span - xl  # groove width, wall top to wall top
-    ok = (xr > xl) & (gw >= cfg["min_groove_width_px"]) & (gw <= cfg["max_groove_width_px"])
+    ok = (xr > xl) & (gw >= min_width) & (gw <= max_width)
     xl, xr, gw = xl[ok], xr[ok], gw[ok]
     m = np.rint(cfg["wall_margin_frac"] * gw).astype(int)
     f = np.maximum(np.rint(cfg["tread_flank_widths"] * gw).astype(int), MIN_FIT_POINTS)

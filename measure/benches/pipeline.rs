@@ -100,12 +100,17 @@ fn bench(c: &mut Criterion) {
                 black_box(&hy.edges),
                 img.width(),
                 cfg.gap_px,
-                cfg.min_curve_px,
+                cfg.min_curve_px(img.height()),
             )
         })
     });
-    let curves = link(&hy.edges, img.width(), cfg.gap_px, cfg.min_curve_px);
-    let gp = cfg.groove_params();
+    let curves = link(
+        &hy.edges,
+        img.width(),
+        cfg.gap_px,
+        cfg.min_curve_px(img.height()),
+    );
+    let gp = cfg.groove_params(img.height());
     // `g` holds only strengths after the fused Sobel+NMS: the search reads
     // its gradients on demand.
     group.bench_function("groove", |b| {

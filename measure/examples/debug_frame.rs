@@ -28,7 +28,7 @@ fn main() {
         &m.hysteresis.edges,
         gray.width(),
         cfg.gap_px,
-        cfg.min_curve_px,
+        cfg.min_curve_px(gray.height()),
     );
     let mut rgb: Vec<u8> = gray
         .data()

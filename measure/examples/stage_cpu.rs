@@ -152,7 +152,12 @@ fn main() {
         s2.weak,
     ) == (&s.keep, &s.candidates, &s.candidate_mag2, &s.hist, s.weak)
         && g2.mag2 == g.mag2;
-    let c = link(&hy.edges, img.width(), cfg.gap_px, cfg.min_curve_px);
+    let c = link(
+        &hy.edges,
+        img.width(),
+        cfg.gap_px,
+        cfg.min_curve_px(img.height()),
+    );
     let mut hc = 0xcbf2_9ce4_8422_2325u64;
     for (&p, &l) in c.pixels.iter().zip(&c.labels) {
         hc = fnv(fnv(hc, u64::from(p)), u64::from(l));
@@ -163,7 +168,7 @@ fn main() {
         c.pixels.len()
     );
     let op = cfg.outline_params(img.height());
-    let gp = cfg.groove_params();
+    let gp = cfg.groove_params(img.height());
     let mut m = Measurer::new();
     let cfg_curves = MeasureConfig {
         outline: OutlineMode::Curves,
@@ -245,7 +250,7 @@ fn main() {
             &hy.edges,
             img.width(),
             cfg.gap_px,
-            cfg.min_curve_px,
+            cfg.min_curve_px(img.height()),
         ))),
         "outline_map" => drop(black_box(op.boundary_map(&smooth))),
         "trace" => drop(black_box(trace_both(&map, op))),

@@ -36,6 +36,19 @@ pub enum MeasureError {
         /// What is wrong, naming the key (from the TOML parser).
         message: String,
     },
+    /// The configuration file sets in pixels a size that is a fraction
+    /// (of the frame height or the groove width): the key to use is named.
+    #[error("bad config {path}: unknown key `{key}`: use `{use_key}`, {unit}")]
+    ConfigPixelKey {
+        /// The config file.
+        path: PathBuf,
+        /// The key as written.
+        key: &'static str,
+        /// The fraction key to use.
+        use_key: &'static str,
+        /// The unit of the fraction key.
+        unit: &'static str,
+    },
     /// A configuration value is out of its allowed range.
     #[error("bad config value{} `{key}` = {value}: expected {expected}", in_file(.path.as_deref()))]
     ConfigValue {
@@ -127,6 +140,7 @@ impl MeasureError {
             self,
             Self::ConfigIo { .. }
                 | Self::Config { .. }
+                | Self::ConfigPixelKey { .. }
                 | Self::ConfigValue { .. }
                 | Self::MissingDir { .. }
                 | Self::Calibration { .. }

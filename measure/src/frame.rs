@@ -254,7 +254,7 @@ impl Measurer {
             MapSmoothing::Gaussian => &self.map_input,
             MapSmoothing::Full => smoothed,
         };
-        let params = config.groove_params();
+        let params = config.groove_params(image.height());
         let outline = config.outline_params(image.height());
         let located = match config.outline {
             OutlineMode::Curves => {
@@ -262,7 +262,7 @@ impl Measurer {
                     &self.hysteresis.edges,
                     image.width(),
                     config.gap_px,
-                    config.min_curve_px,
+                    config.min_curve_px(image.height()),
                 );
                 m.curves = Some(curves.lengths.len());
                 locate(&curves, &SobelAt(smoothed), image, params)

@@ -16,11 +16,12 @@
 //!    strength); when no groove is found that way the other side is tried.
 //! 2. Tread envelope: a morphological opening of the outline's depth
 //!    profile (into the tire positive) with a flat window of
-//!    `max_groove_width_px` columns. It removes notches narrower than the
-//!    window and follows the outline's curvature (crown drop, perspective
-//!    droop toward the shoulders), where one straight line over the whole
-//!    width does not.
-//! 3. Columns whose outline lies at least `min_groove_depth_px` deeper into
+//!    `max_groove_width_frac` × the frame height columns. It removes
+//!    notches narrower than the window and follows the outline's curvature
+//!    (crown drop, perspective droop toward the shoulders), where one
+//!    straight line over the whole width does not.
+//! 3. Columns whose outline lies at least `min_groove_depth_frac` × the
+//!    frame height deeper into
 //!    the tire than the envelope are "deep", those within half that are
 //!    "tread"; a run of non-tread columns bounded by tread columns and
 //!    holding deep columns is a U-notch candidate. Walls are midway between
@@ -32,11 +33,12 @@
 //! 4. Fits: the tread over the ribs adjoining the groove — tread columns
 //!    outward from each wall, past `tread_wall_margin_frac` × the width
 //!    (the rib's rounded edge) up to `tread_flank_widths` × the width or the
-//!    next run of `min_groove_width_px` non-tread columns (next groove,
-//!    lateral groove) — both sides together, as a line (the paper's chord)
-//!    or as a parabola taken as its tangent at the groove centre
-//!    (`tread_model`); the floor with the tread line's slope over the deep
-//!    columns, leaving out `wall_margin_frac` of the width beside each wall.
+//!    next run of `min_groove_width_frac` × the frame height non-tread
+//!    columns (next groove, lateral groove) — both sides together, as a
+//!    line (the paper's chord) or as a parabola taken as its tangent at the
+//!    groove centre (`tread_model`); the floor with the tread line's slope
+//!    over the deep columns, leaving out `wall_margin_frac` of the width
+//!    beside each wall.
 //! 5. `dp_px` = distance between the two lines at the groove's centre column,
 //!    measured perpendicular to them (vertical distance × cos(angle)).
 //!
@@ -45,6 +47,11 @@
 //! groove, the others are returned after it (the frame's alternatives,
 //! from which the sequence may take the groove's track; see
 //! [`crate::sequence::select_track`]).
+//!
+//! Every size above is in the frame's pixels ([`GrooveParams`]), resolved
+//! from fractions of the frame height by
+//! [`crate::MeasureConfig::groove_params`]; the flanks reach at least
+//! [`MIN_FLANK_PX`] columns.
 
 use serde::{Deserialize, Serialize};
 
@@ -113,20 +120,31 @@ pub enum GrooveFailure {
     CutOff,
 }
 
-/// Parameters of the localisation (from [`crate::MeasureConfig`]).
+/// Parameters of the localisation in one frame's pixels (from
+/// [`crate::MeasureConfig::groove_params`], which resolves the
+/// configuration's fractions of the frame height for the frame's size).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GrooveParams {
     /// Smallest depth in pixels.
     pub min_depth_px: f64,
     /// Smallest width in pixels.
     pub min_width_px: usize,
+    /// Fewest flank columns each side of the tread fit, pixels (narrow
+    /// grooves: one width would hold too few rib points; [`MIN_FLANK_PX`]).
+    pub min_flank_px: f64,
     /// Fraction of the width left out of the floor fit beside each wall.
     pub wall_margin_frac: f64,
     /// Fraction of the width left out of the tread fit beside each wall
     /// (the ribs' rounded edges).
     pub tread_wall_margin_frac: f64,
-    /// Outlier distance of the line fits, pixels.
+    /// Least outlier distance of the line fits, pixels (the edge's noise).
     pub outlier_px: f64,
+    /// Outlier distance of the line fits as a fraction of the groove's
+    /// width, where that is larger than `outlier_px`: the outline is a
+    /// circle's image, whose radius in pixels scales as the groove's width,
+    /// so a line or tangent parabola over the groove and its ribs is off it
+    /// by an amount that grows with the width.
+    pub outlier_width_frac: f64,
     /// Widest groove in pixels: the window of the tread envelope.
     pub max_width_px: usize,
     /// Tread columns taken on each side of the groove, as a multiple of its width.
@@ -143,8 +161,15 @@ pub struct GrooveParams {
 const MIN_FIT_POINTS: usize = 3;
 /// Fewest floor points on the floor line, as a fraction of the floor columns.
 const MIN_FLOOR_INLIER_FRAC: f64 = 0.6;
-/// At least this many flank columns each side, for narrow grooves.
-const MIN_FLANK_PX: f64 = 20.0;
+/// At least this many flank columns each side, for narrow grooves, where
+/// one width would give the tread fit a handful of points. Absolute: each
+/// point carries the edge's placement noise, a fraction of a pixel at any
+/// resolution, and the tangent of the fit steadies with the count of
+/// points, not with their span (on the 480×270 frames of
+/// `tests/fixtures/ci.toml`, 5 columns — 20 at 1080 rows scaled — moved
+/// the estimates by 0.07–0.10 mm and raised the MAE from 0.113 to
+/// 0.124 mm).
+pub const MIN_FLANK_PX: f64 = 20.0;
 
 /// Locates the groove among the curve pixels: the groove measured first,
 /// then the other candidates of every try. `g` gives the Sobel responses
@@ -283,6 +308,7 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
     buffers: &mut OutlineBuffers,
 ) -> Result<Vec<Groove>, GrooveFailure> {
     buffers.outline.paths.clear();
+    buffers.outline.height = image.height();
     if image.width() == 0 || image.height() < 3 {
         return Err(GrooveFailure::NotFound);
     }
@@ -406,7 +432,8 @@ fn fit_candidate(
         return None;
     }
     let width = c.right - c.left;
-    let flank = (p.flank_widths * width).max(MIN_FLANK_PX);
+    let outlier = fit_outlier_px(p, width);
+    let flank = (p.flank_widths * width).max(p.min_flank_px);
     let rib_edge = p.tread_wall_margin_frac * width;
     let stop_run = p.min_width_px.max(1);
     // The ribs adjoining the groove: tread columns outward from each wall,
@@ -442,9 +469,9 @@ fn fit_candidate(
     both.extend(right_pts);
     let center = 0.5 * (c.left + c.right);
     let tread = match p.tread_model {
-        TreadModel::Line => robust_line(&both, p.outlier_px, 2 * MIN_FIT_POINTS)?,
+        TreadModel::Line => robust_line(&both, outlier, 2 * MIN_FIT_POINTS)?,
         TreadModel::Parabola => {
-            robust_parabola_tangent(&both, center, p.outlier_px, 2 * MIN_FIT_POINTS)?
+            robust_parabola_tangent(&both, center, outlier, 2 * MIN_FIT_POINTS)?
         }
     };
     let in_range = |x: usize, lo: f64, hi: f64| (x as f64) >= lo && (x as f64) <= hi;
@@ -456,7 +483,7 @@ fn fit_candidate(
         })
         .filter_map(|x| col[x].map(|o| (x as f64, o.y)))
         .collect();
-    let floor = robust_intercept(&floor_pts, tread.b, p.outlier_px, MIN_FIT_POINTS)?;
+    let floor = robust_intercept(&floor_pts, tread.b, outlier, MIN_FIT_POINTS)?;
     // A groove floor runs parallel to the tread: most of its points lie
     // on the fitted line. A slope mistaken for a notch (the shoulder's
     // droop, a step of the outline) leaves most of them off it.
@@ -476,6 +503,13 @@ fn fit_candidate(
         dp_px,
         road_side: road,
     })
+}
+
+/// The line fits' outlier distance for a groove `width` pixels wide: the
+/// edge's noise (`p.outlier_px`) or, on a wider groove, the model's error
+/// over its span (`p.outlier_width_frac` × the width).
+fn fit_outlier_px(p: GrooveParams, width: f64) -> f64 {
+    p.outlier_px.max(p.outlier_width_frac * width)
 }
 
 /// The measurable candidates of one (outline, road side) try, deepest first.
@@ -565,6 +599,9 @@ pub struct FrameOutline {
     /// Per path and column, the smoothed frame's Sobel magnitude at the
     /// outline's row (0 where it has none).
     pub strength: Vec<Vec<f32>>,
+    /// Rows of the frame it was traced in (its
+    /// [`crate::MeasureConfig::groove_params`] are that height's).
+    pub height: usize,
 }
 
 impl FrameOutline {
@@ -614,7 +651,7 @@ fn median_of(mut v: Vec<f32>) -> Option<f32> {
 /// road as the tread is; a path that crosses an open groove at the
 /// tread's level where its floor has too little contrast to be traced
 /// runs over no edge there), and it may not read above the tread line by
-/// more than `p.outlier_px` (the fits' tolerance; a TWI does not rise
+/// more than the fits' tolerance ([`fit_outlier_px`]; a TWI does not rise
 /// above the tread). With `tread_row = Some((row, tol))` the tread line
 /// must pass within `tol` rows of `row` at the centre (where the other
 /// frames see the tread: another path — a shadow's edge, the road's far
@@ -654,7 +691,7 @@ pub fn read_at(
         let g = fit_candidate(&col, &prof, &c, road, p, true, None)?;
         let off_tread =
             tread_row.is_some_and(|(row, tol)| (g.tread_line.y_at(center_x_px) - row).abs() > tol);
-        if g.dp_px < -p.outlier_px || off_tread {
+        if g.dp_px < -fit_outlier_px(p, width_px) || off_tread {
             return None;
         }
         let margin = p.wall_margin_frac * width_px;
@@ -800,9 +837,11 @@ mod tests {
         GrooveParams {
             min_depth_px: 4.0,
             min_width_px: 8,
+            min_flank_px: 20.0,
             wall_margin_frac: 0.15,
             tread_wall_margin_frac,
             outlier_px: 1.5,
+            outlier_width_frac: 0.01,
             max_width_px: 400,
             flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
@@ -846,6 +885,7 @@ mod tests {
                     .collect(),
             ],
             strength: vec![vec![100.0; 600]],
+            height: 300,
         }
     }
 
@@ -936,6 +976,106 @@ mod tests {
         }
         assert!(read(&bare, 0.5, None).is_none());
         assert!(read(&FrameOutline::default(), 0.5, None).is_none());
+    }
+
+    /// The outline of a frame `360 · scale` rows high and `640 · scale`
+    /// columns wide: a tread at row `120 · scale` (road at the top) that
+    /// droops by `droop` rows × scale toward the sides (crown, perspective),
+    /// and a notch `depth` × scale rows deep over the columns `[at, at +
+    /// width)` × scale: the same frame drawn at `scale`.
+    fn scaled_outline(
+        scale: usize,
+        at: usize,
+        width: usize,
+        depth: f64,
+        droop: f64,
+    ) -> Vec<Option<OutlinePoint>> {
+        let s = scale as f64;
+        (0..640 * scale)
+            .map(|x| {
+                // The column's centre in the base frame's columns.
+                let u = (x as f64 + 0.5) / s;
+                let q = (u - 320.0) / 320.0;
+                let notch = if (at as f64..(at + width) as f64).contains(&u) {
+                    depth
+                } else {
+                    0.0
+                };
+                Some(OutlinePoint {
+                    y: s * (120.0 + droop * q * q + notch),
+                })
+            })
+            .collect()
+    }
+
+    /// The groove of [`scaled_outline`] with the default configuration's
+    /// parameters for the frame's height. The sizes that stay absolute in
+    /// real frames (the fits' least outlier distance and least flank, set
+    /// by the edge's pixel noise) are scaled too, since these outlines are
+    /// exact: what is tested is that every other size follows the frame.
+    fn groove_at_scale(
+        scale: usize,
+        at: usize,
+        width: usize,
+        depth: f64,
+        droop: f64,
+    ) -> Option<Groove> {
+        let mut p = crate::MeasureConfig::default().groove_params(360 * scale);
+        p.outlier_px *= scale as f64;
+        p.min_flank_px *= scale as f64;
+        let col = scaled_outline(scale, at, width, depth, droop);
+        locate_side(&col, RoadSide::Top, p).ok().map(|g| g[0])
+    }
+
+    #[test]
+    fn the_same_outline_at_two_scales_gives_the_same_groove() {
+        // 3 rows deep at 360 rows: under the 4 px that 1080 rows need, and
+        // 9 px at 1080 rows (scale 3); 130 columns wide at 360 rows is
+        // 520 at 1440 rows (scale 4), wider than 400 px.
+        for (depth, width, scale) in [(3.0, 40, 3), (40.0, 130, 4), (20.0, 12, 2)] {
+            let small = groove_at_scale(1, 300, width, depth, 6.0).unwrap();
+            let large = groove_at_scale(scale, 300, width, depth, 6.0).unwrap();
+            let s = scale as f64;
+            assert!(
+                (large.dp_px / small.dp_px - s).abs() < 0.02 * s,
+                "dp {} at 1, {} at {scale}",
+                small.dp_px,
+                large.dp_px
+            );
+            assert!(((large.width_px - s * small.width_px) / s).abs() <= 1.0);
+            assert!(((large.center_x_px + 0.5) - s * (small.center_x_px + 0.5)).abs() <= s);
+        }
+    }
+
+    proptest! {
+        /// A groove of at least twice the least depth on an outline that
+        /// droops by up to 8 rows (24 at 1080 rows) is found at one scale
+        /// and at twice and three times it, its dp and width scaled alike.
+        /// (Nearer the thresholds, which notch counts depends on how the
+        /// columns sample the outline at each scale.)
+        #[test]
+        fn scaling_the_frame_scales_the_groove(
+            at in 150usize..400,
+            width in 6usize..120,
+            depth in 3.0f64..80.0,
+            droop in 0.0f64..8.0,
+            scale in 2usize..4,
+        ) {
+            let small = groove_at_scale(1, at, width, depth, droop);
+            let large = groove_at_scale(scale, at, width, depth, droop);
+            let (Some(small), Some(large)) = (small, large) else {
+                return Err(TestCaseError::fail(format!("{small:?} at 1, {large:?} at {scale}")));
+            };
+            let s = scale as f64;
+            prop_assert!(
+                (large.dp_px / small.dp_px - s).abs() < 0.05 * s,
+                "dp {} at 1, {} at {}", small.dp_px, large.dp_px, scale
+            );
+            // The walls lie between columns whose class depends on how the
+            // columns sample the drooping outline: within two base columns.
+            prop_assert!(((large.width_px - s * small.width_px) / s).abs() <= 2.0);
+            prop_assert!(((large.center_x_px + 0.5) - s * (small.center_x_px + 0.5)).abs() <= 2.0 * s);
+        }
     }
 
     #[test]

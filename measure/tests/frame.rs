@@ -402,3 +402,54 @@ fn band_smoothing_gives_the_frame_smoothings_groove() {
         assert!((b.dp_px.unwrap() - 60.0).abs() < 0.5, "{map:?}: {b:?}");
     }
 }
+
+/// The same scene drawn at 480×270 and at four times that (1920×1080),
+/// the optical blur with it: a groove 30 px wide and 6 px deep in the
+/// small frame, 120 × 24 px in the large one. Both measure the groove,
+/// its dp and width four times as large. (A notch only a few rows deep
+/// is traced with its corners cut by the outline's boxes, more so in
+/// pixels the larger the frame: `groove.rs` tests the thresholds' scale
+/// on outlines.)
+#[test]
+fn the_same_scene_at_two_resolutions_gives_the_same_groove() {
+    let small = Scene {
+        width: 480,
+        height: 270,
+        tread_y: 100.3,
+        depth_px: 6.0,
+        groove_x: 240.0,
+        groove_w: 30.0,
+        blur_sigma: 0.8,
+        noise_sigma: 2.0,
+        ..Scene::basic()
+    };
+    // Pixel centres at integers: a point u of the small frame is at
+    // (u + 0.5) · 4 − 0.5 in the large one.
+    let up = |u: f64| (u + 0.5) * 4.0 - 0.5;
+    let large = Scene {
+        width: 1920,
+        height: 1080,
+        tread_y: up(small.tread_y),
+        depth_px: 4.0 * small.depth_px,
+        groove_x: up(small.groove_x),
+        groove_w: 4.0 * small.groove_w,
+        blur_sigma: 4.0 * small.blur_sigma,
+        ..small.clone()
+    };
+    let cfg = MeasureConfig::default();
+    let (a, b) = (
+        measure_frame(&small.draw(), &cfg),
+        measure_frame(&large.draw(), &cfg),
+    );
+    assert!(a.valid && b.valid, "{a:?}\n{b:?}");
+    let (dp_a, dp_b) = (a.dp_px.unwrap(), b.dp_px.unwrap());
+    assert!((dp_a - 6.0).abs() < 0.3, "{a:?}");
+    assert!((dp_b / dp_a - 4.0).abs() < 0.4, "dp {dp_a} and {dp_b}");
+    let (w_a, w_b) = (a.groove_width_px.unwrap(), b.groove_width_px.unwrap());
+    assert!((w_b / w_a - 4.0).abs() < 0.4, "width {w_a} and {w_b}");
+    let c_b = up(a.groove_center_x_px.unwrap());
+    assert!(
+        (b.groove_center_x_px.unwrap() - c_b).abs() < 4.0,
+        "{a:?}\n{b:?}"
+    );
+}

@@ -775,10 +775,16 @@ fn a_twi_flush_with_the_tread_is_a_reading_at_the_legal_limit() {
 #[test]
 fn a_twi_that_is_most_of_the_groove_gives_the_depth_above_the_limit() {
     // 2 mm: a 15 px groove and a TWI raising its floor by 12 px (80 % of
-    // dp), leaving a 3 px notch that the search does not find (under
-    // `min_groove_depth_px`); read at the track: 1.6 · 15 / 12 = 2.0 mm.
+    // dp), leaving a 3 px notch (on this 300-row frame above the least
+    // groove depth, 0.0037 × 300 = 1.1 px: the search reads it, and the
+    // track reads what it does not): 1.6 · 15 / 12 = 2.0 mm.
     let (frames, read) = drawn_on_track(21, 15.0, &[9, 10, 11], 12.0);
-    assert_eq!(read, vec![9, 10, 11]);
+    for i in [9, 10, 11] {
+        let dp = frames[i]
+            .dp_px
+            .unwrap_or_else(|| panic!("{i}: {:?} {read:?}", frames[i]));
+        assert!((dp - 3.0).abs() < 0.5, "{i}: {dp}");
+    }
     let est = measure_sequence(&frames, &MeasureConfig::default());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 2.0).abs() < 0.15, "{d} {est:?}");

@@ -123,10 +123,14 @@ pub struct MeasureConfig {
     /// edges than `intensity_lo` at any threshold and still show its groove.
     pub require_intensity_in_range: bool,
     /// Gap tolerance in pixels: edge pixels up to `1 + gap_px` apart
-    /// (Chebyshev distance) belong to the same curve.
+    /// (Chebyshev distance) belong to the same curve. Absolute: it bridges
+    /// the one- or two-pixel breaks that hysteresis leaves in an edge, at
+    /// any resolution.
     pub gap_px: usize,
-    /// Curves with fewer pixels are removed (dirt, road texture).
-    pub min_curve_px: usize,
+    /// Curves with fewer pixels than this fraction of the frame height are
+    /// removed (dirt, road texture: their length scales with the image).
+    /// Default 0.037: 40 pixels at 1080 rows.
+    pub min_curve_frac: f64,
     /// Outline selection: `"path"` (traced boundary) or `"curves"` (paper).
     pub outline: OutlineMode,
     /// With `outline = "path"`, whether the adaptive Canny still runs. The
@@ -175,16 +179,22 @@ pub struct MeasureConfig {
     pub outline_min_gain: f64,
     /// A frame whose 99th-percentile luma is below this is "too dark".
     pub min_p99_luma: u8,
-    /// Smallest groove depth (vertical extent) in pixels considered a groove.
-    pub min_groove_depth_px: f64,
-    /// Smallest groove width in pixels.
-    pub min_groove_width_px: usize,
-    /// Widest groove in pixels at the tread surface: the window of the
-    /// local tread envelope (a morphological opening of the outline) that
-    /// finds notches on a curved outline. Default 400: above the widest
-    /// groove of the drawn frames (180 px) and of setup-i at 1080p (~85 px),
-    /// below a rib-plus-groove span.
-    pub max_groove_width_px: usize,
+    /// Smallest groove depth (vertical extent) considered a groove, as a
+    /// fraction of the frame height (the groove search sees one frame, and
+    /// the image of the tire scales with it). Default 0.0037: 4 pixels at
+    /// 1080 rows.
+    pub min_groove_depth_frac: f64,
+    /// Smallest groove width, as a fraction of the frame height. Default
+    /// 0.0074: 8 pixels at 1080 rows.
+    pub min_groove_width_frac: f64,
+    /// Widest groove at the tread surface, as a fraction of the frame
+    /// height: the window of the local tread envelope (a morphological
+    /// opening of the outline) that finds notches on a curved outline.
+    /// Default 0.37 (400 pixels at 1080 rows): above the widest groove of
+    /// the drawn 1080p frame (180 px, 0.17), of setup I's nearest camera
+    /// (120 mm: about 120 px, 0.11) and of the field-of-view sweep's 22°
+    /// lens (about 235 px, 0.22), below a rib-plus-groove span.
+    pub max_groove_width_frac: f64,
     /// The tread line is fitted over the ribs adjoining the groove, at most
     /// this many groove widths outward from each wall (less where the next
     /// groove or lateral feature comes first). Default 1.0: the outline is
@@ -206,9 +216,20 @@ pub struct MeasureConfig {
     /// them into the tire. Default 0 (every rib column); 0.25 with
     /// `subpixel = "area"` (the crate README's accuracy table).
     pub tread_wall_margin_frac: f64,
-    /// Residual in pixels beyond which an edge point is an outlier in the
-    /// robust line fits.
+    /// Least residual in pixels beyond which an edge point is an outlier
+    /// in the robust line fits: the placement noise of an anti-aliased
+    /// edge, a fraction of a pixel at any resolution (absolute). Default 1.5.
     pub fit_outlier_px: f64,
+    /// The fits' outlier residual as a fraction of the groove's width,
+    /// where that is larger than `fit_outlier_px`: the outline is the image
+    /// of a circle whose radius in pixels scales as the groove's width, so
+    /// a line (or tangent parabola) over the groove and its ribs departs
+    /// from it by an amount that grows with the width. Default 0.01: 1.5 px
+    /// from a 150 px groove on (wider than setups I and II at 1080 rows);
+    /// on a 554 px groove (3840×2160, 16° field of view) the floor's
+    /// residuals to the tread-parallel line exceed 1.5 px and every frame
+    /// was refused (`groove_cut_off`), 3 px reads dp within 0.1 px.
+    pub fit_outlier_width_frac: f64,
     /// How each column's outline point is placed sub-pixel: `"area"` or
     /// `"parabola"`.
     pub subpixel: Subpixel,
@@ -265,9 +286,17 @@ pub struct MeasureConfig {
     /// A pass is rejected when dp before and after it differ by more than
     /// this fraction of the TWI height in pixels (the dip did not recover).
     pub twi_recovery_frac: f64,
-    /// A pass is rejected when the groove centre moves by more than this
-    /// many pixels between consecutive frames around it.
-    pub max_groove_shift_px: f64,
+    /// A groove whose centre lies farther than this fraction of the
+    /// groove's width from the track's (or, between consecutive frames
+    /// around a pass, from the last frame's) is another notch: off the
+    /// track, and a pass over such a jump is rejected. The neighbouring
+    /// main groove lies a rib pitch away, three to four groove widths on
+    /// passenger tires (DESIGN.md: 8–12 mm grooves, 3–4 across the tread).
+    /// Default 0.6 (38 px for the 55–65 px median grooves of setups I and
+    /// II at 1080 rows): on their test frames the centre of the groove
+    /// moves by at most 0.35 of its width between frames, the other notches
+    /// frames measure lie 1.2 widths away or more.
+    pub max_groove_shift_frac: f64,
     /// Whether the sequence's track is found among every groove the frames
     /// hold (measured and alternatives) and frames off it are read from an
     /// alternative on it (`sequence::select_track`). Default true: on the
@@ -348,7 +377,7 @@ impl Default for MeasureConfig {
             max_tries: 16,
             require_intensity_in_range: false,
             gap_px: 2,
-            min_curve_px: 40,
+            min_curve_frac: 0.037,
             outline: OutlineMode::Path,
             path_canny: false,
             outline_map_smoothing: MapSmoothing::Full,
@@ -361,14 +390,15 @@ impl Default for MeasureConfig {
             outline_min_gain: 0.3,
             outline_stride_px: 4,
             min_p99_luma: 12,
-            min_groove_depth_px: 4.0,
-            min_groove_width_px: 8,
-            max_groove_width_px: 400,
+            min_groove_depth_frac: 0.0037,
+            min_groove_width_frac: 0.0074,
+            max_groove_width_frac: 0.37,
             tread_flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
             tread_wall_margin_frac: 0.0,
             fit_outlier_px: 1.5,
+            fit_outlier_width_frac: 0.01,
             subpixel: Subpixel::Parabola,
             subpixel_encoding: Encoding::Srgb,
             subpixel_half_window_px: 2,
@@ -382,7 +412,7 @@ impl Default for MeasureConfig {
             twi_split_rise_frac: 0.3,
             twi_floor_step_frac: 0.25,
             twi_recovery_frac: 0.5,
-            max_groove_shift_px: 40.0,
+            max_groove_shift_frac: 0.6,
             track_from_alternatives: true,
             max_groove_width_change_frac: 0.5,
             twi_min_dip_noise_ratio: 5.0,
@@ -397,15 +427,21 @@ impl Default for MeasureConfig {
 }
 
 impl MeasureConfig {
-    /// The groove localisation's parameters.
-    pub fn groove_params(&self) -> crate::groove::GrooveParams {
+    /// The groove localisation's parameters for a frame `height` rows
+    /// high: the fractions of the frame height resolved to pixels.
+    pub fn groove_params(&self, height: usize) -> crate::groove::GrooveParams {
+        let rows = |frac: f64| frac * height as f64;
+        let min_width_px = frame_px(rows(self.min_groove_width_frac), 0);
         crate::groove::GrooveParams {
-            min_depth_px: self.min_groove_depth_px,
-            min_width_px: self.min_groove_width_px,
+            min_depth_px: rows(self.min_groove_depth_frac),
+            min_width_px,
             wall_margin_frac: self.wall_margin_frac,
             tread_wall_margin_frac: self.tread_wall_margin_frac,
             outlier_px: self.fit_outlier_px,
-            max_width_px: self.max_groove_width_px,
+            outlier_width_frac: self.fit_outlier_width_frac,
+            // Wider than the narrowest groove, whatever the frame.
+            max_width_px: frame_px(rows(self.max_groove_width_frac), 1).max(min_width_px + 1),
+            min_flank_px: crate::groove::MIN_FLANK_PX,
             flank_widths: self.tread_flank_widths,
             tread_model: self.tread_model,
             edge: (self.subpixel == Subpixel::Area).then_some(crate::edge::EdgeParams {
@@ -414,6 +450,12 @@ impl MeasureConfig {
                 encoding: self.subpixel_encoding,
             }),
         }
+    }
+
+    /// Fewest pixels of a kept edge curve in a frame `height` rows high
+    /// (`min_curve_frac` of it).
+    pub fn min_curve_px(&self, height: usize) -> usize {
+        frame_px(self.min_curve_frac * height as f64, 0)
     }
 
     /// The median and Gaussian before edge detection.
@@ -454,9 +496,25 @@ impl MeasureConfig {
             path: path.to_path_buf(),
             source,
         })?;
-        let config: Self = toml::from_str(&text).map_err(|e| MeasureError::Config {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        let config: Self = toml::from_str(&text).map_err(|e| {
+            // A size set in pixels where the key is a fraction: name that key.
+            let renamed = toml::from_str::<toml::Table>(&text).ok().and_then(|table| {
+                PIXEL_KEYS
+                    .iter()
+                    .find(|(key, _, _)| table.contains_key(*key))
+            });
+            match renamed {
+                Some(&(key, use_key, unit)) => MeasureError::ConfigPixelKey {
+                    path: path.to_path_buf(),
+                    key,
+                    use_key,
+                    unit,
+                },
+                None => MeasureError::Config {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                },
+            }
         })?;
         config.validate().map_err(|e| e.in_file(path))?;
         Ok(config)
@@ -498,7 +556,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 25] = [
+        let reals: [(&'static str, f64, Bound, Bound); 29] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -532,10 +590,28 @@ impl MeasureConfig {
                 Incl(MAX_COST),
             ),
             (
-                "min_groove_depth_px",
-                self.min_groove_depth_px,
+                "min_groove_depth_frac",
+                self.min_groove_depth_frac,
                 Excl(0.0),
-                Incl(px),
+                Incl(MAX_FRAME_FRAC),
+            ),
+            (
+                "min_groove_width_frac",
+                self.min_groove_width_frac,
+                Incl(0.0),
+                Incl(MAX_FRAME_FRAC),
+            ),
+            (
+                "max_groove_width_frac",
+                self.max_groove_width_frac,
+                Excl(0.0),
+                Incl(MAX_FRAME_FRAC),
+            ),
+            (
+                "min_curve_frac",
+                self.min_curve_frac,
+                Incl(0.0),
+                Incl(MAX_FRAME_FRAC),
             ),
             (
                 "tread_flank_widths",
@@ -544,6 +620,12 @@ impl MeasureConfig {
                 Incl(10.0),
             ),
             ("fit_outlier_px", self.fit_outlier_px, Excl(0.0), Incl(px)),
+            (
+                "fit_outlier_width_frac",
+                self.fit_outlier_width_frac,
+                Incl(0.0),
+                Incl(1.0),
+            ),
             (
                 "twi_plateau_tol_frac",
                 self.twi_plateau_tol_frac,
@@ -569,10 +651,10 @@ impl MeasureConfig {
                 Incl(MAX_RATIO),
             ),
             (
-                "max_groove_shift_px",
-                self.max_groove_shift_px,
+                "max_groove_shift_frac",
+                self.max_groove_shift_frac,
                 Excl(0.0),
-                Incl(px),
+                Incl(MAX_RATIO),
             ),
             (
                 "max_groove_width_change_frac",
@@ -636,7 +718,7 @@ impl MeasureConfig {
                 return bad(key, value.to_string(), &expected);
             }
         }
-        let counts: [(&'static str, usize, usize, usize); 15] = [
+        let counts: [(&'static str, usize, usize, usize); 12] = [
             (
                 "subpixel_half_window_px",
                 self.subpixel_half_window_px,
@@ -651,7 +733,6 @@ impl MeasureConfig {
             ),
             ("max_tries", self.max_tries as usize, 1, MAX_TRIES),
             ("gap_px", self.gap_px, 0, MAX_PX),
-            ("min_curve_px", self.min_curve_px, 0, MAX_PX),
             ("outline_scale_rows", self.outline_scale_rows, 0, MAX_PX),
             (
                 "outline_half_width_px",
@@ -671,13 +752,6 @@ impl MeasureConfig {
                 1,
                 MAX_OUTLINE_STRIDE_PX,
             ),
-            (
-                "min_groove_width_px",
-                self.min_groove_width_px,
-                0,
-                MAX_PX - 1,
-            ),
-            ("max_groove_width_px", self.max_groove_width_px, 1, MAX_PX),
             (
                 "twi_baseline_half_window",
                 self.twi_baseline_half_window,
@@ -713,11 +787,11 @@ impl MeasureConfig {
                 return bad(key, value.to_string(), &expected);
             }
         }
-        if self.max_groove_width_px <= self.min_groove_width_px {
+        if self.max_groove_width_frac <= self.min_groove_width_frac {
             return bad(
-                "max_groove_width_px",
-                self.max_groove_width_px.to_string(),
-                "greater than min_groove_width_px",
+                "max_groove_width_frac",
+                self.max_groove_width_frac.to_string(),
+                "greater than min_groove_width_frac",
             );
         }
         Ok(())
@@ -758,6 +832,48 @@ impl Bound {
         }
     }
 }
+
+/// Sizes in pixels that the configuration takes as fractions: (the pixel
+/// key, the key to use, its unit). A file that sets one is an error naming
+/// both ([`MeasureError::ConfigPixelKey`]), not an unknown key alone.
+const PIXEL_KEYS: [(&str, &str, &str); 5] = [
+    (
+        "min_groove_depth_px",
+        "min_groove_depth_frac",
+        "a fraction of the frame height (4 px at 1080 rows: 0.0037)",
+    ),
+    (
+        "min_groove_width_px",
+        "min_groove_width_frac",
+        "a fraction of the frame height (8 px at 1080 rows: 0.0074)",
+    ),
+    (
+        "max_groove_width_px",
+        "max_groove_width_frac",
+        "a fraction of the frame height (400 px at 1080 rows: 0.37)",
+    ),
+    (
+        "max_groove_shift_px",
+        "max_groove_shift_frac",
+        "a fraction of the groove's width",
+    ),
+    (
+        "min_curve_px",
+        "min_curve_frac",
+        "a fraction of the frame height (40 px at 1080 rows: 0.037)",
+    ),
+];
+
+/// A frame-relative size resolved to whole pixels, at least `least`
+/// (the float-to-integer cast saturates: a huge size is a huge window,
+/// which the kernels clip to the frame).
+fn frame_px(px: f64, least: usize) -> usize {
+    (px.round() as usize).max(least)
+}
+
+/// Largest fraction of the frame height of any frame-relative size:
+/// 100 frame heights, past any frame's width.
+pub const MAX_FRAME_FRAC: f64 = 100.0;
 
 /// Largest size in pixels of any window, width, gap, shift or count of
 /// pixels in the configuration: 65 536, past any frame the method reads

@@ -18,7 +18,7 @@ fn load_text(text: &str) -> (tempfile::TempDir, Result<MeasureConfig, MeasureErr
 #[test]
 fn sizes_that_abort_and_nan_are_refused_naming_file_and_key() {
     for (line, key) in [
-        ("max_groove_width_px = 1000000000000", "max_groove_width_px"),
+        ("max_groove_width_frac = 1e12", "max_groove_width_frac"),
         (
             "outline_box_height_px = 4000000000",
             "outline_box_height_px",
@@ -41,9 +41,54 @@ fn sizes_that_abort_and_nan_are_refused_naming_file_and_key() {
             "{line}: {msg}"
         );
     }
-    // The largest pixel size is accepted.
-    let (_dir, r) = load_text(&format!("max_groove_width_px = {MAX_PX}\n"));
-    assert_eq!(r.unwrap().max_groove_width_px, MAX_PX);
+    // The largest fraction is accepted.
+    let (_dir, r) = load_text(&format!("max_groove_width_frac = {MAX_FRAME_FRAC}\n"));
+    assert_eq!(r.unwrap().max_groove_width_frac, MAX_FRAME_FRAC);
+}
+
+/// A size set in pixels where the key is a fraction is an error that names
+/// the file, the key and the fraction key.
+#[test]
+fn pixel_keys_of_fractions_name_the_fraction_keys() {
+    for (old, new) in [
+        ("min_groove_depth_px = 4.0", "min_groove_depth_frac"),
+        ("min_groove_width_px = 8", "min_groove_width_frac"),
+        ("max_groove_width_px = 400", "max_groove_width_frac"),
+        ("max_groove_shift_px = 40.0", "max_groove_shift_frac"),
+        ("min_curve_px = 40", "min_curve_frac"),
+    ] {
+        let (_dir, r) = load_text(&format!("median_size = 5\n{old}\n"));
+        let e = r.unwrap_err();
+        assert!(e.is_bad_input(), "{old}: {e}");
+        let msg = e.to_string();
+        let key = old.split(' ').next().unwrap();
+        assert!(
+            msg.contains("measure.toml") && msg.contains(key) && msg.contains(new),
+            "{old}: {msg}"
+        );
+    }
+}
+
+/// The frame-relative sizes resolve to the pixels the defaults were
+/// chosen with at 1080 rows, and scale with the frame's height.
+#[test]
+fn groove_sizes_follow_the_frame_height() {
+    let config = MeasureConfig::default();
+    let hd = config.groove_params(1080);
+    assert!((hd.min_depth_px - 4.0).abs() < 0.01, "{}", hd.min_depth_px);
+    assert_eq!((hd.min_width_px, hd.max_width_px), (8, 400));
+    assert!((hd.min_flank_px - 20.0).abs() < 1e-9);
+    assert_eq!(config.min_curve_px(1080), 40);
+    let uhd = config.groove_params(2160);
+    assert!((uhd.min_depth_px - 2.0 * hd.min_depth_px).abs() < 1e-9);
+    assert_eq!((uhd.min_width_px, uhd.max_width_px), (16, 799));
+    // The least flank is a count of noisy edge points: absolute.
+    assert!((uhd.min_flank_px - 20.0).abs() < 1e-9);
+    let sd = config.groove_params(720);
+    assert_eq!((sd.min_width_px, sd.max_width_px), (5, 266));
+    // The widest groove stays wider than the narrowest on any frame.
+    let tiny = config.groove_params(1);
+    assert!(tiny.max_width_px > tiny.min_width_px);
 }
 
 /// The keys of the configuration with their default values.
@@ -176,9 +221,9 @@ proptest! {
 /// Findings of the fuzzing above, kept: each configuration measures.
 #[test]
 fn fuzz_findings_measure() {
-    // `min_groove_width_px = 0` indexed the first deep column of a run
-    // without any (groove.rs), panicking.
-    let findings: &[&str] = &["min_groove_width_px = 0"];
+    // A least groove width of 0 pixels indexed the first deep column of
+    // a run without any (groove.rs), panicking.
+    let findings: &[&str] = &["min_groove_width_frac = 0"];
     for text in findings {
         let (_dir, r) = load_text(text);
         let config = r.unwrap();

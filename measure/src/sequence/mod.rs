@@ -22,7 +22,8 @@
 //! sequence's groove are left out as *off track* (listed in the
 //! estimate): those whose road side is the minority's (the camera does
 //! not move relative to the tire), and those whose groove centre lies more
-//! than `max_groove_shift_px` from, or whose width differs by more than
+//! than `max_groove_shift_frac` of the groove's width from, or whose
+//! width differs by more than
 //! `max_groove_width_change_frac` from, the running median (over
 //! `twi_baseline_half_window` frames each side). Lens dirt over the
 //! groove, a lateral groove, a sipe or a gap between bumps of the road
@@ -32,7 +33,8 @@
 //! on one side (cut by the sequence's start or end), when dp before and
 //! after differ by more than `twi_recovery_frac · h_twi_px` (the dip does
 //! not recover), when the groove centre jumps by more than
-//! `max_groove_shift_px` between consecutive valid frames around it, when
+//! `max_groove_shift_frac` of the groove's width (the median over the
+//! frames around the pass) between consecutive valid frames around it, when
 //! a frame around it reads more than `twi_recovery_frac · h_twi_px` above
 //! the adjacent dp (erratic: a TWI only lowers dp), or when the depth is
 //! not in `(0, max_depth_mm]`. The sequence estimate is the **median of
@@ -624,13 +626,15 @@ fn estimate_pass(
     // Groove jumps: consecutive valid frames from the first "before" to the last "after".
     let span_lo = before.iter().copied().min().unwrap_or(first);
     let span_hi = after.iter().copied().max().unwrap_or(last);
-    let centres: Vec<f64> = (span_lo..=span_hi)
-        .filter(|&i| dp[i].is_some())
-        .filter_map(|i| frames[i].groove_center_x_px.filter(|_| frames[i].valid))
+    let around: Vec<(f64, f64)> = (span_lo..=span_hi)
+        .filter(|&i| dp[i].is_some() && frames[i].valid)
+        .filter_map(|i| frames[i].groove_center_x_px.zip(frames[i].groove_width_px))
         .collect();
-    let jump = centres
+    let max_shift = median(&mut around.iter().map(|a| a.1).collect::<Vec<_>>())
+        .map_or(f64::INFINITY, |w| config.max_groove_shift_frac * w);
+    let jump = around
         .windows(2)
-        .any(|c| (c[1] - c[0]).abs() > config.max_groove_shift_px);
+        .any(|c| (c[1].0 - c[0].0).abs() > max_shift);
     // A TWI lowers dp; nothing physical raises it by a good part of the
     // TWI's height within a few frames.
     let erratic = (span_lo..=span_hi)

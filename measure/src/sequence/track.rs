@@ -21,14 +21,17 @@ pub struct Track {
 
 impl Track {
     /// Whether a groove (road side, centre, width) lies on the track: its
-    /// centre within `max_groove_shift_px`, its width within
-    /// `max_groove_width_change_frac` of the track's.
+    /// centre within `max_groove_shift_frac` of the track's width, its
+    /// width within `max_groove_width_change_frac` of the track's.
     fn holds(&self, a: &(RoadSide, f64, f64), config: &MeasureConfig) -> bool {
         a.0 == self.road_side
-            && (a.1 - self.center_x_px).abs() <= config.max_groove_shift_px
+            && (a.1 - self.center_x_px).abs() <= config.max_groove_shift_frac * self.width_px
             && (a.2 - self.width_px).abs() <= config.max_groove_width_change_frac * self.width_px
     }
 }
+
+/// A groove as the track sees it: (road side, centre, width), pixels.
+type Candidate = (RoadSide, f64, f64);
 
 /// A frame's grooves (road side, centre, width): the measured one first,
 /// then the alternatives.
@@ -45,21 +48,25 @@ fn candidates(f: &FrameMeasurement) -> Vec<(RoadSide, f64, f64)> {
 /// The sequence's track from every frame's grooves ([`candidates`]), as
 /// [`select_track`] describes; `None` when no frame holds a groove.
 fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Option<Track> {
-    let shift = config.max_groove_shift_px;
-    let near =
-        |a: &(RoadSide, f64, f64), side: RoadSide, c: f64| a.0 == side && (a.1 - c).abs() <= shift;
+    // Near a seed (road side, centre, width): on its side, the centres
+    // within `max_groove_shift_frac` of the narrower of the two widths (a
+    // wide notch — a shoulder's — does not gather the grooves beside it).
+    let frac = config.max_groove_shift_frac;
+    let near = |a: &Candidate, (side, c, w): Candidate| {
+        a.0 == side && (a.1 - c).abs() <= frac * a.2.min(w)
+    };
     // Each candidate seeds a track; its support is (frames holding a
     // candidate near it, frames measuring one near it first).
-    let mut seeds: Vec<((usize, usize), RoadSide, f64)> = Vec::new();
+    let mut seeds: Vec<((usize, usize), Candidate)> = Vec::new();
     for cands in all {
-        for &(side, c, _) in cands {
+        for &seed in cands {
             let support = all.iter().fold((0, 0), |(any, first), cs| {
                 (
-                    any + usize::from(cs.iter().any(|a| near(a, side, c))),
-                    first + usize::from(cs.first().is_some_and(|a| near(a, side, c))),
+                    any + usize::from(cs.iter().any(|a| near(a, seed))),
+                    first + usize::from(cs.first().is_some_and(|a| near(a, seed))),
                 )
             });
-            seeds.push((support, side, c));
+            seeds.push((support, seed));
         }
     }
     // The track most frames measure first, where that is most of the
@@ -72,16 +79,16 @@ fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Opti
         .max_by_key(|s| (s.0.1, s.0.0))
         .copied()
         .filter(|s| 2 * s.0.1 > measured);
-    let (_, side, seed) = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied())?;
+    let (_, seed) = by_first.or_else(|| seeds.iter().max_by_key(|s| s.0).copied())?;
     // The track: median centre and width of the candidates near the seed.
     let near_seed: Vec<(f64, f64)> = all
         .iter()
         .flatten()
-        .filter(|a| near(a, side, seed))
+        .filter(|a| near(a, seed))
         .map(|a| (a.1, a.2))
         .collect();
     Some(Track {
-        road_side: side,
+        road_side: seed.0,
         center_x_px: median(&mut near_seed.iter().map(|a| a.0).collect::<Vec<_>>())?,
         width_px: median(&mut near_seed.iter().map(|a| a.1).collect::<Vec<_>>())?,
     })
@@ -99,7 +106,7 @@ fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Opti
 /// good part of the groove's depth between frames; another traced
 /// boundary does). That is the groove where the search finds no notch: over a
 /// TWI whose top is flush with the tread, or lies less than
-/// `min_groove_depth_px` below it, the groove is closed or nearly so, and
+/// `min_groove_depth_frac` of the frame height below it, the groove is closed or nearly so, and
 /// its dp is the TWI frame's small `dp_min`. A reading replaces the
 /// frame's (which becomes its first alternative). Returns the positions
 /// of the frames read so. Run after [`select_track`]; frames and outlines
@@ -113,7 +120,6 @@ pub fn read_on_track(
     let Some(track) = find_track(&all, config) else {
         return Vec::new();
     };
-    let params = config.groove_params();
     let n = frames.len();
     let on_track: Vec<bool> = all
         .iter()
@@ -152,7 +158,7 @@ pub fn read_on_track(
             track.road_side,
             track.center_x_px,
             track.width_px,
-            params,
+            config.groove_params(outline.height),
             config.track_read_contrast_frac,
             Some((row, tol)),
         ) else {
@@ -177,7 +183,8 @@ pub fn read_on_track(
 /// one most frames measure first where that is more than half the
 /// measured frames, else the one most frames hold a groove at, measured
 /// or alternative (ties to the one more frames measure first); a groove
-/// is on it with its centre within `max_groove_shift_px` and its width
+/// is on it with its centre within `max_groove_shift_frac` of the track's
+/// median width and its width
 /// within `max_groove_width_change_frac` of the track's median width.
 /// The camera does not move relative to the tire, so the
 /// groove is at about the same place in every frame, while the notch a
@@ -233,7 +240,8 @@ pub fn select_track(
 /// 1. frames whose road side is that of the minority of the valid frames
 ///    (the camera does not move relative to the tire; on a tie none);
 /// 2. of the rest, frames whose groove centre lies more than
-///    `max_groove_shift_px` from, or whose groove width differs by more
+///    `max_groove_shift_frac` × the median width from, or whose groove
+///    width differs by more
 ///    than `max_groove_width_change_frac` × from, the median over the
 ///    remaining frames within `twi_baseline_half_window` positions
 ///    (itself included).
@@ -277,9 +285,11 @@ pub(super) fn off_track(frames: &[FrameMeasurement], config: &MeasureConfig) -> 
             let Some((c, w)) = groove[i] else {
                 return false;
             };
+            let median_width = window_median(i, |g| g.1);
             let off_centre = window_median(i, |g| g.0)
-                .is_some_and(|m| (c - m).abs() > config.max_groove_shift_px);
-            let off_width = window_median(i, |g| g.1)
+                .zip(median_width)
+                .is_some_and(|(m, mw)| (c - m).abs() > config.max_groove_shift_frac * mw);
+            let off_width = median_width
                 .is_some_and(|m| (w - m).abs() > config.max_groove_width_change_frac * m);
             off_centre || off_width
         })
