@@ -203,6 +203,23 @@ fn srgb_decode_table() -> [f32; SRGB_CODES] {
 }
 
 impl LinearImage {
+    /// Runs `f(y, row)` over the rows (`width · 3` values each) in
+    /// parallel; nothing for an image without columns.
+    pub fn par_rows_mut<F>(&mut self, f: F)
+    where
+        F: Fn(usize, &mut [f32]) + Sync + Send,
+    {
+        use rayon::prelude::*;
+        let row_len = self.width as usize * 3;
+        if row_len == 0 {
+            return;
+        }
+        self.data
+            .par_chunks_mut(row_len)
+            .enumerate()
+            .for_each(|(y, row)| f(y, row));
+    }
+
     /// A black image.
     pub fn new(width: u32, height: u32) -> Self {
         Self {

@@ -226,38 +226,31 @@ pub fn add_noise(
     let unit_per_e = (gain / cfg.full_well_e) as f32;
     let read_e = cfg.read_noise_e;
     let read_var_e2 = read_e * read_e;
-    let row_len = img.width as usize * 3;
-    if row_len == 0 {
-        return Ok(());
-    }
-    img.data
-        .par_chunks_mut(row_len)
-        .enumerate()
-        .for_each(|(y, row)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(key);
-            rng.set_stream(y as u64);
-            for v in row.iter_mut() {
-                let lambda = f64::from(*v).max(0.0) * e_per_unit;
-                let electrons = if lambda >= POISSON_EXACT_BELOW_E {
-                    // Gaussian shot noise (variance λ) plus read noise
-                    // (variance read²) is one Gaussian of variance
-                    // λ + read²: one draw instead of two.
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    lambda + (lambda + read_var_e2).sqrt() * z
+    img.par_rows_mut(|y, row| {
+        let mut rng = ChaCha8Rng::seed_from_u64(key);
+        rng.set_stream(y as u64);
+        for v in row.iter_mut() {
+            let lambda = f64::from(*v).max(0.0) * e_per_unit;
+            let electrons = if lambda >= POISSON_EXACT_BELOW_E {
+                // Gaussian shot noise (variance λ) plus read noise
+                // (variance read²) is one Gaussian of variance
+                // λ + read²: one draw instead of two.
+                let z: f64 = StandardNormal.sample(&mut rng);
+                lambda + (lambda + read_var_e2).sqrt() * z
+            } else {
+                let shot = if lambda > 0.0 {
+                    // λ > 0 and finite here, so the constructor cannot
+                    // fail; fall back to the mean if it ever did.
+                    Poisson::new(lambda).map_or(lambda, |p| p.sample(&mut rng))
                 } else {
-                    let shot = if lambda > 0.0 {
-                        // λ > 0 and finite here, so the constructor cannot
-                        // fail; fall back to the mean if it ever did.
-                        Poisson::new(lambda).map_or(lambda, |p| p.sample(&mut rng))
-                    } else {
-                        0.0
-                    };
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    shot + read_e * z
+                    0.0
                 };
-                *v = (electrons as f32) * unit_per_e;
-            }
-        });
+                let z: f64 = StandardNormal.sample(&mut rng);
+                shot + read_e * z
+            };
+            *v = (electrons as f32) * unit_per_e;
+        }
+    });
     Ok(())
 }
 

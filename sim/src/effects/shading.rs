@@ -12,7 +12,6 @@
 //! geometric mean of the factors over the frame is 1, which leaves the
 //! auto-exposure's level alone. A ratio of 4 is two stops across the view.
 
-use rayon::prelude::*;
 use serde::Deserialize;
 
 use super::{EffectError, LinearImage, check_range};
@@ -67,20 +66,13 @@ impl ShadingConfig {
             return Ok(());
         }
         let (w, h) = (img.width, img.height);
-        let row_len = w as usize * 3;
-        if row_len == 0 {
-            return Ok(());
-        }
-        img.data
-            .par_chunks_mut(row_len)
-            .enumerate()
-            .for_each(|(y, row)| {
-                let yc = y as f64 + 0.5;
-                for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                    let f = self.factor(x as f64 + 0.5, yc, w, h) as f32;
-                    px.iter_mut().for_each(|v| *v *= f);
-                }
-            });
+        img.par_rows_mut(|y, row| {
+            let yc = y as f64 + 0.5;
+            for (x, px) in row.chunks_exact_mut(3).enumerate() {
+                let f = self.factor(x as f64 + 0.5, yc, w, h) as f32;
+                px.iter_mut().for_each(|v| *v *= f);
+            }
+        });
         Ok(())
     }
 }

@@ -447,7 +447,7 @@ fn effect_presets_and_sweeps_load() {
         drawn.iter().any(|e| e.tread_debris.count > 0),
         "setup III: no debris"
     );
-    for name in [
+    let effects = [
         "vibration",
         "noise",
         "jpeg",
@@ -459,11 +459,8 @@ fn effect_presets_and_sweeps_load() {
         "wet",
         "steer",
         "illuminator",
-    ] {
-        let s = Scenario::load(&root.join(format!("sweeps/effects-{name}.toml"))).unwrap();
-        assert!(s.cells().len() >= 4, "{name}");
-    }
-    for name in [
+    ];
+    let harsh = [
         "noise",
         "motion-blur",
         "defocus",
@@ -471,9 +468,12 @@ fn effect_presets_and_sweeps_load() {
         "roll",
         "gradient",
         "jpeg",
-    ] {
-        let s = Scenario::load(&root.join(format!("sweeps/harsh-{name}.toml"))).unwrap();
-        assert!(s.cells().len() >= 3, "{name}");
+    ];
+    let sweeps = (effects.iter().map(|n| (format!("effects-{n}"), 4)))
+        .chain(harsh.iter().map(|n| (format!("harsh-{n}"), 3)));
+    for (name, least) in sweeps {
+        let s = Scenario::load(&root.join(format!("sweeps/{name}.toml"))).unwrap();
+        assert!(s.cells().len() >= least, "{name}");
     }
     let iso = Scenario::load(&root.join("sweeps/harsh-noise.toml")).unwrap();
     let last = iso.sequence(iso.sequence_count() - 1).unwrap();
