@@ -4,10 +4,10 @@
 //! Order (see [`crate::effects::sensor`]): the sub-frames at
 //! [`SensorPipeline::subframe_times`] (vibration sampled at the same times
 //! by [`SceneModel::subframe_scene`]) are averaged in linear light (motion
-//! blur) → the brightness gradient across the frame → defocus from the depth map of the middle sub-frame (axial depth,
-//! `fx`) → lens soiling → [`effects::sensor::develop`]: noise with the
-//! frame's seed at the gain auto-exposure picks for the light level, tone
-//! curve, JPEG.
+//! blur) → the brightness gradient across the frame → defocus from the
+//! depth map of the middle sub-frame (axial depth, `fx`) → lens soiling →
+//! [`effects::sensor::develop`]: noise with the frame's seed at the gain
+//! auto-exposure picks for the light level, tone curve, JPEG.
 //!
 //! Exposure: the light level is `ambient + sun_intensity · max(sin el, 0) +
 //! illuminator` (render units; the lamp's irradiance at 100 mm, about the

@@ -474,7 +474,7 @@ impl MeasureConfig {
         } else {
             height as f64 / self.outline_scale_rows as f64
         };
-        let px = |v: usize, least: usize| ((v as f64 * scale).round() as usize).max(least);
+        let px = |v: usize, least: usize| frame_px(v as f64 * scale, least);
         crate::outline::OutlineParams {
             half_width_px: px(self.outline_half_width_px, 1),
             // Boxes are clipped to the frame and the refinement reaches

@@ -23,8 +23,8 @@
 //! estimate): those whose road side is the minority's (the camera does
 //! not move relative to the tire), and those whose groove centre lies more
 //! than `max_groove_shift_frac` of the groove's width from, or whose
-//! width differs by more than
-//! `max_groove_width_change_frac` from, the running median (over
+//! width differs by more than `max_groove_width_change_frac` from, the
+//! running median (over
 //! `twi_baseline_half_window` frames each side). Lens dirt over the
 //! groove, a lateral groove, a sipe or a gap between bumps of the road
 //! would otherwise look like TWI frames.

@@ -23,7 +23,7 @@ impl Track {
     /// Whether a groove (road side, centre, width) lies on the track: its
     /// centre within `max_groove_shift_frac` of the track's width, its
     /// width within `max_groove_width_change_frac` of the track's.
-    fn holds(&self, a: &(RoadSide, f64, f64), config: &MeasureConfig) -> bool {
+    fn holds(&self, a: &Candidate, config: &MeasureConfig) -> bool {
         a.0 == self.road_side
             && (a.1 - self.center_x_px).abs() <= config.max_groove_shift_frac * self.width_px
             && (a.2 - self.width_px).abs() <= config.max_groove_width_change_frac * self.width_px
@@ -35,7 +35,7 @@ type Candidate = (RoadSide, f64, f64);
 
 /// A frame's grooves (road side, centre, width): the measured one first,
 /// then the alternatives.
-fn candidates(f: &FrameMeasurement) -> Vec<(RoadSide, f64, f64)> {
+fn candidates(f: &FrameMeasurement) -> Vec<Candidate> {
     match f.reading() {
         Some(read) => std::iter::once(&read)
             .chain(&f.alternatives)
@@ -47,7 +47,7 @@ fn candidates(f: &FrameMeasurement) -> Vec<(RoadSide, f64, f64)> {
 
 /// The sequence's track from every frame's grooves ([`candidates`]), as
 /// [`select_track`] describes; `None` when no frame holds a groove.
-fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Option<Track> {
+fn find_track(all: &[Vec<Candidate>], config: &MeasureConfig) -> Option<Track> {
     // Near a seed (road side, centre, width): on its side, the centres
     // within `max_groove_shift_frac` of the narrower of the two widths (a
     // wide notch — a shoulder's — does not gather the grooves beside it).
@@ -106,8 +106,8 @@ fn find_track(all: &[Vec<(RoadSide, f64, f64)>], config: &MeasureConfig) -> Opti
 /// good part of the groove's depth between frames; another traced
 /// boundary does). That is the groove where the search finds no notch: over a
 /// TWI whose top is flush with the tread, or lies less than
-/// `min_groove_depth_frac` of the frame height below it, the groove is closed or nearly so, and
-/// its dp is the TWI frame's small `dp_min`. A reading replaces the
+/// `min_groove_depth_frac` of the frame height below it, the groove is
+/// closed or nearly so, and its dp is the TWI frame's small `dp_min`. A reading replaces the
 /// frame's (which becomes its first alternative). Returns the positions
 /// of the frames read so. Run after [`select_track`]; frames and outlines
 /// in time order, one outline per frame.
@@ -116,7 +116,7 @@ pub fn read_on_track(
     outlines: &[FrameOutline],
     config: &MeasureConfig,
 ) -> Vec<usize> {
-    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let all: Vec<Vec<Candidate>> = frames.iter().map(candidates).collect();
     let Some(track) = find_track(&all, config) else {
         return Vec::new();
     };
@@ -201,12 +201,12 @@ pub fn select_track(
     if !config.track_from_alternatives {
         return (out, Vec::new());
     }
-    let all: Vec<Vec<(RoadSide, f64, f64)>> = frames.iter().map(candidates).collect();
+    let all: Vec<Vec<Candidate>> = frames.iter().map(candidates).collect();
     let Some(track) = find_track(&all, config) else {
         return (out, Vec::new());
     };
     let centre = track.center_x_px;
-    let on_track = |a: &(RoadSide, f64, f64)| track.holds(a, config);
+    let on_track = |a: &Candidate| track.holds(a, config);
     let mut switched = Vec::new();
     for (i, cands) in all.iter().enumerate() {
         if cands.is_empty() || on_track(&cands[0]) {

@@ -475,7 +475,7 @@ impl EffectsParams {
             && !self.defocus.enabled
             && self.soiling.spots == 0
             && self.soiling.film_fraction == 0.0
-            && (!self.shading.enabled || self.shading.ratio == 1.0)
+            && !self.shading.is_active()
             && !self.develop.noise.enabled
             && self.develop.tone.curve == sensor::ToneCurve::Srgb
             && !self.develop.jpeg.enabled

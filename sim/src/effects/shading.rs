@@ -50,26 +50,42 @@ impl ShadingConfig {
         check_range("angle_deg", self.angle_deg, -360.0, 360.0, "in [-360, 360]")
     }
 
-    /// The factor at pixel centre `(x, y)` of a `width × height` frame.
-    pub fn factor(&self, x: f64, y: f64, width: u32, height: u32) -> f64 {
-        let (w, h) = (f64::from(width), f64::from(height));
-        let (s, c) = self.angle_deg.to_radians().sin_cos();
-        let extent = w * c.abs() + h * s.abs();
-        let u = ((x - 0.5 * w) * c + (y - 0.5 * h) * s) / extent;
-        self.ratio.powf(u)
+    /// Whether the gradient changes an image (on and not flat).
+    pub fn is_active(&self) -> bool {
+        self.enabled && self.ratio != 1.0
     }
 
-    /// Scales `img` in place (nothing when off or flat).
+    /// The factor at pixel centre `(x, y)` of a `width × height` frame.
+    pub fn factor(&self, x: f64, y: f64, width: u32, height: u32) -> f64 {
+        let (cx, cy) = self.axis_factors(width, height);
+        cx(x) * cy(y)
+    }
+
+    /// The factor as a product of a column's and a row's: `u` is linear in
+    /// `x` and `y`, so `ratio^u = ratio^(ux) · ratio^(uy)`.
+    fn axis_factors(&self, width: u32, height: u32) -> (impl Fn(f64) -> f64, impl Fn(f64) -> f64) {
+        let (w, h) = (f64::from(width), f64::from(height));
+        let (s, c) = self.angle_deg.to_radians().sin_cos();
+        let ln_per_extent = self.ratio.ln() / (w * c.abs() + h * s.abs());
+        (
+            move |x: f64| ((x - 0.5 * w) * c * ln_per_extent).exp(),
+            move |y: f64| ((y - 0.5 * h) * s * ln_per_extent).exp(),
+        )
+    }
+
+    /// Scales `img` in place (nothing when off or flat): each column's and
+    /// each row's factor once, their product per pixel.
     pub fn apply(&self, img: &mut LinearImage) -> Result<(), EffectError> {
         self.validate()?;
-        if !self.enabled || self.ratio == 1.0 {
+        if !self.is_active() {
             return Ok(());
         }
-        let (w, h) = (img.width, img.height);
+        let (cx, cy) = self.axis_factors(img.width, img.height);
+        let columns: Vec<f64> = (0..img.width).map(|x| cx(f64::from(x) + 0.5)).collect();
         img.par_rows_mut(|y, row| {
-            let yc = y as f64 + 0.5;
-            for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                let f = self.factor(x as f64 + 0.5, yc, w, h) as f32;
+            let fy = cy(y as f64 + 0.5);
+            for (px, &fx) in row.chunks_exact_mut(3).zip(&columns) {
+                let f = (fx * fy) as f32;
                 px.iter_mut().for_each(|v| *v *= f);
             }
         });
@@ -120,6 +136,24 @@ mod tests {
         on(4.0, 90.0).apply(&mut img).unwrap();
         assert_eq!(img.data[0], img.data[63 * 3]);
         assert!(img.data[63 * 64 * 3] > img.data[0]);
+    }
+
+    #[test]
+    fn apply_scales_each_pixel_by_its_factor() {
+        let img = textured(37, 23, 4);
+        let cfg = on(6.0, 33.0);
+        let mut out = img.clone();
+        cfg.apply(&mut out).unwrap();
+        for y in 0..23 {
+            for x in 0..37 {
+                let f = cfg.factor(x as f64 + 0.5, y as f64 + 0.5, 37, 23);
+                for k in 0..3 {
+                    let i = (y * 37 + x) * 3 + k;
+                    let want = f64::from(img.data[i]) * f;
+                    assert!((f64::from(out.data[i]) - want).abs() <= 1e-6 * want.max(1e-3));
+                }
+            }
+        }
     }
 
     #[test]
