@@ -71,6 +71,11 @@ pub struct SequenceResult {
     /// Frame indices of valid frames left out as off the groove's track.
     #[serde(default)]
     pub off_track_frames: Vec<u64>,
+    /// Frame indices of valid frames on the track left out because their
+    /// floor fit is thin (a path across the open notch; see
+    /// [`crate::sequence::SequenceEstimate::thin_floor_frames`]).
+    #[serde(default)]
+    pub thin_floor_frames: Vec<u64>,
     /// Frame indices of valid frames read from an alternative groove on
     /// the sequence's track (their `dp_px` and groove are that reading;
     /// the groove measured first is among their `alternatives`).
@@ -408,6 +413,7 @@ pub fn measure_dataset(
                 h_twi_px: est.h_twi_px,
                 passes,
                 off_track_frames: est.off_track_frames.iter().map(|&i| to_index(i)).collect(),
+                thin_floor_frames: est.thin_floor_frames.iter().map(|&i| to_index(i)).collect(),
                 switched_frames: switched.iter().map(|&i| to_index(i)).collect(),
                 track_read_frames: track_read.iter().map(|&i| to_index(i)).collect(),
                 frames,

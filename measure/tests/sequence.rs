@@ -412,6 +412,20 @@ fn new_sequence_keys_are_validated_by_name() {
                 ..MeasureConfig::default()
             },
         ),
+        (
+            "min_floor_points_frac",
+            MeasureConfig {
+                min_floor_points_frac: 1.5,
+                ..MeasureConfig::default()
+            },
+        ),
+        (
+            "twi_agree_frac",
+            MeasureConfig {
+                twi_agree_frac: 1.0,
+                ..MeasureConfig::default()
+            },
+        ),
     ] {
         let err = cfg.validate().unwrap_err().to_string();
         assert!(err.contains(key), "{key}: {err}");
@@ -837,4 +851,71 @@ fn a_floor_within_the_flush_fraction_of_dp_reads_the_legal_limit() {
     let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
     assert!((est.depth_mm.unwrap() - 2.0).abs() < 1e-9, "{est:?}");
     assert!(!est.at_legal_limit && !est.passes[0].twi_flush, "{est:?}");
+}
+
+#[test]
+fn a_dip_frame_whose_floor_is_thin_is_left_out() {
+    // The only dip (frame 10, 40 of 60 px) is a path across the open notch:
+    // its floor fit holds a third of the points the others hold.
+    let mut dps = vec![60.0; 24];
+    dps[10] = 40.0;
+    let mut frames = fake(&dps);
+    let points = frames[0].floor_line.unwrap().points;
+    if let Some(l) = frames[10].floor_line.as_mut() {
+        l.points = points / 3;
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.thin_floor_frames, vec![10], "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
+    // With the check off, the frame is a pass.
+    let off = MeasureConfig {
+        min_floor_points_frac: 0.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&frames, &off);
+    assert!(est.thin_floor_frames.is_empty(), "{est:?}");
+    assert_eq!(est.twi_frames, vec![10], "{est:?}");
+}
+
+#[test]
+fn a_fast_wheel_reads_the_deepest_corroborated_passes() {
+    // One frame a pass, every 7 frames (5 km/h): two frames caught the
+    // TWI's top (h 15 and 14.5 of dp 60), three its ramps (h 8, 10 and 9),
+    // one is a misread (h 40).
+    let mut dps = vec![60.0; 48];
+    for (at, h) in [
+        (5, 15.0),
+        (12, 8.0),
+        (19, 40.0),
+        (26, 14.5),
+        (33, 10.0),
+        (40, 9.0),
+    ] {
+        dps[at] = 60.0 - h;
+    }
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let reasons: Vec<Option<SequenceReason>> = est.passes.iter().map(|p| p.reason).collect();
+    assert_eq!(
+        reasons,
+        vec![
+            None,
+            Some(SequenceReason::PartialView),
+            Some(SequenceReason::Uncorroborated),
+            None,
+            Some(SequenceReason::PartialView),
+            Some(SequenceReason::PartialView),
+        ],
+        "{est:?}"
+    );
+    let want = 0.5 * (1.6 * 60.0 / 15.0 + 1.6 * 60.0 / 14.5);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - want).abs() < 1e-9, "{d} {want} {est:?}");
+    // Without the check the median of the six passes is 8.1 mm.
+    let off = MeasureConfig {
+        twi_agree_frac: 0.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&dps), &off);
+    let median = 0.5 * (1.6 * 60.0 / 14.5 + 1.6 * 60.0 / 10.0);
+    assert!((est.depth_mm.unwrap() - median).abs() < 1e-9, "{est:?}");
 }

@@ -308,6 +308,26 @@ pub struct MeasureConfig {
     /// Default 0.5: the width at mid-depth varies by up to ~±20 % between
     /// frames on the rendered setups (wear, TWI, lateral grooves beside it).
     pub max_groove_width_change_frac: f64,
+    /// A frame on the track whose floor fit holds fewer points than this
+    /// fraction of the median over the sequence's frames on the track is
+    /// left out (`thin_floor_frames`): a path that cut across the open
+    /// notch along a stone's or a shadow's edge crosses the floor's columns
+    /// over part of them, and the fit keeps only those that lie on one
+    /// line; a floor or a TWI's top spans the groove's width. 0 keeps every
+    /// frame. Default 0.7: on the rendered speed sweep's development split
+    /// (rolling on asphalt) such frames hold 0.18–0.43 of the median,
+    /// floors and TWI tops 0.77 or more in 95 % of frames.
+    pub min_floor_points_frac: f64,
+    /// Accepted passes whose TWI height as a share of their dp lies within
+    /// this fraction of another's second each other; the largest seconded
+    /// share is the TWI's full height, and passes reading
+    /// under `1 − this` of it (a frame that caught the TWI's ramp: a fast
+    /// wheel) or over `1 + this` (a misread) are rejected
+    /// (`partial_view`, `uncorroborated`). 0 keeps every accepted pass.
+    /// Default 0.1: a revolution's six TWIs differ by about 1.25 % of the
+    /// depth, and at 3–5 km/h the passes' depths read 0–60 % above the
+    /// truth on the speed sweep's development split.
+    pub twi_agree_frac: f64,
     /// A pass whose TWI height `h_twi_px` is less than this many robust
     /// standard deviations of dp's frame-to-frame scatter around it
     /// (`1.4826 · median |step| / √2` over the frames within
@@ -415,6 +435,8 @@ impl Default for MeasureConfig {
             max_groove_shift_frac: 0.6,
             track_from_alternatives: true,
             max_groove_width_change_frac: 0.5,
+            min_floor_points_frac: 0.7,
+            twi_agree_frac: 0.1,
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,
             twi_flush_frac: 0.1,
@@ -556,7 +578,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 29] = [
+        let reals: [(&'static str, f64, Bound, Bound); 31] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -661,6 +683,13 @@ impl MeasureConfig {
                 self.max_groove_width_change_frac,
                 Excl(0.0),
                 Incl(MAX_RATIO),
+            ),
+            ("twi_agree_frac", self.twi_agree_frac, Incl(0.0), Excl(1.0)),
+            (
+                "min_floor_points_frac",
+                self.min_floor_points_frac,
+                Incl(0.0),
+                Incl(1.0),
             ),
             (
                 "twi_min_dip_noise_ratio",

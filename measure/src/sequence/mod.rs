@@ -93,6 +93,13 @@ pub enum SequenceReason {
     /// The configured method needs the sequence's `calibration.json` and
     /// none was given.
     NoCalibration,
+    /// Other passes of the sequence agree on a deeper TWI (a larger
+    /// `h_twi_px` relative to `dp_px`): this one saw the TWI's ramp, not
+    /// its top (a frame every 14–46 mm of tread at 1.5–5 km/h, 30 frames/s).
+    PartialView,
+    /// Other passes of the sequence agree on a shallower TWI and none
+    /// agrees with this one's: a misread frame, not the TWI.
+    Uncorroborated,
 }
 
 /// The estimate of one TWI pass.
@@ -173,6 +180,11 @@ pub struct SequenceEstimate {
     /// track (another notch was measured: the groove occluded by dirt, a
     /// lateral groove, a stone).
     pub off_track_frames: Vec<usize>,
+    /// Valid frames on the track whose floor fit holds fewer than
+    /// `min_floor_points_frac` of the median points of the others
+    /// ([`thin_floor`]), left out: the path cut across the open notch.
+    #[serde(default)]
+    pub thin_floor_frames: Vec<usize>,
     /// Valid frames whose groove lay off the track and that were read from
     /// an alternative on it instead ([`select_track`]).
     #[serde(default)]
@@ -276,6 +288,10 @@ pub fn measure_sequence_with(
     for &i in &off_track_frames {
         dp[i] = None;
     }
+    let thin_floor_frames = thin_floor(frames, &dp, config.min_floor_points_frac);
+    for &i in &thin_floor_frames {
+        dp[i] = None;
+    }
     let mut est = SequenceEstimate {
         depth_mm: None,
         depth_paper_mm: None,
@@ -287,6 +303,7 @@ pub fn measure_sequence_with(
         passes: Vec::new(),
         valid_frames,
         off_track_frames,
+        thin_floor_frames,
         switched_frames: switched,
     };
     if valid_frames == 0 {
@@ -344,6 +361,7 @@ pub fn measure_sequence_with(
             config,
         ));
     }
+    reject_disagreeing(&mut est.passes, config.twi_agree_frac);
     // Each accepted pass weighs as many frames as its dip holds: a real
     // TWI at walking speed dips over several frames, a misread frame on
     // the groove's track over one.
@@ -369,6 +387,78 @@ pub fn measure_sequence_with(
         est.reason = est.passes.iter().find_map(|p| p.reason);
     }
     est
+}
+
+/// A pass's TWI height as a share of its dp (`h_twi_px / dp_px`; Eq. (3)
+/// makes the depth `twi_height_mm` over it), the quantity the passes of one
+/// sequence share whatever the perspective does to dp along it.
+fn height_share(p: &PassEstimate) -> Option<f64> {
+    p.h_twi_px
+        .zip(p.dp_px)
+        .filter(|&(h, dp)| h > 0.0 && dp > 0.0)
+        .map(|(h, dp)| h / dp)
+}
+
+/// Among the accepted passes, those whose [`height_share`] lies within
+/// `frac` of another's second each other. The largest seconded share is
+/// the TWI's full height: a frame that caught the TWI on a ramp sees less
+/// of it (at walking speed and above the frames sample the TWI at a few
+/// phases), a misread frame anything. Passes below `1 − frac` of it are
+/// rejected as [`SequenceReason::PartialView`], passes above `1 + frac`
+/// of it as [`SequenceReason::Uncorroborated`]. Nothing changes when no
+/// two passes agree, or `frac` is 0. Rejected passes do not second: a
+/// pass whose floor went unseen and one that caught a ramp both read
+/// short of the TWI's top, and agree with each other more often than with
+/// it.
+fn reject_disagreeing(passes: &mut [PassEstimate], frac: f64) {
+    if frac <= 0.0 {
+        return;
+    }
+    let shares: Vec<Option<f64>> = passes
+        .iter()
+        .map(|p| if p.accepted { height_share(p) } else { None })
+        .collect();
+    let agrees = |a: f64, b: f64| (a - b).abs() <= frac * a.max(b);
+    let full = (0..shares.len())
+        .filter_map(|i| {
+            let q = shares[i]?;
+            let seconded = shares
+                .iter()
+                .enumerate()
+                .any(|(j, o)| j != i && o.is_some_and(|o| agrees(q, o)));
+            seconded.then_some(q)
+        })
+        .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))));
+    let Some(full) = full else {
+        return;
+    };
+    for (p, q) in passes.iter_mut().zip(shares) {
+        let reason = match q {
+            Some(q) if q < (1.0 - frac) * full => SequenceReason::PartialView,
+            Some(q) if q > (1.0 + frac) * full => SequenceReason::Uncorroborated,
+            _ => continue,
+        };
+        p.accepted = false;
+        p.reason = Some(reason);
+    }
+}
+
+/// Positions of the frames read (`dp[i]` is `Some`) whose floor fit holds
+/// fewer than `frac` × the median points of the floor fits of all frames
+/// read. The floor and a TWI's top span the groove's width, so their fits
+/// hold about as many points in every frame; a traced path that cut
+/// across the open notch along the edge of something seen through it (a
+/// stone, a shadow) fits a line over part of the floor's columns. Empty
+/// when `frac` is 0.
+fn thin_floor(frames: &[FrameMeasurement], dp: &[Option<f64>], frac: f64) -> Vec<usize> {
+    let points = |i: usize| dp[i].and(frames[i].floor_line).map(|l| l.points as f64);
+    let mut all: Vec<f64> = (0..frames.len()).filter_map(points).collect();
+    let Some(typical) = median(&mut all) else {
+        return Vec::new();
+    };
+    (0..frames.len())
+        .filter(|&i| points(i).is_some_and(|p| p < frac * typical))
+        .collect()
 }
 
 /// Splits a group of TWI frames (positions in time order) into passes

@@ -25,3 +25,156 @@ proptest! {
 fn weighted_median_of_nothing() {
     assert_eq!(weighted_median(&mut []), None);
 }
+
+fn pass_with_share(share: f64) -> PassEstimate {
+    PassEstimate {
+        frames: vec![0],
+        adjacent_frames: vec![],
+        dp_min_px: 40.0 * (1.0 - share),
+        dp_px: Some(40.0),
+        h_twi_px: Some(40.0 * share),
+        dp_noise_px: None,
+        depth_mm: Some(1.6 / share),
+        depth_paper_mm: Some(1.6 / share),
+        camera_distance_mm: None,
+        twi_flush: false,
+        accepted: true,
+        reason: None,
+    }
+}
+
+#[test]
+fn passes_that_saw_a_ramp_or_a_misread_are_rejected() {
+    // Two passes agree on the TWI's top (0.27, 0.26 of dp); one caught a
+    // ramp (0.2), one is a misread (0.6), one was rejected before.
+    let mut passes: Vec<PassEstimate> = [0.27, 0.2, 0.6, 0.26]
+        .into_iter()
+        .map(pass_with_share)
+        .collect();
+    let mut cut = pass_with_share(0.9);
+    cut.accepted = false;
+    cut.reason = Some(SequenceReason::TwiCutOff);
+    passes.push(cut);
+    reject_disagreeing(&mut passes, 0.1);
+    let reasons: Vec<Option<SequenceReason>> = passes.iter().map(|p| p.reason).collect();
+    assert_eq!(
+        reasons,
+        vec![
+            None,
+            Some(SequenceReason::PartialView),
+            Some(SequenceReason::Uncorroborated),
+            None,
+            Some(SequenceReason::TwiCutOff),
+        ]
+    );
+    assert_eq!(
+        passes.iter().map(|p| p.accepted).collect::<Vec<_>>(),
+        vec![true, false, false, true, false]
+    );
+}
+
+#[test]
+fn a_pass_whose_floor_went_unseen_seconds_nothing() {
+    // Accepted 0.27 and 0.2 disagree; a floor-unseen 0.26 beside 0.27
+    // does not make 0.2 a ramp's view.
+    let mut passes: Vec<PassEstimate> =
+        [0.27, 0.2, 0.26].into_iter().map(pass_with_share).collect();
+    passes[2].accepted = false;
+    passes[2].reason = Some(SequenceReason::DipFloorUnseen);
+    let before = passes.clone();
+    reject_disagreeing(&mut passes, 0.1);
+    assert_eq!(passes, before);
+}
+
+#[test]
+fn passes_that_nothing_corroborates_are_kept() {
+    let shares = [0.27, 0.2, 0.6];
+    for frac in [0.1, 0.0] {
+        let mut passes: Vec<PassEstimate> = shares.into_iter().map(pass_with_share).collect();
+        let before = passes.clone();
+        reject_disagreeing(&mut passes, frac);
+        assert_eq!(passes, before);
+    }
+    // Agreeing, but the check is off.
+    let mut passes: Vec<PassEstimate> =
+        [0.27, 0.26, 0.1].into_iter().map(pass_with_share).collect();
+    let before = passes.clone();
+    reject_disagreeing(&mut passes, 0.0);
+    assert_eq!(passes, before);
+}
+
+proptest! {
+    /// Against a direct reading of the rule: the full height is the largest
+    /// accepted share with another accepted one within `frac`;
+    /// a pass stays accepted exactly when it was and its share lies within
+    /// `frac` of that height (or no share is seconded); rejected passes
+    /// keep their reasons.
+    #[test]
+    fn disagreeing_passes_match_the_rule(
+        drawn in proptest::collection::vec((0.05f64..1.0, 0u8..3), 1..8),
+        frac in 0.0f64..0.3,
+    ) {
+        // Kind 0: accepted; 1: rejected, floor unseen; 2: rejected, cut off.
+        let mut passes: Vec<PassEstimate> = drawn
+            .iter()
+            .map(|&(q, kind)| {
+                let mut p = pass_with_share(q);
+                p.accepted = kind == 0;
+                p.reason = match kind {
+                    1 => Some(SequenceReason::DipFloorUnseen),
+                    2 => Some(SequenceReason::TwiCutOff),
+                    _ => None,
+                };
+                p
+            })
+            .collect();
+        let before = passes.clone();
+        reject_disagreeing(&mut passes, frac);
+        let mut full: Option<f64> = None;
+        for (i, &(a, ka)) in drawn.iter().enumerate() {
+            for (j, &(b, kb)) in drawn.iter().enumerate() {
+                let seconded = i != j && ka == 0 && kb == 0 && (a - b).abs() <= frac * a.max(b);
+                if seconded && full.is_none_or(|f| a > f) {
+                    full = Some(a);
+                }
+            }
+        }
+        for ((p, old), &(q, kind)) in passes.iter().zip(&before).zip(&drawn) {
+            if kind != 0 {
+                prop_assert_eq!(p, old);
+                continue;
+            }
+            let keep = frac == 0.0
+                || full.is_none_or(|f| q >= (1.0 - frac) * f && q <= (1.0 + frac) * f);
+            prop_assert_eq!(p.accepted, keep, "{} {:?} {:?}", q, full, drawn);
+        }
+    }
+
+    /// Against a naive reference: the frames read whose floor holds fewer
+    /// than `frac` × the median floor points (by sorting) of the frames read.
+    #[test]
+    fn thin_floors_match_the_naive_rule(
+        points in proptest::collection::vec((1usize..200, proptest::bool::ANY), 1..30),
+        frac in 0.0f64..1.0,
+    ) {
+        let line = |n: usize| crate::fit::Line { a: 0.0, b: 0.0, x0: 0.0, x1: 10.0, points: n, rms_px: 0.1 };
+        let frames: Vec<FrameMeasurement> = points
+            .iter()
+            .map(|&(n, _)| FrameMeasurement {
+                floor_line: Some(line(n)),
+                ..crate::frame::measure_frame(&crate::image::GrayImage::filled(3, 3, 0), &MeasureConfig::default())
+            })
+            .collect();
+        let dp: Vec<Option<f64>> = points.iter().map(|&(_, read)| read.then_some(10.0)).collect();
+        let mut read: Vec<f64> = points.iter().filter(|p| p.1).map(|p| p.0 as f64).collect();
+        read.sort_by(f64::total_cmp);
+        let m = read.len();
+        let want: Vec<usize> = if m == 0 {
+            Vec::new()
+        } else {
+            let typical = if m % 2 == 1 { read[m / 2] } else { 0.5 * (read[m / 2 - 1] + read[m / 2]) };
+            (0..points.len()).filter(|&i| points[i].1 && (points[i].0 as f64) < frac * typical).collect()
+        };
+        prop_assert_eq!(thin_floor(&frames, &dp, frac), want);
+    }
+}
