@@ -267,24 +267,51 @@ impl Measurer {
                 m.curves = Some(curves.lengths.len());
                 locate(&curves, &SobelAt(smoothed), image, params)
             }
-            // The fused Sobel keeps only the strengths: gradients at the
-            // pixels the search reads are computed there.
-            OutlineMode::Path if whole => locate_traced_in(
-                map_image,
-                image,
-                |_, _| SobelAt(smoothed),
-                params,
-                outline,
-                &mut self.outline,
-            ),
-            OutlineMode::Path => locate_traced_in(
-                map_image,
-                image,
-                |path, reach| SmoothedBand::around(image, smoothing, path, reach),
-                params,
-                outline,
-                &mut self.outline,
-            ),
+            OutlineMode::Path => {
+                // The fused Sobel keeps only the strengths: gradients at
+                // the pixels the search reads are computed there.
+                let traced = |params, op, buffers: &mut OutlineBuffers| {
+                    if whole {
+                        locate_traced_in(
+                            map_image,
+                            image,
+                            |_, _| SobelAt(smoothed),
+                            params,
+                            op,
+                            buffers,
+                        )
+                    } else {
+                        locate_traced_in(
+                            map_image,
+                            image,
+                            |path, reach| SmoothedBand::around(image, smoothing, path, reach),
+                            params,
+                            op,
+                            buffers,
+                        )
+                    }
+                };
+                let first = traced(params, outline, &mut self.outline);
+                // No groove, or one narrower than the boxes, which cannot
+                // resolve it (a notch the path cut short at the tread's
+                // level): traced again with finer boxes. The frame keeps
+                // both outlines for reading at the track, the one that
+                // holds a groove first.
+                let box_cols = (2 * outline.half_width_px + 1) as f64;
+                let unresolved = first
+                    .as_ref()
+                    .map_or(true, |g| g.first().is_some_and(|g| g.width_px < box_cols));
+                match config.outline_fine_params(image.height()) {
+                    Some(fine) if unresolved => {
+                        let coarse = std::mem::take(&mut self.outline.outline);
+                        let fine_params = config.fine_groove_params(image.height());
+                        let second = traced(fine_params, fine, &mut self.outline);
+                        self.outline.outline.join(coarse, second.is_ok());
+                        second.or(first)
+                    }
+                    _ => first,
+                }
+            }
         };
         match located {
             Ok(grooves) => {

@@ -616,6 +616,20 @@ impl FrameOutline {
             .collect();
         self.strength = strength;
     }
+
+    /// Both passes' outlines in one (the same frame's): `self`'s paths
+    /// before `other`'s where `self_first`, after them otherwise.
+    pub(crate) fn join(&mut self, other: FrameOutline, self_first: bool) {
+        let (mut paths, mut strength) = (other.paths, other.strength);
+        if self_first {
+            self.paths.append(&mut paths);
+            self.strength.append(&mut strength);
+        } else {
+            paths.append(&mut self.paths);
+            strength.append(&mut self.strength);
+            (self.paths, self.strength) = (paths, strength);
+        }
+    }
 }
 
 /// The Sobel magnitude at each column's outline row (0 without one).
@@ -777,6 +791,26 @@ fn closing(depth: &[Option<f64>], width: usize) -> Vec<Option<f64>> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Two passes' outlines joined: the first named's paths first, each
+    /// with its strengths.
+    #[test]
+    fn joined_outlines_keep_both_passes_in_order() {
+        let outline = |y: f32| FrameOutline {
+            paths: vec![vec![y; 3]],
+            strength: vec![vec![y + 1.0; 3]],
+            height: 10,
+        };
+        let mut a = outline(1.0);
+        a.join(outline(2.0), true);
+        assert_eq!(a.paths, vec![vec![1.0; 3], vec![2.0; 3]]);
+        assert_eq!(a.strength, vec![vec![2.0; 3], vec![3.0; 3]]);
+        let mut b = outline(1.0);
+        b.join(outline(2.0), false);
+        assert_eq!(b.paths, vec![vec![2.0; 3], vec![1.0; 3]]);
+        assert_eq!(b.strength, vec![vec![3.0; 3], vec![2.0; 3]]);
+        assert_eq!(b.height, 10);
+    }
 
     fn naive(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {
         (0..v.len())

@@ -453,3 +453,43 @@ fn the_same_scene_at_two_resolutions_gives_the_same_groove() {
         "{a:?}\n{b:?}"
     );
 }
+
+/// A groove narrower than the outline's boxes (17 × 12 px on a 4 px grid,
+/// unscaled: a 16 px groove, 12 px deep, as a 130° lens sees it at 1080
+/// rows): one pass cuts across it or short, the second, finer pass
+/// (`outline_fine_scale`) follows it, dp within half a pixel.
+#[test]
+fn a_groove_narrower_than_the_boxes_is_read_by_the_finer_pass() {
+    let s = Scene {
+        depth_px: 12.0,
+        groove_w: 16.0,
+        blur_sigma: 0.8,
+        noise_sigma: 2.0,
+        ..Scene::basic()
+    };
+    let img = s.draw();
+    let coarse = MeasureConfig {
+        outline_scale_rows: 0,
+        outline_fine_scale: 0.0,
+        ..MeasureConfig::default()
+    };
+    let one = measure_frame(&img, &coarse);
+    let boxes = (2 * coarse.outline_half_width_px + 1) as f64;
+    assert!(
+        !one.valid || one.groove_width_px.unwrap() < boxes,
+        "one pass: {one:?}"
+    );
+    let fine = MeasureConfig {
+        outline_fine_scale: 0.5,
+        ..coarse
+    };
+    let two = measure_frame(&img, &fine);
+    assert!(two.valid, "{two:?}");
+    let dp = two.dp_px.unwrap();
+    assert!((dp - 12.0).abs() < 0.5, "dp {dp}: {two:?}");
+    assert!(
+        (two.groove_center_x_px.unwrap() - 200.0).abs() < 2.0,
+        "{two:?}"
+    );
+    assert!((two.groove_width_px.unwrap() - 16.0).abs() < 4.0, "{two:?}");
+}

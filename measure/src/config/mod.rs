@@ -177,6 +177,32 @@ pub struct MeasureConfig {
     pub outline_stride_px: usize,
     /// Gain (nats per pixel) below which a path point earns nothing. Default 0.3.
     pub outline_min_gain: f64,
+    /// Where the traced outline holds no groove, or its groove is narrower
+    /// than the boxes (`2 · outline_half_width_px + 1` columns, scaled), the
+    /// frame's outline is traced again with its boxes, grid and jump cost
+    /// this many times the first pass's (after the frame-height scaling),
+    /// and the groove searched on that; where that finds one, it is the
+    /// frame's. A groove narrower than about the first pass's boxes (a
+    /// 20 px groove under 17 × 12 px boxes on a 4 px grid, two jumps of
+    /// cost 10: a wide-angle lens far from the tire) is straddled by every
+    /// box of the map and crossed at the tread's level, or cut short;
+    /// finer boxes follow it into the notch. Frames whose first pass finds
+    /// a groove as wide as its boxes keep it (finer boxes are noisier on a
+    /// textured road).
+    /// 0: no second pass. Default 0.5: 9 × 6-pixel boxes on a 2-pixel
+    /// grid, jump cost 5 at 1080 rows (on the field-of-view sweep's 130°
+    /// dev cell MAE 0.23 mm; 0.33, every pixel, 0.18 mm, but it cuts a
+    /// drawn 16 px notch with vertical walls to a V and finds no groove).
+    pub outline_fine_scale: f64,
+    /// How the second pass's outline points are placed sub-pixel (as
+    /// `subpixel`). Default `"area"`: beside a floor a dozen pixels wide
+    /// between walls a dozen pixels deep, the smoothed frame's Sobel ridge
+    /// that the parabola reads is pulled by the walls within the median's
+    /// and the Gaussian's reach; the area estimate reads the raw frame over
+    /// a few rows of the step (on the field-of-view sweep's 130° dev cell,
+    /// at `outline_fine_scale` 0.33, MAE 0.30 mm with the parabola, 0.18 mm
+    /// with the area).
+    pub outline_fine_subpixel: Subpixel,
     /// A frame whose 99th-percentile luma is below this is "too dark".
     pub min_p99_luma: u8,
     /// Smallest groove depth (vertical extent) considered a groove, as a
@@ -388,6 +414,8 @@ impl Default for MeasureConfig {
             outline_jump_cost: 10.0,
             outline_jump_cost_per_px: 0.02,
             outline_min_gain: 0.3,
+            outline_fine_scale: 0.5,
+            outline_fine_subpixel: Subpixel::Area,
             outline_stride_px: 4,
             min_p99_luma: 12,
             min_groove_depth_frac: 0.0037,
@@ -430,6 +458,17 @@ impl MeasureConfig {
     /// The groove localisation's parameters for a frame `height` rows
     /// high: the fractions of the frame height resolved to pixels.
     pub fn groove_params(&self, height: usize) -> crate::groove::GrooveParams {
+        self.groove_params_with(height, self.subpixel)
+    }
+
+    /// [`Self::groove_params`] for the second, finer outline pass (its
+    /// outline points placed by `outline_fine_subpixel`).
+    pub fn fine_groove_params(&self, height: usize) -> crate::groove::GrooveParams {
+        self.groove_params_with(height, self.outline_fine_subpixel)
+    }
+
+    /// [`Self::groove_params`] with the outline points placed by `subpixel`.
+    fn groove_params_with(&self, height: usize, subpixel: Subpixel) -> crate::groove::GrooveParams {
         let rows = |frac: f64| frac * height as f64;
         let min_width_px = frame_px(rows(self.min_groove_width_frac), 0);
         crate::groove::GrooveParams {
@@ -444,7 +483,7 @@ impl MeasureConfig {
             min_flank_px: crate::groove::MIN_FLANK_PX,
             flank_widths: self.tread_flank_widths,
             tread_model: self.tread_model,
-            edge: (self.subpixel == Subpixel::Area).then_some(crate::edge::EdgeParams {
+            edge: (subpixel == Subpixel::Area).then_some(crate::edge::EdgeParams {
                 half_window_px: self.subpixel_half_window_px,
                 level_px: self.subpixel_level_px,
                 encoding: self.subpixel_encoding,
@@ -469,11 +508,26 @@ impl MeasureConfig {
     /// The outline parameters for a frame `height` rows high (scaled by
     /// `height / outline_scale_rows`, see there).
     pub fn outline_params(&self, height: usize) -> crate::outline::OutlineParams {
-        let scale = if self.outline_scale_rows == 0 {
+        self.outline_params_scaled(height, 1.0)
+    }
+
+    /// The second, finer pass's outline parameters for a frame `height`
+    /// rows high (`outline_fine_scale` × [`Self::outline_params`]'s sizes);
+    /// `None` where `outline_fine_scale` is 0.
+    pub fn outline_fine_params(&self, height: usize) -> Option<crate::outline::OutlineParams> {
+        (self.outline_fine_scale > 0.0)
+            .then(|| self.outline_params_scaled(height, self.outline_fine_scale))
+    }
+
+    /// [`Self::outline_params`] with every size and the jump cost also
+    /// times `factor`.
+    fn outline_params_scaled(&self, height: usize, factor: f64) -> crate::outline::OutlineParams {
+        let rows_scale = if self.outline_scale_rows == 0 {
             1.0
         } else {
             height as f64 / self.outline_scale_rows as f64
         };
+        let scale = rows_scale * factor;
         let px = |v: usize, least: usize| frame_px(v as f64 * scale, least);
         crate::outline::OutlineParams {
             half_width_px: px(self.outline_half_width_px, 1),
@@ -556,7 +610,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 29] = [
+        let reals: [(&'static str, f64, Bound, Bound); 30] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -588,6 +642,12 @@ impl MeasureConfig {
                 self.outline_min_gain,
                 Incl(0.0),
                 Incl(MAX_COST),
+            ),
+            (
+                "outline_fine_scale",
+                self.outline_fine_scale,
+                Incl(0.0),
+                Incl(1.0),
             ),
             (
                 "min_groove_depth_frac",

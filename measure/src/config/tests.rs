@@ -246,3 +246,55 @@ fn scaled_outline_boxes_stay_within_the_frame() {
     assert_eq!(config.outline_params(64).box_height_px, 128);
     let _ = Measurer::new().measure(&frame(), &config);
 }
+
+/// The second outline pass's sizes are `outline_fine_scale` × the first's
+/// (after the frame-height scaling), its rows placed by
+/// `outline_fine_subpixel`; 0 turns it off.
+#[test]
+fn the_fine_outline_pass_scales_the_first() {
+    let config = MeasureConfig {
+        outline_fine_scale: 0.5,
+        ..MeasureConfig::default()
+    };
+    let (first, fine) = (
+        config.outline_params(1080),
+        config.outline_fine_params(1080).unwrap(),
+    );
+    assert_eq!(
+        (first.half_width_px, first.box_height_px, first.stride),
+        (8, 12, 4)
+    );
+    assert_eq!(
+        (fine.half_width_px, fine.box_height_px, fine.stride),
+        (4, 6, 2)
+    );
+    assert!((fine.jump_cost - 0.5 * first.jump_cost).abs() < 1e-6);
+    assert_eq!(fine.jump_cost_per_px, first.jump_cost_per_px);
+    let uhd = config.outline_fine_params(2160).unwrap();
+    assert_eq!(
+        (uhd.half_width_px, uhd.box_height_px, uhd.stride),
+        (8, 12, 4)
+    );
+    // The defaults: 3 × 4 boxes on every pixel at 1080 rows, the area estimate.
+    let d = MeasureConfig::default();
+    let fine = d.outline_fine_params(1080).unwrap();
+    assert_eq!(
+        (fine.half_width_px, fine.box_height_px, fine.stride),
+        (3, 4, 1)
+    );
+    assert!(d.groove_params(1080).edge.is_none());
+    assert!(d.fine_groove_params(1080).edge.is_some());
+    let off = MeasureConfig {
+        outline_fine_scale: 0.0,
+        ..MeasureConfig::default()
+    };
+    assert_eq!(off.outline_fine_params(1080), None);
+    for v in ["1.5", "-0.1"] {
+        let (_dir, r) = load_text(&format!("outline_fine_scale = {v}\n"));
+        let msg = r.unwrap_err().to_string();
+        assert!(
+            msg.contains("measure.toml") && msg.contains("outline_fine_scale"),
+            "{v}: {msg}"
+        );
+    }
+}
