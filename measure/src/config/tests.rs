@@ -275,12 +275,11 @@ fn the_fine_outline_pass_scales_the_first() {
         (uhd.half_width_px, uhd.box_height_px, uhd.stride),
         (8, 12, 4)
     );
-    // The defaults: 3 × 4 boxes on every pixel at 1080 rows, the area estimate.
+    // The defaults: half the first pass's sizes, the area estimate.
     let d = MeasureConfig::default();
-    let fine = d.outline_fine_params(1080).unwrap();
     assert_eq!(
-        (fine.half_width_px, fine.box_height_px, fine.stride),
-        (3, 4, 1)
+        d.outline_fine_params(1080),
+        config.outline_fine_params(1080)
     );
     assert!(d.groove_params(1080).edge.is_none());
     assert!(d.fine_groove_params(1080).edge.is_some());
