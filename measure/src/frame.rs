@@ -294,20 +294,31 @@ impl Measurer {
                 let first = traced(params, outline, &mut self.outline);
                 // No groove, or one narrower than the boxes, which cannot
                 // resolve it (a notch the path cut short at the tread's
-                // level): traced again with finer boxes. The frame keeps
-                // both outlines for reading at the track, the one that
-                // holds a groove first.
+                // level): traced again with finer boxes. Their groove is
+                // the reading where it is narrow too (under two boxes'
+                // width): a groove wide enough for the first boxes that
+                // they did not find lies among stones or shadows that the
+                // finer boxes follow more readily. Where the finer groove
+                // is read, the frame keeps both outlines for reading at
+                // the track, the finer first; else the first alone.
                 let box_cols = (2 * outline.half_width_px + 1) as f64;
-                let unresolved = first
-                    .as_ref()
-                    .map_or(true, |g| g.first().is_some_and(|g| g.width_px < box_cols));
+                let narrow = |r: &Result<Vec<Groove>, GrooveFailure>, cols: f64| {
+                    r.as_ref()
+                        .is_ok_and(|g| g.first().is_some_and(|g| g.width_px < cols))
+                };
+                let unresolved = first.is_err() || narrow(&first, box_cols);
                 match config.outline_fine_params(image.height()) {
                     Some(fine) if unresolved => {
                         let coarse = std::mem::take(&mut self.outline.outline);
                         let fine_params = config.fine_groove_params(image.height());
                         let second = traced(fine_params, fine, &mut self.outline);
-                        self.outline.outline.join(coarse, second.is_ok());
-                        second.or(first)
+                        if narrow(&second, 2.0 * box_cols) {
+                            self.outline.outline.join(coarse, true);
+                            second
+                        } else {
+                            self.outline.outline = coarse;
+                            first
+                        }
                     }
                     _ => first,
                 }

@@ -187,8 +187,9 @@ pub struct MeasureConfig {
     /// cost 10: a wide-angle lens far from the tire) is straddled by every
     /// box of the map and crossed at the tread's level, or cut short;
     /// finer boxes follow it into the notch. Frames whose first pass finds
-    /// a groove as wide as its boxes keep it (finer boxes are noisier on a
-    /// textured road).
+    /// a groove as wide as its boxes keep it, and the second pass's groove
+    /// is read only where it is under twice their width (finer boxes
+    /// follow a textured road's stones more readily).
     /// 0: no second pass. Default 0.5: 9 × 6-pixel boxes on a 2-pixel
     /// grid, jump cost 5 at 1080 rows (on the field-of-view sweep's 130°
     /// dev cell MAE 0.23 mm; 0.33, every pixel, 0.18 mm, but it cuts a
