@@ -345,12 +345,13 @@ pub struct MeasureConfig {
     /// (rolling on asphalt) such frames hold 0.18–0.43 of the median,
     /// floors and TWI tops 0.77 or more in 95 % of frames.
     pub min_floor_points_frac: f64,
-    /// Accepted passes whose TWI height as a share of their dp lies within
-    /// this fraction of another's second each other; the largest seconded
-    /// share is the TWI's full height, and passes reading
-    /// under `1 − this` of it (a frame that caught the TWI's ramp: a fast
-    /// wheel) or over `1 + this` (a misread) are rejected
-    /// (`partial_view`, `uncorroborated`). 0 keeps every accepted pass.
+    /// Passes whose TWI height as a share of their dp lies within this
+    /// fraction of another's second each other. An accepted pass under
+    /// `1 − this` of the largest share seconded among the accepted and
+    /// the `dip_floor_unseen` passes (a frame that caught the TWI's ramp:
+    /// a fast wheel) or over `1 + this` of the largest share seconded
+    /// among the accepted (a misread) is rejected (`partial_view`,
+    /// `uncorroborated`). 0 keeps every accepted pass.
     /// Default 0.1: a revolution's six TWIs differ by about 1.25 % of the
     /// depth, and at 3–5 km/h the passes' depths read 0–60 % above the
     /// truth on the speed sweep's development split.

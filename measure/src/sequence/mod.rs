@@ -399,43 +399,52 @@ fn height_share(p: &PassEstimate) -> Option<f64> {
         .map(|(h, dp)| h / dp)
 }
 
-/// Among the accepted passes, those whose [`height_share`] lies within
-/// `frac` of another's second each other. The largest seconded share is
-/// the TWI's full height: a frame that caught the TWI on a ramp sees less
-/// of it (at walking speed and above the frames sample the TWI at a few
-/// phases), a misread frame anything. Passes below `1 − frac` of it are
-/// rejected as [`SequenceReason::PartialView`], passes above `1 + frac`
-/// of it as [`SequenceReason::Uncorroborated`]. Nothing changes when no
-/// two passes agree, or `frac` is 0. Rejected passes do not second: a
-/// pass whose floor went unseen and one that caught a ramp both read
-/// short of the TWI's top, and agree with each other more often than with
-/// it.
+/// Passes whose [`height_share`]s lie within `frac` of each other second
+/// each other. The largest share of an accepted pass seconded by another
+/// accepted one is the TWI's height as read; passes above `1 + frac` of
+/// it are rejected as [`SequenceReason::Uncorroborated`] (a misread
+/// frame). The largest share seconded among accepted passes and those
+/// rejected as [`SequenceReason::DipFloorUnseen`] (whose share is a lower
+/// bound of the TWI's) is the height the TWI is seen to reach; accepted
+/// passes below `1 − frac` of it are rejected as
+/// [`SequenceReason::PartialView`]: a frame that caught the TWI on a ramp
+/// sees less of it (at walking speed and above the frames sample the TWI
+/// at a few phases). A pass whose floor went unseen never makes an
+/// accepted pass uncorroborated: it and a ramp's view both read short of
+/// the TWI's top and agree with each other more often than with it.
+/// Nothing changes when no two shares agree, or `frac` is 0.
 fn reject_disagreeing(passes: &mut [PassEstimate], frac: f64) {
     if frac <= 0.0 {
         return;
     }
-    let shares: Vec<Option<f64>> = passes
-        .iter()
-        .map(|p| if p.accepted { height_share(p) } else { None })
-        .collect();
-    let agrees = |a: f64, b: f64| (a - b).abs() <= frac * a.max(b);
-    let full = (0..shares.len())
-        .filter_map(|i| {
-            let q = shares[i]?;
-            let seconded = shares
-                .iter()
-                .enumerate()
-                .any(|(j, o)| j != i && o.is_some_and(|o| agrees(q, o)));
-            seconded.then_some(q)
-        })
-        .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))));
-    let Some(full) = full else {
-        return;
+    let share_if = |keep: fn(&PassEstimate) -> bool| -> Vec<Option<f64>> {
+        passes
+            .iter()
+            .map(|p| if keep(p) { height_share(p) } else { None })
+            .collect()
     };
-    for (p, q) in passes.iter_mut().zip(shares) {
+    let accepted = share_if(|p| p.accepted);
+    let seen = share_if(|p| p.accepted || p.reason == Some(SequenceReason::DipFloorUnseen));
+    let agrees = |a: f64, b: f64| (a - b).abs() <= frac * a.max(b);
+    // The largest share in `of` that another share in `of` seconds.
+    let largest_seconded = |of: &[Option<f64>]| {
+        (0..of.len())
+            .filter_map(|i| {
+                let q = of[i]?;
+                let seconded = of
+                    .iter()
+                    .enumerate()
+                    .any(|(j, o)| j != i && o.is_some_and(|o| agrees(q, o)));
+                seconded.then_some(q)
+            })
+            .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))))
+    };
+    let read = largest_seconded(&accepted);
+    let reached = largest_seconded(&seen);
+    for (p, q) in passes.iter_mut().zip(accepted) {
         let reason = match q {
-            Some(q) if q < (1.0 - frac) * full => SequenceReason::PartialView,
-            Some(q) if q > (1.0 + frac) * full => SequenceReason::Uncorroborated,
+            Some(q) if reached.is_some_and(|f| q < (1.0 - frac) * f) => SequenceReason::PartialView,
+            Some(q) if read.is_some_and(|f| q > (1.0 + frac) * f) => SequenceReason::Uncorroborated,
             _ => continue,
         };
         p.accepted = false;

@@ -74,11 +74,33 @@ fn passes_that_saw_a_ramp_or_a_misread_are_rejected() {
 }
 
 #[test]
-fn a_pass_whose_floor_went_unseen_seconds_nothing() {
-    // Accepted 0.27 and 0.2 disagree; a floor-unseen 0.26 beside 0.27
-    // does not make 0.2 a ramp's view.
+fn passes_whose_floor_went_unseen_show_how_deep_the_twi_reaches() {
+    // Accepted 0.27 and 0.2 disagree; a floor-unseen 0.26 seconds 0.27,
+    // so 0.2 saw a ramp.
     let mut passes: Vec<PassEstimate> =
         [0.27, 0.2, 0.26].into_iter().map(pass_with_share).collect();
+    passes[2].accepted = false;
+    passes[2].reason = Some(SequenceReason::DipFloorUnseen);
+    reject_disagreeing(&mut passes, 0.1);
+    assert!(passes[0].accepted);
+    assert_eq!(passes[1].reason, Some(SequenceReason::PartialView));
+    assert_eq!(passes[2].reason, Some(SequenceReason::DipFloorUnseen));
+    // Two agreeing unseen floors (0.32, 0.31) make the one accepted pass
+    // (0.25) a ramp's view.
+    let mut passes: Vec<PassEstimate> = [0.25, 0.32, 0.31]
+        .into_iter()
+        .map(pass_with_share)
+        .collect();
+    for p in &mut passes[1..] {
+        p.accepted = false;
+        p.reason = Some(SequenceReason::DipFloorUnseen);
+    }
+    reject_disagreeing(&mut passes, 0.1);
+    assert_eq!(passes[0].reason, Some(SequenceReason::PartialView));
+    // A ramp (0.25) and an unseen floor (0.24) that agree never make a
+    // deeper accepted pass (0.3) uncorroborated.
+    let mut passes: Vec<PassEstimate> =
+        [0.3, 0.25, 0.24].into_iter().map(pass_with_share).collect();
     passes[2].accepted = false;
     passes[2].reason = Some(SequenceReason::DipFloorUnseen);
     let before = passes.clone();
@@ -104,11 +126,12 @@ fn passes_that_nothing_corroborates_are_kept() {
 }
 
 proptest! {
-    /// Against a direct reading of the rule: the full height is the largest
-    /// accepted share with another accepted one within `frac`;
-    /// a pass stays accepted exactly when it was and its share lies within
-    /// `frac` of that height (or no share is seconded); rejected passes
-    /// keep their reasons.
+    /// Against a direct reading of the rule: the height read is the
+    /// largest accepted share with another accepted one within `frac`, the
+    /// height reached the largest accepted or floor-unseen share with
+    /// another such; an accepted pass stays accepted exactly when its share
+    /// is not under `1 − frac` of the height reached nor over `1 + frac`
+    /// of the height read; rejected passes keep their reasons.
     #[test]
     fn disagreeing_passes_match_the_rule(
         drawn in proptest::collection::vec((0.05f64..1.0, 0u8..3), 1..8),
@@ -130,23 +153,31 @@ proptest! {
             .collect();
         let before = passes.clone();
         reject_disagreeing(&mut passes, frac);
-        let mut full: Option<f64> = None;
-        for (i, &(a, ka)) in drawn.iter().enumerate() {
-            for (j, &(b, kb)) in drawn.iter().enumerate() {
-                let seconded = i != j && ka == 0 && kb == 0 && (a - b).abs() <= frac * a.max(b);
-                if seconded && full.is_none_or(|f| a > f) {
-                    full = Some(a);
+        let largest = |kinds: u8| {
+            let mut best: Option<f64> = None;
+            for (i, &(a, ka)) in drawn.iter().enumerate() {
+                for (j, &(b, kb)) in drawn.iter().enumerate() {
+                    let seconded = i != j
+                        && ka <= kinds
+                        && kb <= kinds
+                        && (a - b).abs() <= frac * a.max(b);
+                    if seconded && best.is_none_or(|f| a > f) {
+                        best = Some(a);
+                    }
                 }
             }
-        }
+            best
+        };
+        let (read, reached) = (largest(0), largest(1));
         for ((p, old), &(q, kind)) in passes.iter().zip(&before).zip(&drawn) {
             if kind != 0 {
                 prop_assert_eq!(p, old);
                 continue;
             }
             let keep = frac == 0.0
-                || full.is_none_or(|f| q >= (1.0 - frac) * f && q <= (1.0 + frac) * f);
-            prop_assert_eq!(p.accepted, keep, "{} {:?} {:?}", q, full, drawn);
+                || (reached.is_none_or(|f| q >= (1.0 - frac) * f)
+                    && read.is_none_or(|f| q <= (1.0 + frac) * f));
+            prop_assert_eq!(p.accepted, keep, "{} {:?} {:?} {:?}", q, read, reached, drawn);
         }
     }
 
