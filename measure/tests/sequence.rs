@@ -426,6 +426,13 @@ fn new_sequence_keys_are_validated_by_name() {
                 ..MeasureConfig::default()
             },
         ),
+        (
+            "twi_adjacent_min_plateau_frac",
+            MeasureConfig {
+                twi_adjacent_min_plateau_frac: -0.1,
+                ..MeasureConfig::default()
+            },
+        ),
     ] {
         let err = cfg.validate().unwrap_err().to_string();
         assert!(err.contains(key), "{key}: {err}");
@@ -918,4 +925,30 @@ fn a_fast_wheel_reads_the_deepest_corroborated_passes() {
     let est = measure_sequence(&fake(&dps), &off);
     let median = 0.5 * (1.6 * 60.0 / 14.5 + 1.6 * 60.0 / 10.0);
     assert!((est.depth_mm.unwrap() - median).abs() < 1e-9, "{est:?}");
+}
+
+#[test]
+fn a_pass_inside_a_longer_dip_is_rejected() {
+    // A wheel so slow that the TWI fills the sequence: dp 60 for eight
+    // frames, then a long shallower dip at 48 whose deepest part (40, frames
+    // 25–27) is the only pass found: from 48 it would read 9.6 mm.
+    let mut dps = vec![60.0; 8];
+    dps.extend(std::iter::repeat_n(48.0, 32));
+    for d in &mut dps[25..28] {
+        *d = 40.0;
+    }
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert_eq!(
+        est.passes[0].reason,
+        Some(SequenceReason::AdjacentBelowPlateau),
+        "{est:?}"
+    );
+    assert_eq!(est.depth_mm, None);
+    let off = MeasureConfig {
+        twi_adjacent_min_plateau_frac: 0.0,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&dps), &off);
+    assert_eq!(est.depth_mm, Some(1.6 * 48.0 / 8.0), "{est:?}");
 }

@@ -378,6 +378,15 @@ pub struct MeasureConfig {
     /// adjacent frames lie past the TWI's ramps, within
     /// `twi_plateau_tol_frac` of the plateau.
     pub twi_adjacent_max_dev_frac: f64,
+    /// A pass whose adjacent dp is under this fraction of the sequence's
+    /// plateau (the highest running median of five usable non-TWI frames'
+    /// dp) is rejected (`adjacent_below_plateau`): the frames around it lie
+    /// inside a longer, shallower dip and it is that dip's deepest part.
+    /// 0 turns the check off. Default 0.9: on the development splits of the
+    /// speed, field-of-view and setup III scenarios accepted passes' adjacent
+    /// dp lies at 0.979 or more of the plateau, a pass inside the 30-frame
+    /// dip of a wheel at 0.6 km/h (read 11.4 mm for 5.0) at 0.756.
+    pub twi_adjacent_min_plateau_frac: f64,
     /// A pass whose lowest dp is at most this fraction of its adjacent dp
     /// reads the TWI flush with the tread: the groove is closed there, the
     /// tread is worn to the TWI's height or below, and the pass reports
@@ -469,6 +478,7 @@ impl Default for MeasureConfig {
             twi_agree_frac: 0.1,
             twi_min_dip_noise_ratio: 5.0,
             twi_adjacent_max_dev_frac: 0.25,
+            twi_adjacent_min_plateau_frac: 0.9,
             twi_flush_frac: 0.1,
             track_read_contrast_frac: 0.8,
             track_read_max_tread_shift_frac: 0.25,
@@ -634,7 +644,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 32] = [
+        let reals: [(&'static str, f64, Bound, Bound); 33] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -758,6 +768,12 @@ impl MeasureConfig {
                 self.twi_min_dip_noise_ratio,
                 Incl(0.0),
                 Incl(MAX_RATIO),
+            ),
+            (
+                "twi_adjacent_min_plateau_frac",
+                self.twi_adjacent_min_plateau_frac,
+                Incl(0.0),
+                Incl(1.0),
             ),
             (
                 "twi_adjacent_max_dev_frac",

@@ -93,6 +93,11 @@ pub enum SequenceReason {
     /// The configured method needs the sequence's `calibration.json` and
     /// none was given.
     NoCalibration,
+    /// The adjacent dp is under `twi_adjacent_min_plateau_frac` of the
+    /// sequence's plateau: the frames around the pass lie inside a longer,
+    /// shallower dip (a wheel so slow that the TWI fills the sequence), and
+    /// the pass is its deepest part.
+    AdjacentBelowPlateau,
     /// Other passes of the sequence agree on a deeper TWI (a larger
     /// `h_twi_px` relative to `dp_px`): this one saw the TWI's ramp, not
     /// its top (a frame every 14–46 mm of tread at 1.5–5 km/h, 30 frames/s).
@@ -346,19 +351,15 @@ pub fn measure_sequence_with(
     for g in groups {
         split_at_recoveries(g, &dp, &baseline, config, &mut passes);
     }
-    // The plateau: dp over the frames that are not TWI frames (the dip
-    // may be all of dp and span many frames).
+    // The track's dp: over every usable frame, and its plateau.
     let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
-    let track_median_px = median(&mut track);
+    let levels = TrackLevels {
+        median_px: median(&mut track),
+        plateau_px: sequence_plateau(&dp, &is_twi),
+    };
     for g in passes {
         est.passes.push(estimate_pass(
-            &g,
-            &dp,
-            &is_twi,
-            frames,
-            track_median_px,
-            &geometry,
-            config,
+            &g, &dp, &is_twi, frames, levels, &geometry, config,
         ));
     }
     reject_disagreeing(&mut est.passes, config.twi_agree_frac);
@@ -614,6 +615,32 @@ fn plateau_bounds(
     (b, a)
 }
 
+/// The track's dp levels a pass is judged against.
+#[derive(Debug, Clone, Copy)]
+struct TrackLevels {
+    /// Median dp of every usable frame.
+    median_px: Option<f64>,
+    /// [`sequence_plateau`].
+    plateau_px: Option<f64>,
+}
+
+/// The sequence's plateau: the highest running median, over
+/// [`PLATEAU_MEDIAN_FRAMES`] consecutive usable frames that are not TWI
+/// frames, of their dp (the tread away from any TWI). `None` without a
+/// usable frame.
+fn sequence_plateau(dp: &[Option<f64>], is_twi: &[bool]) -> Option<f64> {
+    let usable: Vec<f64> = dp
+        .iter()
+        .zip(is_twi)
+        .filter(|(_, twi)| !**twi)
+        .filter_map(|(d, _)| *d)
+        .collect();
+    usable
+        .windows(PLATEAU_MEDIAN_FRAMES.min(usable.len()).max(1))
+        .filter_map(|w| median(&mut w.to_vec()))
+        .reduce(f64::max)
+}
+
 /// What a pass's depth is computed from.
 enum Geometry<'a> {
     /// The paper's Eq. (3) on dp in pixels.
@@ -634,7 +661,7 @@ fn estimate_pass(
     dp: &[Option<f64>],
     is_twi: &[bool],
     frames: &[FrameMeasurement],
-    track_median_px: Option<f64>,
+    levels: TrackLevels,
     geometry: &Geometry,
     config: &MeasureConfig,
 ) -> PassEstimate {
@@ -757,14 +784,20 @@ fn estimate_pass(
         // Walk away from the unread frame: forward when it is before the pass.
         (before, _) => !descent_flattened(dp, lowest_at, before, h, config),
     };
-    let disagrees =
-        track_median_px.is_some_and(|m| (dp_adj - m).abs() > config.twi_adjacent_max_dev_frac * m);
+    let disagrees = levels
+        .median_px
+        .is_some_and(|m| (dp_adj - m).abs() > config.twi_adjacent_max_dev_frac * m);
+    let below_plateau = levels
+        .plateau_px
+        .is_some_and(|p| dp_adj < config.twi_adjacent_min_plateau_frac * p);
     pass.reason = if h <= 0.0 || !depth.is_finite() || depth > config.max_depth_mm || depth <= 0.0 {
         Some(SequenceReason::ImplausibleDepth)
     } else if floor_unseen {
         Some(SequenceReason::DipFloorUnseen)
     } else if disagrees {
         Some(SequenceReason::AdjacentDisagrees)
+    } else if below_plateau {
+        Some(SequenceReason::AdjacentBelowPlateau)
     } else if within_noise {
         Some(SequenceReason::DipWithinNoise)
     } else if (dp_b - dp_a).abs() > config.twi_recovery_frac * h {
