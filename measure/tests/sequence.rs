@@ -100,7 +100,9 @@ fn fake(dps: &[f64]) -> Vec<tireeye_measure::FrameMeasurement> {
 #[test]
 fn dip_that_does_not_recover_is_rejected() {
     let est = measure_sequence(
-        &fake(&[60., 60., 60., 60., 40., 50., 50., 50., 50.]),
+        // After the dip dp settles 5 px lower: more than half the dip's
+        // 9.5 px height.
+        &fake(&[60., 60., 60., 60., 48., 55., 55., 55., 55.]),
         &MeasureConfig::default(),
     );
     assert_eq!(est.depth_mm, None, "{est:?}");
@@ -930,14 +932,20 @@ fn a_fast_wheel_reads_the_deepest_corroborated_passes() {
 #[test]
 fn a_pass_inside_a_longer_dip_is_rejected() {
     // A wheel so slow that the TWI fills the sequence: dp 60 for eight
-    // frames, then a long shallower dip at 48 whose deepest part (40, frames
-    // 25–27) is the only pass found: from 48 it would read 9.6 mm.
+    // frames, then a long shallower dip at 55 (less than the TWI search's
+    // 10 % below the plateau) whose deepest part (47, frames 25–27) is the
+    // only pass found: from 55 it reads 11 mm. Adjacent frames at 0.917 of
+    // the plateau are refused from a plateau fraction of 0.95.
     let mut dps = vec![60.0; 8];
-    dps.extend(std::iter::repeat_n(48.0, 32));
+    dps.extend(std::iter::repeat_n(55.0, 32));
     for d in &mut dps[25..28] {
-        *d = 40.0;
+        *d = 47.0;
     }
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let strict = MeasureConfig {
+        twi_adjacent_min_plateau_frac: 0.95,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&dps), &strict);
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert_eq!(
         est.passes[0].reason,
@@ -950,5 +958,27 @@ fn a_pass_inside_a_longer_dip_is_rejected() {
         ..MeasureConfig::default()
     };
     let est = measure_sequence(&fake(&dps), &off);
-    assert_eq!(est.depth_mm, Some(1.6 * 48.0 / 8.0), "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 55.0 / 8.0), "{est:?}");
+    // A longer dip more than 10 % below the plateau is itself the pass,
+    // here cut off by the sequence's end.
+    let mut dps = vec![60.0; 8];
+    dps.extend(std::iter::repeat_n(48.0, 32));
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.reason, Some(SequenceReason::TwiCutOff), "{est:?}");
+}
+
+#[test]
+fn a_dip_wider_than_the_window_is_found_against_the_plateau() {
+    // A wheel at 0.3 km/h: dp 60, a 40-frame dip to 45 (6.4 mm) with
+    // 5-frame ramps, wider than the window (15 frames a side), whose
+    // middle frames' neighbours are all in the dip.
+    let mut dps = vec![60.0; 70];
+    for (k, d) in dps[15..55].iter_mut().enumerate() {
+        let edge = k.min(39 - k) as f64;
+        *d = 60.0 - 15.0 * (edge / 5.0).min(1.0);
+    }
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 1e-9, "{d} {est:?}");
+    assert!(est.twi_frames.contains(&35), "{est:?}");
 }

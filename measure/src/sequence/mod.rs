@@ -2,7 +2,9 @@
 //!
 //! A TWI frame shows a markedly lower dp than its neighbours: its dp is below
 //! `(1 − twi_drop_frac)` × the median dp of the valid frames within
-//! `twi_baseline_half_window` positions (the frame itself left out). TWI
+//! `twi_baseline_half_window` positions (the frame itself left out), or
+//! below that share of the sequence's plateau (the highest running median
+//! of five frames: a slow wheel's dip can be wider than the window). TWI
 //! frames at most `twi_merge_gap_frames` apart form one *pass*. Per pass:
 //! `dp_min` = the pass's lowest dp; `dp` = the median dp of the
 //! `twi_adjacent_frames` valid non-TWI frames just before and just after
@@ -327,11 +329,17 @@ pub fn measure_sequence_with(
             median(&mut nb)
         })
         .collect();
+    // A dip wider than the window lowers its own baseline: against the
+    // sequence's plateau too.
+    let plateau = sequence_plateau(&dp, &vec![false; n]);
     let is_twi: Vec<bool> = (0..n)
         .map(|i| {
-            dp[i]
-                .zip(baseline[i])
-                .is_some_and(|(d, m)| d < (1.0 - config.twi_drop_frac) * m)
+            dp[i].is_some_and(|d| {
+                [baseline[i], plateau]
+                    .into_iter()
+                    .flatten()
+                    .any(|m| d < (1.0 - config.twi_drop_frac) * m)
+            })
         })
         .collect();
     est.twi_frames = (0..n).filter(|&i| is_twi[i]).collect();
