@@ -313,7 +313,7 @@ impl Measurer {
                         let fine_params = config.fine_groove_params(image.height());
                         let second = traced(fine_params, fine, &mut self.outline);
                         if narrow(&second, 2.0 * box_cols) {
-                            self.outline.outline.join(coarse, true);
+                            self.outline.outline.join(coarse);
                             second
                         } else {
                             self.outline.outline = coarse;

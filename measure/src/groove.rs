@@ -617,18 +617,11 @@ impl FrameOutline {
         self.strength = strength;
     }
 
-    /// Both passes' outlines in one (the same frame's): `self`'s paths
-    /// before `other`'s where `self_first`, after them otherwise.
-    pub(crate) fn join(&mut self, other: FrameOutline, self_first: bool) {
-        let (mut paths, mut strength) = (other.paths, other.strength);
-        if self_first {
-            self.paths.append(&mut paths);
-            self.strength.append(&mut strength);
-        } else {
-            paths.append(&mut self.paths);
-            strength.append(&mut self.strength);
-            (self.paths, self.strength) = (paths, strength);
-        }
+    /// Both passes' outlines in one (the same frame's): `other`'s paths
+    /// after `self`'s.
+    pub(crate) fn join(&mut self, mut other: FrameOutline) {
+        self.paths.append(&mut other.paths);
+        self.strength.append(&mut other.strength);
     }
 }
 
@@ -802,14 +795,10 @@ mod tests {
             height: 10,
         };
         let mut a = outline(1.0);
-        a.join(outline(2.0), true);
+        a.join(outline(2.0));
         assert_eq!(a.paths, vec![vec![1.0; 3], vec![2.0; 3]]);
         assert_eq!(a.strength, vec![vec![2.0; 3], vec![3.0; 3]]);
-        let mut b = outline(1.0);
-        b.join(outline(2.0), false);
-        assert_eq!(b.paths, vec![vec![2.0; 3], vec![1.0; 3]]);
-        assert_eq!(b.strength, vec![vec![3.0; 3], vec![2.0; 3]]);
-        assert_eq!(b.height, 10);
+        assert_eq!(a.height, 10);
     }
 
     fn naive(v: &[Option<f64>], r: usize, max: bool) -> Vec<Option<f64>> {

@@ -331,7 +331,7 @@ pub fn measure_sequence_with(
         .collect();
     // A dip wider than the window lowers its own baseline: against the
     // sequence's plateau too.
-    let plateau = sequence_plateau(&dp, &vec![false; n]);
+    let plateau = running_plateau(dp.iter().flatten().copied());
     let is_twi: Vec<bool> = (0..n)
         .map(|i| {
             dp[i].is_some_and(|d| {
@@ -363,7 +363,12 @@ pub fn measure_sequence_with(
     let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
     let levels = TrackLevels {
         median_px: median(&mut track),
-        plateau_px: sequence_plateau(&dp, &is_twi),
+        plateau_px: running_plateau(
+            dp.iter()
+                .zip(&is_twi)
+                .filter(|(_, twi)| !**twi)
+                .filter_map(|(d, _)| *d),
+        ),
     };
     for g in passes {
         est.passes.push(estimate_pass(
@@ -446,7 +451,7 @@ fn reject_disagreeing(passes: &mut [PassEstimate], frac: f64) {
                     .any(|(j, o)| j != i && o.is_some_and(|o| agrees(q, o)));
                 seconded.then_some(q)
             })
-            .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.max(q))))
+            .reduce(f64::max)
     };
     let read = largest_seconded(&accepted);
     let reached = largest_seconded(&seen);
@@ -605,15 +610,11 @@ fn plateau_bounds(
         return fallback;
     }
     let (lo, hi) = (first.saturating_sub(hw), (last + hw).min(n - 1));
-    let usable: Vec<f64> = (lo..=hi)
-        .filter(|&i| !is_twi[i])
-        .filter_map(|i| dp[i])
-        .collect();
-    let plateau = usable
-        .windows(PLATEAU_MEDIAN_FRAMES.min(usable.len()).max(1))
-        .filter_map(|w| median(&mut w.to_vec()))
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !plateau.is_finite() || plateau <= dp_min_px {
+    let Some(plateau) = running_plateau((lo..=hi).filter(|&i| !is_twi[i]).filter_map(|i| dp[i]))
+    else {
+        return fallback;
+    };
+    if plateau <= dp_min_px {
         return fallback;
     }
     let level = plateau - config.twi_plateau_tol_frac * (plateau - dp_min_px);
@@ -628,23 +629,16 @@ fn plateau_bounds(
 struct TrackLevels {
     /// Median dp of every usable frame.
     median_px: Option<f64>,
-    /// [`sequence_plateau`].
+    /// [`running_plateau`] of the usable frames that are not TWI frames.
     plateau_px: Option<f64>,
 }
 
-/// The sequence's plateau: the highest running median, over
-/// [`PLATEAU_MEDIAN_FRAMES`] consecutive usable frames that are not TWI
-/// frames, of their dp (the tread away from any TWI). `None` without a
-/// usable frame.
-fn sequence_plateau(dp: &[Option<f64>], is_twi: &[bool]) -> Option<f64> {
-    let usable: Vec<f64> = dp
-        .iter()
-        .zip(is_twi)
-        .filter(|(_, twi)| !**twi)
-        .filter_map(|(d, _)| *d)
-        .collect();
-    usable
-        .windows(PLATEAU_MEDIAN_FRAMES.min(usable.len()).max(1))
+/// A plateau of dp values in time order: their highest running median
+/// over [`PLATEAU_MEDIAN_FRAMES`] consecutive values (all of them when
+/// fewer), the tread away from any dip. `None` without a value.
+fn running_plateau(dp: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let v: Vec<f64> = dp.into_iter().collect();
+    v.windows(PLATEAU_MEDIAN_FRAMES.min(v.len()).max(1))
         .filter_map(|w| median(&mut w.to_vec()))
         .reduce(f64::max)
 }
