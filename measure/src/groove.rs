@@ -61,7 +61,10 @@ use crate::fit::{Line, robust_intercept, robust_line, robust_parabola_tangent};
 use crate::gradient::subpixel_y;
 use crate::image::GrayImage;
 use crate::outline::refine::{OutlinePoint, refine_on_gradients, subpixel_row};
-use crate::outline::{BoundaryMap, OutlineParams, Polarity, TraceBuffers, Traced, trace_both_in};
+use crate::outline::{
+    BoundaryMap, OutlineParams, Polarity, TraceBuffers, Traced, texture_image_into, trace_both_in,
+    trace_either_in,
+};
 
 // The groove search's inputs, also at this path for its callers.
 pub use crate::gradient::{GradientAt, SobelAt};
@@ -236,9 +239,14 @@ pub fn locate(
     )
 }
 
+/// Grooves of one frame whose centres and `dp_px` lie within this many
+/// pixels of each other (and on the same road side) are one groove.
+const SAME_GROOVE_PX: f64 = 0.5;
+
 /// Every groove of the (outline, road side) tries, in try order and, per
-/// try, deepest candidate first: the first is the groove measured (the
-/// first try's that holds one), the rest are the frame's alternatives.
+/// try, deepest candidate first, each once: the first is the groove
+/// measured (the first try's that holds one), the rest are the frame's
+/// alternatives.
 /// `CutOff` when none holds a groove and any try's deepest notch was cut
 /// off, `NotFound` otherwise.
 fn all_grooves<'a>(
@@ -247,9 +255,22 @@ fn all_grooves<'a>(
 ) -> Result<Vec<Groove>, GrooveFailure> {
     let mut found: Vec<Groove> = Vec::new();
     let mut best_err = GrooveFailure::NotFound;
+    // The same groove read again on another path (the either-sign path
+    // where a signed one follows the same outline) is not another groove.
+    let same = |a: &Groove, b: &Groove| {
+        a.road_side == b.road_side
+            && (a.center_x_px - b.center_x_px).abs() <= SAME_GROOVE_PX
+            && (a.dp_px - b.dp_px).abs() <= SAME_GROOVE_PX
+    };
     for (cols, road) in tries {
         match locate_side(cols, road, p) {
-            Ok(grooves) => found.extend(grooves),
+            Ok(grooves) => {
+                for g in grooves {
+                    if !found.iter().any(|f| same(f, &g)) {
+                        found.push(g);
+                    }
+                }
+            }
             Err(GrooveFailure::CutOff) => best_err = GrooveFailure::CutOff,
             Err(GrooveFailure::NotFound) => {}
         }
@@ -293,9 +314,20 @@ pub fn locate_traced<G: GradientAt>(
 pub(crate) struct OutlineBuffers {
     /// The last frame's boundary map.
     pub map: BoundaryMap,
+    /// The last frame's texture image and its boundary map.
+    texture: GrayImage,
+    texture_map: BoundaryMap,
     trace: TraceBuffers,
     /// The last frame's refined paths.
     pub outline: FrameOutline,
+}
+
+/// A traced path as the groove search tries it: the sign its refinement
+/// follows and the road sides tried on it, in order.
+struct PathTry {
+    polarity: Polarity,
+    roads: &'static [RoadSide],
+    path: Traced,
 }
 
 /// [`locate_traced`] in `buffers`.
@@ -314,14 +346,63 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
     }
     op.boundary_map_into(image, &mut buffers.map);
     let reach = refinement_reach(op);
-    let mut traced: Vec<(Polarity, Traced)> = [Polarity::BrighterAbove, Polarity::BrighterBelow]
+    let mut signed: Vec<(Polarity, Traced)> = [Polarity::BrighterAbove, Polarity::BrighterBelow]
         .into_iter()
         .zip(trace_both_in(&buffers.map, op, &mut buffers.trace))
         .filter_map(|(polarity, t)| Some((polarity, t?)))
         .collect();
-    traced.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));
+    signed.sort_by(|a, b| b.1.score.total_cmp(&a.1.score));
+    // The road side of each signed path's tries: the brighter side's first
+    // (the paper's darker tire), then the other.
+    let mut traced: Vec<PathTry> = signed
+        .into_iter()
+        .map(|(polarity, path)| PathTry {
+            polarity,
+            roads: match polarity {
+                Polarity::BrighterBelow => &[RoadSide::Bottom, RoadSide::Top],
+                _ => &[RoadSide::Top, RoadSide::Bottom],
+            },
+            path,
+        })
+        .collect();
+    if let Some(margin) = op.either_margin
+        && let Some(path) = trace_either_in(&buffers.map, op, &mut buffers.trace)
+    {
+        let best = traced.first().map_or(0.0, |t| t.path.score);
+        let at = if path.score > (1.0 + margin) * best {
+            0
+        } else {
+            traced.len()
+        };
+        let either = PathTry {
+            polarity: Polarity::Either,
+            roads: &[RoadSide::Top, RoadSide::Bottom],
+            path,
+        };
+        traced.insert(at, either);
+    }
+    // The texture image's paths, after the others: more texture above
+    // (the road at the top) and below, refined to the frame's ridge of
+    // either sign.
+    if let Some(r) = op.texture_radius {
+        texture_image_into(image, r, &mut buffers.texture);
+        op.boundary_map_into(&buffers.texture, &mut buffers.texture_map);
+        let [top, bottom] = trace_both_in(&buffers.texture_map, op, &mut buffers.trace);
+        let mut texture: Vec<PathTry> = [(top, &[RoadSide::Top]), (bottom, &[RoadSide::Bottom])]
+            .into_iter()
+            .filter_map(|(path, roads)| {
+                Some(PathTry {
+                    polarity: Polarity::Either,
+                    roads,
+                    path: path?,
+                })
+            })
+            .collect();
+        texture.sort_by(|a, b| b.path.score.total_cmp(&a.path.score));
+        traced.extend(texture);
+    }
     // Every path is refined (the later ones' grooves are the frame's
-    // alternatives), best score first.
+    // alternatives), in that order.
     let mut refined = Vec::with_capacity(traced.len());
     let mut strengths = Vec::with_capacity(traced.len());
     let step = p.edge.map(StepEdge::new);
@@ -329,23 +410,20 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
         .as_ref()
         .filter(|_| raw.width() == image.width() && raw.height() == image.height())
         .map(|e| (raw, e));
-    for (polarity, path) in &traced {
-        let g = gradients(path, reach);
+    for t in &traced {
+        let g = gradients(&t.path, reach);
         if g.size() != (image.width(), image.height()) {
             return Err(GrooveFailure::NotFound);
         }
-        let cols = refine_on_gradients(path, &g, *polarity, reach, edge);
+        let cols = refine_on_gradients(&t.path, &g, t.polarity, reach, edge);
         strengths.push(outline_strength(&cols, &g));
-        refined.push((*polarity, cols));
+        refined.push(cols);
     }
     buffers.outline.keep(&refined, strengths);
-    let tries = refined.iter().flat_map(|(polarity, cols)| {
-        let sides = match polarity {
-            Polarity::BrighterAbove => [RoadSide::Top, RoadSide::Bottom],
-            Polarity::BrighterBelow => [RoadSide::Bottom, RoadSide::Top],
-        };
-        sides.map(|road| (cols.as_slice(), road))
-    });
+    let tries = refined
+        .iter()
+        .zip(&traced)
+        .flat_map(|(cols, t)| t.roads.iter().map(move |&road| (cols.as_slice(), road)));
     all_grooves(tries, p)
 }
 
@@ -605,10 +683,10 @@ pub struct FrameOutline {
 }
 
 impl FrameOutline {
-    fn keep(&mut self, paths: &[(Polarity, Vec<Option<OutlinePoint>>)], strength: Vec<Vec<f32>>) {
+    fn keep(&mut self, paths: &[Vec<Option<OutlinePoint>>], strength: Vec<Vec<f32>>) {
         self.paths = paths
             .iter()
-            .map(|(_, cols)| {
+            .map(|cols| {
                 cols.iter()
                     .map(|o| o.map_or(f32::NAN, |o| o.y as f32))
                     .collect()

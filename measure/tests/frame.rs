@@ -493,3 +493,52 @@ fn a_groove_narrower_than_the_boxes_is_read_by_the_finer_pass() {
     );
     assert!((two.groove_width_px.unwrap() - 16.0).abs() < 4.0, "{two:?}");
 }
+
+/// The basic scene under a shadow edge that falls across the groove:
+/// left of the groove's centre the road is shaded (darker than the
+/// rubber), right of it sunlit (brighter), so the outline's brighter side
+/// changes in the middle of the notch's floor.
+fn shadow_across_the_groove() -> GrayImage {
+    let lit = |road_luma| {
+        Scene {
+            tire_luma: 100.0,
+            road_luma,
+            texture_amp: 15.0,
+            noise_sigma: 2.0,
+            ..Scene::basic()
+        }
+        .draw()
+    };
+    let (shaded, sunlit) = (lit(40.0), lit(160.0));
+    let (w, h) = (shaded.width(), shaded.height());
+    let data = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if x < 200 {
+                shaded.get(x, y)
+            } else {
+                sunlit.get(x, y)
+            }
+        })
+        .collect();
+    GrayImage::from_raw(w, h, data).unwrap()
+}
+
+#[test]
+fn a_shadow_edge_across_the_groove_is_read_on_the_either_path() {
+    let img = shadow_across_the_groove();
+    let m = measure_frame(&img, &MeasureConfig::default());
+    assert!(m.valid, "{m:?}");
+    assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
+    assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 2.0, "{m:?}");
+    // Without it neither signed path holds the whole floor.
+    let signed_only = MeasureConfig {
+        outline_either_path: false,
+        ..MeasureConfig::default()
+    };
+    let m = measure_frame(&img, &signed_only);
+    assert!(
+        !m.valid || (m.dp_px.unwrap() - 60.0).abs() > 2.0,
+        "the signed paths alone read it: {m:?}"
+    );
+}

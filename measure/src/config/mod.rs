@@ -195,6 +195,26 @@ pub struct MeasureConfig {
     /// dev cell MAE 0.23 mm; 0.33, every pixel, 0.18 mm, but it cuts a
     /// drawn 16 px notch with vertical walls to a V and finds no groove).
     pub outline_fine_scale: f64,
+    /// A third outline path whose brighter side may change from column to
+    /// column: under the wheel arch the tire is brighter than the road in
+    /// the arch's shadow and darker than the sunlit road beside it, and
+    /// neither signed path follows the whole outline. It is traced on the
+    /// boundary map's magnitude and refined, per column, to the Sobel
+    /// ridge of the sign the map has there. Default true.
+    pub outline_either_path: bool,
+    /// The either-sign path is read first where its score exceeds the
+    /// better signed path's by more than this fraction, else after both
+    /// (an alternative for the track). Default 0: first wherever it
+    /// scores more (on the development splits of the speed, sun and setup
+    /// II scenarios 0, 0.2 and 0.5 give the same coverage within one
+    /// sequence a scenario).
+    pub outline_either_margin: f64,
+    /// Half-width of the texture image's window, pixels at
+    /// `outline_scale_rows` (scaled like the outline sizes): the frame's
+    /// local variance, whose boundary map separates a textured road from
+    /// smooth rubber whatever their brightness; its paths are tried after
+    /// the others. 0: none.
+    pub outline_texture_radius_px: usize,
     /// How the second pass's outline points are placed sub-pixel (as
     /// `subpixel`). Default `"area"`: beside a floor a dozen pixels wide
     /// between walls a dozen pixels deep, the smoothed frame's Sobel ridge
@@ -446,6 +466,9 @@ impl Default for MeasureConfig {
             outline_jump_cost_per_px: 0.02,
             outline_min_gain: 0.3,
             outline_fine_scale: 0.5,
+            outline_either_path: true,
+            outline_either_margin: 0.0,
+            outline_texture_radius_px: 0,
             outline_fine_subpixel: Subpixel::Area,
             outline_stride_px: 4,
             min_p99_luma: 12,
@@ -573,6 +596,11 @@ impl MeasureConfig {
             jump_cost_per_px: self.outline_jump_cost_per_px as f32,
             min_gain: self.outline_min_gain as f32,
             stride: px(self.outline_stride_px, 1),
+            either_margin: self
+                .outline_either_path
+                .then_some(self.outline_either_margin as f32),
+            texture_radius: (self.outline_texture_radius_px > 0)
+                .then(|| frame_px(self.outline_texture_radius_px as f64 * scale, 1)),
         }
     }
 
@@ -644,7 +672,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 33] = [
+        let reals: [(&'static str, f64, Bound, Bound); 34] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -682,6 +710,12 @@ impl MeasureConfig {
                 self.outline_fine_scale,
                 Incl(0.0),
                 Incl(1.0),
+            ),
+            (
+                "outline_either_margin",
+                self.outline_either_margin,
+                Incl(0.0),
+                Incl(MAX_COST),
             ),
             (
                 "min_groove_depth_frac",
@@ -825,7 +859,7 @@ impl MeasureConfig {
                 return bad(key, value.to_string(), &expected);
             }
         }
-        let counts: [(&'static str, usize, usize, usize); 12] = [
+        let counts: [(&'static str, usize, usize, usize); 13] = [
             (
                 "subpixel_half_window_px",
                 self.subpixel_half_window_px,
@@ -858,6 +892,12 @@ impl MeasureConfig {
                 self.outline_stride_px,
                 1,
                 MAX_OUTLINE_STRIDE_PX,
+            ),
+            (
+                "outline_texture_radius_px",
+                self.outline_texture_radius_px,
+                0,
+                MAX_OUTLINE_HALF_WIDTH_PX,
             ),
             (
                 "twi_baseline_half_window",

@@ -40,13 +40,15 @@
 mod map;
 pub(crate) mod refine;
 mod sums;
+mod texture;
 mod trace;
 
 use crate::image::GrayImage;
 
 pub use map::{boundary_map, boundary_map_into};
 pub use refine::{plan_refinement, refinement_reach};
-pub(crate) use trace::{TraceBuffers, trace_both_in};
+pub use texture::texture_image_into;
+pub(crate) use trace::{TraceBuffers, trace_both_in, trace_either_in};
 pub use trace::{trace, trace_both};
 
 /// Parameters of the tracing (from [`crate::MeasureConfig`]).
@@ -66,6 +68,16 @@ pub struct OutlineParams {
     pub min_gain: f32,
     /// Grid spacing of the map and the path in pixels (1: every pixel).
     pub stride: usize,
+    /// A third path whose sign may change from column to column
+    /// ([`Polarity::Either`]: the outline where the light changes which
+    /// side is brighter along it), tried first where its score exceeds
+    /// the better signed path's by more than this fraction, else last;
+    /// `None`: not traced.
+    pub either_margin: Option<f32>,
+    /// Half-width of the texture image's window ([`texture_image_into`]),
+    /// whose boundary map gives two more paths (road above, road below);
+    /// `None`: not traced.
+    pub texture_radius: Option<usize>,
 }
 
 impl OutlineParams {
@@ -101,6 +113,12 @@ pub enum Polarity {
     BrighterAbove,
     /// Brighter below the boundary.
     BrighterBelow,
+    /// Either, column by column: the path traced on the map's magnitude,
+    /// refined to the Sobel ridge of either sign. Under a wheel arch the
+    /// tire is brighter than the shaded road on one side of a shadow edge
+    /// and darker than the sunlit road on the other, so neither signed
+    /// path follows the whole outline.
+    Either,
 }
 
 /// A traced outline.
@@ -113,6 +131,10 @@ pub struct Traced {
     pub stride: usize,
     /// Total score of the path; higher is a clearer outline.
     pub score: f32,
+    /// Per grid column of a [`Polarity::Either`] path, whether the map is
+    /// brighter above at the path's point (the sign its refinement
+    /// follows there); empty for the signed paths.
+    pub brighter_above: Vec<bool>,
 }
 
 /// The boundary map on a grid of every `stride`-th column and row.

@@ -79,15 +79,24 @@ pub(crate) fn refine_on_gradients(
 ) -> Vec<Option<OutlinePoint>> {
     let (w, h) = g.size();
     // gy = below − above: negative where it is darker below.
-    let sign = match polarity {
+    // The response's sign at grid column i: the polarity's, or for an
+    // either-sign path the map's sign where it passed (any sign without).
+    let sign_at = |i: usize| match polarity {
         Polarity::BrighterAbove => -1,
         Polarity::BrighterBelow => 1,
+        Polarity::Either => match traced.brighter_above.get(i) {
+            Some(true) => -1,
+            Some(false) => 1,
+            None => 0,
+        },
     };
-    let response = |(gx, gy): (i32, i32)| {
-        if gy.abs() >= 2 * gx.abs() {
-            (sign * gy).max(0)
-        } else {
+    let response = |(gx, gy): (i32, i32), sign: i32| {
+        if gy.abs() < 2 * gx.abs() {
             0
+        } else if sign == 0 {
+            gy.abs()
+        } else {
+            (sign * gy).max(0)
         }
     };
     let (rows, stride) = (&traced.rows, traced.stride.max(1));
@@ -98,12 +107,12 @@ pub(crate) fn refine_on_gradients(
     let mut peaks: Vec<usize> = Vec::with_capacity(2 * reach + 3);
     // The Sobel ridge within `reach` of row yb in column x: (row,
     // response, the strengths `gx² + gy²` of the rows above, at and below
-    // it, from the column just read).
-    let mut ridge = |x: usize, yb: usize| -> Option<(usize, i32, [u32; 3])> {
+    // it, from the column just read, and whether it is brighter above).
+    let mut ridge = |x: usize, (yb, sign): (usize, i32)| -> Option<(usize, i32, [u32; 3], bool)> {
         let (lo, hi) = ridge_rows(yb, reach, h)?;
         g.column(x, lo - 1, hi + 2, &mut grads);
         resp.clear();
-        resp.extend(grads.iter().map(|&d| response(d)));
+        resp.extend(grads.iter().map(|&d| response(d, sign)));
         // Local maxima: resp[i] is row lo − 1 + i; collected with the
         // strongest in one pass.
         peaks.clear();
@@ -131,6 +140,7 @@ pub(crate) fn refine_on_gradients(
                     lo - 1 + i,
                     resp[i],
                     [-1isize, 0, 1].map(|d| mag2(grads[i.wrapping_add_signed(d)])),
+                    grads[i].1 < 0,
                 )
             })
     };
@@ -138,9 +148,11 @@ pub(crate) fn refine_on_gradients(
         .map(|x| {
             // Between two grid columns (one may be across a groove wall):
             // the ridge next to either path row, the stronger one.
-            let mut best: Option<(usize, i32, [u32; 3])> = None;
-            for yb in path_rows(rows, stride, x).into_iter().flatten() {
-                if let Some(r) = ridge(x, yb as usize) {
+            let mut best: Option<(usize, i32, [u32; 3], bool)> = None;
+            let i0 = (x / stride).min(rows.len().saturating_sub(1));
+            let at = path_rows(rows, stride, x).into_iter().zip([i0, i0 + 1]);
+            for (yb, i) in at.filter_map(|(yb, i)| Some((yb?, i))) {
+                if let Some(r) = ridge(x, (yb as usize, sign_at(i))) {
                     // The later one on equal responses, as `max_by_key`.
                     if best.is_none_or(|b| r.1 >= b.1) {
                         best = Some(r);
@@ -149,8 +161,7 @@ pub(crate) fn refine_on_gradients(
             }
             // Ridge rows are interior (ridge_rows), so the strengths either
             // side are those subpixel_y reads.
-            let (y, _, m) = best?;
-            let brighter_above = polarity == Polarity::BrighterAbove;
+            let (y, _, m, brighter_above) = best?;
             Some(OutlinePoint {
                 y: subpixel_row(edge, x, y, brighter_above, || subpixel_from(y, m)),
             })

@@ -224,6 +224,22 @@ fn path_score(c: &[f32], w: usize, p: OutlineParams, rows: &[Option<u32>]) -> f3
     v
 }
 
+/// The default outline sizes at 1080 rows on a `stride` grid, without
+/// the either-sign and texture paths.
+fn frame_params(stride: usize) -> OutlineParams {
+    OutlineParams {
+        half_width_px: 8,
+        box_height_px: 12,
+        noise_floor: 16.0,
+        jump_cost: 10.0,
+        jump_cost_per_px: 0.02,
+        min_gain: 0.3,
+        stride,
+        either_margin: None,
+        texture_radius: None,
+    }
+}
+
 fn params() -> OutlineParams {
     OutlineParams {
         half_width_px: 0,
@@ -233,6 +249,8 @@ fn params() -> OutlineParams {
         jump_cost_per_px: 0.1,
         min_gain: 0.3,
         stride: 1,
+        either_margin: None,
+        texture_radius: None,
     }
 }
 
@@ -314,15 +332,7 @@ fn trace_follows_a_dim_outline_under_bright_stones() {
     }
     let img = GrayImage::from_raw(w, h, data).unwrap();
     for stride in [1, 4] {
-        let p = OutlineParams {
-            half_width_px: 8,
-            box_height_px: 12,
-            noise_floor: 16.0,
-            jump_cost: 10.0,
-            jump_cost_per_px: 0.02,
-            min_gain: 0.3,
-            stride,
-        };
+        let p = frame_params(stride);
         let map = boundary_map(
             &img,
             p.half_width_px,
@@ -346,4 +356,163 @@ fn trace_follows_a_dim_outline_under_bright_stones() {
             off.len()
         );
     }
+}
+
+#[test]
+fn either_traces_the_magnitude_and_scores_at_least_both_signs() {
+    // Column 0 brighter above at row 0, column 1 brighter below at row 1:
+    // each signed path holds one column, the either path both.
+    let map = BoundaryMap {
+        cols: 2,
+        rows: 2,
+        stride: 1,
+        gain: vec![2.0f32, -0.1, 0.1, -2.0],
+    };
+    let p = params();
+    let either = trace(&map, Polarity::Either, p).unwrap();
+    let above = trace(&map, Polarity::BrighterAbove, p).unwrap();
+    let below = trace(&map, Polarity::BrighterBelow, p).unwrap();
+    assert_eq!(either.rows, vec![Some(0), Some(1)]);
+    let magnitude = BoundaryMap {
+        gain: map.gain.iter().map(|g| g.abs()).collect(),
+        ..map.clone()
+    };
+    let direct = trace(&magnitude, Polarity::BrighterAbove, p).unwrap();
+    assert_eq!((&either.rows, either.score), (&direct.rows, direct.score));
+    // The map's sign where it passed: brighter above, then below.
+    assert_eq!(either.brighter_above, vec![true, false]);
+    assert!(either.score >= above.score.max(below.score));
+    assert!(either.score > above.score + 1.0 && either.score > below.score + 1.0);
+}
+
+/// A tire of grey 120 below row 80 against a road whose left half is a
+/// shaded 60 and right half a sunlit 180, with stones of ±30 on both.
+fn polarity_flip_image(w: usize, h: usize) -> GrayImage {
+    let mut s = 987654321u64;
+    let data: Vec<u8> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            if y >= 80 {
+                120
+            } else {
+                let road: i32 = if x < w / 2 { 60 } else { 180 };
+                let stone = [(x / 6 + y / 6) % 3, (s >> 60) as usize % 3][(x / 6) % 2];
+                (road + 30 * (stone as i32 - 1)).clamp(0, 255) as u8
+            }
+        })
+        .collect();
+    GrayImage::from_raw(w, h, data).unwrap()
+}
+
+#[test]
+fn either_follows_an_outline_whose_brighter_side_changes() {
+    let (w, h) = (240usize, 160usize);
+    let img = polarity_flip_image(w, h);
+    let p = OutlineParams {
+        either_margin: Some(0.2),
+        ..frame_params(4)
+    };
+    let map = boundary_map(
+        &img,
+        p.half_width_px,
+        p.box_height_px,
+        p.noise_floor,
+        p.stride,
+    );
+    let on_outline = |t: &Traced| {
+        t.rows
+            .iter()
+            .filter(|r| r.is_some_and(|y| y.abs_diff(80) <= 4))
+            .count()
+    };
+    let cols = w / p.stride;
+    let either = trace(&map, Polarity::Either, p).unwrap();
+    assert!(on_outline(&either) >= cols - 4, "{:?}", either.rows);
+    // Each signed path follows its own half at most.
+    for pol in [Polarity::BrighterAbove, Polarity::BrighterBelow] {
+        let t = trace(&map, pol, p).unwrap();
+        assert!(on_outline(&t) <= cols / 2 + 4, "{pol:?}: {:?}", t.rows);
+    }
+}
+
+/// The texture image's definition, computed directly: `32 · ln(1 + v)`
+/// of the clipped window's population variance, saturating.
+fn naive_texture(img: &GrayImage, r: usize) -> Vec<u8> {
+    let (w, h) = (img.width(), img.height());
+    let mut out = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let vals: Vec<f64> = (y.saturating_sub(r)..(y + r + 1).min(h))
+                .flat_map(|yy| (x.saturating_sub(r)..(x + r + 1).min(w)).map(move |xx| (xx, yy)))
+                .map(|(xx, yy)| f64::from(img.get(xx, yy)))
+                .collect();
+            let n = vals.len() as f64;
+            let m = vals.iter().sum::<f64>() / n;
+            let v = vals.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n;
+            out.push((32.0 * v.ln_1p()).min(255.0) as u8);
+        }
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn texture_image_matches_its_definition(
+        w in 1usize..24, h in 1usize..24, r in 0usize..4, seed in 1u64..u64::MAX
+    ) {
+        let img = xorshift_image(w, h, seed);
+        let mut out = GrayImage::default();
+        texture_image_into(&img, r, &mut out);
+        let want = naive_texture(&img, r);
+        prop_assert_eq!((out.width(), out.height()), (w, h));
+        for (i, (&got, &exp)) in out.data().iter().zip(&want).enumerate() {
+            // f32 against f64 at the rounding boundary: at most one level.
+            prop_assert!(got.abs_diff(exp) <= 1, "pixel {}: {} vs {}", i, got, exp);
+        }
+    }
+}
+
+#[test]
+fn texture_path_follows_a_stony_road_as_bright_as_the_rubber() {
+    // Rubber of 100 below row 80; above it stones of 60 and 140 in equal
+    // shares (mean 100): no side is brighter, only the texture changes.
+    let (w, h) = (240usize, 160usize);
+    let mut s = 42u64;
+    let data: Vec<u8> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if y >= 80 {
+                return 100;
+            }
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let cell = (x / 5 + 7 * (y / 5)) % 2 == 0;
+            if cell ^ ((s >> 63) == 1 && (x + y) % 9 == 0) {
+                60
+            } else {
+                140
+            }
+        })
+        .collect();
+    let img = GrayImage::from_raw(w, h, data).unwrap();
+    let p = OutlineParams {
+        texture_radius: Some(3),
+        ..frame_params(4)
+    };
+    let mut texture = GrayImage::default();
+    texture_image_into(&img, 3, &mut texture);
+    let map = p.boundary_map(&texture);
+    // More texture above: the road-above path.
+    let t = trace(&map, Polarity::BrighterAbove, p).unwrap();
+    let on = t
+        .rows
+        .iter()
+        .filter(|r| r.is_some_and(|y| y.abs_diff(80) <= 4))
+        .count();
+    assert!(on >= w / p.stride - 4, "{:?}", t.rows);
 }

@@ -51,11 +51,45 @@ pub(super) fn column_max(col: &[f32]) -> f32 {
 /// Traces the best outline path through the boundary map `map` for the
 /// given polarity ([`trace_both`], the one asked for).
 pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
-    let [above, below] = trace_both(map, p);
     match polarity {
-        Polarity::BrighterAbove => above,
-        Polarity::BrighterBelow => below,
+        Polarity::BrighterAbove | Polarity::BrighterBelow => {
+            let [above, below] = trace_both(map, p);
+            if polarity == Polarity::BrighterAbove {
+                above
+            } else {
+                below
+            }
+        }
+        Polarity::Either => trace_either_in(map, p, &mut TraceBuffers::default()),
     }
+}
+
+/// The best path through the magnitude of `map` ([`Polarity::Either`]):
+/// [`trace_both`]'s brighter-above pass on `|gain|`, so that the path may
+/// follow an outline whose brighter side changes along it, with the map's
+/// sign at each of its points (`brighter_above`). Its score is at least
+/// either signed path's.
+pub(crate) fn trace_either_in(
+    map: &BoundaryMap,
+    p: OutlineParams,
+    buffers: &mut TraceBuffers,
+) -> Option<Traced> {
+    let mut magnitude = std::mem::take(&mut buffers.magnitude);
+    magnitude.cols = map.cols;
+    magnitude.rows = map.rows;
+    magnitude.stride = map.stride;
+    magnitude.gain.clear();
+    magnitude.gain.extend(map.gain.iter().map(|g| g.abs()));
+    let [either, _] = trace_both_in(&magnitude, p, buffers);
+    buffers.magnitude = magnitude;
+    let mut either = either?;
+    either.brighter_above = either
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.is_none_or(|y| map.gain[(y as usize / map.stride) * map.cols + i] >= 0.0))
+        .collect();
+    Some(either)
 }
 
 /// The best outline paths through the boundary map `map` for both
@@ -84,6 +118,8 @@ pub(crate) struct TraceBuffers {
     gain: Vec<f32>,
     /// Each polarity's pass.
     passes: [Pass; 2],
+    /// The map's magnitude ([`trace_either_in`]).
+    magnitude: BoundaryMap,
 }
 
 simd_dispatch! {
@@ -112,7 +148,7 @@ pub(super) fn trace_both_portable(
     }
     let weight = stride as f32;
     let (kappa, lambda, floor) = (p.jump_cost, p.jump_cost_per_px * weight, p.min_gain);
-    let TraceBuffers { gain, passes } = buffers;
+    let TraceBuffers { gain, passes, .. } = buffers;
     // One column of the map at a time, gathered down the row-major map (a
     // column's rows share their cache lines with the next column's), and
     // its rewards per polarity.
@@ -274,6 +310,7 @@ impl Pass {
             rows,
             stride,
             score,
+            brighter_above: Vec::new(),
         })
     }
 }
