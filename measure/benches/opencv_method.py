@@ -172,6 +172,23 @@ BEYOND_THE_PAPER = {
     "twi_min_dip_noise_ratio",
     "twi_adjacent_max_dev_frac",
     "track_from_alternatives",
+    "outline_fine_scale",
+    "outline_fine_subpixel",
+    "outline_either_path",
+    "outline_either_margin",
+    "outline_texture_radius_px",
+    "tread_wall_margin_frac",
+    "fit_outlier_width_frac",
+    "subpixel",
+    "subpixel_encoding",
+    "subpixel_half_window_px",
+    "subpixel_level_px",
+    "twi_adjacent_min_plateau_frac",
+    "track_read_contrast_frac",
+    "track_read_max_tread_shift_frac",
+    "twi_flush_frac",
+    "min_floor_points_frac",
+    "twi_agree_frac",
 }
 
 

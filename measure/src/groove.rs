@@ -322,6 +322,11 @@ pub(crate) struct OutlineBuffers {
     pub outline: FrameOutline,
 }
 
+/// Share of the either-sign path's columns that must follow the other sign
+/// than the better signed path for it to be searched: a tenth of the
+/// outline (a shadow's edge across it) rather than a stone or two.
+const EITHER_MIN_OTHER_SIGN_FRAC: f64 = 0.1;
+
 /// A traced path as the groove search tries it: the sign its refinement
 /// follows and the road sides tried on it, in order.
 struct PathTry {
@@ -365,8 +370,25 @@ pub(crate) fn locate_traced_in<G: GradientAt>(
             path,
         })
         .collect();
+    // The either-sign path where at least `EITHER_MIN_OTHER_SIGN_FRAC` of
+    // its columns follow the other sign than the better signed path's:
+    // elsewhere that path holds the same outline (and the either path's
+    // few other-sign columns are stones beside it), and searching it again
+    // would cost a third of a frame's time.
+    let other_sign = |path: &Traced, polarity: Polarity| {
+        let above = polarity == Polarity::BrighterAbove;
+        let held = path.rows.iter().filter(|r| r.is_some()).count();
+        let other = path
+            .rows
+            .iter()
+            .zip(&path.brighter_above)
+            .filter(|(r, b)| r.is_some() && **b != above)
+            .count();
+        other as f64 >= EITHER_MIN_OTHER_SIGN_FRAC * held.max(1) as f64
+    };
     if let Some(margin) = op.either_margin
         && let Some(path) = trace_either_in(&buffers.map, op, &mut buffers.trace)
+        && traced.first().is_none_or(|t| other_sign(&path, t.polarity))
     {
         let best = traced.first().map_or(0.0, |t| t.path.score);
         let at = if path.score > (1.0 + margin) * best {

@@ -527,16 +527,16 @@ fn shadow_across_the_groove() -> GrayImage {
 #[test]
 fn a_shadow_edge_across_the_groove_is_read_on_the_either_path() {
     let img = shadow_across_the_groove();
-    let m = measure_frame(&img, &MeasureConfig::default());
+    let either = MeasureConfig {
+        outline_either_path: true,
+        ..MeasureConfig::default()
+    };
+    let m = measure_frame(&img, &either);
     assert!(m.valid, "{m:?}");
     assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
     assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 2.0, "{m:?}");
-    // Without it neither signed path holds the whole floor.
-    let signed_only = MeasureConfig {
-        outline_either_path: false,
-        ..MeasureConfig::default()
-    };
-    let m = measure_frame(&img, &signed_only);
+    // Without it (the default) neither signed path holds the whole floor.
+    let m = measure_frame(&img, &MeasureConfig::default());
     assert!(
         !m.valid || (m.dp_px.unwrap() - 60.0).abs() > 2.0,
         "the signed paths alone read it: {m:?}"

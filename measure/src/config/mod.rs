@@ -200,7 +200,12 @@ pub struct MeasureConfig {
     /// the arch's shadow and darker than the sunlit road beside it, and
     /// neither signed path follows the whole outline. It is traced on the
     /// boundary map's magnitude and refined, per column, to the Sobel
-    /// ridge of the sign the map has there. Default true.
+    /// ridge of the sign the map has there, and searched where a tenth or
+    /// more of its columns follow the other sign than the better signed
+    /// path. Default false: on the development splits it moved no
+    /// scenario's coverage by more than one sequence (speed 24/24, sun
+    /// 17 → 16 of 36 with one gross error fewer, setup II 20/24), and it
+    /// costs 0.5–0.7 ms of a setup II frame's 6 ms.
     pub outline_either_path: bool,
     /// The either-sign path is read first where its score exceeds the
     /// better signed path's by more than this fraction, else after both
@@ -466,7 +471,7 @@ impl Default for MeasureConfig {
             outline_jump_cost_per_px: 0.02,
             outline_min_gain: 0.3,
             outline_fine_scale: 0.5,
-            outline_either_path: true,
+            outline_either_path: false,
             outline_either_margin: 0.0,
             outline_texture_radius_px: 0,
             outline_fine_subpixel: Subpixel::Area,

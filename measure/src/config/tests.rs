@@ -298,20 +298,20 @@ fn the_fine_outline_pass_scales_the_first() {
     }
 }
 
-/// `outline_either_path = false` turns the either-sign path off;
+/// `outline_either_path = true` turns the either-sign path on (default off);
 /// `outline_texture_radius_px` 0 the texture paths; the radius scales
 /// with the frame height like the other outline sizes.
 #[test]
 fn either_and_texture_paths_follow_their_keys() {
     let d = MeasureConfig::default();
-    assert_eq!(d.outline_params(1080).either_margin, Some(0.0));
+    assert_eq!(d.outline_params(1080).either_margin, None);
     assert_eq!(d.outline_params(1080).texture_radius, None);
     let c = MeasureConfig {
-        outline_either_path: false,
+        outline_either_path: true,
         outline_texture_radius_px: 3,
         ..MeasureConfig::default()
     };
-    assert_eq!(c.outline_params(1080).either_margin, None);
+    assert_eq!(c.outline_params(1080).either_margin, Some(0.0));
     assert_eq!(c.outline_params(1080).texture_radius, Some(3));
     assert_eq!(c.outline_params(2160).texture_radius, Some(6));
     for text in [
