@@ -195,6 +195,15 @@ pub struct MeasureConfig {
     /// dev cell MAE 0.23 mm; 0.33, every pixel, 0.18 mm, but it cuts a
     /// drawn 16 px notch with vertical walls to a V and finds no groove).
     pub outline_fine_scale: f64,
+    /// How the second pass's outline points are placed sub-pixel (as
+    /// `subpixel`). Default `"area"`: beside a floor a dozen pixels wide
+    /// between walls a dozen pixels deep, the smoothed frame's Sobel ridge
+    /// that the parabola reads is pulled by the walls within the median's
+    /// and the Gaussian's reach; the area estimate reads the raw frame over
+    /// a few rows of the step (on the field-of-view sweep's 130° dev cell,
+    /// at `outline_fine_scale` 0.33, MAE 0.30 mm with the parabola, 0.18 mm
+    /// with the area).
+    pub outline_fine_subpixel: Subpixel,
     /// A third outline path whose brighter side may change from column to
     /// column: under the wheel arch the tire is brighter than the road in
     /// the arch's shadow and darker than the sunlit road beside it, and
@@ -210,9 +219,9 @@ pub struct MeasureConfig {
     /// The either-sign path is read first where its score exceeds the
     /// better signed path's by more than this fraction, else after both
     /// (an alternative for the track). Default 0: first wherever it
-    /// scores more (on the development splits of the speed, sun and setup
-    /// II scenarios 0, 0.2 and 0.5 give the same coverage within one
-    /// sequence a scenario).
+    /// scores more (with the path searched on every frame, 0, 0.2 and 0.5
+    /// gave the same coverage within one sequence a scenario on the
+    /// development splits of the speed, sun and setup II scenarios).
     pub outline_either_margin: f64,
     /// Half-width of the texture image's window, pixels at
     /// `outline_scale_rows` (scaled like the outline sizes): the frame's
@@ -220,15 +229,6 @@ pub struct MeasureConfig {
     /// smooth rubber whatever their brightness; its paths are tried after
     /// the others. 0: none.
     pub outline_texture_radius_px: usize,
-    /// How the second pass's outline points are placed sub-pixel (as
-    /// `subpixel`). Default `"area"`: beside a floor a dozen pixels wide
-    /// between walls a dozen pixels deep, the smoothed frame's Sobel ridge
-    /// that the parabola reads is pulled by the walls within the median's
-    /// and the Gaussian's reach; the area estimate reads the raw frame over
-    /// a few rows of the step (on the field-of-view sweep's 130° dev cell,
-    /// at `outline_fine_scale` 0.33, MAE 0.30 mm with the parabola, 0.18 mm
-    /// with the area).
-    pub outline_fine_subpixel: Subpixel,
     /// A frame whose 99th-percentile luma is below this is "too dark".
     pub min_p99_luma: u8,
     /// Smallest groove depth (vertical extent) considered a groove, as a
@@ -471,10 +471,10 @@ impl Default for MeasureConfig {
             outline_jump_cost_per_px: 0.02,
             outline_min_gain: 0.3,
             outline_fine_scale: 0.5,
+            outline_fine_subpixel: Subpixel::Area,
             outline_either_path: false,
             outline_either_margin: 0.0,
             outline_texture_radius_px: 0,
-            outline_fine_subpixel: Subpixel::Area,
             outline_stride_px: 4,
             min_p99_luma: 12,
             min_groove_depth_frac: 0.0037,

@@ -70,9 +70,10 @@ pub struct OutlineParams {
     pub stride: usize,
     /// A third path whose sign may change from column to column
     /// ([`Polarity::Either`]: the outline where the light changes which
-    /// side is brighter along it), tried first where its score exceeds
-    /// the better signed path's by more than this fraction, else last;
-    /// `None`: not traced.
+    /// side is brighter along it), searched where a tenth of its columns
+    /// follow the other sign than the better signed path, and then tried
+    /// first where its score exceeds that path's by more than this
+    /// fraction, else last; `None`: not traced.
     pub either_margin: Option<f32>,
     /// Half-width of the texture image's window ([`texture_image_into`]),
     /// whose boundary map gives two more paths (road above, road below);
@@ -114,7 +115,9 @@ pub enum Polarity {
     /// Brighter below the boundary.
     BrighterBelow,
     /// Either, column by column: the path traced on the map's magnitude,
-    /// refined to the Sobel ridge of either sign. Under a wheel arch the
+    /// refined in each column to the Sobel ridge of the sign that
+    /// [`Traced::brighter_above`] records there, or of either sign where it
+    /// records none (the texture image's paths). Under a wheel arch the
     /// tire is brighter than the shaded road on one side of a shadow edge
     /// and darker than the sunlit road on the other, so neither signed
     /// path follows the whole outline.

@@ -411,10 +411,7 @@ fn polarity_flip_image(w: usize, h: usize) -> GrayImage {
 fn either_follows_an_outline_whose_brighter_side_changes() {
     let (w, h) = (240usize, 160usize);
     let img = polarity_flip_image(w, h);
-    let p = OutlineParams {
-        either_margin: Some(0.2),
-        ..frame_params(4)
-    };
+    let p = frame_params(4);
     let map = boundary_map(
         &img,
         p.half_width_px,
@@ -500,10 +497,7 @@ fn texture_path_follows_a_stony_road_as_bright_as_the_rubber() {
         })
         .collect();
     let img = GrayImage::from_raw(w, h, data).unwrap();
-    let p = OutlineParams {
-        texture_radius: Some(3),
-        ..frame_params(4)
-    };
+    let p = frame_params(4);
     let mut texture = GrayImage::default();
     texture_image_into(&img, 3, &mut texture);
     let map = p.boundary_map(&texture);
