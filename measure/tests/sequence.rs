@@ -863,6 +863,28 @@ fn a_floor_within_the_flush_fraction_of_dp_reads_the_legal_limit() {
 }
 
 #[test]
+fn a_lone_flush_frame_in_a_wide_dip_is_a_misread() {
+    // A 3.2 mm tread (dp 28 px): the TWI holds dp at 14 px over frames
+    // 10–13 on its ramps and plateau, and frame 11 alone reads no notch.
+    // A flush TWI's plateau would close the groove in more than half of
+    // such a dip: the pass is read without frame 11, 1.6 · 28 / 14.
+    let mut dps = vec![28.0; 26];
+    for (i, d) in [(10, 20.0), (11, 0.0), (12, 14.0), (13, 14.0), (14, 19.0)] {
+        dps[i] = d;
+    }
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 3.2).abs() < 1e-9, "{d} {est:?}");
+    assert!(!est.at_legal_limit && !est.passes[0].twi_flush, "{est:?}");
+    assert!(!est.passes[0].frames.contains(&11), "{est:?}");
+    // Two flush frames in the same dip are the plateau of a flush TWI.
+    dps[12] = 0.0;
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
+    assert!(est.at_legal_limit, "{est:?}");
+}
+
+#[test]
 fn a_dip_frame_whose_floor_is_thin_is_left_out() {
     // The only dip (frame 10, 40 of 60 px) is a path across the open notch:
     // its floor fit holds a third of the points the others hold.

@@ -370,10 +370,15 @@ pub fn measure_sequence_with(
                 .filter_map(|(d, _)| *d),
         ),
     };
+    let ctx = PassContext {
+        is_twi: &is_twi,
+        frames,
+        levels,
+        geometry: &geometry,
+        config,
+    };
     for g in passes {
-        est.passes.push(estimate_pass(
-            &g, &dp, &is_twi, frames, levels, &geometry, config,
-        ));
+        est.passes.push(estimate_pass(&g, &dp, &ctx));
     }
     reject_disagreeing(&mut est.passes, config.twi_agree_frac);
     // Each accepted pass weighs as many frames as its dip holds: a real
@@ -658,15 +663,58 @@ enum Geometry<'a> {
     Missing,
 }
 
-fn estimate_pass(
-    g: &[usize],
-    dp: &[Option<f64>],
-    is_twi: &[bool],
-    frames: &[FrameMeasurement],
+/// The pass's estimate ([`estimate_pass_on`]), without its lowest frame
+/// where that frame alone reads the TWI flush in a pass of
+/// [`LONE_FLUSH_MIN_FRAMES`] read frames or more: a TWI's plateau spans more
+/// than half its dip (7 of 12 mm on the R30 TWI), so a flush TWI seen over
+/// three frames closes the groove in two of them, and a lone frame without
+/// a notch among frames whose dips agree is a misread (a traced path that
+/// lost the notch). The pass is then read on its other frames.
+fn estimate_pass(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassEstimate {
+    let config = ctx.config;
+    let pass = estimate_pass_on(g, dp, ctx);
+    let Some(adj) = pass.dp_px.filter(|_| pass.twi_flush) else {
+        return pass;
+    };
+    let read: Vec<usize> = g.iter().copied().filter(|&i| dp[i].is_some()).collect();
+    let flush: Vec<usize> = read
+        .iter()
+        .copied()
+        .filter(|&i| dp[i].is_some_and(|d| d <= config.twi_flush_frac * adj))
+        .collect();
+    match flush[..] {
+        [lone] if read.len() >= LONE_FLUSH_MIN_FRAMES => {
+            let rest: Vec<usize> = g.iter().copied().filter(|&i| i != lone).collect();
+            let mut dp = dp.to_vec();
+            dp[lone] = None;
+            estimate_pass_on(&rest, &dp, ctx)
+        }
+        _ => pass,
+    }
+}
+
+/// Read frames a pass needs for a lone flush frame in it to be a misread
+/// ([`estimate_pass`]).
+const LONE_FLUSH_MIN_FRAMES: usize = 3;
+
+/// What a pass is judged by beside its frames' dp: which frames dip, the
+/// frames, the track's levels, the geometry and the configuration.
+struct PassContext<'a> {
+    is_twi: &'a [bool],
+    frames: &'a [FrameMeasurement],
     levels: TrackLevels,
-    geometry: &Geometry,
-    config: &MeasureConfig,
-) -> PassEstimate {
+    geometry: &'a Geometry<'a>,
+    config: &'a MeasureConfig,
+}
+
+fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassEstimate {
+    let &PassContext {
+        is_twi,
+        frames,
+        levels,
+        geometry,
+        config,
+    } = ctx;
     let (first, last) = (g[0], g[g.len() - 1]);
     // The lowest frame (the first of equal ones).
     let (lowest_at, dp_min_px) = g
