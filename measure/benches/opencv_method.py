@@ -170,6 +170,7 @@ BEYOND_THE_PAPER = {
     "twi_split_rise_frac",
     "twi_floor_step_frac",
     "twi_min_dip_noise_ratio",
+    "max_groove_aspect",
     "twi_adjacent_max_dev_frac",
     "track_from_alternatives",
     "outline_fine_scale",

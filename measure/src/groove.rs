@@ -150,6 +150,9 @@ pub struct GrooveParams {
     pub outlier_width_frac: f64,
     /// Widest groove in pixels: the window of the tread envelope.
     pub max_width_px: usize,
+    /// Most dp over width of a groove (0: no bound;
+    /// [`crate::MeasureConfig::max_groove_aspect`]).
+    pub max_aspect: f64,
     /// Tread columns taken on each side of the groove, as a multiple of its width.
     pub flank_widths: f64,
     /// Shape fitted to the adjoining ribs.
@@ -595,6 +598,9 @@ fn fit_candidate(
         return None;
     }
     let dp_px = vertical * tread.b.atan().cos();
+    if p.max_aspect > 0.0 && dp_px > p.max_aspect * width {
+        return None;
+    }
     Some(Groove {
         tread_line: tread,
         floor_line: floor,
@@ -966,6 +972,7 @@ mod tests {
             outlier_px: 1.5,
             outlier_width_frac: 0.01,
             max_width_px: 400,
+            max_aspect: 3.0,
             flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
             edge: None,
@@ -1031,6 +1038,38 @@ mod tests {
             contrast,
             row,
         )
+    }
+
+    /// A flat tread at row 100, road at the top, with a notch `depth`
+    /// rows deep over columns 290..290 + `width`.
+    fn outline_with_slit(width: usize, depth: f64) -> Vec<Option<OutlinePoint>> {
+        (0..600)
+            .map(|x| {
+                let y = if (290..290 + width).contains(&x) {
+                    100.0 + depth
+                } else {
+                    100.0
+                };
+                Some(OutlinePoint { y })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_slit_deeper_than_the_aspect_bound_is_no_groove() {
+        // 12 columns wide: 30 rows deep is 2.5 widths (a groove), 60 rows
+        // 5 (a shadow's edge or a sipe seen edge-on); without the bound
+        // both are read.
+        let groove = locate_side(&outline_with_slit(12, 30.0), RoadSide::Top, params(0.0)).unwrap();
+        assert!((groove[0].dp_px - 30.0).abs() < 1e-6, "{groove:?}");
+        let slit = outline_with_slit(12, 60.0);
+        assert!(locate_side(&slit, RoadSide::Top, params(0.0)).is_err());
+        let unbounded = GrooveParams {
+            max_aspect: 0.0,
+            ..params(0.0)
+        };
+        let g = locate_side(&slit, RoadSide::Top, unbounded).unwrap();
+        assert!((g[0].dp_px - 60.0).abs() < 1e-6, "{g:?}");
     }
 
     #[test]
@@ -1184,6 +1223,8 @@ mod tests {
             droop in 0.0f64..8.0,
             scale in 2usize..4,
         ) {
+            // Grooves, not slits (`max_groove_aspect`).
+            prop_assume!(depth <= 1.5 * width as f64);
             let small = groove_at_scale(1, at, width, depth, droop);
             let large = groove_at_scale(scale, at, width, depth, droop);
             let (Some(small), Some(large)) = (small, large) else {

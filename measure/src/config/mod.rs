@@ -247,6 +247,16 @@ pub struct MeasureConfig {
     /// (120 mm: about 120 px, 0.11) and of the field-of-view sweep's 22°
     /// lens (about 235 px, 0.22), below a rib-plus-groove span.
     pub max_groove_width_frac: f64,
+    /// Most depth over width, dp over the groove's width in pixels, of a
+    /// notch read as a groove. Seen at the grazing line both scale as one
+    /// over the distance to it, so their ratio is about the groove's depth
+    /// over its width, magnified by the view by 1–1.5: a main groove is
+    /// at most about as deep (8 mm new) as it is wide. A thin slit tens of
+    /// times deeper than wide is a shadow's edge or a sipe seen edge-on.
+    /// Default 3.0: on the development splits (setup II, the speed, sun
+    /// and field-of-view sweeps, setup III) the frames read within 2 px of
+    /// the groove reach 2.04. 0: no bound.
+    pub max_groove_aspect: f64,
     /// The tread line is fitted over the ribs adjoining the groove, at most
     /// this many groove widths outward from each wall (less where the next
     /// groove or lateral feature comes first). Default 1.0: the outline is
@@ -480,6 +490,7 @@ impl Default for MeasureConfig {
             min_groove_depth_frac: 0.0037,
             min_groove_width_frac: 0.0074,
             max_groove_width_frac: 0.37,
+            max_groove_aspect: 3.0,
             tread_flank_widths: 1.0,
             tread_model: TreadModel::Parabola,
             wall_margin_frac: 0.15,
@@ -542,6 +553,7 @@ impl MeasureConfig {
             outlier_width_frac: self.fit_outlier_width_frac,
             // Wider than the narrowest groove, whatever the frame.
             max_width_px: frame_px(rows(self.max_groove_width_frac), 1).max(min_width_px + 1),
+            max_aspect: self.max_groove_aspect,
             min_flank_px: crate::groove::MIN_FLANK_PX,
             flank_widths: self.tread_flank_widths,
             tread_model: self.tread_model,
@@ -677,7 +689,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 34] = [
+        let reals: [(&'static str, f64, Bound, Bound); 35] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -739,6 +751,12 @@ impl MeasureConfig {
                 self.max_groove_width_frac,
                 Excl(0.0),
                 Incl(MAX_FRAME_FRAC),
+            ),
+            (
+                "max_groove_aspect",
+                self.max_groove_aspect,
+                Incl(0.0),
+                Incl(MAX_RATIO),
             ),
             (
                 "min_curve_frac",
