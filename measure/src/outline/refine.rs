@@ -19,10 +19,11 @@ pub fn refinement_reach(op: OutlineParams) -> usize {
     op.box_height_px.div_ceil(2).max(op.stride + 1)
 }
 
-/// The path rows that image column `x` is refined next to: those of the
-/// grid columns either side of it (between them, one may be across a
-/// groove wall), the second `None` when it is the same row.
-fn path_rows(rows: &[Option<u32>], stride: usize, x: usize) -> [Option<u32>; 2] {
+/// The path rows that image column `x` is refined next to, each with its
+/// grid column: those of the grid columns either side of it (between
+/// them, one may be across a groove wall), the second `None` when it is
+/// the same row.
+fn path_rows(rows: &[Option<u32>], stride: usize, x: usize) -> [Option<(u32, usize)>; 2] {
     let last = rows.len().saturating_sub(1);
     let i0 = (x / stride.max(1)).min(last);
     let i1 = (i0 + 1).min(last);
@@ -30,7 +31,10 @@ fn path_rows(rows: &[Option<u32>], stride: usize, x: usize) -> [Option<u32>; 2] 
         rows.get(i0).copied().flatten(),
         rows.get(i1).copied().flatten(),
     );
-    [r0, r1.filter(|&r| Some(r) != r0)]
+    [
+        r0.map(|r| (r, i0)),
+        r1.filter(|&r| Some(r) != r0).map(|r| (r, i1)),
+    ]
 }
 
 /// Rows `lo..=hi` of the ridge search next to path row `yb` (interior
@@ -56,7 +60,7 @@ pub fn plan_refinement(
         path_rows(&traced.rows, traced.stride, x)
             .into_iter()
             .flatten()
-            .filter_map(move |yb| ridge_rows(yb as usize, reach, height))
+            .filter_map(move |(yb, _)| ridge_rows(yb as usize, reach, height))
             .map(move |(lo, hi)| (x, lo - 1, hi + 2))
     })
 }
@@ -149,9 +153,7 @@ pub(crate) fn refine_on_gradients(
             // Between two grid columns (one may be across a groove wall):
             // the ridge next to either path row, the stronger one.
             let mut best: Option<(usize, i32, [u32; 3], bool)> = None;
-            let i0 = (x / stride).min(rows.len().saturating_sub(1));
-            let at = path_rows(rows, stride, x).into_iter().zip([i0, i0 + 1]);
-            for (yb, i) in at.filter_map(|(yb, i)| Some((yb?, i))) {
+            for (yb, i) in path_rows(rows, stride, x).into_iter().flatten() {
                 if let Some(r) = ridge(x, (yb as usize, sign_at(i))) {
                     // The later one on equal responses, as `max_by_key`.
                     if best.is_none_or(|b| r.1 >= b.1) {

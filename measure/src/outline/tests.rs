@@ -474,6 +474,32 @@ proptest! {
 }
 
 #[test]
+fn texture_image_of_a_large_window_is_exact() {
+    // r = 160 (radii up to 256 are allowed, and they scale with the frame
+    // height): a column's sum of squares over 321 rows of 230s and 250s
+    // passes 2³². Checkerboard: the window's variance is about 100.
+    let (w, h, r) = (330usize, 330usize, 160usize);
+    let data: Vec<u8> = (0..w * h)
+        .map(|i| if (i % w + i / w) % 2 == 0 { 230 } else { 250 })
+        .collect();
+    let img = GrayImage::from_raw(w, h, data).unwrap();
+    let mut out = GrayImage::default();
+    texture_image_into(&img, r, &mut out);
+    let (cx, cy) = (165usize, 165usize);
+    let window: Vec<f64> = (cy - r..=cy + r)
+        .flat_map(|y| (cx - r..=cx + r).map(move |x| (x, y)))
+        .map(|(x, y)| f64::from(img.data()[y * w + x]))
+        .collect();
+    let n = window.len() as f64;
+    let mean = window.iter().sum::<f64>() / n;
+    let var = window.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    let want = (32.0 * var.ln_1p()).min(255.0) as u8;
+    assert!(want > 140 && want < 160, "{want}");
+    let got = out.data()[cy * w + cx];
+    assert!(got.abs_diff(want) <= 1, "{got} vs {want}");
+}
+
+#[test]
 fn texture_path_follows_a_stony_road_as_bright_as_the_rubber() {
     // Rubber of 100 below row 80; above it stones of 60 and 140 in equal
     // shares (mean 100): no side is brighter, only the texture changes.

@@ -50,15 +50,16 @@ pub fn texture_image_into(image: &GrayImage, r: usize, out: &mut GrayImage) {
             hq[y * w + x] = q;
         }
     }
-    // Down the columns, all columns of a row at once.
+    // Down the columns, all columns of a row at once. A column's sum of
+    // squares passes 2³² for windows of more than 257 rows (r > 128).
     let mut cs = vec![0u32; w];
-    let mut cq = vec![0u32; w];
+    let mut cq = vec![0u64; w];
     let cols_in = |x: usize| (x + r + 1).min(w) - x.saturating_sub(r);
     let counts: Vec<u32> = (0..w).map(|x| cols_in(x) as u32).collect();
     for y in 0..r.min(h) {
         for x in 0..w {
             cs[x] += hs[y * w + x];
-            cq[x] += hq[y * w + x];
+            cq[x] += u64::from(hq[y * w + x]);
         }
     }
     let dst = out.data_mut();
@@ -67,20 +68,20 @@ pub fn texture_image_into(image: &GrayImage, r: usize, out: &mut GrayImage) {
             let i = (y + r) * w;
             for x in 0..w {
                 cs[x] += hs[i + x];
-                cq[x] += hq[i + x];
+                cq[x] += u64::from(hq[i + x]);
             }
         }
         if y > r {
             let i = (y - r - 1) * w;
             for x in 0..w {
                 cs[x] -= hs[i + x];
-                cq[x] -= hq[i + x];
+                cq[x] -= u64::from(hq[i + x]);
             }
         }
         let rows = ((y + r + 1).min(h) - y.saturating_sub(r)) as u32;
         for x in 0..w {
             let n = (counts[x] * rows) as u64;
-            let (s, q) = (u64::from(cs[x]), u64::from(cq[x]));
+            let (s, q) = (u64::from(cs[x]), cq[x]);
             // n² · variance, exact.
             let n2v = (n * q).saturating_sub(s * s) as f32;
             let v = n2v / (n * n) as f32;

@@ -52,14 +52,8 @@ pub(super) fn column_max(col: &[f32]) -> f32 {
 /// given polarity ([`trace_both`], the one asked for).
 pub fn trace(map: &BoundaryMap, polarity: Polarity, p: OutlineParams) -> Option<Traced> {
     match polarity {
-        Polarity::BrighterAbove | Polarity::BrighterBelow => {
-            let [above, below] = trace_both(map, p);
-            if polarity == Polarity::BrighterAbove {
-                above
-            } else {
-                below
-            }
-        }
+        Polarity::BrighterAbove => trace_both(map, p)[0].take(),
+        Polarity::BrighterBelow => trace_both(map, p)[1].take(),
         Polarity::Either => trace_either_in(map, p, &mut TraceBuffers::default()),
     }
 }
