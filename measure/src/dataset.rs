@@ -87,6 +87,11 @@ pub struct SequenceResult {
     /// over a TWI); their `dp_px` and groove are that reading.
     #[serde(default)]
     pub track_read_frames: Vec<u64>,
+    /// Frames (positions in the sequence) from one TWI's dip to the next
+    /// where the estimate comes from the passes fitted as one train of
+    /// dips (see [`crate::sequence::SequenceEstimate::twi_period_frames`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twi_period_frames: Option<f64>,
     /// Frames measured, in index order.
     pub frames: Vec<FrameResult>,
 }
@@ -416,6 +421,7 @@ pub fn measure_dataset(
                 thin_floor_frames: est.thin_floor_frames.iter().map(|&i| to_index(i)).collect(),
                 switched_frames: switched.iter().map(|&i| to_index(i)).collect(),
                 track_read_frames: track_read.iter().map(|&i| to_index(i)).collect(),
+                twi_period_frames: est.twi_period_frames,
                 frames,
             }
         })

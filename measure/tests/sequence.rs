@@ -435,6 +435,27 @@ fn new_sequence_keys_are_validated_by_name() {
                 ..MeasureConfig::default()
             },
         ),
+        (
+            "twi_plateau_mm",
+            MeasureConfig {
+                twi_plateau_mm: f64::INFINITY,
+                ..MeasureConfig::default()
+            },
+        ),
+        (
+            "twi_count",
+            MeasureConfig {
+                twi_count: 0,
+                ..MeasureConfig::default()
+            },
+        ),
+        (
+            "twi_profile_min_frames",
+            MeasureConfig {
+                twi_profile_min_frames: 1 << 20,
+                ..MeasureConfig::default()
+            },
+        ),
     ] {
         let err = cfg.validate().unwrap_err().to_string();
         assert!(err.contains(key), "{key}: {err}");
@@ -1003,4 +1024,73 @@ fn a_dip_wider_than_the_window_is_found_against_the_plateau() {
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 1e-9, "{d} {est:?}");
     assert!(est.twi_frames.contains(&35), "{est:?}");
+}
+
+/// The TWI dip profile of `sequence::profile` at `x` frames from its
+/// centre: a wheel moving `v` mm a frame past a 7 mm plateau whose top
+/// lies on a 305 mm radius, 1.6 mm high.
+fn profile_at(x: f64, v: f64) -> f64 {
+    let a = v * v / (2.0 * 305.0 * 1.6);
+    let w = 3.5 / v;
+    let u = (x.abs() - w).max(0.0);
+    (1.0 - a * u * u).max(0.0)
+}
+
+#[test]
+fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
+    // 40 px of dp, a 10 px dip (1.6 · 40 / 10 = 6.4 mm) at 3 mm a frame,
+    // every frame in the dip ±0.4 px off: the lowest frame reads the dip
+    // 0.4 px too deep, the profile over the dip's frames not.
+    let dps: Vec<f64> = (0..48)
+        .map(|i| {
+            let s = profile_at(f64::from(i) - 24.3, 3.0);
+            let noise = match (s > 0.0, i % 2) {
+                (false, _) => 0.0,
+                (true, 0) => 0.4,
+                (true, _) => -0.4,
+            };
+            40.0 - 10.0 * s + noise
+        })
+        .collect();
+    let lowest = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let d0 = lowest.depth_mm.unwrap_or_else(|| panic!("{lowest:?}"));
+    assert!((d0 - 6.4).abs() > 0.15, "{d0} {lowest:?}");
+    let fitted = MeasureConfig {
+        twi_profile_min_frames: 4,
+        ..MeasureConfig::default()
+    };
+    let est = measure_sequence(&fake(&dps), &fitted);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 0.06, "{d} {est:?}");
+}
+
+#[test]
+fn passes_caught_at_other_phases_are_read_as_one_train() {
+    // About 5 km/h: six TWIs about a 305 mm radius, one every 7.25 frames
+    // (44 mm a frame), each dip a frame or two wide, no frame on a
+    // plateau. One by one the passes that caught the dip nearest its top
+    // read it; as one train every pass reads it, to 0.01 mm.
+    let t = 7.25;
+    let v = std::f64::consts::TAU * 305.0 / 6.0 / t;
+    let dps: Vec<f64> = (0..48)
+        .map(|i| {
+            let u = (f64::from(i) - 2.6) / t;
+            40.0 - 10.0 * profile_at((u - u.round()) * t, v)
+        })
+        .collect();
+    let train = MeasureConfig {
+        twi_train_min_passes: 3,
+        ..MeasureConfig::default()
+    };
+    let one_by_one = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &train);
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");
+    let p = est.twi_period_frames.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((p - t).abs() < 0.05, "{p}");
+    assert!((d - 6.4).abs() < 0.01, "{d}");
+    assert!(
+        one_by_one.depth_mm.is_none_or(|d0| (d0 - 6.4).abs() > 0.02),
+        "{one_by_one:?}"
+    );
 }

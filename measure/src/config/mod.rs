@@ -452,6 +452,26 @@ pub struct MeasureConfig {
     pub track_read_max_tread_shift_frac: f64,
     /// TWI height in mm (UNECE R30: 1.6).
     pub twi_height_mm: f64,
+    /// A pass whose dip (the frames between its adjacent frames) holds at
+    /// least this many read frames takes its TWI height from a fit of the
+    /// dip's profile over all of them (`sequence::profile`: a flat top and
+    /// parabolic shoulders) instead of its lowest frame alone. 0 reads the
+    /// lowest frame.
+    pub twi_profile_min_frames: usize,
+    /// Length of the TWI's plateau along the circumference in mm (its
+    /// top, ramps left out; R30 TWIs are about 12 mm long at the floor),
+    /// the flat part of the profile `twi_profile_min_frames` fits.
+    pub twi_plateau_mm: f64,
+    /// Where at least this many passes of a sequence show their TWI's dip
+    /// (accepted, or refused only as `dip_floor_unseen` or
+    /// `partial_view`), the depth comes from one fit of them all as a
+    /// train of equal dips, one every TWI spacing (`sequence::profile`:
+    /// each pass caught at another phase of its TWI). 0 reads the passes
+    /// one by one.
+    pub twi_train_min_passes: usize,
+    /// TWIs about the circumference (6 on passenger tires), which sets a
+    /// train's curvature from its period.
+    pub twi_count: u32,
     /// Estimates above this depth in mm are physically impossible for a
     /// passenger tire (new tread is ~8 mm) and rejected.
     pub max_depth_mm: f64,
@@ -522,6 +542,10 @@ impl Default for MeasureConfig {
             track_read_contrast_frac: 0.8,
             track_read_max_tread_shift_frac: 0.25,
             twi_height_mm: 1.6,
+            twi_profile_min_frames: 0,
+            twi_plateau_mm: 7.0,
+            twi_train_min_passes: 0,
+            twi_count: 6,
             max_depth_mm: 12.0,
         }
     }
@@ -689,7 +713,7 @@ impl MeasureConfig {
         }
         use Bound::{Excl, Incl};
         let px = MAX_PX as f64;
-        let reals: [(&'static str, f64, Bound, Bound); 35] = [
+        let reals: [(&'static str, f64, Bound, Bound); 36] = [
             (
                 "tread_wall_margin_frac",
                 self.tread_wall_margin_frac,
@@ -850,6 +874,12 @@ impl MeasureConfig {
                 Excl(0.0),
                 Incl(MAX_DEPTH_MM),
             ),
+            (
+                "twi_plateau_mm",
+                self.twi_plateau_mm,
+                Incl(0.0),
+                Incl(MAX_DEPTH_MM),
+            ),
             ("twi_drop_frac", self.twi_drop_frac, Excl(0.0), Excl(1.0)),
             ("twi_flush_frac", self.twi_flush_frac, Incl(0.0), Excl(1.0)),
             (
@@ -882,7 +912,7 @@ impl MeasureConfig {
                 return bad(key, value.to_string(), &expected);
             }
         }
-        let counts: [(&'static str, usize, usize, usize); 13] = [
+        let counts: [(&'static str, usize, usize, usize); 16] = [
             (
                 "subpixel_half_window_px",
                 self.subpixel_half_window_px,
@@ -934,6 +964,19 @@ impl MeasureConfig {
                 1,
                 MAX_FRAMES,
             ),
+            (
+                "twi_profile_min_frames",
+                self.twi_profile_min_frames,
+                0,
+                MAX_FRAMES,
+            ),
+            (
+                "twi_train_min_passes",
+                self.twi_train_min_passes,
+                0,
+                MAX_FRAMES,
+            ),
+            ("twi_count", self.twi_count as usize, 1, MAX_TWI_COUNT),
             (
                 "twi_min_adjacent_frames",
                 self.twi_min_adjacent_frames,
@@ -1080,6 +1123,9 @@ pub const MAX_RATIO: f64 = 1e6;
 
 /// Largest depth or TWI height in mm: far above any tire's tread (8 mm new).
 pub const MAX_DEPTH_MM: f64 = 1_000.0;
+
+/// Most TWIs about a circumference `twi_count` may give.
+pub const MAX_TWI_COUNT: usize = 64;
 
 #[cfg(test)]
 mod tests;

@@ -54,6 +54,7 @@ use crate::calibration::Calibration;
 use crate::config::{MeasureConfig, Method};
 use crate::frame::FrameMeasurement;
 
+mod profile;
 mod track;
 
 use track::off_track;
@@ -196,6 +197,12 @@ pub struct SequenceEstimate {
     /// an alternative on it instead ([`select_track`]).
     #[serde(default)]
     pub switched_frames: Vec<usize>,
+    /// Frames from one TWI's dip to the next where the estimate comes from
+    /// the fit of the passes as one train of dips ([`train_estimate`],
+    /// `twi_train_min_passes`); `None` where it comes from the passes one
+    /// by one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twi_period_frames: Option<f64>,
 }
 
 /// Sample standard deviation; `None` for fewer than two values.
@@ -312,6 +319,7 @@ pub fn measure_sequence_with(
         off_track_frames,
         thin_floor_frames,
         switched_frames: switched,
+        twi_period_frames: None,
     };
     if valid_frames == 0 {
         est.reason = Some(SequenceReason::NoValidFrames);
@@ -381,6 +389,18 @@ pub fn measure_sequence_with(
         est.passes.push(estimate_pass(&g, &dp, &ctx));
     }
     reject_disagreeing(&mut est.passes, config.twi_agree_frac);
+    if let Some(train) = train_estimate(&est.passes, &dp, &geometry, config) {
+        for p in &mut est.passes {
+            p.accepted = p.accepted || train.passes.contains(&p.frames[0]);
+        }
+        est.twi_period_frames = Some(train.period);
+        est.depth_mm = Some(train.depth_mm);
+        est.depth_paper_mm = Some(train.depth_paper_mm);
+        est.depth_sd_mm = None;
+        est.h_twi_px = Some(train.h_twi_px);
+        est.at_legal_limit = train.depth_mm <= config.twi_height_mm;
+        return est;
+    }
     // Each accepted pass weighs as many frames as its dip holds: a real
     // TWI at walking speed dips over several frames, a misread frame on
     // the groove's track over one.
@@ -648,6 +668,196 @@ fn running_plateau(dp: impl IntoIterator<Item = f64>) -> Option<f64> {
         .reduce(f64::max)
 }
 
+/// The TWI top's value (dp in px, or the exact method's ray angle) in a
+/// pass's dip from the fit of its profile over the dip's frames
+/// ([`profile::fit_dip`]), given the level `adjacent` beside the dip:
+/// `None` when the fit is off (`twi_profile_min_frames` 0), the dip holds
+/// fewer read frames or no profile fits.
+fn fitted_top(
+    dip: &[usize],
+    values: &[Option<f64>],
+    adjacent: f64,
+    geometry: &Geometry,
+    config: &MeasureConfig,
+) -> Option<f64> {
+    if config.twi_profile_min_frames == 0 {
+        return None;
+    }
+    let points: Vec<(f64, f64)> = dip
+        .iter()
+        .filter_map(|&i| values[i].map(|v| (i as f64, adjacent - v)))
+        .collect();
+    let radius = twi_radius(geometry, config);
+    let k = profile::plateau_constant(config.twi_plateau_mm, config.twi_height_mm, radius);
+    profile::fit_dip(&points, k, config.twi_profile_min_frames).map(|f| adjacent - f.height)
+}
+
+/// What the passes of a sequence fitted as one train of dips give.
+struct TrainEstimate {
+    /// The first frame of each pass that went into the fit.
+    passes: Vec<usize>,
+    period: f64,
+    depth_mm: f64,
+    depth_paper_mm: f64,
+    h_twi_px: f64,
+}
+
+/// Reasons a pass may have and still show its TWI's dip to the train fit:
+/// accepted, or refused only for where its frames caught the dip.
+fn shows_dip(p: &PassEstimate) -> bool {
+    matches!(
+        p.reason,
+        None | Some(SequenceReason::DipFloorUnseen | SequenceReason::PartialView)
+    ) && p.dp_px.is_some()
+        && !p.twi_flush
+}
+
+/// The sequence's depth from its passes fitted as one train of equal dips
+/// ([`profile::fit_train`]), where at least `twi_train_min_passes` passes
+/// show their dip ([`shows_dip`]): a wheel fast enough that each pass
+/// holds a frame or two at another phase of its TWI. The points are every
+/// read frame from each pass's first adjacent frame to its last (but for
+/// the frames of passes that show no dip: misreads), as the
+/// share of its adjacent level that it dips; the period's guess is the
+/// median step between consecutive passes' lowest frames, each step
+/// divided by the multiple of the shortest it is nearest to (a TWI whose
+/// pass was not found between them). With
+/// `method = "exact"` the ray angles are fitted the same way and the
+/// depth solves the grazing-ray geometry at the median adjacent angle.
+/// `None` where the fit is off, too few passes show a dip, or the fit
+/// gives no depth in `(0, max_depth_mm]`.
+fn train_estimate(
+    passes: &[PassEstimate],
+    dp: &[Option<f64>],
+    geometry: &Geometry,
+    config: &MeasureConfig,
+) -> Option<TrainEstimate> {
+    if config.twi_train_min_passes == 0 {
+        return None;
+    }
+    let shown: Vec<&PassEstimate> = passes.iter().filter(|p| shows_dip(p)).collect();
+    // The frames of passes that show no dip (misreads) are no points.
+    let unshown: Vec<usize> = passes
+        .iter()
+        .filter(|p| !shows_dip(p))
+        .flat_map(|p| p.frames.iter().copied())
+        .collect();
+    if shown.len() < config.twi_train_min_passes.max(2) {
+        return None;
+    }
+    let lowest = |p: &PassEstimate| {
+        p.frames
+            .iter()
+            .copied()
+            .filter(|&i| dp[i].is_some())
+            .min_by(|&a, &b| {
+                dp[a]
+                    .partial_cmp(&dp[b])
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+    };
+    let steps: Vec<f64> = shown
+        .windows(2)
+        .filter_map(|w| lowest(w[0]).zip(lowest(w[1])))
+        .map(|(a, b)| b as f64 - a as f64)
+        .filter(|&d| d > 0.0)
+        .collect();
+    // A TWI whose pass was not found doubles a step: each step as the
+    // multiple of the shortest that it is nearest to.
+    let shortest = steps.iter().copied().reduce(f64::min)?;
+    let guess = median(
+        &mut steps
+            .iter()
+            .map(|d| d / (d / shortest).round().max(1.0))
+            .collect::<Vec<_>>(),
+    )?;
+    let radius = twi_radius(geometry, config);
+    let k = profile::plateau_constant(config.twi_plateau_mm, config.twi_height_mm, radius);
+    let m = profile::period_constant(config.twi_count, config.twi_height_mm, radius);
+    // One fit of `values`, each frame as the share of its pass's adjacent
+    // level `level(pass)` that it dips; the fitted share and that level's
+    // median over the passes.
+    let fit = |values: &[Option<f64>], level: &dyn Fn(&PassEstimate) -> Option<f64>| {
+        let mut seen = vec![false; values.len()];
+        let mut points = Vec::new();
+        let mut levels = Vec::new();
+        for p in &shown {
+            let (Some(lo), Some(hi), Some(b)) = (
+                p.adjacent_frames.iter().min(),
+                p.adjacent_frames.iter().max(),
+                level(p),
+            ) else {
+                continue;
+            };
+            levels.push(b);
+            for i in *lo..=*hi {
+                if unshown.contains(&i) {
+                    continue;
+                }
+                if let (Some(v), Some(_), false) = (values[i], dp[i], seen[i]) {
+                    seen[i] = true;
+                    points.push((i as f64, 1.0 - v / b));
+                }
+            }
+        }
+        let f = profile::fit_train(&points, guess, k, m, 2 * config.twi_train_min_passes)?;
+        Some((f, median(&mut levels)?))
+    };
+    let (px, dp_level) = fit(dp, &|p: &PassEstimate| p.dp_px)?;
+    let paper = config.twi_height_mm / px.height;
+    let depth = match (config.method, geometry) {
+        (Method::Paper, _) | (_, Geometry::Pixels) => paper,
+        (
+            Method::Exact,
+            Geometry::Exact {
+                outer_radius_mm,
+                angles,
+            },
+        ) => {
+            let adjacent_angle = |p: &PassEstimate| {
+                let mut a: Vec<f64> = p
+                    .adjacent_frames
+                    .iter()
+                    .filter_map(|&i| angles[i])
+                    .collect();
+                median(&mut a)
+            };
+            let (ang, f) = fit(angles, &adjacent_angle)?;
+            let r = (*outer_radius_mm)?;
+            crate::exact::solve_iso(r, config.twi_height_mm, f, f * (1.0 - ang.height))?.depth_mm
+        }
+        (Method::Exact, Geometry::Missing) => return None,
+    };
+    (depth.is_finite() && depth > 0.0 && depth <= config.max_depth_mm && paper.is_finite()).then(
+        || TrainEstimate {
+            passes: shown.iter().map(|p| p.frames[0]).collect(),
+            period: px.period,
+            depth_mm: depth,
+            depth_paper_mm: paper,
+            h_twi_px: px.height * dp_level,
+        },
+    )
+}
+
+/// The TWI top's radius for the profile fits, mm: from the calibration's
+/// tire size (its outer radius less half a new tread's wear, the TWI's
+/// height on), else [`NOMINAL_TWI_RADIUS_MM`].
+fn twi_radius(geometry: &Geometry, config: &MeasureConfig) -> f64 {
+    match geometry {
+        Geometry::Exact {
+            outer_radius_mm: Some(r),
+            ..
+        } => r - (crate::exact::NEW_TREAD_MM - config.twi_height_mm) / 2.0,
+        _ => NOMINAL_TWI_RADIUS_MM,
+    }
+}
+
+/// The TWI top's radius assumed for the profile fit without a
+/// calibration, mm (a passenger tire's: 185/60 R14 to 225/50 R17 give
+/// 286–317 mm less the tread's wear; the fitted height depends on it
+/// only through the plateau's width in frames, as its square root).
+const NOMINAL_TWI_RADIUS_MM: f64 = 305.0;
+
 /// What a pass's depth is computed from.
 enum Geometry<'a> {
     /// The paper's Eq. (3) on dp in pixels.
@@ -756,7 +966,13 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
         pass.reason = Some(SequenceReason::TwiCutOff);
         return pass;
     };
-    let h = dp_adj - dp_min_px;
+    // The dip's frames, between the adjacent frames on each side, but for
+    // other passes' TWI frames (a misread frame beside the dip).
+    let dip: Vec<usize> = (from_before + 1..from_after)
+        .filter(|i| !is_twi[*i] || g.contains(i))
+        .collect();
+    let dp_top_px = fitted_top(&dip, dp, dp_adj, geometry, config).unwrap_or(dp_min_px);
+    let h = dp_adj - dp_top_px;
     pass.dp_px = Some(dp_adj);
     pass.h_twi_px = Some(h);
     let paper = config.twi_height_mm * dp_adj / h;
@@ -775,8 +991,19 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
                 .iter()
                 .filter_map(|&i| angles[i])
                 .collect();
-            let solution = median(&mut floor)
-                .zip(angles[lowest_at])
+            let floor = median(&mut floor);
+            let top = floor
+                .and_then(|f| {
+                    let read: Vec<Option<f64>> = angles
+                        .iter()
+                        .zip(dp)
+                        .map(|(a, d)| a.filter(|_| d.is_some()))
+                        .collect();
+                    fitted_top(&dip, &read, f, geometry, config)
+                })
+                .or(angles[lowest_at]);
+            let solution = floor
+                .zip(top)
                 .zip(*outer_radius_mm)
                 .and_then(|((f, w), r)| crate::exact::solve_iso(r, config.twi_height_mm, f, w));
             pass.camera_distance_mm = solution.map(|s| s.camera_distance_mm);
