@@ -410,7 +410,10 @@ mod tests {
             let m = period_constant(6, 1.6, 310.0);
             let f = fit_train(&pts, t * 1.1, k, m, 8).unwrap();
             prop_assert!((f.height - height).abs() < 5e-3 * height, "{f:?} for {height}, seen {seen}");
-            prop_assert!((f.period - t).abs() < 0.01 * t);
+            // Near a whole number of frames the phases hardly drift over
+            // the sequence and the period is free within that drift.
+            let drift = (t - t.round()).abs() * 48.0 / t;
+            prop_assert!(drift < 0.5 || (f.period - t).abs() < 0.01 * t, "{f:?} for {t}");
         }
     }
 }
