@@ -670,12 +670,14 @@ fn running_plateau(dp: impl IntoIterator<Item = f64>) -> Option<f64> {
 
 /// The TWI top's value (dp in px, or the exact method's ray angle) in a
 /// pass's dip from the fit of its profile over the dip's frames
-/// ([`profile::fit_dip`]), given the level `adjacent` beside the dip:
-/// `None` when the fit is off (`twi_profile_min_frames` 0), the dip holds
-/// fewer read frames or no profile fits.
+/// ([`profile::fit_dip`]), given the level `adjacent` beside the dip, on
+/// the frames whose dp is read (`dp`: off-track and thin-floor frames are
+/// not): `None` when the fit is off (`twi_profile_min_frames` 0), the dip
+/// holds fewer read frames or no profile fits.
 fn fitted_top(
     dip: &[usize],
     values: &[Option<f64>],
+    dp: &[Option<f64>],
     adjacent: f64,
     geometry: &Geometry,
     config: &MeasureConfig,
@@ -685,11 +687,17 @@ fn fitted_top(
     }
     let points: Vec<(f64, f64)> = dip
         .iter()
+        .filter(|&&i| dp[i].is_some())
         .filter_map(|&i| values[i].map(|v| (i as f64, adjacent - v)))
         .collect();
     let radius = twi_radius(geometry, config);
     let k = profile::plateau_constant(config.twi_plateau_mm, config.twi_height_mm, radius);
     profile::fit_dip(&points, k, config.twi_profile_min_frames).map(|f| adjacent - f.height)
+}
+
+/// The median of `values` at the positions `at` that hold one.
+fn median_at(at: &[usize], values: &[Option<f64>]) -> Option<f64> {
+    median(&mut at.iter().filter_map(|&i| values[i]).collect::<Vec<_>>())
 }
 
 /// What the passes of a sequence fitted as one train of dips give.
@@ -814,15 +822,9 @@ fn train_estimate(
                 angles,
             },
         ) => {
-            let adjacent_angle = |p: &PassEstimate| {
-                let mut a: Vec<f64> = p
-                    .adjacent_frames
-                    .iter()
-                    .filter_map(|&i| angles[i])
-                    .collect();
-                median(&mut a)
-            };
-            let (ang, f) = fit(angles, &adjacent_angle)?;
+            let (ang, f) = fit(angles, &|p: &PassEstimate| {
+                median_at(&p.adjacent_frames, angles)
+            })?;
             let r = (*outer_radius_mm)?;
             crate::exact::solve_iso(r, config.twi_height_mm, f, f * (1.0 - ang.height))?.depth_mm
         }
@@ -971,7 +973,7 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
     let dip: Vec<usize> = (from_before + 1..from_after)
         .filter(|i| !is_twi[*i] || g.contains(i))
         .collect();
-    let dp_top_px = fitted_top(&dip, dp, dp_adj, geometry, config).unwrap_or(dp_min_px);
+    let dp_top_px = fitted_top(&dip, dp, dp, dp_adj, geometry, config).unwrap_or(dp_min_px);
     let h = dp_adj - dp_top_px;
     pass.dp_px = Some(dp_adj);
     pass.h_twi_px = Some(h);
@@ -986,21 +988,9 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
                 angles,
             },
         ) => {
-            let mut floor: Vec<f64> = pass
-                .adjacent_frames
-                .iter()
-                .filter_map(|&i| angles[i])
-                .collect();
-            let floor = median(&mut floor);
+            let floor = median_at(&pass.adjacent_frames, angles);
             let top = floor
-                .and_then(|f| {
-                    let read: Vec<Option<f64>> = angles
-                        .iter()
-                        .zip(dp)
-                        .map(|(a, d)| a.filter(|_| d.is_some()))
-                        .collect();
-                    fitted_top(&dip, &read, f, geometry, config)
-                })
+                .and_then(|f| fitted_top(&dip, angles, dp, f, geometry, config))
                 .or(angles[lowest_at]);
             let solution = floor
                 .zip(top)
