@@ -272,6 +272,34 @@ fn noise_inside_a_real_dip_does_not_split_it() {
     assert_eq!(est.passes[0].dp_min_px, 31.7, "{est:?}");
 }
 
+#[test]
+fn a_dip_wider_than_the_baseline_window_is_one_pass() {
+    // The rendered speed sweep's 0.3 km/h sequences: a TWI dips over 25
+    // frames and the frames beside it are off the track (unread), so
+    // inside the dip the neighbours' median is the dip's own level, and
+    // 0.7 px of noise at its floor is most of the way back to it.
+    let mut dps = vec![32.7; 60];
+    let raise = [
+        0.2, 1.8, 3.2, 4.4, 5.4, 6.3, 7.0, 7.6, 8.1, 8.4, 8.5, 8.5, 8.5, 8.5, 8.5, 8.4, 8.1, 7.7,
+        7.2, 6.5, 5.8, 4.9, 4.0, 2.9, 1.8, 0.5,
+    ];
+    for (k, r) in raise.iter().enumerate() {
+        dps[18 + k] -= r;
+    }
+    dps[31] += 0.7;
+    let mut frames = fake(&dps);
+    for i in (10..18).chain(44..52) {
+        frames[i].dp_px = None;
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert!(est.passes[0].accepted, "{est:?}");
+    assert!(
+        (est.passes[0].dp_min_px - (32.7 - 8.5)).abs() < 1e-9,
+        "{est:?}"
+    );
+}
+
 /// The rendered sun sweep's sequence 10: the frames at the dip's floor
 /// (15–20) read another notch or none; the two ramp frames left (14, 21)
 /// are each a one-frame "pass" 9–11 mm deep.
@@ -1028,9 +1056,10 @@ fn a_dip_wider_than_the_window_is_found_against_the_plateau() {
 
 /// The TWI dip profile of `sequence::profile` at `x` frames from its
 /// centre: a wheel moving `v` mm a frame past a 7 mm plateau whose top
-/// lies on a 305 mm radius, 1.6 mm high.
+/// lies on a 296 mm radius (the one assumed without a calibration), 1.6 mm
+/// high.
 fn profile_at(x: f64, v: f64) -> f64 {
-    let a = v * v / (2.0 * 305.0 * 1.6);
+    let a = v * v / (2.0 * 296.0 * 1.6);
     let w = 3.5 / v;
     let u = (x.abs() - w).max(0.0);
     (1.0 - a * u * u).max(0.0)
@@ -1066,12 +1095,12 @@ fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
 
 #[test]
 fn passes_caught_at_other_phases_are_read_as_one_train() {
-    // About 5 km/h: six TWIs about a 305 mm radius, one every 7.25 frames
+    // About 5 km/h: six TWIs about a 296 mm radius, one every 7.25 frames
     // (44 mm a frame), each dip a frame or two wide, no frame on a
     // plateau. One by one the passes that caught the dip nearest its top
     // read it; as one train every pass reads it, to 0.01 mm.
     let t = 7.25;
-    let v = std::f64::consts::TAU * 305.0 / 6.0 / t;
+    let v = std::f64::consts::TAU * 296.0 / 6.0 / t;
     let dps: Vec<f64> = (0..48)
         .map(|i| {
             let u = (f64::from(i) - 2.6) / t;

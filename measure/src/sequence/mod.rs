@@ -363,9 +363,15 @@ pub fn measure_sequence_with(
             _ => groups.push(vec![i]),
         }
     }
+    // The undipped level a recovery is measured against: the baseline, or
+    // the plateau where a wide dip has lowered its own baseline.
+    let level: Vec<Option<f64>> = baseline
+        .iter()
+        .map(|b| [*b, plateau].into_iter().flatten().reduce(f64::max))
+        .collect();
     let mut passes: Vec<Vec<usize>> = Vec::new();
     for g in groups {
-        split_at_recoveries(g, &dp, &baseline, config, &mut passes);
+        split_at_recoveries(g, &dp, &level, config, &mut passes);
     }
     // The track's dp: over every usable frame, and its plateau.
     let mut track: Vec<f64> = dp.iter().flatten().copied().collect();
@@ -513,7 +519,7 @@ fn thin_floor(frames: &[FrameMeasurement], dp: &[Option<f64>], frac: f64) -> Vec
 /// where dp recovers between two dips: at the frame `k` inside the group
 /// whose dp rises furthest above the shallower of the lowest dp before it
 /// and the lowest dp after it — by more than `twi_split_rise_frac` of that
-/// shallower dip's height below `k`'s baseline — the frames before `k`
+/// shallower dip's height below `k`'s undipped `level` — the frames before `k`
 /// form one pass, `k` and the frames after it another (each split again).
 /// A real TWI ramps down, plateaus and ramps up once; a misread frame or
 /// two beside it (another notch, a shadow edge read as the floor) are a
@@ -523,7 +529,7 @@ fn thin_floor(frames: &[FrameMeasurement], dp: &[Option<f64>], frac: f64) -> Vec
 fn split_at_recoveries(
     g: Vec<usize>,
     dp: &[Option<f64>],
-    baseline: &[Option<f64>],
+    level: &[Option<f64>],
     config: &MeasureConfig,
     out: &mut Vec<Vec<usize>>,
 ) {
@@ -533,7 +539,7 @@ fn split_at_recoveries(
     };
     let mut best: Option<(usize, f64)> = None;
     for k in first + 1..=last {
-        let (Some(d), Some(base)) = (dp[k], baseline[k]) else {
+        let (Some(d), Some(base)) = (dp[k], level[k]) else {
             continue;
         };
         let before = lowest(&mut g.iter().filter(|&&i| i < k));
@@ -552,7 +558,7 @@ fn split_at_recoveries(
             let (left, right): (Vec<usize>, Vec<usize>) = g.into_iter().partition(|&i| i < k);
             for part in [left, right] {
                 if !part.is_empty() {
-                    split_at_recoveries(part, dp, baseline, config, out);
+                    split_at_recoveries(part, dp, level, config, out);
                 }
             }
         }
@@ -779,6 +785,9 @@ fn train_estimate(
             .map(|d| d / (d / shortest).round().max(1.0))
             .collect::<Vec<_>>(),
     )?;
+    if !steps_fit_period(&steps, guess) {
+        return None;
+    }
     let radius = twi_radius(geometry, config);
     let k = profile::plateau_constant(config.twi_plateau_mm, config.twi_height_mm, radius);
     let m = profile::period_constant(config.twi_count, config.twi_height_mm, radius);
@@ -841,24 +850,44 @@ fn train_estimate(
     )
 }
 
+/// The most TWI spacings one step between a train's passes may span, and
+/// how far (a share of the period) a step may lie from its multiple. A
+/// wheel's speed drifts by several per cent from one TWI to the next, so
+/// the phase of a pass many spacings away is unknown, and a pass that is
+/// no TWI (mud in the groove for a frame, a misread) shows as a step that
+/// is no multiple of the others.
+const MAX_TRAIN_STEP_SPACINGS: f64 = 2.0;
+const MAX_TRAIN_STEP_DRIFT: f64 = 0.15;
+
+/// Whether every step between a train's passes, frames, is one or two
+/// periods `period` within [`MAX_TRAIN_STEP_DRIFT`] of a period.
+fn steps_fit_period(steps: &[f64], period: f64) -> bool {
+    steps.iter().all(|&d| {
+        let n = (d / period).round();
+        (1.0..=MAX_TRAIN_STEP_SPACINGS).contains(&n)
+            && (d - n * period).abs() <= MAX_TRAIN_STEP_DRIFT * period
+    })
+}
+
 /// The TWI top's radius for the profile fits, mm: from the calibration's
-/// tire size (its outer radius less half a new tread's wear, the TWI's
-/// height on), else [`NOMINAL_TWI_RADIUS_MM`].
+/// tire size (its outer radius less a new tread's depth, the TWI's height
+/// on: the groove floor does not wear), else [`NOMINAL_TWI_RADIUS_MM`].
 fn twi_radius(geometry: &Geometry, config: &MeasureConfig) -> f64 {
     match geometry {
         Geometry::Exact {
             outer_radius_mm: Some(r),
             ..
-        } => r - (crate::exact::NEW_TREAD_MM - config.twi_height_mm) / 2.0,
+        } => r - (crate::exact::NEW_TREAD_MM - config.twi_height_mm),
         _ => NOMINAL_TWI_RADIUS_MM,
     }
 }
 
 /// The TWI top's radius assumed for the profile fit without a
 /// calibration, mm (a passenger tire's: 185/60 R14 to 225/50 R17 give
-/// 286–317 mm less the tread's wear; the fitted height depends on it
-/// only through the plateau's width in frames, as its square root).
-const NOMINAL_TWI_RADIUS_MM: f64 = 305.0;
+/// outer radii of 286–317 mm, the TWI top 6.4 mm under them; the fitted
+/// height depends on it only through the plateau's width in frames, as
+/// its square root).
+const NOMINAL_TWI_RADIUS_MM: f64 = 296.0;
 
 /// What a pass's depth is computed from.
 enum Geometry<'a> {

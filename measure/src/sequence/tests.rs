@@ -209,3 +209,16 @@ proptest! {
         prop_assert_eq!(thin_floor(&frames, &dp, frac), want);
     }
 }
+
+#[test]
+fn a_train_takes_steps_of_one_or_two_spacings_near_a_period() {
+    // A missed TWI doubles a step; 6 % speed drift moves one.
+    assert!(steps_fit_period(&[9.0, 18.4, 8.6], 9.0));
+    // Mud in the groove for one frame, 3 frames after a TWI: the TWI
+    // 14.5 frames on is no one or two periods of 3.
+    assert!(!steps_fit_period(&[3.0, 14.5], 3.0));
+    // Three spacings: the phase of that pass is unknown.
+    assert!(!steps_fit_period(&[9.0, 27.0], 9.0));
+    // Half a period off.
+    assert!(!steps_fit_period(&[9.0, 13.5], 9.0));
+}
