@@ -70,7 +70,11 @@ pub struct FrameMeasurement {
     /// Other grooves the frame holds (other notches, the other road side,
     /// the other traced path), in the order tried, at most
     /// [`MAX_ALTERNATIVES`]: the sequence may take one of them where the
-    /// groove measured lies off the sequence's track.
+    /// groove measured lies off the sequence's track. A frame whose first
+    /// outline holds no groove (`no_groove`, `groove_cut_off`) keeps the
+    /// grooves of the finer second outline here where they are too wide
+    /// to be its reading, and the sequence reads it from the one on its
+    /// track.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub alternatives: Vec<GrooveAlternative>,
     /// Curves kept after linking and short-curve removal; `None` with
@@ -256,6 +260,9 @@ impl Measurer {
         };
         let params = config.groove_params(image.height());
         let outline = config.outline_params(image.height());
+        // The finer pass's grooves where the first found none (`choose_pass`):
+        // the frame's alternatives, not its reading.
+        let mut fine_found: Vec<Groove> = Vec::new();
         let located = match config.outline {
             OutlineMode::Curves => {
                 let curves = link(
@@ -294,36 +301,37 @@ impl Measurer {
                 let first = traced(params, outline, &mut self.outline);
                 // No groove, or one narrower than the boxes, which cannot
                 // resolve it (a notch the path cut short at the tread's
-                // level): traced again with finer boxes. Their groove is
-                // the reading where it is narrow too (under two boxes'
-                // width): a groove wide enough for the first boxes that
-                // they did not find lies among stones or shadows that the
-                // finer boxes follow more readily. Where the finer groove
-                // is read, the frame keeps both outlines for reading at
-                // the track, the finer first; else the first alone.
+                // level): traced again with finer boxes (`choose_pass`).
                 let box_cols = (2 * outline.half_width_px + 1) as f64;
-                let narrow = |r: &Result<Vec<Groove>, GrooveFailure>, cols: f64| {
-                    r.as_ref()
-                        .is_ok_and(|g| g.first().is_some_and(|g| g.width_px < cols))
-                };
                 let unresolved = first.is_err() || narrow(&first, box_cols);
                 match config.outline_fine_params(image.height()) {
                     Some(fine) if unresolved => {
                         let coarse = std::mem::take(&mut self.outline.outline);
                         let fine_params = config.fine_groove_params(image.height());
                         let second = traced(fine_params, fine, &mut self.outline);
-                        if narrow(&second, 2.0 * box_cols) {
-                            self.outline.outline.join(coarse);
-                            second
-                        } else {
-                            self.outline.outline = coarse;
-                            first
+                        match choose_pass(&first, &second, box_cols) {
+                            PassChoice::Fine => {
+                                self.outline.outline.join(coarse);
+                                second
+                            }
+                            PassChoice::First => {
+                                self.outline.outline = coarse;
+                                first
+                            }
+                            PassChoice::FirstWithFineAlternatives => {
+                                let fine_outline =
+                                    std::mem::replace(&mut self.outline.outline, coarse);
+                                self.outline.outline.join(fine_outline);
+                                fine_found = second.unwrap_or_default();
+                                first
+                            }
                         }
                     }
                     _ => first,
                 }
             }
         };
+        let fine = fine_found.iter().map(GrooveAlternative::from);
         match located {
             Ok(grooves) => {
                 let mut read = grooves.iter().map(GrooveAlternative::from);
@@ -332,8 +340,12 @@ impl Measurer {
                 }
                 m.alternatives = read.take(MAX_ALTERNATIVES).collect();
             }
-            Err(GrooveFailure::CutOff) => m.reason = Some(FrameReason::GrooveCutOff),
+            Err(GrooveFailure::CutOff) => {
+                m.alternatives = fine.take(MAX_ALTERNATIVES).collect();
+                m.reason = Some(FrameReason::GrooveCutOff)
+            }
             Err(GrooveFailure::NotFound) => {
+                m.alternatives = fine.take(MAX_ALTERNATIVES).collect();
                 m.reason = Some(if in_range {
                     FrameReason::NoGroove
                 } else {
@@ -342,6 +354,51 @@ impl Measurer {
             }
         }
         m
+    }
+}
+
+/// Whether a groove search found a groove, the first narrower than
+/// `cols` columns.
+fn narrow(r: &Result<Vec<Groove>, GrooveFailure>, cols: f64) -> bool {
+    r.as_ref()
+        .is_ok_and(|g| g.first().is_some_and(|g| g.width_px < cols))
+}
+
+/// What a frame takes from its second, finer traced pass ([`choose_pass`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PassChoice {
+    /// The finer pass's grooves (its first the reading); both outlines
+    /// kept for the reading at the track, the finer first.
+    Fine,
+    /// The first pass's grooves and outline alone.
+    First,
+    /// The first pass's outcome (no groove), the finer pass's grooves as
+    /// alternatives only and its outline after the first's.
+    FirstWithFineAlternatives,
+}
+
+/// How a frame whose first pass (`first`, boxes `box_cols` wide) found
+/// no groove or one narrower than the boxes combines it with the finer
+/// pass (`second`). The finer groove is the reading where it is narrow
+/// too (under two boxes' width): a groove wide enough for the first
+/// boxes that they did not find lies among stones or shadows that the
+/// finer boxes follow more readily. Where the first pass found no groove
+/// at all, the finer pass's wider grooves are kept as alternatives: the
+/// sequence takes one where it lies on the groove's track (the groove
+/// where the neighbouring frames read it; under the wheel arch the first
+/// boxes cross an open groove whose floor has little contrast in a good
+/// part of the frames). Beside a first reading they are dropped.
+fn choose_pass(
+    first: &Result<Vec<Groove>, GrooveFailure>,
+    second: &Result<Vec<Groove>, GrooveFailure>,
+    box_cols: f64,
+) -> PassChoice {
+    if narrow(second, 2.0 * box_cols) {
+        PassChoice::Fine
+    } else if first.is_err() && second.as_ref().is_ok_and(|g| !g.is_empty()) {
+        PassChoice::FirstWithFineAlternatives
+    } else {
+        PassChoice::First
     }
 }
 
@@ -358,4 +415,54 @@ impl Measurer {
 /// Measures one frame (allocating fresh buffers; use [`Measurer`] in loops).
 pub fn measure_frame(image: &GrayImage, config: &MeasureConfig) -> FrameMeasurement {
     Measurer::new().measure(image, config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A groove `width_px` wide at `center_x_px`.
+    fn groove(center_x_px: f64, width_px: f64) -> Groove {
+        let line = |a: f64| Line {
+            a,
+            b: 0.0,
+            x0: 0.0,
+            x1: 1.0,
+            points: 10,
+            rms_px: 0.1,
+        };
+        Groove {
+            tread_line: line(100.0),
+            floor_line: line(140.0),
+            center_x_px,
+            width_px,
+            dp_px: 40.0,
+            road_side: RoadSide::Top,
+        }
+    }
+
+    /// The finer pass's groove is the reading where narrow; where the
+    /// first pass found none, its wider grooves are alternatives only;
+    /// beside a first reading (or without a finer groove) the first pass
+    /// stands alone.
+    #[test]
+    fn the_finer_pass_reads_narrow_grooves_and_offers_wider_ones_where_the_first_found_none() {
+        let boxes = 17.0;
+        let wide = Ok(vec![groove(500.0, 80.0)]);
+        let thin = Ok(vec![groove(500.0, 20.0)]);
+        for none in [Err(GrooveFailure::NotFound), Err(GrooveFailure::CutOff)] {
+            assert_eq!(choose_pass(&none, &thin, boxes), PassChoice::Fine);
+            assert_eq!(
+                choose_pass(&none, &wide, boxes),
+                PassChoice::FirstWithFineAlternatives
+            );
+            assert_eq!(
+                choose_pass(&none, &Err(GrooveFailure::NotFound), boxes),
+                PassChoice::First
+            );
+        }
+        let narrow_first = Ok(vec![groove(300.0, 10.0)]);
+        assert_eq!(choose_pass(&narrow_first, &thin, boxes), PassChoice::Fine);
+        assert_eq!(choose_pass(&narrow_first, &wide, boxes), PassChoice::First);
+    }
 }

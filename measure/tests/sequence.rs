@@ -97,6 +97,18 @@ fn fake(dps: &[f64]) -> Vec<tireeye_measure::FrameMeasurement> {
         .collect()
 }
 
+/// A valid frame's groove reading as an alternative.
+fn reading_of(f: &FrameMeasurement) -> tireeye_measure::GrooveAlternative {
+    tireeye_measure::GrooveAlternative {
+        dp_px: f.dp_px.unwrap(),
+        groove_center_x_px: f.groove_center_x_px.unwrap(),
+        groove_width_px: f.groove_width_px.unwrap(),
+        road_side: f.road_side.unwrap(),
+        tread_line: f.tread_line.unwrap(),
+        floor_line: f.floor_line.unwrap(),
+    }
+}
+
 #[test]
 fn dip_that_does_not_recover_is_rejected() {
     let est = measure_sequence(
@@ -522,21 +534,14 @@ fn a_floor_reached_beside_unread_frames_counts() {
 /// edges that move with the light, as on setup III) and holds the groove
 /// as an alternative.
 fn groove_mostly_an_alternative() -> Vec<tireeye_measure::FrameMeasurement> {
-    use tireeye_measure::{GrooveAlternative, RoadSide};
+    use tireeye_measure::RoadSide;
     let mut dps = vec![60.0; 40];
     for d in &mut dps[18..23] {
         *d = 45.0;
     }
     let mut frames = fake(&dps);
     for (i, f) in frames.iter_mut().enumerate() {
-        let groove = GrooveAlternative {
-            dp_px: f.dp_px.unwrap(),
-            groove_center_x_px: f.groove_center_x_px.unwrap(),
-            groove_width_px: f.groove_width_px.unwrap(),
-            road_side: f.road_side.unwrap(),
-            tread_line: f.tread_line.unwrap(),
-            floor_line: f.floor_line.unwrap(),
-        };
+        let groove = reading_of(f);
         if i % 3 != 0 {
             f.dp_px = Some(12.0);
             f.groove_center_x_px = Some(groove.groove_center_x_px + 200.0 + 90.0 * (i % 5) as f64);
@@ -574,6 +579,64 @@ fn the_track_is_found_among_the_alternatives() {
     let est = measure_sequence(&frames, &first_only);
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
+}
+
+/// A frame whose first outline held no groove (`no_groove`), holding
+/// the groove only among its alternatives (the finer outline's groove,
+/// too wide to be its reading), is read from it on the track: the TWI
+/// dip's floor frames are such frames, and without them the dip's floor
+/// goes unseen.
+#[test]
+fn frames_that_measured_no_groove_are_read_from_an_alternative_on_the_track() {
+    use tireeye_measure::{FrameReason, select_track};
+    let mut dps = vec![60.0; 40];
+    for d in &mut dps[18..23] {
+        *d = 45.0;
+    }
+    let mut frames = fake(&dps);
+    let unread = [19, 20, 21];
+    for &i in &unread {
+        let f = &mut frames[i];
+        let groove = reading_of(f);
+        f.valid = false;
+        f.reason = Some(FrameReason::NoGroove);
+        f.dp_px = None;
+        f.groove_center_x_px = None;
+        f.groove_width_px = None;
+        f.road_side = None;
+        f.tread_line = None;
+        f.floor_line = None;
+        f.alternatives = vec![groove];
+    }
+    let (selected, switched) = select_track(&frames, &MeasureConfig::default());
+    assert_eq!(switched, unread);
+    for &i in &unread {
+        assert!(selected[i].valid && selected[i].reason.is_none());
+        assert_eq!(selected[i].dp_px, Some(45.0));
+        assert!(selected[i].alternatives.is_empty());
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::default());
+    assert_eq!(est.switched_frames, unread, "{est:?}");
+    assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
+    assert_eq!(est.passes[0].frames.len(), 5, "{est:?}");
+    // Off the track, such an alternative stays unread.
+    let mut off = frames.clone();
+    for &i in &unread {
+        off[i].alternatives[0].groove_center_x_px += 300.0;
+    }
+    let (selected, switched) = select_track(&off, &MeasureConfig::default());
+    assert!(switched.is_empty());
+    assert!(unread.iter().all(|&i| !selected[i].valid));
+    // On the track but with its tread 20 px (a third of dp) from where
+    // the frames around read the tread (another boundary traced as the
+    // rib), too.
+    let mut stray = frames.clone();
+    for &i in &unread {
+        stray[i].alternatives[0].tread_line.a += 20.0;
+    }
+    let (selected, switched) = select_track(&stray, &MeasureConfig::default());
+    assert!(switched.is_empty(), "{switched:?}");
+    assert!(unread.iter().all(|&i| !selected[i].valid));
 }
 
 #[test]

@@ -33,21 +33,38 @@ impl Track {
 /// A groove as the track sees it: (road side, centre, width), pixels.
 type Candidate = (RoadSide, f64, f64);
 
-/// A frame's grooves (road side, centre, width): the measured one first,
-/// then the alternatives.
-fn candidates(f: &FrameMeasurement) -> Vec<Candidate> {
-    match f.reading() {
-        Some(read) => std::iter::once(&read)
+/// A frame's grooves (road side, centre, width): the measured one first
+/// (`measured`), then the alternatives; a frame that measured none may
+/// still hold alternatives (the finer outline's grooves where they are
+/// not its reading).
+struct FrameCandidates {
+    measured: bool,
+    list: Vec<Candidate>,
+}
+
+impl FrameCandidates {
+    /// The groove the frame measured first, if any.
+    fn first(&self) -> Option<&Candidate> {
+        self.list.first().filter(|_| self.measured)
+    }
+}
+
+/// [`FrameCandidates`] of a frame.
+fn candidates(f: &FrameMeasurement) -> FrameCandidates {
+    let read = f.reading();
+    FrameCandidates {
+        measured: read.is_some(),
+        list: read
+            .iter()
             .chain(&f.alternatives)
             .map(|a| (a.road_side, a.groove_center_x_px, a.groove_width_px))
             .collect(),
-        None => Vec::new(),
     }
 }
 
 /// The sequence's track from every frame's grooves ([`candidates`]), as
 /// [`select_track`] describes; `None` when no frame holds a groove.
-fn find_track(all: &[Vec<Candidate>], config: &MeasureConfig) -> Option<Track> {
+fn find_track(all: &[FrameCandidates], config: &MeasureConfig) -> Option<Track> {
     // Near a seed (road side, centre, width): on its side, the centres
     // within `max_groove_shift_frac` of the narrower of the two widths (a
     // wide notch — a shoulder's — does not gather the grooves beside it).
@@ -59,10 +76,10 @@ fn find_track(all: &[Vec<Candidate>], config: &MeasureConfig) -> Option<Track> {
     // candidate near it, frames measuring one near it first).
     let mut seeds: Vec<((usize, usize), Candidate)> = Vec::new();
     for cands in all {
-        for &seed in cands {
+        for &seed in &cands.list {
             let support = all.iter().fold((0, 0), |(any, first), cs| {
                 (
-                    any + usize::from(cs.iter().any(|a| near(a, seed))),
+                    any + usize::from(cs.list.iter().any(|a| near(a, seed))),
                     first + usize::from(cs.first().is_some_and(|a| near(a, seed))),
                 )
             });
@@ -73,7 +90,7 @@ fn find_track(all: &[Vec<Candidate>], config: &MeasureConfig) -> Option<Track> {
     // measured frames (a static notch — the wheel arch, the car body —
     // that every frame holds must not outvote a groove measured first
     // and missed in a few frames); else the track most frames hold.
-    let measured = all.iter().filter(|cs| !cs.is_empty()).count();
+    let measured = all.iter().filter(|cs| cs.measured).count();
     let by_first = seeds
         .iter()
         .max_by_key(|s| (s.0.1, s.0.0))
@@ -83,7 +100,7 @@ fn find_track(all: &[Vec<Candidate>], config: &MeasureConfig) -> Option<Track> {
     // The track: median centre and width of the candidates near the seed.
     let near_seed: Vec<(f64, f64)> = all
         .iter()
-        .flatten()
+        .flat_map(|cs| &cs.list)
         .filter(|a| near(a, seed))
         .map(|a| (a.1, a.2))
         .collect();
@@ -116,35 +133,17 @@ pub fn read_on_track(
     outlines: &[FrameOutline],
     config: &MeasureConfig,
 ) -> Vec<usize> {
-    let all: Vec<Vec<Candidate>> = frames.iter().map(candidates).collect();
+    let all: Vec<FrameCandidates> = frames.iter().map(candidates).collect();
     let Some(track) = find_track(&all, config) else {
         return Vec::new();
     };
-    let n = frames.len();
     let on_track: Vec<bool> = all
         .iter()
         .map(|cs| cs.first().is_some_and(|a| track.holds(a, config)))
         .collect();
-    let mut dps: Vec<f64> = (0..n)
-        .filter(|&i| on_track[i])
-        .filter_map(|i| frames[i].dp_px)
-        .collect();
-    let Some(track_dp) = median(&mut dps) else {
+    let Some((tread_rows, tol)) = tread_rows(frames, &on_track, &track, config) else {
         return Vec::new();
     };
-    // The tread's row at the track's centre in the frames within
-    // `twi_baseline_half_window` that read the groove on the track.
-    let hw = config.twi_baseline_half_window;
-    let tread_rows: Vec<Option<f64>> = (0..n)
-        .map(|i| {
-            let mut rows: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
-                .filter(|&j| on_track[j])
-                .filter_map(|j| frames[j].tread_line.map(|l| l.y_at(track.center_x_px)))
-                .collect();
-            median(&mut rows)
-        })
-        .collect();
-    let tol = config.track_read_max_tread_shift_frac * track_dp;
     let mut read = Vec::new();
     for (i, (f, outline)) in frames.iter_mut().zip(outlines).enumerate() {
         if on_track[i] || outline.paths.is_empty() {
@@ -174,12 +173,45 @@ pub fn read_on_track(
     read
 }
 
+/// Per frame the tread's row at the track's centre, the median over the
+/// frames within `twi_baseline_half_window` that read the groove on the
+/// track (`on_track`), and how far a reading's tread may lie from it:
+/// `track_read_max_tread_shift_frac` × the track's median dp. `None`
+/// when no frame reads dp on the track.
+fn tread_rows(
+    frames: &[FrameMeasurement],
+    on_track: &[bool],
+    track: &Track,
+    config: &MeasureConfig,
+) -> Option<(Vec<Option<f64>>, f64)> {
+    let n = frames.len();
+    let mut dps: Vec<f64> = (0..n)
+        .filter(|&i| on_track[i])
+        .filter_map(|i| frames[i].dp_px)
+        .collect();
+    let track_dp = median(&mut dps)?;
+    let hw = config.twi_baseline_half_window;
+    let rows = (0..n)
+        .map(|i| {
+            let mut rows: Vec<f64> = (i.saturating_sub(hw)..(i + hw + 1).min(n))
+                .filter(|&j| on_track[j])
+                .filter_map(|j| frames[j].tread_line.map(|l| l.y_at(track.center_x_px)))
+                .collect();
+            median(&mut rows)
+        })
+        .collect();
+    Some((rows, config.track_read_max_tread_shift_frac * track_dp))
+}
+
 /// The sequence's groove track and, per frame, the reading on it: the
-/// frames (in time order) with each valid frame whose groove lies off the
-/// track but which holds an alternative on it
-/// ([`FrameMeasurement::alternatives`]) switched to that alternative (the
-/// groove measured first becomes an alternative), and the positions of
-/// the switched frames. The track is a (road side, groove centre): the
+/// frames (in time order) with each frame whose groove lies off the
+/// track, or which measured none, but which holds an alternative on it
+/// ([`FrameMeasurement::alternatives`]; one that measured none only where
+/// the alternative's tread lies within `track_read_max_tread_shift_frac`
+/// × the track's dp of the tread row of the frames around it, as
+/// [`read_on_track`] reads) switched to that alternative (the
+/// groove measured first, if any, becomes an alternative), and the
+/// positions of the switched frames. The track is a (road side, groove centre): the
 /// one most frames measure first where that is more than half the
 /// measured frames, else the one most frames hold a groove at, measured
 /// or alternative (ties to the one more frames measure first); a groove
@@ -201,19 +233,34 @@ pub fn select_track(
     if !config.track_from_alternatives {
         return (out, Vec::new());
     }
-    let all: Vec<Vec<Candidate>> = frames.iter().map(candidates).collect();
+    let all: Vec<FrameCandidates> = frames.iter().map(candidates).collect();
     let Some(track) = find_track(&all, config) else {
         return (out, Vec::new());
     };
     let centre = track.center_x_px;
     let on_track = |a: &Candidate| track.holds(a, config);
+    // A frame that measured no groove takes an alternative only where its
+    // tread lies where the frames around it read the tread (as
+    // `read_on_track` reads one): nothing else vouches for its depth.
+    let first_on_track: Vec<bool> = all
+        .iter()
+        .map(|fc| fc.first().is_some_and(on_track))
+        .collect();
+    let rows = tread_rows(frames, &first_on_track, &track, config);
+    let tread_fits = |i: usize, alt: &GrooveAlternative| {
+        rows.as_ref().is_some_and(|(rows, tol)| {
+            rows[i].is_some_and(|r| (alt.tread_line.y_at(centre) - r).abs() <= *tol)
+        })
+    };
     let mut switched = Vec::new();
-    for (i, cands) in all.iter().enumerate() {
-        if cands.is_empty() || on_track(&cands[0]) {
+    for (i, fc) in all.iter().enumerate() {
+        let cands = &fc.list;
+        if cands.is_empty() || fc.first().is_some_and(on_track) {
             continue;
         }
         // The alternative on the track nearest its centre.
-        let Some(k) = (1..cands.len())
+        let start = usize::from(fc.measured);
+        let Some(k) = (start..cands.len())
             .filter(|&k| on_track(&cands[k]))
             .min_by(|&a, &b| {
                 (cands[a].1 - centre)
@@ -224,11 +271,13 @@ pub fn select_track(
             continue;
         };
         let f = &mut out[i];
-        let Some(measured) = f.reading() else {
-            continue;
+        // The alternative becomes the reading, the reading (if any) an
+        // alternative.
+        let alt = match f.reading() {
+            Some(measured) => std::mem::replace(&mut f.alternatives[k - 1], measured),
+            None if tread_fits(i, &f.alternatives[k]) => f.alternatives.remove(k),
+            None => continue,
         };
-        // The alternative becomes the reading, the reading an alternative.
-        let alt = std::mem::replace(&mut f.alternatives[k - 1], measured);
         f.set_reading(alt);
         switched.push(i);
     }
