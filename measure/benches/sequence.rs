@@ -17,14 +17,6 @@ use tireeye_measure::{FrameMeasurement, MeasureConfig, measure_frame, measure_se
 #[allow(unused_imports)]
 mod synth;
 
-/// The dip of a 1.6 mm TWI with a 7 mm plateau on a 296 mm radius, as a
-/// share of its height, `x` frames from its centre at `v` mm a frame.
-fn profile_at(x: f64, v: f64) -> f64 {
-    let a = v * v / (2.0 * 296.0 * 1.6);
-    let u = (x.abs() - 3.5 / v).max(0.0);
-    (1.0 - a * u * u).max(0.0)
-}
-
 /// 48 frames of a 40 px groove whose TWIs (10 px) pass every `period`
 /// frames at `v` mm a frame, one centred at frame `at`.
 fn frames(base: &FrameMeasurement, period: f64, v: f64, at: f64) -> Vec<FrameMeasurement> {
@@ -33,7 +25,9 @@ fn frames(base: &FrameMeasurement, period: f64, v: f64, at: f64) -> Vec<FrameMea
             let u = (f64::from(i) - at) / period;
             let noise = if i % 2 == 0 { 0.3 } else { -0.3 };
             FrameMeasurement {
-                dp_px: Some(40.0 - 10.0 * profile_at((u - u.round()) * period, v) + noise),
+                dp_px: Some(
+                    40.0 - 10.0 * synth::twi_dip_share((u - u.round()) * period, v) + noise,
+                ),
                 ..base.clone()
             }
         })

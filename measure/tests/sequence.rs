@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)] // reason: test/bench code, a panic is a failed check
 
 mod common;
-use common::synth::Scene;
+use common::synth::{Scene, twi_dip_share};
 use tireeye_measure::{
     FrameMeasurement, MeasureConfig, SequenceReason, measure_frame, measure_sequence,
 };
@@ -1117,17 +1117,6 @@ fn a_dip_wider_than_the_window_is_found_against_the_plateau() {
     assert!(est.twi_frames.contains(&35), "{est:?}");
 }
 
-/// The TWI dip profile of `sequence::profile` at `x` frames from its
-/// centre: a wheel moving `v` mm a frame past a 7 mm plateau whose top
-/// lies on a 296 mm radius (the one assumed without a calibration), 1.6 mm
-/// high.
-fn profile_at(x: f64, v: f64) -> f64 {
-    let a = v * v / (2.0 * 296.0 * 1.6);
-    let w = 3.5 / v;
-    let u = (x.abs() - w).max(0.0);
-    (1.0 - a * u * u).max(0.0)
-}
-
 #[test]
 fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
     // 40 px of dp, a 10 px dip (1.6 · 40 / 10 = 6.4 mm) at 3 mm a frame,
@@ -1135,7 +1124,7 @@ fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
     // 0.4 px too deep, the profile over the dip's frames not.
     let dps: Vec<f64> = (0..48)
         .map(|i| {
-            let s = profile_at(f64::from(i) - 24.3, 3.0);
+            let s = twi_dip_share(f64::from(i) - 24.3, 3.0);
             let noise = match (s > 0.0, i % 2) {
                 (false, _) => 0.0,
                 (true, 0) => 0.4,
@@ -1167,7 +1156,7 @@ fn passes_caught_at_other_phases_are_read_as_one_train() {
     let dps: Vec<f64> = (0..48)
         .map(|i| {
             let u = (f64::from(i) - 2.6) / t;
-            40.0 - 10.0 * profile_at((u - u.round()) * t, v)
+            40.0 - 10.0 * twi_dip_share((u - u.round()) * t, v)
         })
         .collect();
     let train = MeasureConfig {

@@ -329,6 +329,15 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The plateau constant and the curvature of a 1.6 mm TWI with a
+    /// 7 mm plateau on a 310 mm radius passing at `v` mm a frame.
+    fn dip_constants(v: f64) -> (f64, f64) {
+        (
+            plateau_constant(7.0, 1.6, 310.0),
+            v * v / (2.0 * 310.0 * 1.6),
+        )
+    }
+
     fn drawn(height: f64, c: f64, a: f64, k: f64, frames: std::ops::Range<i32>) -> Vec<(f64, f64)> {
         let w = (k / a).sqrt();
         frames
@@ -346,8 +355,7 @@ mod tests {
 
     #[test]
     fn a_misread_frame_at_the_top_is_left_out() {
-        let k = plateau_constant(7.0, 1.6, 310.0);
-        let a = 9.3f64.powi(2) / (2.0 * 310.0 * 1.6);
+        let (k, a) = dip_constants(9.3);
         let mut pts = drawn(9.0, 10.3, a, k, 0..24);
         let top = pts.iter().position(|p| p.0 == 10.0).unwrap();
         pts[top].1 = 0.8;
@@ -368,21 +376,19 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
         /// A drawn profile whose top falls between frames is fitted back to
-        /// its full height, which the lowest frame alone misses.
+        /// its full height (the lowest frame alone misses it:
+        /// `a_slow_dip_is_read_from_its_profile_over_its_frames`).
         #[test]
         fn a_drawn_profile_is_fitted_back(
             height in 5.0f64..20.0,
             phase in 0.0f64..1.0,
             v in 2.0f64..20.0,
         ) {
-            let k = plateau_constant(7.0, 1.6, 310.0);
-            let a = v * v / (2.0 * 310.0 * 1.6);
+            let (k, a) = dip_constants(v);
             let pts = drawn(height, 10.0 + phase, a, k, 0..24);
             prop_assume!(pts.len() >= 4);
             let f = fit_dip(&pts, k, 4).unwrap();
             prop_assert!((f.height - height).abs() < 2e-3 * height, "{f:?} for {height}");
-            let lowest = pts.iter().map(|p| p.1).fold(0.0, f64::max);
-            prop_assert!((f.height - height).abs() <= (lowest - height).abs() + 2e-3 * height);
         }
     }
 
@@ -396,10 +402,10 @@ mod tests {
             phase in 0.0f64..7.0,
             v in 25.0f64..50.0,
         ) {
-            let k = plateau_constant(7.0, 1.6, 310.0);
-            let a = v * v / (2.0 * 310.0 * 1.6);
+            let (k, a) = dip_constants(v);
             let w = (k / a).sqrt();
-            let t = (period_constant(6, 1.6, 310.0) / a).sqrt();
+            let m = period_constant(6, 1.6, 310.0);
+            let t = (m / a).sqrt();
             let pts: Vec<(f64, f64)> = (0..48)
                 .map(|i| {
                     let x = f64::from(i);
@@ -407,7 +413,6 @@ mod tests {
                 })
                 .collect();
             let seen = pts.iter().map(|p| p.1).fold(0.0, f64::max);
-            let m = period_constant(6, 1.6, 310.0);
             let f = fit_train(&pts, t * 1.1, k, m, 8).unwrap();
             prop_assert!((f.height - height).abs() < 5e-3 * height, "{f:?} for {height}, seen {seen}");
             // Near a whole number of frames the phases hardly drift over

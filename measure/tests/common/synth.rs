@@ -206,3 +206,13 @@ pub fn save_png(img: &GrayImage, path: &std::path::Path) {
         .save(path)
         .unwrap();
 }
+
+/// The TWI dip profile of `sequence::profile`, as a share of its height,
+/// at `x` frames from its centre: a wheel moving `v` mm a frame past a
+/// 7 mm plateau whose top lies on a 296 mm radius (the one assumed
+/// without a calibration), 1.6 mm high.
+pub fn twi_dip_share(x: f64, v: f64) -> f64 {
+    let a = v * v / (2.0 * 296.0 * 1.6);
+    let u = (x.abs() - 3.5 / v).max(0.0);
+    (1.0 - a * u * u).max(0.0)
+}
