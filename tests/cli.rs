@@ -445,11 +445,14 @@ fn a_stray_frame_numbered_in_the_billions_is_one_gap_entry() {
     let tmp = tempfile::tempdir().unwrap();
     grey_dataset(tmp.path(), &["000000.png", "4000000000.png"]);
     let out = tmp.path().join("results.json");
+    // The paper's reading: the drawn dataset has no calibration.json.
     let mut child = bin()
         .arg("measure")
         .arg(tmp.path())
         .arg("--out")
         .arg(&out)
+        .arg("--config")
+        .arg(repo("measure/paper.toml"))
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -532,7 +535,8 @@ fn one_frame_index_in_two_files_exits_2_naming_both() {
         .save(frames.join("000001.jpg"))
         .unwrap();
     let out = tmp.path().join("results.json");
-    let o = measure(tmp.path(), &out, &[]);
+    let paper = repo("measure/paper.toml");
+    let o = measure(tmp.path(), &out, &["--config", paper.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let msg = stderr(&o);
     assert!(

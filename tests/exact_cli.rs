@@ -1,6 +1,7 @@
-//! `method = "exact"` through the CLI: `tireeye measure` reads each
-//! sequence's `calibration.json`, and refuses (exit 2, naming the file and
-//! the key) when it is missing or malformed; the paper method needs none.
+//! `method = "exact"` (the default) through the CLI: `tireeye measure`
+//! reads each sequence's `calibration.json`, and refuses (exit 2, naming
+//! the file and the key) when it is missing or malformed; the paper method
+//! (`measure/paper.toml`) needs none.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -36,11 +37,9 @@ fn exact_reads_calibration_and_refuses_without_it() {
         .arg("--out")
         .arg(&ds);
     assert!(run(c).status.success());
-    let exact = tmp.path().join("exact.toml");
-    std::fs::write(&exact, "method = \"exact\"\n").unwrap();
     let results = tmp.path().join("results.json");
 
-    let ok = measure(&ds, &results, Some(&exact));
+    let ok = measure(&ds, &results, None);
     assert!(ok.status.success(), "{}", stderr(&ok));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&results).unwrap()).unwrap();
     assert_eq!(r["config"]["method"], "exact");
@@ -51,7 +50,7 @@ fn exact_reads_calibration_and_refuses_without_it() {
     let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&cal).unwrap()).unwrap();
     v["k"][0][0] = serde_json::json!(-1.0);
     std::fs::write(&cal, serde_json::to_vec(&v).unwrap()).unwrap();
-    let bad = measure(&ds, &tmp.path().join("bad.json"), Some(&exact));
+    let bad = measure(&ds, &tmp.path().join("bad.json"), None);
     assert_eq!(bad.status.code(), Some(2));
     assert!(stderr(&bad).contains("0001") && stderr(&bad).contains("calibration.json"));
     assert!(stderr(&bad).contains("`k`"), "{}", stderr(&bad));
@@ -62,13 +61,17 @@ fn exact_reads_calibration_and_refuses_without_it() {
 
     // A missing one: exit 2 naming the file; the paper method needs none.
     std::fs::remove_file(&cal).unwrap();
-    let missing = measure(&ds, &tmp.path().join("missing.json"), Some(&exact));
+    let missing = measure(&ds, &tmp.path().join("missing.json"), None);
     assert_eq!(missing.status.code(), Some(2));
     assert!(
         stderr(&missing).contains("calibration.json"),
         "{}",
         stderr(&missing)
     );
-    let paper = measure(&ds, &tmp.path().join("paper.json"), None);
+    let paper_json = tmp.path().join("paper.json");
+    let paper = measure(&ds, &paper_json, Some(&repo("measure/paper.toml")));
     assert!(paper.status.success(), "{}", stderr(&paper));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&paper_json).unwrap()).unwrap();
+    assert_eq!(r["config"]["method"], "paper");
 }

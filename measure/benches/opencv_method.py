@@ -3,7 +3,7 @@
 2022, Section 3): the reference that `tireeye measure` is compared with
 (the reference of `measure/benches/README-opencv.md`). Not a test dependency; CI never runs it.
 
-    python3 measure/benches/opencv_method.py DIR --out results.json [--config measure.toml]
+    python3 measure/benches/opencv_method.py DIR --out results.json [--config measure/paper.toml]
 
 Reads `DIR/sequences/*/frames/*.{png,jpg,jpeg}` in name order and nothing
 else (never truth.json or frames.jsonl), and writes results.json in the shape
@@ -14,7 +14,7 @@ floor_line, ...`), plus per frame `time_ms` (wall time of the per-frame
 work after decoding, single thread: cv2.setNumThreads(1)), `cpu_ms` (its
 process CPU time, which machine load does not inflate) and `decode_ms`.
 
-    python3 measure/benches/opencv_method.py --bench-frame IMAGE [--reps 30] [--config measure.toml]
+    python3 measure/benches/opencv_method.py --bench-frame IMAGE [--reps 30] [--config measure/paper.toml]
 
 times each stage and the whole frame (warm and cold threshold search) on one
 image instead.
@@ -84,9 +84,10 @@ import numpy as np
 TOOL = "opencv-method"
 VERSION = "0.1.0"
 
-# The defaults of measure/measure.toml. Keys marked "unused" are read (so one
-# file configures both implementations) but have no counterpart in this
-# plain reading of the paper.
+# The paper's reading of tireeye-measure (measure/paper.toml over the defaults
+# of measure/measure.toml). Keys marked "unused" are read (so one file
+# configures both implementations) but have no counterpart in this plain
+# reading of the paper.
 DEFAULTS = {
     "method": "paper",
     "median_size": 5,
@@ -190,6 +191,10 @@ BEYOND_THE_PAPER = {
     "twi_flush_frac",
     "min_floor_points_frac",
     "twi_agree_frac",
+    "twi_profile_min_frames",
+    "twi_plateau_mm",
+    "twi_train_min_passes",
+    "twi_count",
 }
 
 

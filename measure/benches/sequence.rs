@@ -35,18 +35,18 @@ fn frames(base: &FrameMeasurement, period: f64, v: f64, at: f64) -> Vec<FrameMea
 }
 
 fn bench(c: &mut Criterion) {
-    let base = measure_frame(&synth::Scene::basic().draw(), &MeasureConfig::default());
+    let base = measure_frame(&synth::Scene::basic().draw(), &MeasureConfig::paper());
     let fast = frames(&base, 7.25, std::f64::consts::TAU * 296.0 / 6.0 / 7.25, 2.6);
     let slow = frames(&base, 200.0, 0.5 / 3.6 * 1000.0 / 30.0, 24.3);
-    let lowest = MeasureConfig::default();
+    let lowest = MeasureConfig::paper();
     let dip = MeasureConfig {
         twi_profile_min_frames: 4,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let train = MeasureConfig {
         twi_profile_min_frames: 4,
         twi_train_min_passes: 3,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     for (name, seq) in [("5kmh", &fast), ("0.5kmh", &slow)] {
         for (cfg_name, cfg) in [

@@ -41,7 +41,7 @@ echo "== ours (default) and the OpenCV method, alternating (3 times)"
 for i in 1 2 3; do
   TIME_DIR_FRAMES="$ONE/ours-$i.json" target/release/examples/time_dir "$ONE" "$N" default >/dev/null
   python3 measure/benches/opencv_method.py "$ONE" --out "$ONE/ocv-$i.json" \
-    --config measure/measure.toml --quiet >/dev/null 2>&1
+    --config measure/paper.toml --quiet >/dev/null 2>&1
 done
 python3 - "$ONE" <<'PY'
 import json, statistics, sys

@@ -1182,7 +1182,7 @@ mod tests {
         depth: f64,
         droop: f64,
     ) -> Option<Groove> {
-        let mut p = crate::MeasureConfig::default().groove_params(360 * scale);
+        let mut p = crate::MeasureConfig::paper().groove_params(360 * scale);
         p.outlier_px *= scale as f64;
         p.min_flank_px *= scale as f64;
         let col = scaled_outline(scale, at, width, depth, droop);

@@ -38,7 +38,7 @@ fn dataset_with_bad_files_is_measured_and_reported() {
     let f1 = write_sequence(dir.path(), "0001", 4, 99);
     std::fs::remove_file(f1.join("000001.png")).unwrap();
 
-    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    let r = measure_dataset(dir.path(), &MeasureConfig::paper(), false).unwrap();
     assert_eq!(r.sequences.len(), 2);
     let s0 = &r.sequences[0];
     assert_eq!(s0.id, "0000");
@@ -117,7 +117,7 @@ fn a_huge_gap_is_one_entry_naming_the_range() {
     let frames = write_sequence(dir.path(), "0000", 2, 99);
     std::fs::copy(frames.join("000001.png"), frames.join("4000000000.png")).unwrap();
     let start = std::time::Instant::now();
-    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    let r = measure_dataset(dir.path(), &MeasureConfig::paper(), false).unwrap();
     assert!(start.elapsed().as_secs() < 30, "{:?}", start.elapsed());
     assert_eq!(r.file_issues.len(), 1, "{:?}", r.file_issues);
     let gap = &r.file_issues[0];
@@ -137,7 +137,7 @@ fn two_files_with_one_index_are_refused_naming_both() {
     let dir = tempfile::tempdir().unwrap();
     let frames = write_sequence(dir.path(), "0000", 3, 99);
     std::fs::copy(frames.join("000001.png"), frames.join("000001.jpg")).unwrap();
-    let e = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap_err();
+    let e = measure_dataset(dir.path(), &MeasureConfig::paper(), false).unwrap_err();
     assert!(e.is_bad_input());
     let msg = e.to_string();
     assert!(
@@ -146,7 +146,7 @@ fn two_files_with_one_index_are_refused_naming_both() {
     );
     std::fs::remove_file(frames.join("000001.jpg")).unwrap();
     std::fs::copy(frames.join("000001.png"), frames.join("1.png")).unwrap();
-    let msg = measure_dataset(dir.path(), &MeasureConfig::default(), false)
+    let msg = measure_dataset(dir.path(), &MeasureConfig::paper(), false)
         .unwrap_err()
         .to_string();
     assert!(msg.contains("1.png") && msg.contains("000001.png"), "{msg}");
@@ -167,7 +167,7 @@ fn a_frame_of_another_size_is_reported_and_a_black_one_is_invalid() {
     let basic = Scene::basic();
     let black = tireeye_measure::GrayImage::filled(basic.width, basic.height, 0);
     save_png(&black, &frames.join("000008.png"));
-    let r = measure_dataset(dir.path(), &MeasureConfig::default(), false).unwrap();
+    let r = measure_dataset(dir.path(), &MeasureConfig::paper(), false).unwrap();
     assert_eq!(r.file_issues.len(), 1, "{:?}", r.file_issues);
     let issue = &r.file_issues[0];
     assert!(issue.path.ends_with("000007.png"), "{issue:?}");
@@ -187,8 +187,7 @@ fn a_frame_of_another_size_is_reported_and_a_black_one_is_invalid() {
 #[test]
 fn missing_dir_is_bad_input() {
     let dir = tempfile::tempdir().unwrap();
-    let e =
-        measure_dataset(&dir.path().join("nope"), &MeasureConfig::default(), false).unwrap_err();
+    let e = measure_dataset(&dir.path().join("nope"), &MeasureConfig::paper(), false).unwrap_err();
     assert!(matches!(e, MeasureError::MissingDir { .. }));
     assert!(e.is_bad_input());
 }
@@ -201,6 +200,10 @@ fn config_loads_and_names_bad_keys() {
         MeasureConfig::load(&shipped).unwrap(),
         MeasureConfig::default()
     );
+    // paper.toml names every key in which the paper's reading differs.
+    let paper = shipped.with_file_name("paper.toml");
+    assert_eq!(MeasureConfig::load(&paper).unwrap(), MeasureConfig::paper());
+    assert_ne!(MeasureConfig::paper(), MeasureConfig::default());
 
     let p = dir.path().join("m.toml");
     std::fs::write(&p, "median_size = 3\nintensity_lo = 0.003\n").unwrap();

@@ -10,7 +10,7 @@ use tireeye_measure::{
 };
 
 fn dp_of(scene: &Scene) -> f64 {
-    let m = measure_frame(&scene.draw(), &MeasureConfig::default());
+    let m = measure_frame(&scene.draw(), &MeasureConfig::paper());
     assert!(m.valid, "not valid: {m:?}");
     m.dp_px.unwrap()
 }
@@ -24,7 +24,7 @@ fn flat_image_has_no_edges_and_no_groove() {
         let cfg = MeasureConfig {
             outline,
             path_canny: true,
-            ..MeasureConfig::default()
+            ..MeasureConfig::paper()
         };
         let m = measure_frame(&flat, &cfg);
         assert!(!m.valid);
@@ -34,7 +34,7 @@ fn flat_image_has_no_edges_and_no_groove() {
         assert_eq!(m.reason, Some(FrameReason::EdgeIntensityUnreachable));
     }
     // The default traced outline without it: no groove.
-    let m = measure_frame(&flat, &MeasureConfig::default());
+    let m = measure_frame(&flat, &MeasureConfig::paper());
     assert_eq!((m.valid, m.dp_px), (false, None));
     assert_eq!(m.reason, Some(FrameReason::NoGroove));
 }
@@ -61,7 +61,7 @@ fn groove_centre_and_lines_are_where_drawn() {
     // light: read them with the linear transfer function.
     let linear = MeasureConfig {
         subpixel_encoding: Encoding::Linear,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let m = measure_frame(&s.draw(), &linear);
     assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 1.5, "{m:?}");
@@ -94,7 +94,7 @@ fn road_below_the_tire() {
         tread_y: 180.0,
         ..Scene::basic()
     };
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    let m = measure_frame(&s.draw(), &MeasureConfig::paper());
     assert_eq!(m.road_side, Some(RoadSide::Bottom), "{m:?}");
     assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
 }
@@ -122,7 +122,7 @@ fn curved_outline_tread_line_from_the_adjoining_ribs() {
         droop_px: 24.0,
         ..Scene::basic()
     };
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    let m = measure_frame(&s.draw(), &MeasureConfig::paper());
     assert!(m.valid, "{m:?}");
     let dp = m.dp_px.unwrap();
     assert!((dp - 60.0).abs() < 0.5, "dp {dp}: {m:?}");
@@ -131,7 +131,7 @@ fn curved_outline_tread_line_from_the_adjoining_ribs() {
     // The ribs reach to the frame's sides: the fit stops at
     // `tread_flank_widths` groove widths from each wall.
     let t = m.tread_line.unwrap();
-    let reach = MeasureConfig::default().tread_flank_widths * 40.0 + 2.0;
+    let reach = MeasureConfig::paper().tread_flank_widths * 40.0 + 2.0;
     assert!(
         t.x0 >= 300.0 - reach && t.x1 <= 340.0 + reach && t.x0 > 0.0 && t.x1 < 639.0,
         "fit beyond the adjoining ribs: {t:?}"
@@ -151,7 +151,7 @@ fn groove_off_centre_of_a_curved_outline_rotated() {
             angle_deg: angle,
             ..Scene::basic()
         };
-        let m = measure_frame(&s.draw(), &MeasureConfig::default());
+        let m = measure_frame(&s.draw(), &MeasureConfig::paper());
         assert!(m.valid, "{m:?}");
         let dp = m.dp_px.unwrap();
         assert!((dp - 60.0).abs() < 0.7, "x {x} angle {angle}: dp {dp}");
@@ -164,7 +164,7 @@ fn groove_touching_the_side_is_cut_off() {
         groove_x: 10.0,
         ..Scene::basic()
     };
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    let m = measure_frame(&s.draw(), &MeasureConfig::paper());
     assert!(!m.valid);
     assert_eq!(m.reason, Some(FrameReason::GrooveCutOff), "{m:?}");
 }
@@ -177,7 +177,7 @@ fn too_dark_frame_is_flagged() {
         noise_sigma: 0.5,
         ..Scene::basic()
     };
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    let m = measure_frame(&s.draw(), &MeasureConfig::paper());
     assert_eq!(m.reason, Some(FrameReason::TooDark));
 }
 
@@ -186,7 +186,7 @@ fn adaptive_search_reaches_range_on_dark_bright_and_low_contrast() {
     // The traced outline skips the Canny by default: ask for it.
     let cfg = MeasureConfig {
         path_canny: true,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let cases = [
         (
@@ -250,7 +250,7 @@ fn adaptive_search_says_when_range_is_unreachable() {
         intensity_lo: 0.1,
         intensity_hi: 0.2,
         path_canny: true,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let m = measure_frame(&s.draw(), &cfg);
     assert!(!m.intensity_in_range, "{m:?}");
@@ -298,7 +298,7 @@ fn lit_tire_against_a_dark_road() {
         texture_amp: 15.0,
         ..Scene::basic()
     };
-    let m = measure_frame(&s.draw(), &MeasureConfig::default());
+    let m = measure_frame(&s.draw(), &MeasureConfig::paper());
     assert_eq!(m.road_side, Some(RoadSide::Top), "{m:?}");
     assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
 }
@@ -312,10 +312,10 @@ fn traced_outline_without_the_canny_gives_the_same_groove() {
     let img = stony_road(7).draw();
     let with_cfg = MeasureConfig {
         path_canny: true,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let with = measure_frame(&img, &with_cfg);
-    let without_cfg = MeasureConfig::default();
+    let without_cfg = MeasureConfig::paper();
     assert!(!without_cfg.path_canny);
     let without = measure_frame(&img, &without_cfg);
     assert!(with.valid && with.tries > 0, "{with:?}");
@@ -358,7 +358,7 @@ fn a_second_notch_is_kept_as_an_alternative() {
     for (p, q) in img.data_mut().iter_mut().zip(second.data()) {
         *p = (*p).max(*q);
     }
-    let m = measure_frame(&img, &MeasureConfig::default());
+    let m = measure_frame(&img, &MeasureConfig::paper());
     assert!(m.valid, "{m:?}");
     assert!((m.groove_center_x_px.unwrap() - 400.0).abs() < 3.0, "{m:?}");
     let alt = m
@@ -369,7 +369,7 @@ fn a_second_notch_is_kept_as_an_alternative() {
     assert_eq!(alt.road_side, RoadSide::Top);
     assert!((alt.dp_px - 30.0).abs() < 1.0, "{alt:?}");
     // Without the painted notch, no alternative holds a groove there.
-    let plain = measure_frame(&wide.draw(), &MeasureConfig::default());
+    let plain = measure_frame(&wide.draw(), &MeasureConfig::paper());
     assert!(
         plain
             .alternatives
@@ -388,7 +388,7 @@ fn band_smoothing_gives_the_frame_smoothings_groove() {
     for map in [MapSmoothing::None, MapSmoothing::Gaussian] {
         let banded = MeasureConfig {
             outline_map_smoothing: map,
-            ..MeasureConfig::default()
+            ..MeasureConfig::paper()
         };
         let whole = MeasureConfig {
             path_canny: true,
@@ -436,7 +436,7 @@ fn the_same_scene_at_two_resolutions_gives_the_same_groove() {
         blur_sigma: 4.0 * small.blur_sigma,
         ..small.clone()
     };
-    let cfg = MeasureConfig::default();
+    let cfg = MeasureConfig::paper();
     let (a, b) = (
         measure_frame(&small.draw(), &cfg),
         measure_frame(&large.draw(), &cfg),
@@ -471,7 +471,7 @@ fn a_groove_narrower_than_the_boxes_is_read_by_the_finer_pass() {
     let coarse = MeasureConfig {
         outline_scale_rows: 0,
         outline_fine_scale: 0.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let one = measure_frame(&img, &coarse);
     let boxes = (2 * coarse.outline_half_width_px + 1) as f64;
@@ -529,14 +529,14 @@ fn a_shadow_edge_across_the_groove_is_read_on_the_either_path() {
     let img = shadow_across_the_groove();
     let either = MeasureConfig {
         outline_either_path: true,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let m = measure_frame(&img, &either);
     assert!(m.valid, "{m:?}");
     assert!((m.dp_px.unwrap() - 60.0).abs() < 0.5, "{m:?}");
     assert!((m.groove_center_x_px.unwrap() - 200.0).abs() < 2.0, "{m:?}");
     // Without it (the default) neither signed path holds the whole floor.
-    let m = measure_frame(&img, &MeasureConfig::default());
+    let m = measure_frame(&img, &MeasureConfig::paper());
     assert!(
         !m.valid || (m.dp_px.unwrap() - 60.0).abs() > 2.0,
         "the signed paths alone read it: {m:?}"

@@ -22,7 +22,7 @@ fn scenes(n: usize, dp: f64, twi: &[usize], raise: f64, seed: u64) -> Vec<Scene>
 
 /// Frames of a 60 px groove; at `twi` positions the floor is raised by `raise` px.
 fn sequence(n: usize, twi: &[usize], raise: f64) -> Vec<FrameMeasurement> {
-    let cfg = MeasureConfig::default();
+    let cfg = MeasureConfig::paper();
     scenes(n, 60.0, twi, raise, 100)
         .iter()
         .map(|s| measure_frame(&s.draw(), &cfg))
@@ -33,7 +33,7 @@ fn sequence(n: usize, twi: &[usize], raise: f64) -> Vec<FrameMeasurement> {
 fn one_shallower_frame_gives_the_encoded_depth() {
     // dp = 60, dp_min = 60 − 20 → d = 1.6 · 60 / 20 = 4.8 mm.
     let frames = sequence(12, &[6], 20.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.twi_frames, vec![6]);
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 4.8).abs() < 0.1, "{d} {est:?}");
@@ -44,7 +44,7 @@ fn one_shallower_frame_gives_the_encoded_depth() {
 fn two_passes_are_combined_by_median() {
     // 1.6 · 60 / 15 = 6.4 mm for both passes.
     let frames = sequence(20, &[5, 14], 15.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 2);
     assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
     assert!((est.depth_mm.unwrap() - 6.4).abs() < 0.1, "{est:?}");
@@ -53,7 +53,7 @@ fn two_passes_are_combined_by_median() {
 #[test]
 fn no_twi_means_no_estimate() {
     let frames = sequence(8, &[], 0.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.depth_mm, None);
     assert_eq!(est.reason, Some(SequenceReason::NoTwi));
 }
@@ -61,7 +61,7 @@ fn no_twi_means_no_estimate() {
 #[test]
 fn pass_at_the_sequence_start_is_cut_off() {
     let frames = sequence(8, &[0], 20.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.twi_frames, vec![0]);
     assert_eq!(est.depth_mm, None);
     assert_eq!(est.reason, Some(SequenceReason::TwiCutOff));
@@ -72,14 +72,14 @@ fn one_adjacent_frame_on_a_side_is_enough_by_default() {
     // Frame 0 before the dip, three after: estimated with the default of
     // at least one a side, cut off when three are required.
     let frames = sequence(8, &[1], 20.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.twi_frames, vec![1]);
     assert_eq!(est.passes[0].adjacent_frames, vec![0, 2, 3, 4], "{est:?}");
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 4.8).abs() < 0.1, "{d} {est:?}");
     let strict = MeasureConfig {
         twi_min_adjacent_frames: 3,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&frames, &strict);
     assert_eq!(est.depth_mm, None);
@@ -88,7 +88,7 @@ fn one_adjacent_frame_on_a_side_is_enough_by_default() {
 
 /// Synthetic frame measurements, to test the sequence logic alone.
 fn fake(dps: &[f64]) -> Vec<tireeye_measure::FrameMeasurement> {
-    let base = measure_frame(&Scene::basic().draw(), &MeasureConfig::default());
+    let base = measure_frame(&Scene::basic().draw(), &MeasureConfig::paper());
     dps.iter()
         .map(|&d| tireeye_measure::FrameMeasurement {
             dp_px: Some(d),
@@ -115,7 +115,7 @@ fn dip_that_does_not_recover_is_rejected() {
         // After the dip dp settles 5 px lower: more than half the dip's
         // 9.5 px height.
         &fake(&[60., 60., 60., 60., 48., 55., 55., 55., 55.]),
-        &MeasureConfig::default(),
+        &MeasureConfig::paper(),
     );
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(
@@ -129,7 +129,7 @@ fn dip_that_does_not_recover_is_rejected() {
 fn implausible_depth_is_rejected() {
     // h = 7 px of 60 → 13.7 mm.
     let mut frames = fake(&[60., 60., 60., 60., 60., 53., 60., 60., 60., 60.]);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(
         est.reason,
         Some(SequenceReason::ImplausibleDepth),
@@ -139,7 +139,7 @@ fn implausible_depth_is_rejected() {
     // and the good dip next to it still counts.
     frames[5].dp_px = Some(45.0);
     frames[7].groove_center_x_px = Some(300.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.off_track_frames, vec![7], "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
     // A groove that jumps to and fro (each frame near the track's median,
@@ -147,7 +147,7 @@ fn implausible_depth_is_rejected() {
     let base = frames[0].groove_center_x_px.unwrap();
     frames[7].groove_center_x_px = Some(base - 35.0);
     frames[8].groove_center_x_px = Some(base + 35.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert!(est.off_track_frames.is_empty(), "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::GrooveJump), "{est:?}");
 }
@@ -165,14 +165,14 @@ fn frames_of_the_minority_road_side_or_another_width_are_off_track() {
     let width = frames[0].groove_width_px.unwrap();
     frames[8].groove_width_px = Some(0.3 * width);
     frames[8].dp_px = Some(20.0);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.off_track_frames, vec![2, 8], "{est:?}");
     assert_eq!(est.twi_frames, vec![5], "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
     // Without the width test the narrow notch is a second, wrong pass.
     let lax = MeasureConfig {
         max_groove_width_change_frac: 10.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&frames, &lax);
     assert_eq!(est.off_track_frames, vec![2], "{est:?}");
@@ -183,7 +183,7 @@ fn frames_of_the_minority_road_side_or_another_width_are_off_track() {
 fn a_frame_far_above_the_plateau_next_to_the_dip_is_erratic() {
     // Dirt over the groove: the "floor" edge is the dirt's, dp jumps up and down.
     let frames = fake(&[60., 60., 60., 60., 95., 45., 60., 60., 60., 60.]);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::ErraticDp), "{est:?}");
 }
@@ -197,7 +197,7 @@ fn adjacent_frames_are_taken_past_the_ramps() {
         60., 60., 60., 60., 60., 60., 57., 55., 52., 48., 45., 45., 48., 52., 55., 57., 60., 60.,
         60., 60., 60., 60.,
     ]);
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     let pass = &est.passes[0];
     assert_eq!(pass.adjacent_frames, vec![5, 4, 3, 16, 17, 18], "{est:?}");
     assert_eq!(pass.dp_px, Some(60.0), "{est:?}");
@@ -210,7 +210,7 @@ fn invalid_frames_only() {
     for f in &mut frames {
         f.valid = false;
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.reason, Some(SequenceReason::NoValidFrames));
 }
 
@@ -224,7 +224,7 @@ fn a_one_frame_dip_weighs_less_than_a_long_real_pass() {
         *d = 45.0;
     }
     dps[30] = 25.0;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 2, "{est:?}");
     assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
@@ -248,10 +248,7 @@ fn misread_beside_a_slow_dip() -> Vec<f64> {
 
 #[test]
 fn a_misread_beside_the_dip_is_split_off_and_does_not_set_dp_min() {
-    let est = measure_sequence(
-        &fake(&misread_beside_a_slow_dip()),
-        &MeasureConfig::default(),
-    );
+    let est = measure_sequence(&fake(&misread_beside_a_slow_dip()), &MeasureConfig::paper());
     // Two passes: the misread (2 frames) and the real dip (10 frames).
     let firsts: Vec<usize> = est.passes.iter().map(|p| p.frames[0]).collect();
     assert_eq!(firsts, vec![12, 15], "{est:?}");
@@ -263,7 +260,7 @@ fn a_misread_beside_the_dip_is_split_off_and_does_not_set_dp_min() {
     // Joined (the split off), the misread's floor is the pass's dp_min.
     let joined = MeasureConfig {
         twi_split_rise_frac: 100.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&misread_beside_a_slow_dip()), &joined);
     assert_eq!(est.passes.len(), 1, "{est:?}");
@@ -278,7 +275,7 @@ fn noise_inside_a_real_dip_does_not_split_it() {
     dps[12] = 41.5;
     dps[13] = 41.5;
     dps[19] = 34.7;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert!(est.passes[0].accepted, "{est:?}");
     assert_eq!(est.passes[0].dp_min_px, 31.7, "{est:?}");
@@ -303,7 +300,7 @@ fn a_dip_wider_than_the_baseline_window_is_one_pass() {
     for i in (10..18).chain(44..52) {
         frames[i].dp_px = None;
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert!(est.passes[0].accepted, "{est:?}");
     assert!(
@@ -331,7 +328,7 @@ fn dip_floor_not_read() -> Vec<tireeye_measure::FrameMeasurement> {
 
 #[test]
 fn ramp_frames_beside_unread_frames_are_not_the_dip() {
-    let est = measure_sequence(&dip_floor_not_read(), &MeasureConfig::default());
+    let est = measure_sequence(&dip_floor_not_read(), &MeasureConfig::paper());
     assert_eq!(est.twi_frames, vec![14, 21], "{est:?}");
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
@@ -351,7 +348,7 @@ fn ramp_frames_beside_unread_frames_are_not_the_dip() {
             ..good.clone()
         };
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(
         est.off_track_frames,
         (15..21).collect::<Vec<_>>(),
@@ -368,7 +365,7 @@ fn unread_frames_inside_a_dip_beside_its_floor_are_fine() {
     dps[10..17].copy_from_slice(&dip);
     let mut frames = fake(&dps);
     frames[13].valid = false;
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert!(est.passes.iter().all(|p| p.accepted), "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
 }
@@ -390,7 +387,7 @@ fn erratic_notch() -> Vec<f64> {
 
 #[test]
 fn a_dip_within_the_scatter_of_dp_is_rejected() {
-    let est = measure_sequence(&fake(&erratic_notch()), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&erratic_notch()), &MeasureConfig::paper());
     assert_eq!(est.twi_frames, vec![26], "{est:?}");
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::DipWithinNoise), "{est:?}");
@@ -399,7 +396,7 @@ fn a_dip_within_the_scatter_of_dp_is_rejected() {
     // Without the check, the scatter passes every other test.
     let lax = MeasureConfig {
         twi_min_dip_noise_ratio: 0.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&erratic_notch()), &lax);
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
@@ -415,7 +412,7 @@ fn adjacent_frames_reading_another_notch_than_the_track_are_rejected() {
         *d = 90.0;
     }
     dps[42] = 70.0;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let pass = est
         .passes
         .iter()
@@ -437,63 +434,63 @@ fn new_sequence_keys_are_validated_by_name() {
             "twi_split_rise_frac",
             MeasureConfig {
                 twi_split_rise_frac: 0.0,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_min_dip_noise_ratio",
             MeasureConfig {
                 twi_min_dip_noise_ratio: f64::NAN,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_adjacent_max_dev_frac",
             MeasureConfig {
                 twi_adjacent_max_dev_frac: -1.0,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "min_floor_points_frac",
             MeasureConfig {
                 min_floor_points_frac: 1.5,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_agree_frac",
             MeasureConfig {
                 twi_agree_frac: 1.0,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_adjacent_min_plateau_frac",
             MeasureConfig {
                 twi_adjacent_min_plateau_frac: -0.1,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_plateau_mm",
             MeasureConfig {
                 twi_plateau_mm: f64::INFINITY,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_count",
             MeasureConfig {
                 twi_count: 0,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
         (
             "twi_profile_min_frames",
             MeasureConfig {
                 twi_profile_min_frames: 1 << 20,
-                ..MeasureConfig::default()
+                ..MeasureConfig::paper()
             },
         ),
     ] {
@@ -514,7 +511,7 @@ fn a_floor_reached_beside_unread_frames_counts() {
     for f in &mut frames[11..15] {
         f.valid = false;
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert!(est.passes[0].accepted, "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 34.7 / (34.7 - 17.7)), "{est:?}");
@@ -524,7 +521,7 @@ fn a_floor_reached_beside_unread_frames_counts() {
     steep[15].dp_px = Some(12.0);
     steep[16].dp_px = Some(18.0);
     steep[17].dp_px = Some(24.0);
-    let est = measure_sequence(&steep, &MeasureConfig::default());
+    let est = measure_sequence(&steep, &MeasureConfig::paper());
     assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
 }
 
@@ -557,24 +554,24 @@ fn groove_mostly_an_alternative() -> Vec<tireeye_measure::FrameMeasurement> {
 fn the_track_is_found_among_the_alternatives() {
     use tireeye_measure::select_track;
     let frames = groove_mostly_an_alternative();
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     let want: Vec<usize> = (0..40).filter(|i| i % 3 != 0).collect();
     assert_eq!(est.switched_frames, want, "{est:?}");
     assert!(est.off_track_frames.is_empty(), "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
     // The selection is settled: once made, it switches nothing more, and
     // the groove measured first is kept among the alternatives.
-    let (selected, switched) = select_track(&frames, &MeasureConfig::default());
+    let (selected, switched) = select_track(&frames, &MeasureConfig::paper());
     assert_eq!(switched, want);
     assert!(selected[1].alternatives.iter().any(|a| a.dp_px == 12.0));
-    let (again, none) = select_track(&selected, &MeasureConfig::default());
+    let (again, none) = select_track(&selected, &MeasureConfig::paper());
     assert!(none.is_empty());
     assert_eq!(again, selected);
     // From the measured grooves alone the groove is the minority's road
     // side, the other notch has no dip: no estimate.
     let first_only = MeasureConfig {
         track_from_alternatives: false,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&frames, &first_only);
     assert_eq!(est.depth_mm, None, "{est:?}");
@@ -608,14 +605,14 @@ fn frames_that_measured_no_groove_are_read_from_an_alternative_on_the_track() {
         f.floor_line = None;
         f.alternatives = vec![groove];
     }
-    let (selected, switched) = select_track(&frames, &MeasureConfig::default());
+    let (selected, switched) = select_track(&frames, &MeasureConfig::paper());
     assert_eq!(switched, unread);
     for &i in &unread {
         assert!(selected[i].valid && selected[i].reason.is_none());
         assert_eq!(selected[i].dp_px, Some(45.0));
         assert!(selected[i].alternatives.is_empty());
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.switched_frames, unread, "{est:?}");
     assert_eq!(est.depth_mm, Some(1.6 * 60.0 / 15.0), "{est:?}");
     assert_eq!(est.passes[0].frames.len(), 5, "{est:?}");
@@ -624,7 +621,7 @@ fn frames_that_measured_no_groove_are_read_from_an_alternative_on_the_track() {
     for &i in &unread {
         off[i].alternatives[0].groove_center_x_px += 300.0;
     }
-    let (selected, switched) = select_track(&off, &MeasureConfig::default());
+    let (selected, switched) = select_track(&off, &MeasureConfig::paper());
     assert!(switched.is_empty());
     assert!(unread.iter().all(|&i| !selected[i].valid));
     // On the track but with its tread 20 px (a third of dp) from where
@@ -634,7 +631,7 @@ fn frames_that_measured_no_groove_are_read_from_an_alternative_on_the_track() {
     for &i in &unread {
         stray[i].alternatives[0].tread_line.a += 20.0;
     }
-    let (selected, switched) = select_track(&stray, &MeasureConfig::default());
+    let (selected, switched) = select_track(&stray, &MeasureConfig::paper());
     assert!(switched.is_empty(), "{switched:?}");
     assert!(unread.iter().all(|&i| !selected[i].valid));
 }
@@ -656,7 +653,7 @@ fn a_track_measured_first_keeps_its_frames() {
             floor_line: f0.floor_line.unwrap(),
         }];
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert!(est.switched_frames.is_empty(), "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
 }
@@ -694,7 +691,7 @@ fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
         f.road_side = Some(notch.road_side);
         f.alternatives.clear();
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert!(est.switched_frames.is_empty(), "{est:?}");
     assert_eq!(est.off_track_frames, vec![23, 24, 25], "{est:?}");
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
@@ -779,7 +776,7 @@ mod grazing {
         // 2 mm below it. Camera 95-300 mm above, pitched up to 1°.
         let exact = MeasureConfig {
             method: Method::Exact,
-            ..MeasureConfig::default()
+            ..MeasureConfig::paper()
         };
         let cal = calibration();
         let r = 318.4 - 2.0;
@@ -792,7 +789,7 @@ mod grazing {
             // The paper's Eq. (3) over-reads (DESIGN.md: +0.25 mm for 6 mm
             // at 120 mm); the same frames with the paper method agree.
             assert!(paper - 6.0 > 0.03, "height {height}: {paper}");
-            let p = measure_sequence(&frames, &MeasureConfig::default());
+            let p = measure_sequence(&frames, &MeasureConfig::paper());
             assert_eq!(p.depth_mm, Some(paper));
             let c = est.passes[0].camera_distance_mm.unwrap();
             assert!((c - r.hypot(height)).abs() < 0.01, "{c}");
@@ -805,7 +802,7 @@ mod grazing {
         // and the principal point by 5 px: under 0.01 mm at 6 mm.
         let exact = MeasureConfig {
             method: Method::Exact,
-            ..MeasureConfig::default()
+            ..MeasureConfig::paper()
         };
         let r = 318.4 - 2.0;
         let frames = sequence(r, 120.0, 0.0, 6.0);
@@ -823,7 +820,7 @@ mod grazing {
     fn exact_without_a_calibration_refuses() {
         let exact = MeasureConfig {
             method: Method::Exact,
-            ..MeasureConfig::default()
+            ..MeasureConfig::paper()
         };
         let est = measure_sequence(&sequence(316.4, 120.0, 0.0, 6.0), &exact);
         assert_eq!(est.depth_mm, None);
@@ -838,7 +835,7 @@ fn passes_of_a_revolution_report_their_spread() {
     let mut frames = sequence(40, &[8], 19.0);
     frames.splice(18..19, sequence(1, &[0], 20.0));
     frames.splice(30..31, sequence(1, &[0], 21.0));
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     let depths: Vec<f64> = est
         .passes
         .iter()
@@ -863,7 +860,7 @@ fn drawn_on_track(
     twi: &[usize],
     raise: f64,
 ) -> (Vec<FrameMeasurement>, Vec<usize>) {
-    let cfg = MeasureConfig::default();
+    let cfg = MeasureConfig::paper();
     let mut m = tireeye_measure::Measurer::new();
     let (frames, outlines): (Vec<_>, Vec<_>) = scenes(n, dp, twi, raise, 300)
         .iter()
@@ -887,7 +884,7 @@ fn a_twi_flush_with_the_tread_is_a_reading_at_the_legal_limit() {
     for i in [9, 10, 11] {
         assert!(frames[i].dp_px.unwrap().abs() < 1.0, "{:?}", frames[i]);
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
     assert!(est.at_legal_limit, "{est:?}");
     assert!(
@@ -896,13 +893,13 @@ fn a_twi_flush_with_the_tread_is_a_reading_at_the_legal_limit() {
     );
     // Without the reading at the track the TWI frames are unread: no
     // estimate at the very depth a tread sensor exists for.
-    let cfg = MeasureConfig::default();
+    let cfg = MeasureConfig::paper();
     let unread: Vec<FrameMeasurement> = scenes(21, 16.0, &[9, 10, 11], 16.0, 300)
         .iter()
         .map(|s| measure_frame(&s.draw(), &cfg))
         .collect();
     assert_eq!(
-        measure_sequence(&unread, &MeasureConfig::default()).depth_mm,
+        measure_sequence(&unread, &MeasureConfig::paper()).depth_mm,
         None
     );
 }
@@ -920,7 +917,7 @@ fn a_twi_that_is_most_of_the_groove_gives_the_depth_above_the_limit() {
             .unwrap_or_else(|| panic!("{i}: {:?} {read:?}", frames[i]));
         assert!((dp - 3.0).abs() < 0.5, "{i}: {dp}");
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 2.0).abs() < 0.15, "{d} {est:?}");
     assert!(!est.at_legal_limit, "{est:?}");
@@ -937,7 +934,7 @@ fn a_long_deep_dip_is_judged_against_the_plateau() {
     for d in &mut dps[8..22] {
         *d = 10.0;
     }
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 2.0).abs() < 1e-9, "{d} {est:?}");
 }
@@ -954,7 +951,7 @@ fn a_steadily_falling_edge_is_not_read_as_a_twi_pass() {
         dps.extend((0..12).map(|k| 500.0 - 30.0 * f64::from(k)));
     }
     dps.extend([35.0; 8]);
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.depth_mm, None, "{est:?}");
 }
 
@@ -964,12 +961,12 @@ fn a_floor_within_the_flush_fraction_of_dp_reads_the_legal_limit() {
     // gives (1.63); 10 px of 50 is a 2 mm tread (1.6 · 50 / 40).
     let mut dps = vec![50.0; 20];
     dps[9] = 1.0;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
     assert_eq!(est.depth_paper_mm, Some(1.6), "{est:?}");
     assert!(est.at_legal_limit && est.passes[0].twi_flush, "{est:?}");
     dps[9] = 10.0;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert!((est.depth_mm.unwrap() - 2.0).abs() < 1e-9, "{est:?}");
     assert!(!est.at_legal_limit && !est.passes[0].twi_flush, "{est:?}");
 }
@@ -984,14 +981,14 @@ fn a_lone_flush_frame_in_a_wide_dip_is_a_misread() {
     for (i, d) in [(10, 20.0), (11, 0.0), (12, 14.0), (13, 14.0), (14, 19.0)] {
         dps[i] = d;
     }
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 3.2).abs() < 1e-9, "{d} {est:?}");
     assert!(!est.at_legal_limit && !est.passes[0].twi_flush, "{est:?}");
     assert!(!est.passes[0].frames.contains(&11), "{est:?}");
     // Two flush frames in the same dip are the plateau of a flush TWI.
     dps[12] = 0.0;
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
     assert!(est.at_legal_limit, "{est:?}");
 }
@@ -1007,13 +1004,13 @@ fn a_dip_frame_whose_floor_is_thin_is_left_out() {
     if let Some(l) = frames[10].floor_line.as_mut() {
         l.points = points / 3;
     }
-    let est = measure_sequence(&frames, &MeasureConfig::default());
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.thin_floor_frames, vec![10], "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::NoTwi), "{est:?}");
     // With the check off, the frame is a pass.
     let off = MeasureConfig {
         min_floor_points_frac: 0.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&frames, &off);
     assert!(est.thin_floor_frames.is_empty(), "{est:?}");
@@ -1036,7 +1033,7 @@ fn a_fast_wheel_reads_the_deepest_corroborated_passes() {
     ] {
         dps[at] = 60.0 - h;
     }
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let reasons: Vec<Option<SequenceReason>> = est.passes.iter().map(|p| p.reason).collect();
     assert_eq!(
         reasons,
@@ -1056,7 +1053,7 @@ fn a_fast_wheel_reads_the_deepest_corroborated_passes() {
     // Without the check the median of the six passes is 8.1 mm.
     let off = MeasureConfig {
         twi_agree_frac: 0.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&dps), &off);
     let median = 0.5 * (1.6 * 60.0 / 14.5 + 1.6 * 60.0 / 10.0);
@@ -1077,7 +1074,7 @@ fn a_pass_inside_a_longer_dip_is_rejected() {
     }
     let strict = MeasureConfig {
         twi_adjacent_min_plateau_frac: 0.95,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&dps), &strict);
     assert_eq!(est.passes.len(), 1, "{est:?}");
@@ -1089,7 +1086,7 @@ fn a_pass_inside_a_longer_dip_is_rejected() {
     assert_eq!(est.depth_mm, None);
     let off = MeasureConfig {
         twi_adjacent_min_plateau_frac: 0.0,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&dps), &off);
     assert_eq!(est.depth_mm, Some(1.6 * 55.0 / 8.0), "{est:?}");
@@ -1097,7 +1094,7 @@ fn a_pass_inside_a_longer_dip_is_rejected() {
     // here cut off by the sequence's end.
     let mut dps = vec![60.0; 8];
     dps.extend(std::iter::repeat_n(48.0, 32));
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     assert_eq!(est.reason, Some(SequenceReason::TwiCutOff), "{est:?}");
 }
 
@@ -1111,7 +1108,7 @@ fn a_dip_wider_than_the_window_is_found_against_the_plateau() {
         let edge = k.min(39 - k) as f64;
         *d = 60.0 - 15.0 * (edge / 5.0).min(1.0);
     }
-    let est = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let est = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 1e-9, "{d} {est:?}");
     assert!(est.twi_frames.contains(&35), "{est:?}");
@@ -1133,12 +1130,12 @@ fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
             40.0 - 10.0 * s + noise
         })
         .collect();
-    let lowest = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let lowest = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let d0 = lowest.depth_mm.unwrap_or_else(|| panic!("{lowest:?}"));
     assert!((d0 - 6.4).abs() > 0.15, "{d0} {lowest:?}");
     let fitted = MeasureConfig {
         twi_profile_min_frames: 4,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
     let est = measure_sequence(&fake(&dps), &fitted);
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
@@ -1161,9 +1158,9 @@ fn passes_caught_at_other_phases_are_read_as_one_train() {
         .collect();
     let train = MeasureConfig {
         twi_train_min_passes: 3,
-        ..MeasureConfig::default()
+        ..MeasureConfig::paper()
     };
-    let one_by_one = measure_sequence(&fake(&dps), &MeasureConfig::default());
+    let one_by_one = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let est = measure_sequence(&fake(&dps), &train);
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");

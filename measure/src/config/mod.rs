@@ -21,11 +21,12 @@ pub enum Method {
     /// `d = 1.6 mm · dp / (dp − dp_min)` exactly as the paper's Eq. (3).
     /// Needs no calibration; over-reads from perfect pixels by the
     /// perspective of the tangent view (DESIGN.md, "Perspective").
-    #[default]
     Paper,
     /// Depth from the three grazing rays (tread, floor, TWI top) with the
     /// camera's intrinsics and the tire's ISO size from each sequence's
-    /// `calibration.json` ([`crate::exact`]): no perspective bias.
+    /// `calibration.json` ([`crate::exact`]): no perspective bias. The
+    /// default.
+    #[default]
     Exact,
 }
 
@@ -81,14 +82,14 @@ pub enum Subpixel {
     /// raw frame ([`crate::edge`]): exact on an anti-aliased or blurred
     /// step. On the setup-I dev frames the floor line's bias +0.071 →
     /// −0.007 px, the tread's +0.146 → +0.068 px (the same fits; the crate
-    /// README's accuracy table). Not the default: with it the synthetic
-    /// stony-road frames of `tests/frame.rs` read dp 0.6–0.7 px short.
+    /// README's accuracy table). The default; the synthetic stony-road
+    /// frames of `tests/frame.rs` read dp 0.6–0.7 px short with it.
+    #[default]
     Area,
     /// The vertex of the parabola through the Sobel strengths of the
-    /// smoothed frame at the ridge row and either side. Default; biased
-    /// toward the darker side on sRGB frames (about 0.1 px on setup I) and
-    /// between pixel centres.
-    #[default]
+    /// smoothed frame at the ridge row and either side
+    /// ([`MeasureConfig::paper`]'s); biased toward the darker side on sRGB
+    /// frames (about 0.1 px on setup I) and between pixel centres.
     Parabola,
 }
 
@@ -96,8 +97,8 @@ pub enum Subpixel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasureConfig {
-    /// Depth formula: `"paper"` (Eq. 3) or `"exact"` (grazing rays, needs
-    /// each sequence's `calibration.json`).
+    /// Depth formula: `"exact"` (grazing rays, needs each sequence's
+    /// `calibration.json`; default) or `"paper"` (Eq. 3).
     pub method: Method,
     /// Median filter window: 3, 5, or 0/1 for none. Default 5: the paper's
     /// larger window removes road grain that a 3×3 leaves as edge fragments.
@@ -259,12 +260,12 @@ pub struct MeasureConfig {
     pub max_groove_aspect: f64,
     /// The tread line is fitted over the ribs adjoining the groove, at most
     /// this many groove widths outward from each wall (less where the next
-    /// groove or lateral feature comes first). Default 1.0: the outline is
-    /// curved (crown drop, perspective), so a short chord evaluated at the
-    /// groove centre stays close to it; see the crate README. Wider flanks
-    /// (the parabola over the whole rib) halve the tread line's error on
-    /// the setup-I dev frames (MAE 0.056 → 0.022 px at 3.0) but on a
-    /// synthetic stony road (tests/frame.rs) move dp by 0.7 px.
+    /// groove or lateral feature comes first). Default 3.0: the parabola
+    /// over the whole rib halves the tread line's error on the setup-I dev
+    /// frames against one width (MAE 0.056 → 0.022 px; the crate README),
+    /// though on a synthetic stony road (tests/frame.rs) it moves dp by
+    /// 0.7 px. [`MeasureConfig::paper`]'s 1.0 is a short chord, close to
+    /// the curved outline (crown drop, perspective) at the groove centre.
     pub tread_flank_widths: f64,
     /// Shape fitted to the adjoining ribs: `"line"` or `"parabola"`.
     pub tread_model: TreadModel,
@@ -275,8 +276,8 @@ pub struct MeasureConfig {
     /// are left out of the tread fit: the ribs' edges round down into the
     /// groove (on the setup-I dev frames up to about a quarter of the width
     /// past the wall at mid-depth), which pulls a tread fit that reaches
-    /// them into the tire. Default 0 (every rib column); 0.25 with
-    /// `subpixel = "area"` (the crate README's accuracy table).
+    /// them into the tire. Default 0.25 (the crate README's accuracy
+    /// table); [`MeasureConfig::paper`]'s 0 fits every rib column.
     pub tread_wall_margin_frac: f64,
     /// Least residual in pixels beyond which an edge point is an outlier
     /// in the robust line fits: the placement noise of an anti-aliased
@@ -292,8 +293,8 @@ pub struct MeasureConfig {
     /// residuals to the tread-parallel line exceed 1.5 px and every frame
     /// was refused (`groove_cut_off`), 3 px reads dp within 0.1 px.
     pub fit_outlier_width_frac: f64,
-    /// How each column's outline point is placed sub-pixel: `"area"` or
-    /// `"parabola"`.
+    /// How each column's outline point is placed sub-pixel: `"area"`
+    /// (default) or `"parabola"` ([`MeasureConfig::paper`]'s).
     pub subpixel: Subpixel,
     /// The frames' transfer function, which `subpixel = "area"` decodes
     /// to light: `"srgb"` or `"linear"`.
@@ -455,8 +456,8 @@ pub struct MeasureConfig {
     /// A pass whose dip (the frames between its adjacent frames) holds at
     /// least this many read frames takes its TWI height from a fit of the
     /// dip's profile over all of them (`sequence::profile`: a flat top and
-    /// parabolic shoulders) instead of its lowest frame alone. 0 reads the
-    /// lowest frame.
+    /// parabolic shoulders) instead of its lowest frame alone. Default 4;
+    /// 0 reads the lowest frame ([`MeasureConfig::paper`]'s).
     pub twi_profile_min_frames: usize,
     /// Length of the TWI's plateau along the circumference in mm (its
     /// top, ramps left out; R30 TWIs are about 12 mm long at the floor),
@@ -466,8 +467,8 @@ pub struct MeasureConfig {
     /// (accepted, or refused only as `dip_floor_unseen` or
     /// `partial_view`), the depth comes from one fit of them all as a
     /// train of equal dips, one every TWI spacing (`sequence::profile`:
-    /// each pass caught at another phase of its TWI). 0 reads the passes
-    /// one by one.
+    /// each pass caught at another phase of its TWI). Default 3; 0 reads
+    /// the passes one by one ([`MeasureConfig::paper`]'s).
     pub twi_train_min_passes: usize,
     /// TWIs about the circumference (6 on passenger tires), which sets a
     /// train's curvature from its period.
@@ -477,8 +478,34 @@ pub struct MeasureConfig {
     pub max_depth_mm: f64,
 }
 
+/// The default: `method = "exact"` (each sequence's `calibration.json`)
+/// with the step's area for sub-pixel rows, the tread line fitted over
+/// three groove widths beside each wall, a quarter of the width at the
+/// rib edges left out, and the TWI height fitted from each pass's dip
+/// profile (4 read frames or more) or from a train of three passes or
+/// more. [`MeasureConfig::paper`] is the configuration that needs no
+/// calibration.
 impl Default for MeasureConfig {
     fn default() -> Self {
+        Self {
+            method: Method::Exact,
+            subpixel: Subpixel::Area,
+            tread_flank_widths: 3.0,
+            tread_wall_margin_frac: 0.25,
+            twi_profile_min_frames: 4,
+            twi_train_min_passes: 3,
+            ..Self::paper()
+        }
+    }
+}
+
+impl MeasureConfig {
+    /// The paper's reading: Eq. (3) on each pass's lowest frame, with
+    /// sub-pixel rows from the Sobel ridge and the tread line over the ribs
+    /// one groove width beside each wall; needs no calibration. The
+    /// baseline the README's tables show beside the default
+    /// (`measure/paper.toml` holds the keys in which it differs).
+    pub fn paper() -> Self {
         Self {
             method: Method::Paper,
             median_size: 5,
@@ -549,9 +576,7 @@ impl Default for MeasureConfig {
             max_depth_mm: 12.0,
         }
     }
-}
 
-impl MeasureConfig {
     /// The groove localisation's parameters for a frame `height` rows
     /// high: the fractions of the frame height resolved to pixels.
     pub fn groove_params(&self, height: usize) -> crate::groove::GrooveParams {

@@ -281,8 +281,12 @@ fn the_fine_outline_pass_scales_the_first() {
         d.outline_fine_params(1080),
         config.outline_fine_params(1080)
     );
-    assert!(d.groove_params(1080).edge.is_none());
+    assert!(d.groove_params(1080).edge.is_some());
     assert!(d.fine_groove_params(1080).edge.is_some());
+    // The paper's reading: Sobel-ridge rows on the first pass only.
+    let paper = MeasureConfig::paper();
+    assert!(paper.groove_params(1080).edge.is_none());
+    assert!(paper.fine_groove_params(1080).edge.is_some());
     let off = MeasureConfig {
         outline_fine_scale: 0.0,
         ..MeasureConfig::default()

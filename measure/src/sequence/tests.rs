@@ -193,7 +193,7 @@ proptest! {
             .iter()
             .map(|&(n, _)| FrameMeasurement {
                 floor_line: Some(line(n)),
-                ..crate::frame::measure_frame(&crate::image::GrayImage::filled(3, 3, 0), &MeasureConfig::default())
+                ..crate::frame::measure_frame(&crate::image::GrayImage::filled(3, 3, 0), &MeasureConfig::paper())
             })
             .collect();
         let dp: Vec<Option<f64>> = points.iter().map(|&(_, read)| read.then_some(10.0)).collect();
