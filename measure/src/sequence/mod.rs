@@ -726,6 +726,21 @@ fn shows_dip(p: &PassEstimate) -> bool {
         && !p.twi_flush
 }
 
+/// Whether no pass of a train dips deeper than the train's fitted share
+/// `height` allows: a TWI dips dp by at most its height (a view of its
+/// ramp by less), so a pass whose deepest frame dips more than `(1 +
+/// twi_agree_frac)` × `height` of its adjacent dp is no TWI of the train.
+/// On setup III's dev split mud filled the groove for a frame midway
+/// between two TWIs (a dip of 0.79 of dp where the TWIs dip 0.3): the
+/// three passes fitted a train of half the TWI spacing, 2 mm shallow.
+fn passes_within_train(shown: &[&PassEstimate], height: f64, config: &MeasureConfig) -> bool {
+    let most = (1.0 + config.twi_agree_frac) * height;
+    shown.iter().all(|p| match (p.h_twi_px, p.dp_px) {
+        (Some(h), Some(d)) if d > 0.0 => h / d <= most,
+        _ => true,
+    })
+}
+
 /// The sequence's depth from its passes fitted as one train of equal dips
 /// ([`profile::fit_train`]), where at least `twi_train_min_passes` passes
 /// show their dip ([`shows_dip`]): a wheel fast enough that each pass
@@ -821,6 +836,9 @@ fn train_estimate(
         Some((f, median(&mut levels)?))
     };
     let (px, dp_level) = fit(dp, &|p: &PassEstimate| p.dp_px)?;
+    if !passes_within_train(&shown, px.height, config) {
+        return None;
+    }
     let paper = config.twi_height_mm / px.height;
     let depth = match (config.method, geometry) {
         (Method::Paper, _) | (_, Geometry::Pixels) => paper,

@@ -222,3 +222,16 @@ fn a_train_takes_steps_of_one_or_two_spacings_near_a_period() {
     // Half a period off.
     assert!(!steps_fit_period(&[9.0, 13.5], 9.0));
 }
+
+#[test]
+fn a_train_holds_no_pass_that_dips_deeper_than_its_twis() {
+    let config = MeasureConfig::default();
+    let passes: Vec<PassEstimate> = [0.3, 0.33, 0.1].into_iter().map(pass_with_share).collect();
+    let shown: Vec<&PassEstimate> = passes.iter().collect();
+    // Within 10 % of the fitted share, or a ramp's shallower view.
+    assert!(passes_within_train(&shown, 0.31, &config));
+    // Mud midway between two TWIs: 0.79 of dp where the train fits 0.5.
+    let mud: Vec<PassEstimate> = [0.3, 0.79, 0.3].into_iter().map(pass_with_share).collect();
+    let shown: Vec<&PassEstimate> = mud.iter().collect();
+    assert!(!passes_within_train(&shown, 0.5, &config));
+}
