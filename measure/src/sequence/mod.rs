@@ -735,10 +735,9 @@ fn shows_dip(p: &PassEstimate) -> bool {
 /// three passes fitted a train of half the TWI spacing, 2 mm shallow.
 fn passes_within_train(shown: &[&PassEstimate], height: f64, config: &MeasureConfig) -> bool {
     let most = (1.0 + config.twi_agree_frac) * height;
-    shown.iter().all(|p| match (p.h_twi_px, p.dp_px) {
-        (Some(h), Some(d)) if d > 0.0 => h / d <= most,
-        _ => true,
-    })
+    shown
+        .iter()
+        .all(|p| height_share(p).is_none_or(|share| share <= most))
 }
 
 /// The sequence's depth from its passes fitted as one train of equal dips
