@@ -93,24 +93,15 @@ fn fit_dip_once(points: &[(f64, f64)], k: f64, min_points: usize) -> Option<DipF
             best = better(best, eval(la0 + ai as f64 * la_step, c));
         }
     }
-    // Local refinement: a finer grid about the best, shrinking each round.
-    let (mut da, mut dc) = (la_step, CENTRE_STEP);
-    for _ in 0..REFINE_ROUNDS {
-        let Some((_, b)) = best else { break };
-        let (la, c) = (b.curvature.ln(), b.centre);
-        for i in -REFINE_HALF..=REFINE_HALF {
-            for j in -REFINE_HALF..=REFINE_HALF {
-                let t = f64::from(REFINE_HALF);
-                let cand = la + da * f64::from(i) / t;
-                if (la0..=la1).contains(&cand) {
-                    best = better(best, eval(cand, c + dc * f64::from(j) / t));
-                }
-            }
-        }
-        da /= f64::from(REFINE_HALF);
-        dc /= f64::from(REFINE_HALF);
-    }
-    best.map(|b| b.1)
+    let best = best?;
+    let range = la0..=la1;
+    let (_, fit) = refine(
+        best,
+        (la_step, CENTRE_STEP),
+        |f| (f.curvature.ln(), f.centre),
+        |la, c| range.contains(&la).then(|| eval(la, c)).flatten(),
+    );
+    Some(fit)
 }
 
 /// The least-squares height `H` of `y ≈ H·s(x)` over `points` and its
@@ -146,10 +137,52 @@ fn train_offset(x: f64, c: f64, t: f64) -> f64 {
     (u - u.round()) * t
 }
 
-/// Rounds of the local refinement after the grid, and the points on each
-/// side of the best in each round (the step shrinks by that factor).
-const REFINE_ROUNDS: usize = 4;
-const REFINE_HALF: i32 = 5;
+/// The local search after a grid stops once its steps have halved this
+/// many times, or after this many moves.
+const REFINE_HALVINGS: u32 = 24;
+const REFINE_MOVES: usize = 400;
+
+/// Pattern search from the grid's best `start` over two parameters
+/// (`at` reads them off a candidate, `eval` scores them, smaller first):
+/// the eight neighbours a step away are tried, the search moves to the
+/// best while one is better and halves the steps where none is. Walking
+/// rather than only shrinking follows a narrow valley that runs across
+/// the grid (a train sampled at nearly the same phase each pass trades
+/// its centre against its period along one).
+fn refine<T>(
+    start: (f64, T),
+    steps: (f64, f64),
+    at: impl Fn(&T) -> (f64, f64),
+    eval: impl Fn(f64, f64) -> Option<(f64, T)>,
+) -> (f64, T) {
+    let mut best = start;
+    let (mut d0, mut d1) = steps;
+    let (mut halvings, mut moves) = (0, 0);
+    while halvings < REFINE_HALVINGS && moves < REFINE_MOVES {
+        let (p0, p1) = at(&best.1);
+        let mut moved = false;
+        for i in -1..=1 {
+            for j in -1..=1 {
+                if (i, j) == (0, 0) {
+                    continue;
+                }
+                let cand = eval(p0 + d0 * f64::from(i), p1 + d1 * f64::from(j));
+                if let Some(c) = cand.filter(|c| c.0 < best.0) {
+                    best = c;
+                    moved = true;
+                }
+            }
+        }
+        if moved {
+            moves += 1;
+        } else {
+            d0 /= 2.0;
+            d1 /= 2.0;
+            halvings += 1;
+        }
+    }
+    best
+}
 
 /// A fitted train of dips: the same profile repeating every `period`
 /// frames (the TWIs equally spaced about the wheel turning steadily).
@@ -229,23 +262,13 @@ fn fit_train_once(
             best = better(best, eval(mid + ci as f64 * CENTRE_STEP, t));
         }
     }
-    let (mut dc, mut dt) = (CENTRE_STEP, PERIOD_STEP * period_guess);
-    let h = f64::from(REFINE_HALF);
-    for _ in 0..REFINE_ROUNDS {
-        let Some((_, b)) = best else { break };
-        let (c, t) = (b.centre, b.period);
-        for j in -REFINE_HALF..=REFINE_HALF {
-            for i in -REFINE_HALF..=REFINE_HALF {
-                best = better(
-                    best,
-                    eval(c + dc * f64::from(j) / h, t + dt * f64::from(i) / h),
-                );
-            }
-        }
-        dc /= h;
-        dt /= h;
-    }
-    best.map(|b| b.1)
+    let (_, fit) = refine(
+        best?,
+        (CENTRE_STEP, PERIOD_STEP * period_guess),
+        |f| (f.centre, f.period),
+        eval,
+    );
+    Some(fit)
 }
 
 /// A point whose residual exceeds this fraction of the fitted height is a
@@ -414,11 +437,23 @@ mod tests {
                 .collect();
             let seen = pts.iter().map(|p| p.1).fold(0.0, f64::max);
             let f = fit_train(&pts, t * 1.1, k, m, 8).unwrap();
-            prop_assert!((f.height - height).abs() < 5e-3 * height, "{f:?} for {height}, seen {seen}");
             // Near a whole number of frames the phases hardly drift over
             // the sequence and the period is free within that drift.
             let drift = (t - t.round()).abs() * 48.0 / t;
             prop_assert!(drift < 0.5 || (f.period - t).abs() < 0.01 * t, "{f:?} for {t}");
+            // A dip that shows one frame a pass, at an offset that does not
+            // drift, holds its height only between what that frame shows
+            // and what it would show at the farthest offset that keeps its
+            // neighbours out of the dip (`z` its half-width).
+            let z = w + 1.0 / a.sqrt();
+            let pairs = pts.windows(2).any(|p| p[0].1 > 0.0 && p[1].1 > 0.0);
+            let msg = format!("{f:?} for {height}, seen {seen}, drift {drift}, z {z}");
+            if drift >= 0.05 || pairs {
+                prop_assert!((f.height - height).abs() < 5e-3 * height, "{}", msg);
+            } else {
+                let most = seen / shape(1.0 - z, a, w);
+                prop_assert!(f.height > seen * (1.0 - 1e-3) && f.height < most * (1.0 + 1e-3), "{}", msg);
+            }
         }
     }
 }
