@@ -1172,3 +1172,31 @@ fn passes_caught_at_other_phases_are_read_as_one_train() {
         "{one_by_one:?}"
     );
 }
+
+#[test]
+fn passes_of_a_camera_triggered_around_each_twi_are_no_train() {
+    // A camera triggered in six windows of 24 frames, one around each
+    // TWI, on a wheel at 0.7 km/h (6.5 mm a frame): each pass's dip spans
+    // eight frames, and the passes follow one another every 24 frames,
+    // one window, not the 48 frames between TWIs. As a train of period 24
+    // the dips would be three times as curved as they are; the passes
+    // are read one by one, each from its own profile.
+    let v = 6.5;
+    let dps: Vec<f64> = (0..144)
+        .map(|i| 40.0 - 10.0 * twi_dip_share(f64::from(i % 24) - 11.3, v))
+        .collect();
+    let fits = MeasureConfig {
+        twi_profile_min_frames: 4,
+        twi_train_min_passes: 3,
+        ..MeasureConfig::paper()
+    };
+    let est = measure_sequence(&fake(&dps), &fits);
+    assert_eq!(est.twi_period_frames, None, "{est:?}");
+    assert_eq!(
+        est.passes.iter().filter(|p| p.accepted).count(),
+        6,
+        "{est:?}"
+    );
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 0.02, "{d} {est:?}");
+}

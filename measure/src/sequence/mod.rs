@@ -740,6 +740,54 @@ fn passes_within_train(shown: &[&PassEstimate], height: f64, config: &MeasureCon
         .all(|p| height_share(p).is_none_or(|share| share <= most))
 }
 
+/// Points a pass's own profile fit needs inside its dip for
+/// [`passes_turn_as_train`] to compare its curvature with a train's.
+const TRAIN_CHECK_MIN_FRAMES: usize = 4;
+/// The most a train's curvature may differ, as a factor either way, from
+/// the median of its passes' own (a factor 1.5 in the curvature is 1.22
+/// in the wheel's speed; the passes of one sequence fit curvatures within
+/// 3 % of each other, and a pass of a continuous train within 5 % of the
+/// train's).
+const TRAIN_CURVATURE_FACTOR: f64 = 1.5;
+
+/// Whether the passes that hold [`TRAIN_CHECK_MIN_FRAMES`] or more read
+/// frames inside their dip (between their adjacent frames) turn as a
+/// train of their spacing would: the median curvature of their own
+/// profile fits within [`TRAIN_CURVATURE_FACTOR`] of `curvature`, the
+/// spacing's (`m / T²`, per frame²; `k` = [`profile::plateau_constant`]).
+/// A train's curvature follows from its period, which is the time between
+/// TWIs only while the frames run
+/// continuously at a steady speed: a camera triggered in a window around
+/// each TWI gives a period of one window, whatever the wheel's speed (on
+/// the revolution scenario, 24 frames for dips that each span eight: a
+/// curvature 2.6 to 3.5 times the passes' own, 0.5 mm shallow). `true`
+/// where no pass holds so many frames (each pass a frame or two of its
+/// dip, the case the train is for).
+fn passes_turn_as_train(
+    shown: &[&PassEstimate],
+    dp: &[Option<f64>],
+    k: f64,
+    curvature: f64,
+) -> bool {
+    let mut own: Vec<f64> = shown
+        .iter()
+        .filter_map(|p| {
+            let level = p.dp_px?;
+            let (first, last) = (*p.frames.first()?, *p.frames.last()?);
+            let from = p.adjacent_frames.iter().filter(|&&i| i < first).max()? + 1;
+            let to = *p.adjacent_frames.iter().filter(|&&i| i > last).min()?;
+            let points: Vec<(f64, f64)> = (from..to)
+                .filter_map(|i| dp[i].map(|v| (i as f64, 1.0 - v / level)))
+                .collect();
+            profile::fit_dip(&points, k, TRAIN_CHECK_MIN_FRAMES).map(|f| f.curvature)
+        })
+        .collect();
+    median(&mut own).is_none_or(|a| {
+        let ratio = a / curvature;
+        (1.0 / TRAIN_CURVATURE_FACTOR..=TRAIN_CURVATURE_FACTOR).contains(&ratio)
+    })
+}
+
 /// The sequence's depth from its passes fitted as one train of equal dips
 /// ([`profile::fit_train`]), where at least `twi_train_min_passes` passes
 /// show their dip ([`shows_dip`]): a wheel fast enough that each pass
@@ -805,6 +853,9 @@ fn train_estimate(
     let radius = twi_radius(geometry, config);
     let k = profile::plateau_constant(config.twi_plateau_mm, config.twi_height_mm, radius);
     let m = profile::period_constant(config.twi_count, config.twi_height_mm, radius);
+    if !passes_turn_as_train(&shown, dp, k, m / (guess * guess)) {
+        return None;
+    }
     // One fit of `values`, each frame as the share of its pass's adjacent
     // level `level(pass)` that it dips; the fitted share and that level's
     // median over the passes.
