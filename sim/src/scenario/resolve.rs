@@ -242,7 +242,19 @@ pub(super) fn resolve(
             format!("must be positive, got {accel_mps2}"),
         ));
     }
+    let steer_deg = m.steer_deg.draw(&mut rng);
+    if steer_deg.abs() > MAX_STEER_DEG {
+        return Err(err(
+            "motion.steer_deg",
+            format!("{steer_deg} degrees exceeds ±{MAX_STEER_DEG}"),
+        ));
+    }
+    // Drawn last in the section, so that no other draw moves.
+    let window_mm = m.twi_window_mm.draw(&mut rng);
     let twi_windows = m.twi_windows as usize;
+    let frames = window_frames_for(window_mm, twi_windows, speed_kmh, fps)
+        .map_err(|message| err("motion.twi_window_mm", message))?
+        .map_or(frames, |n| n * twi_windows);
     if twi_windows > 0 {
         if twi_windows > tread.twi.count as usize {
             return Err(err(
@@ -265,13 +277,6 @@ pub(super) fn resolve(
                 "trigger windows need motion.profile = \"constant\"".to_owned(),
             ));
         }
-    }
-    let steer_deg = m.steer_deg.draw(&mut rng);
-    if steer_deg.abs() > MAX_STEER_DEG {
-        return Err(err(
-            "motion.steer_deg",
-            format!("{steer_deg} degrees exceeds ±{MAX_STEER_DEG}"),
-        ));
     }
     let motion = MotionParams {
         mode,
@@ -358,4 +363,27 @@ pub(super) fn resolve(
         },
         effects,
     })
+}
+
+/// Frames per trigger window with `motion.twi_window_mm`: enough for the
+/// window to span `window_mm` of tread at `speed_kmh` and `fps` (`None`
+/// where `window_mm` is 0: the windows split `motion.frames`). An error
+/// message where it is negative, or set without `motion.twi_windows`.
+fn window_frames_for(
+    window_mm: f64,
+    twi_windows: usize,
+    speed_kmh: f64,
+    fps: f64,
+) -> Result<Option<usize>, String> {
+    if window_mm == 0.0 {
+        return Ok(None);
+    }
+    if !(window_mm.is_finite() && window_mm > 0.0) {
+        return Err(format!("must be 0 or positive, got {window_mm}"));
+    }
+    if twi_windows == 0 {
+        return Err("needs motion.twi_windows > 0".to_owned());
+    }
+    let mm_per_frame = speed_kmh * 1e6 / 3600.0 / fps;
+    Ok(Some((window_mm / mm_per_frame).ceil() as usize + 1))
 }

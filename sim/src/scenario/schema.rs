@@ -256,6 +256,7 @@ pub(super) struct MotionTable {
     pub profile_at: Param,
     pub accel_mps2: Param,
     pub twi_windows: i64,
+    pub twi_window_mm: Param,
 }
 
 impl Default for MotionTable {
@@ -272,6 +273,7 @@ impl Default for MotionTable {
             profile_at: Param::fixed(0.3),
             accel_mps2: Param::fixed(1.0),
             twi_windows: 0,
+            twi_window_mm: Param::fixed(0.0),
         }
     }
 }

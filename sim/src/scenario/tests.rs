@@ -95,28 +95,62 @@ fn unknown_key_names_file_key_and_line() {
     assert!(e.to_string().contains("vibration"), "{e}");
 }
 
+/// The error that sequence 0 of a scenario with this `[motion]` body gives.
+fn bad_motion(motion: &str) -> String {
+    parse(&format!("[motion]\n{motion}\n"))
+        .and_then(|s| s.sequence(0))
+        .unwrap_err()
+        .to_string()
+}
+
 #[test]
 fn trigger_windows_are_checked() {
-    let bad = |motion: &str| {
-        parse(&format!("[motion]\n{motion}\n"))
-            .and_then(|s| s.sequence(0))
-            .unwrap_err()
-            .to_string()
-    };
-    let e = bad("frames = 50\ntwi_windows = 6");
+    let e = bad_motion("frames = 50\ntwi_windows = 6");
     assert!(
         e.contains("motion.twi_windows") && e.contains("50 frames"),
         "{e}"
     );
-    let e = bad("frames = 84\ntwi_windows = 7");
+    let e = bad_motion("frames = 84\ntwi_windows = 7");
     assert!(e.contains("7 windows") && e.contains("6 TWIs"), "{e}");
-    let e = bad("frames = 48\ntwi_windows = 2\nprofile = \"stop\"");
+    let e = bad_motion("frames = 48\ntwi_windows = 2\nprofile = \"stop\"");
     assert!(e.contains("constant"), "{e}");
     let p = parse("[motion]\nframes = 48\ntwi_windows = 2\n")
         .unwrap()
         .sequence(0)
         .unwrap();
     assert_eq!((p.motion.twi_windows, p.motion.window_frames()), (2, 24));
+}
+
+#[test]
+fn windows_sized_in_tread_hold_that_much_tread_at_any_speed() {
+    let windows = |speed: f64| {
+        let m = parse(&format!(
+            "[motion]\nspeed_kmh = {speed}\ntwi_windows = 6\ntwi_window_mm = 150.0\n"
+        ))
+        .unwrap()
+        .sequence(0)
+        .unwrap()
+        .motion;
+        (m.frames, m.window_frames(), m.travelled_mm(m.duration_s()))
+    };
+    // 0.3 km/h at 30 fps: 2.78 mm a frame, 54 steps of it cover 150 mm.
+    let (frames, per_window, covered) = windows(0.3);
+    assert_eq!((frames, per_window), (6 * 55, 55));
+    assert!((150.0..150.0 + 2.78).contains(&covered), "{covered}");
+    // 1 km/h: 9.26 mm a frame.
+    let (frames, per_window, covered) = windows(1.0);
+    assert_eq!((frames, per_window), (6 * 18, 18));
+    assert!((150.0..150.0 + 9.26).contains(&covered), "{covered}");
+    let e = bad_motion("twi_window_mm = 150.0");
+    assert!(
+        e.contains("motion.twi_window_mm") && e.contains("twi_windows"),
+        "{e}"
+    );
+    let e = bad_motion("twi_windows = 6\ntwi_window_mm = -1.0");
+    assert!(
+        e.contains("motion.twi_window_mm") && e.contains("-1"),
+        "{e}"
+    );
 }
 
 #[test]
