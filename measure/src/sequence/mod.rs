@@ -756,11 +756,11 @@ const TRAIN_CURVATURE_FACTOR: f64 = 1.5;
 /// profile fits within [`TRAIN_CURVATURE_FACTOR`] of `curvature`, the
 /// spacing's (`m / T²`, per frame²; `k` = [`profile::plateau_constant`]).
 /// A train's curvature follows from its period, which is the time between
-/// TWIs only while the frames run
-/// continuously at a steady speed: a camera triggered in a window around
-/// each TWI gives a period of one window, whatever the wheel's speed (on
-/// the revolution scenario, 24 frames for dips that each span eight: a
-/// curvature 2.6 to 3.5 times the passes' own, 0.5 mm shallow). `true`
+/// TWIs only while the frames run continuously at a steady speed: a
+/// camera triggered in a window around each TWI gives a period of one
+/// window, whatever the wheel's speed (on the revolution scenario's
+/// 24-frame windows, dips that each span eight frames: a curvature 2.6 to
+/// 3.5 times the passes' own, 0.5 mm shallow). `true`
 /// where no pass holds so many frames (each pass a frame or two of its
 /// dip, the case the train is for).
 fn passes_turn_as_train(

@@ -17,8 +17,7 @@ use serde::Deserialize;
 use super::vibration::VibrationOffset;
 use super::{EffectError, LinearImage};
 
-/// km/h → mm/s.
-const MM_PER_S_PER_KMH: f64 = 1e6 / 3600.0;
+use crate::scenario::KMH_TO_MM_PER_S;
 
 /// Motion blur from sub-frame renders; `Default` is off (one sample).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
@@ -51,7 +50,7 @@ pub fn pixel_footprint_mm(distance_mm: f64, fx_px: f64) -> f64 {
 /// Image motion during the exposure, px: `speed · exposure / footprint`.
 /// At 1 km/h, 1/60 s and 0.1 mm/px: 46 px of tread surface motion.
 pub fn motion_blur_px(speed_kmh: f64, exposure_s: f64, footprint_mm_per_px: f64) -> f64 {
-    speed_kmh.abs() * MM_PER_S_PER_KMH * exposure_s / footprint_mm_per_px
+    speed_kmh.abs() * KMH_TO_MM_PER_S * exposure_s / footprint_mm_per_px
 }
 
 /// The geometry [`camera_motion_px`] needs: focal length, pixel footprint
@@ -321,7 +320,7 @@ mod tests {
             let n = 64;
             let mut acc = SubframeAccumulator::new();
             for t in subframe_times(0.0, exposure_s, n) {
-                let edge_px = 100.0 + speed_kmh * MM_PER_S_PER_KMH * t / fp;
+                let edge_px = 100.0 + speed_kmh * KMH_TO_MM_PER_S * t / fp;
                 let mut f = LinearImage::filled(w, h, [1.0; 3]);
                 for y in 0..h {
                     if f64::from(y) < edge_px {

@@ -72,9 +72,8 @@ use crate::truth::{
     TWI_IN_VIEW_PX, Vibration, outlines,
 };
 
-/// km/h → mm/s.
 #[cfg(test)]
-const KMH_TO_MM_PER_S: f64 = 1e6 / 3600.0;
+use crate::scenario::KMH_TO_MM_PER_S;
 /// Linear albedo of tread rubber (carbon-black tires reflect 3–5 %).
 const RUBBER_ALBEDO: f32 = 0.045;
 /// Groove floors and walls: the same rubber, a touch darker (less worn,

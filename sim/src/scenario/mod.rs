@@ -44,6 +44,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub use self::param::{Dist, Param, Pick};
+pub(crate) use self::params::KMH_TO_MM_PER_S;
 pub use self::params::{
     CameraParams, LightParams, MotionMode, MotionParams, RenderParams, SequenceParams,
     SpeedProfile, Surface, SweepCell, TiltDeg,
@@ -57,7 +58,7 @@ use crate::tire::{TireGeometry, TireSpec};
 /// Largest wheel advance per frame that still catches a TWI's plateau:
 /// DESIGN.md's "≤ 1 km/h at 30 fps" = 9.26 mm per frame; faster gets a
 /// warning, not an error (the paper's positive outliers are worth studying).
-const MAX_TWI_CAPTURE_MM_PER_FRAME: f64 = 1e6 / 3600.0 / 30.0 + 1e-9;
+const MAX_TWI_CAPTURE_MM_PER_FRAME: f64 = KMH_TO_MM_PER_S / 30.0 + 1e-9;
 
 /// One sweep cell as read: its parameters, its `[effects]` tree (drawn per
 /// sequence) and where each key was written.
@@ -170,7 +171,7 @@ impl Scenario {
         let mut warnings = Vec::new();
         for i in 0..self.sequence_count() {
             let p = self.sequence(i)?;
-            let mm_per_frame = p.motion.speed_kmh / 3.6 * 1000.0 / p.motion.fps;
+            let mm_per_frame = p.motion.speed_kmh * KMH_TO_MM_PER_S / p.motion.fps;
             if mm_per_frame > MAX_TWI_CAPTURE_MM_PER_FRAME {
                 let w = format!(
                     "{}: sweep cell {} (`motion.speed_kmh` {:.2} at {} fps) advances {mm_per_frame:.1} mm per frame, more than 1 km/h at 30 fps: frames may miss the TWI's plateau",

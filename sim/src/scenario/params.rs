@@ -105,6 +105,9 @@ pub enum SpeedProfile {
     Stop,
 }
 
+/// Millimetres a second in one km/h.
+pub(crate) const KMH_TO_MM_PER_S: f64 = 1e6 / 3600.0;
+
 impl MotionParams {
     /// Duration from the first to the last frame, s (of one trigger
     /// window with `twi_windows`).
@@ -120,7 +123,7 @@ impl MotionParams {
     }
 
     fn profile_terms(&self) -> Option<(f64, f64, f64)> {
-        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let v0 = self.speed_kmh * KMH_TO_MM_PER_S;
         let a = self.accel_mps2 * 1000.0;
         if self.profile == SpeedProfile::Constant || a <= 0.0 {
             return None;
@@ -130,7 +133,7 @@ impl MotionParams {
 
     /// Wheel surface speed at `t_s`, mm/s.
     pub fn speed_mm_s(&self, t_s: f64) -> f64 {
-        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let v0 = self.speed_kmh * KMH_TO_MM_PER_S;
         let Some((v0, a, t0)) = self.profile_terms() else {
             return v0;
         };
@@ -145,7 +148,7 @@ impl MotionParams {
     /// Tread travelled from `t = 0` to `t_s` (the integral of
     /// [`Self::speed_mm_s`]), mm.
     pub fn travelled_mm(&self, t_s: f64) -> f64 {
-        let v0 = self.speed_kmh * 1e6 / 3600.0;
+        let v0 = self.speed_kmh * KMH_TO_MM_PER_S;
         let Some((v0, a, t0)) = self.profile_terms() else {
             return v0 * t_s;
         };

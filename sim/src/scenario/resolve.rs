@@ -384,6 +384,6 @@ fn window_frames_for(
     if twi_windows == 0 {
         return Err("needs motion.twi_windows > 0".to_owned());
     }
-    let mm_per_frame = speed_kmh * 1e6 / 3600.0 / fps;
+    let mm_per_frame = speed_kmh * super::params::KMH_TO_MM_PER_S / fps;
     Ok(Some((window_mm / mm_per_frame).ceil() as usize + 1))
 }
