@@ -63,6 +63,11 @@ pub struct Param {
 }
 
 impl Param {
+    /// Whether this is the fixed value 0.
+    pub fn is_zero(&self) -> bool {
+        self.dist == Dist::Fixed(0.0)
+    }
+
     /// A fixed value (the defaults).
     pub fn fixed(x: f64) -> Self {
         Self {

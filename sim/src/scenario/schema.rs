@@ -256,6 +256,9 @@ pub(super) struct MotionTable {
     pub profile_at: Param,
     pub accel_mps2: Param,
     pub twi_windows: i64,
+    /// Left out of the manifest while 0, so that a dataset rendered before
+    /// the key existed still resumes.
+    #[serde(skip_serializing_if = "Param::is_zero")]
     pub twi_window_mm: Param,
 }
 

@@ -154,6 +154,20 @@ fn windows_sized_in_tread_hold_that_much_tread_at_any_speed() {
 }
 
 #[test]
+fn a_manifest_names_twi_window_mm_only_where_it_is_set() {
+    // Datasets rendered before the key existed still resume: their
+    // manifest's scenario is the one an unset key resolves to.
+    let json = |motion: &str| {
+        parse(&format!("[motion]\n{motion}\n"))
+            .unwrap()
+            .resolved_json()
+            .to_string()
+    };
+    assert!(!json("twi_windows = 6\nframes = 48").contains("twi_window_mm"));
+    assert!(json("twi_windows = 6\ntwi_window_mm = 150.0").contains("twi_window_mm"));
+}
+
+#[test]
 fn wrong_types_name_the_expected_type() {
     let e = parse("[camera]\nhfov_deg = \"wide\"\n").unwrap_err();
     let msg = e.to_string();
