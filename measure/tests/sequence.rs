@@ -662,14 +662,16 @@ fn a_track_measured_first_keeps_its_frames() {
 fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
     // The rendered sun sweep's sequence 11: every frame holds a static
     // notch (road below, dp 71.7, the same in every frame) as an
-    // alternative; the groove is measured first in every frame but the
-    // three deepest of its TWI dip, where it is not found at all. The
-    // static notch is held by more frames, the groove measured first by
-    // most: the groove is the track.
+    // alternative; the groove is measured first in every frame but three
+    // on its TWI's top, where it is not found at all. The static notch is
+    // held by more frames, the groove measured first by most: the groove
+    // is the track.
     use tireeye_measure::{GrooveAlternative, RoadSide};
     let mut dps = vec![49.0; 48];
-    let dip = [45.0, 40.0, 37.0, 36.0, 36.0, 36.0, 37.0, 40.0, 45.0];
-    dps[20..29].copy_from_slice(&dip);
+    let dip = [
+        45.0, 40.0, 37.0, 36.0, 36.0, 36.0, 36.0, 36.0, 37.0, 40.0, 45.0,
+    ];
+    dps[20..31].copy_from_slice(&dip);
     let mut frames = fake(&dps);
     let f0 = frames[0].clone();
     let notch = GrooveAlternative {
@@ -683,7 +685,7 @@ fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
     for f in &mut frames {
         f.alternatives = vec![notch];
     }
-    for f in &mut frames[23..26] {
+    for f in &mut frames[24..27] {
         // Only the static notch is found.
         f.dp_px = Some(notch.dp_px);
         f.groove_center_x_px = Some(notch.groove_center_x_px);
@@ -693,9 +695,9 @@ fn a_static_notch_in_every_frame_does_not_outvote_the_groove() {
     }
     let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert!(est.switched_frames.is_empty(), "{est:?}");
-    assert_eq!(est.off_track_frames, vec![23, 24, 25], "{est:?}");
+    assert_eq!(est.off_track_frames, vec![24, 25, 26], "{est:?}");
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
-    assert!((d - 1.6 * 49.0 / 12.0).abs() < 1e-9, "{d}");
+    assert!((d - 1.6 * 49.0 / 13.0).abs() < 1e-9, "{d}");
 }
 
 /// A frame whose outline rows are the exact grazing rays of circles about
@@ -761,12 +763,23 @@ mod grazing {
 
     /// 30 frames of a `d` mm groove with a TWI plateau at frame 15.
     pub fn sequence(r: f64, height: f64, pitch: f64, d: f64) -> Vec<FrameMeasurement> {
+        frames(30, r, height, pitch, |i| {
+            if i == 15 { r - d + 1.6 } else { r - d }
+        })
+    }
+
+    /// `n` frames of a tread of radius `r` whose floor in frame `i` lies
+    /// at radius `floor(i)`.
+    fn frames(
+        n: usize,
+        r: f64,
+        height: f64,
+        pitch: f64,
+        floor: impl Fn(usize) -> f64,
+    ) -> Vec<FrameMeasurement> {
         let t = row(r, height, pitch, r);
-        (0..30)
-            .map(|i| {
-                let floor = if i == 15 { r - d + 1.6 } else { r - d };
-                frame(t, row(r, height, pitch, floor))
-            })
+        (0..n)
+            .map(|i| frame(t, row(r, height, pitch, floor(i))))
             .collect()
     }
 
@@ -825,6 +838,47 @@ mod grazing {
         let est = measure_sequence(&sequence(316.4, 120.0, 0.0, 6.0), &exact);
         assert_eq!(est.depth_mm, None);
         assert_eq!(est.reason, Some(SequenceReason::NoCalibration));
+    }
+
+    /// 48 frames of a groove worn to the legal limit (1.6 mm) on a
+    /// 205/50 R17 tire seen from 120 mm; at the `closed` frames the notch
+    /// is closed (the floor reads at the tread).
+    fn legal_limit(closed: &[usize]) -> Vec<FrameMeasurement> {
+        let r = 318.4 - 6.4;
+        frames(48, r, 120.0, 0.0, |i| {
+            if closed.contains(&i) { r } else { r - 1.6 }
+        })
+    }
+
+    #[test]
+    fn a_notch_that_closes_more_often_than_a_twi_can_is_no_flush_twi() {
+        let exact = MeasureConfig {
+            method: Method::Exact,
+            ..MeasureConfig::paper()
+        };
+        let cal = calibration();
+        // The rendered sun sweep's dev sequence 23: a lateral groove at the
+        // track closes the notch for two frames every five. Five frames
+        // hold at most a TWI spacing (333 mm); a flush TWI closes the groove
+        // over 27 mm of it, at most one frame of five.
+        let closed: Vec<usize> = (5..48).step_by(5).flat_map(|i| [i, i + 1]).collect();
+        let est = measure_sequence_with(&legal_limit(&closed), &exact, Some(&cal));
+        assert_eq!(est.depth_mm, None, "{est:?}");
+        assert!(!est.at_legal_limit, "{est:?}");
+        assert!(
+            est.passes
+                .iter()
+                .filter(|p| p.twi_flush)
+                .all(|p| p.reason == Some(SequenceReason::FlushTooLong)),
+            "{est:?}"
+        );
+        // A wheel at 5 km/h: a TWI every 7 frames, each closing the groove
+        // in one: the legal limit.
+        let closed: Vec<usize> = (4..48).step_by(7).collect();
+        let est = measure_sequence_with(&legal_limit(&closed), &exact, Some(&cal));
+        assert_eq!(est.depth_mm, Some(1.6), "{est:?}");
+        assert!(est.at_legal_limit, "{est:?}");
+        assert!(est.passes.iter().all(|p| p.reason.is_none()), "{est:?}");
     }
 }
 
@@ -1199,4 +1253,75 @@ fn passes_of_a_camera_triggered_around_each_twi_are_no_train() {
     );
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 0.02, "{d} {est:?}");
+}
+
+/// dp of a wheel turning at 2 mm a frame past a TWI 10 px high on a 40 px
+/// groove, its dip centred on frame 50 of 100 (plateau and shoulders span
+/// 19 frames each side).
+fn slow_dip() -> Vec<f64> {
+    (0..100)
+        .map(|i| 40.0 - 10.0 * twi_dip_share(f64::from(i) - 50.0, 2.0))
+        .collect()
+}
+
+#[test]
+fn a_slow_dip_whose_floor_frames_went_unread_is_one_pass() {
+    // The frames over the TWI's top and the foot of its shoulders (43–57,
+    // up to 17 % of the height above the floor) left unread, as a floor
+    // fit narrower than the groove's leaves them (the TWI is narrower than
+    // the groove): the two shoulders are one pass, and the profile fit
+    // over both finds the floor.
+    let mut frames = fake(&slow_dip());
+    for f in &mut frames[43..58] {
+        f.valid = false;
+    }
+    let fits = MeasureConfig {
+        twi_profile_min_frames: 4,
+        ..MeasureConfig::paper()
+    };
+    let est = measure_sequence(&frames, &fits);
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    assert!(est.passes[0].accepted, "{est:?}");
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");
+}
+
+#[test]
+fn two_narrow_dips_beside_unread_frames_stay_apart() {
+    // A TWI every ten frames, each dip two frames wide, the frames between
+    // them misread: neither side is a shoulder, so they are two passes.
+    let mut dps = vec![60.0; 40];
+    dps[9] = 52.0;
+    dps[10] = 45.0;
+    dps[20] = 45.0;
+    dps[21] = 52.0;
+    let mut frames = fake(&dps);
+    for f in &mut frames[11..20] {
+        f.valid = false;
+    }
+    let fits = MeasureConfig {
+        twi_profile_min_frames: 4,
+        ..MeasureConfig::paper()
+    };
+    let est = measure_sequence(&frames, &fits);
+    assert_eq!(est.passes.len(), 2, "{est:?}");
+    assert_eq!(est.depth_mm, None, "{est:?}");
+}
+
+#[test]
+fn a_slow_descent_into_unread_frames_is_no_floor() {
+    // The rendered sun sweep's dev sequence 20: the floor frames (24–33)
+    // read another notch; the pass after them falls 1.3–2 px a frame all
+    // the way into them, a sixth of the 10 px it has fallen, yet nowhere
+    // near its floor (38.6 px).
+    let mut dps = vec![52.0; 48];
+    let shoulder = [42.4, 43.9, 45.2, 47.2, 49.2, 51.2];
+    dps[34..40].copy_from_slice(&shoulder);
+    let mut frames = fake(&dps);
+    for f in &mut frames[24..34] {
+        f.valid = false;
+    }
+    let est = measure_sequence(&frames, &MeasureConfig::paper());
+    assert_eq!(est.depth_mm, None, "{est:?}");
+    assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");
 }

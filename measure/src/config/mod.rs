@@ -339,8 +339,10 @@ pub struct MeasureConfig {
     pub twi_split_rise_frac: f64,
     /// When a pass's lowest frame borders a frame that was not measured
     /// or is off track, its floor counts as seen only if the last step of
-    /// dp into it is at most this fraction of the TWI height (or half the
-    /// step before it); otherwise the pass is rejected
+    /// dp into it is at most half the step before it, or at most this
+    /// fraction of the TWI height and half the steepest step of the
+    /// descent (a slowly turning wheel's shoulder falls a small part of
+    /// the height a frame all the way down); otherwise the pass is rejected
     /// (`dip_floor_unseen`). Default 0.25: on the rendered sun sweep ramps
     /// cut by unread floor frames fall by 0.47–0.58 of the height in their
     /// last step, at full speed; on setup II real floors beside misread

@@ -108,6 +108,11 @@ pub enum SequenceReason {
     /// Other passes of the sequence agree on a shallower TWI and none
     /// agrees with this one's: a misread frame, not the TWI.
     Uncorroborated,
+    /// The pass reads the TWI flush, but its groove stays closed over more
+    /// frames than a TWI can close it at the speed the flush passes'
+    /// spacing implies: another structure that closes and opens the
+    /// notch (the tread pattern's lateral grooves at the track).
+    FlushTooLong,
 }
 
 /// The estimate of one TWI pass.
@@ -357,9 +362,12 @@ pub fn measure_sequence_with(
     }
     // Group into passes, then split where dp recovers between two dips.
     let mut groups: Vec<Vec<usize>> = Vec::new();
+    // Frames left unread between two TWI frames (off track, thin floors:
+    // often a TWI's own top) part them only where the two are not the
+    // shoulders of one slow dip ([`joins`]).
     for &i in &est.twi_frames {
         match groups.last_mut() {
-            Some(g) if i - g[g.len() - 1] <= config.twi_merge_gap_frames + 1 => g.push(i),
+            Some(g) if joins(g[g.len() - 1], i, &dp, plateau, config) => g.push(i),
             _ => groups.push(vec![i]),
         }
     }
@@ -393,6 +401,13 @@ pub fn measure_sequence_with(
     };
     for g in passes {
         est.passes.push(estimate_pass(&g, &dp, &ctx));
+    }
+    if let Geometry::Exact {
+        outer_radius_mm: Some(r),
+        ..
+    } = geometry
+    {
+        reject_long_flush(&mut est.passes, &dp, r, config);
     }
     reject_disagreeing(&mut est.passes, config.twi_agree_frac);
     if let Some(train) = train_estimate(&est.passes, &dp, &geometry, config) {
@@ -432,6 +447,55 @@ pub fn measure_sequence_with(
         est.reason = est.passes.iter().find_map(|p| p.reason);
     }
     est
+}
+
+/// Rejects flush passes ([`PassEstimate::twi_flush`]) that close the
+/// groove over more frames than a TWI can. A flush TWI closes it while
+/// its top lies within `twi_flush_frac` of `twi_height_mm` of the tread's
+/// grazing ray: over its plateau (`twi_plateau_mm`) and, each side, the
+/// `√(2 R f h)` of tread over which the crown (outer radius `R`) falls by
+/// less than that below its tangent. TWIs lie `2πR / twi_count` apart,
+/// so where two accepted flush passes begin `s` frames apart (a TWI
+/// spacing or more: `s` frames hold at most that much tread) the groove
+/// is closed in at most `⌊s · closed / spacing⌋ + 1` frames of each.
+/// Passes closed over more frames are
+/// [`SequenceReason::FlushTooLong`]: a lateral groove of the tread
+/// pattern at the track opens and closes the notch several times a TWI
+/// spacing.
+fn reject_long_flush(
+    passes: &mut [PassEstimate],
+    dp: &[Option<f64>],
+    outer_radius_mm: f64,
+    config: &MeasureConfig,
+) {
+    let flush: Vec<usize> = (0..passes.len())
+        .filter(|&i| passes[i].accepted && passes[i].twi_flush)
+        .collect();
+    let Some(spacing_frames) = flush
+        .windows(2)
+        .map(|w| passes[w[1]].frames[0] - passes[w[0]].frames[0])
+        .min()
+    else {
+        return;
+    };
+    let f = config.twi_flush_frac;
+    let closed_mm =
+        config.twi_plateau_mm + 2.0 * (2.0 * outer_radius_mm * f * config.twi_height_mm).sqrt();
+    let spacing_mm = std::f64::consts::TAU * outer_radius_mm / f64::from(config.twi_count.max(1));
+    let most = (spacing_frames as f64 * closed_mm / spacing_mm).floor() as usize + 1;
+    for &i in &flush {
+        let p = &mut passes[i];
+        let Some(dp_adj) = p.dp_px else { continue };
+        let closed = p
+            .frames
+            .iter()
+            .filter(|&&k| dp[k].is_some_and(|d| d <= f * dp_adj))
+            .count();
+        if closed > most {
+            p.accepted = false;
+            p.reason = Some(SequenceReason::FlushTooLong);
+        }
+    }
 }
 
 /// A pass's TWI height as a share of its dp (`h_twi_px / dp_px`; Eq. (3)
@@ -566,6 +630,83 @@ fn split_at_recoveries(
     }
 }
 
+/// Whether TWI frame `next` joins the pass whose last frame is `last`:
+/// at most `twi_merge_gap_frames` frames lie between them; or at most
+/// that many of the frames between were measured, there are at most
+/// `twi_baseline_half_window` of them, and each of the two is the foot of
+/// a shoulder ([`shoulder_frames`]) of at least [`JOIN_SHOULDER_FRAMES`]
+/// frames, falling into the gap from before and rising from it after: a
+/// slowly turning wheel's dip whose floor frames were left unread (off
+/// track, or a TWI top read with a floor narrower than the groove's). Two
+/// dips a frame or two wide (a TWI every few frames) stay apart.
+fn joins(
+    last: usize,
+    next: usize,
+    dp: &[Option<f64>],
+    plateau: Option<f64>,
+    config: &MeasureConfig,
+) -> bool {
+    let between = next - last - 1;
+    if between <= config.twi_merge_gap_frames {
+        return true;
+    }
+    let read = (last + 1..next).filter(|&j| dp[j].is_some()).count();
+    read <= config.twi_merge_gap_frames
+        && between <= config.twi_baseline_half_window
+        && plateau.is_some_and(|p| {
+            shoulder_frames(dp, last, false, p, config) >= JOIN_SHOULDER_FRAMES
+                && shoulder_frames(dp, next, true, p, config) >= JOIN_SHOULDER_FRAMES
+        })
+}
+
+/// The frame `k` frames after `at` (`forward`) or before it, if one of
+/// the `n` frames.
+fn offset(at: usize, k: usize, forward: bool, n: usize) -> Option<usize> {
+    if forward {
+        at.checked_add(k).filter(|&i| i < n)
+    } else {
+        at.checked_sub(k)
+    }
+}
+
+/// Frames on each side of an unread gap that must show a shoulder for
+/// [`joins`] to bridge it.
+const JOIN_SHOULDER_FRAMES: usize = 3;
+
+/// The frames of the shoulder whose foot is frame `at`, walking away from
+/// it (`forward`: to later frames) over measured frames, each higher than
+/// the one before and below `plateau` by more than `twi_plateau_tol_frac`
+/// of the dip at `at` (one unmeasured frame at a time is stepped over);
+/// `at` itself counts.
+fn shoulder_frames(
+    dp: &[Option<f64>],
+    at: usize,
+    forward: bool,
+    plateau: f64,
+    config: &MeasureConfig,
+) -> usize {
+    let Some(foot) = dp[at] else { return 0 };
+    let top = plateau - config.twi_plateau_tol_frac * (plateau - foot);
+    let (mut count, mut here, mut level) = (1, at, foot);
+    'walk: loop {
+        for step in 1..=config.twi_merge_gap_frames + 1 {
+            let Some(j) = offset(here, step, forward, dp.len()) else {
+                break 'walk;
+            };
+            match dp[j] {
+                Some(d) if d > level && d < top => {
+                    (count, here, level) = (count + 1, j, d);
+                    continue 'walk;
+                }
+                Some(_) => break 'walk,
+                None => {}
+            }
+        }
+        break;
+    }
+    count
+}
+
 /// The frame-to-frame scatter of dp: the robust standard deviation of
 /// one frame's dp from the steps between consecutive measured frames,
 /// `1.4826 · median |dp[i+1] − dp[i]| / √2` (a step is the difference of
@@ -584,11 +725,17 @@ const MAD_TO_SIGMA: f64 = 1.4826;
 
 /// Whether the descent into the lowest frame `at` of a pass, seen from
 /// the side away from an unread frame (`forward`: the frames after `at`),
-/// has flattened: the last step into it is at most `twi_floor_step_frac`
-/// of the TWI height `h_px`, or at most [`FLATTENED_STEP_RATIO`] of the
-/// step before. A ramp that is still falling at full speed into the
-/// unread frames has not reached the floor. False when the two frames
-/// beside it on that side were not both measured.
+/// has flattened: the last step into it is at most
+/// [`FLATTENED_STEP_RATIO`] of the step before, or it is at most
+/// `twi_floor_step_frac` of the TWI height `h_px` and, on a slow descent
+/// (at least [`SLOW_DESCENT_STEPS`] steps measured walking away from `at`
+/// until dp is back up by `h_px`), at most [`FLATTENED_STEP_RATIO`] of
+/// its steepest step. A ramp that is still falling at full speed into
+/// the unread frames has not reached the floor, and neither has a slow
+/// one that still falls at its steepest rate (a slowly turning wheel's
+/// shoulders fall by a small part of the height a frame all the way
+/// down). False when the two frames beside it on that side were not both
+/// measured.
 fn descent_flattened(
     dp: &[Option<f64>],
     at: usize,
@@ -596,20 +743,31 @@ fn descent_flattened(
     h_px: f64,
     config: &MeasureConfig,
 ) -> bool {
-    let step = |k: usize| {
-        if forward {
-            at.checked_add(k).filter(|&i| i < dp.len())
-        } else {
-            at.checked_sub(k)
-        }
-        .and_then(|i| dp[i])
-    };
+    let step = |k: usize| offset(at, k, forward, dp.len()).and_then(|i| dp[i]);
     let (Some(d0), Some(d1), Some(d2)) = (step(0), step(1), step(2)) else {
         return false;
     };
     let (last, before) = (d1 - d0, d2 - d1);
-    last <= config.twi_floor_step_frac * h_px || last <= FLATTENED_STEP_RATIO * before
+    if last <= FLATTENED_STEP_RATIO * before {
+        return true;
+    }
+    let mut steepest = before;
+    let mut k = 2;
+    while let (Some(a), Some(b)) = (step(k), step(k + 1)) {
+        if a - d0 >= h_px || k > config.twi_baseline_half_window {
+            break;
+        }
+        steepest = steepest.max(b - a);
+        k += 1;
+    }
+    let slow = k >= SLOW_DESCENT_STEPS;
+    last <= config.twi_floor_step_frac * h_px && (!slow || last <= FLATTENED_STEP_RATIO * steepest)
 }
+
+/// Steps of a descent, measured frame to frame from the lowest frame up
+/// to the adjacent level, from which on it is a slow one
+/// ([`descent_flattened`]): fewer say too little of its slope.
+const SLOW_DESCENT_STEPS: usize = 4;
 
 /// A descent has flattened when its last step is at most this fraction
 /// of the one before (it decelerates onto the floor).
@@ -1070,7 +1228,8 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
     let dip: Vec<usize> = (from_before + 1..from_after)
         .filter(|i| !is_twi[*i] || g.contains(i))
         .collect();
-    let dp_top_px = fitted_top(&dip, dp, dp, dp_adj, geometry, config).unwrap_or(dp_min_px);
+    let fitted = fitted_top(&dip, dp, dp, dp_adj, geometry, config);
+    let dp_top_px = fitted.unwrap_or(dp_min_px);
     let h = dp_adj - dp_top_px;
     pass.dp_px = Some(dp_adj);
     pass.h_twi_px = Some(h);
@@ -1142,7 +1301,16 @@ fn estimate_pass_on(g: &[usize], dp: &[Option<f64>], ctx: &PassContext) -> PassE
     let unread = |i: usize| dp[i].is_none();
     let unread_before = lowest_at == first && first > 0 && unread(first - 1);
     let unread_after = lowest_at == last && last + 1 < n && unread(last + 1);
-    let floor_unseen = match (unread_before, unread_after) {
+    // Inside the pass, beside more unread frames than the merge gap (its
+    // shoulders joined across them), the profile fit over both shoulders
+    // finds the floor; without one the same rule holds there.
+    let gap = config.twi_merge_gap_frames + 1;
+    let bridged = |from: usize, forward: bool| {
+        (1..=gap).all(|k| offset(from, k, forward, n).is_some_and(unread))
+    };
+    let gap_before = lowest_at > first && fitted.is_none() && bridged(lowest_at, false);
+    let gap_after = lowest_at < last && fitted.is_none() && bridged(lowest_at, true);
+    let floor_unseen = match (unread_before || gap_before, unread_after || gap_after) {
         (false, false) => false,
         (true, true) => true,
         // Walk away from the unread frame: forward when it is before the pass.
