@@ -1284,6 +1284,15 @@ fn a_slow_dip_whose_floor_frames_went_unread_is_one_pass() {
     assert!(est.passes[0].accepted, "{est:?}");
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");
+    // With most of one shoulder misread too (36–40), two of its frames
+    // beside the gap and the whole other shoulder still make one dip.
+    for f in &mut frames[36..41] {
+        f.valid = false;
+    }
+    let est = measure_sequence(&frames, &fits);
+    assert_eq!(est.passes.len(), 1, "{est:?}");
+    let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
+    assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");
 }
 
 #[test]

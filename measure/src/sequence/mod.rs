@@ -634,8 +634,9 @@ fn split_at_recoveries(
 /// at most `twi_merge_gap_frames` frames lie between them; or at most
 /// that many of the frames between were measured, there are at most
 /// `twi_baseline_half_window` of them, and each of the two is the foot of
-/// a shoulder ([`shoulder_frames`]) of at least [`JOIN_SHOULDER_FRAMES`]
-/// frames, falling into the gap from before and rising from it after: a
+/// a shoulder ([`shoulder_frames`]), falling into the gap from before and
+/// rising from it after, of at least [`JOIN_SHOULDER_MIN_FRAMES`] frames
+/// and [`JOIN_SHOULDERS_FRAMES`] together: a
 /// slowly turning wheel's dip whose floor frames were left unread (off
 /// track, or a TWI top read with a floor narrower than the groove's). Two
 /// dips a frame or two wide (a TWI every few frames) stay apart.
@@ -654,8 +655,9 @@ fn joins(
     read <= config.twi_merge_gap_frames
         && between <= config.twi_baseline_half_window
         && plateau.is_some_and(|p| {
-            shoulder_frames(dp, last, false, p, config) >= JOIN_SHOULDER_FRAMES
-                && shoulder_frames(dp, next, true, p, config) >= JOIN_SHOULDER_FRAMES
+            let before = shoulder_frames(dp, last, false, p, config);
+            let after = shoulder_frames(dp, next, true, p, config);
+            before.min(after) >= JOIN_SHOULDER_MIN_FRAMES && before + after >= JOIN_SHOULDERS_FRAMES
         })
 }
 
@@ -669,9 +671,14 @@ fn offset(at: usize, k: usize, forward: bool, n: usize) -> Option<usize> {
     }
 }
 
-/// Frames on each side of an unread gap that must show a shoulder for
-/// [`joins`] to bridge it.
-const JOIN_SHOULDER_FRAMES: usize = 3;
+/// Frames each shoulder beside an unread gap must show for [`joins`] to
+/// bridge it …
+const JOIN_SHOULDER_MIN_FRAMES: usize = 2;
+
+/// … and both together: a slow dip's shoulders hold many frames (31 mm of
+/// tread each at a few mm a frame), dips a frame or two wide at a TWI
+/// every few frames hold two a side or fewer.
+const JOIN_SHOULDERS_FRAMES: usize = 6;
 
 /// The frames of the shoulder whose foot is frame `at`, walking away from
 /// it (`forward`: to later frames) over measured frames, each higher than
