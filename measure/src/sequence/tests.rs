@@ -208,6 +208,44 @@ proptest! {
         };
         prop_assert_eq!(thin_floor(&frames, &dp, frac), want);
     }
+
+    /// Against a naive reference: from the foot, over the measured frames
+    /// in the walking direction in order, each next one counts while it
+    /// lies at most `twi_merge_gap_frames + 1` frames on, above the last
+    /// counted and below the shoulder's top.
+    #[test]
+    fn shoulders_match_the_naive_rule(
+        values in proptest::collection::vec(proptest::option::weighted(0.7, 0.0f64..50.0), 1..30),
+        at_frac in 0.0f64..1.0,
+        forward in proptest::bool::ANY,
+        gap in 0usize..3,
+    ) {
+        let config = MeasureConfig { twi_merge_gap_frames: gap, ..MeasureConfig::paper() };
+        let at = ((values.len() - 1) as f64 * at_frac).round() as usize;
+        let plateau = 50.0;
+        let got = shoulder_frames(&values, at, forward, plateau, &config);
+        let want = match values[at] {
+            None => 0,
+            Some(foot) => {
+                let top = plateau - config.twi_plateau_tol_frac * (plateau - foot);
+                let order: Vec<usize> = if forward {
+                    (at + 1..values.len()).collect()
+                } else {
+                    (0..at).rev().collect()
+                };
+                let (mut count, mut here, mut level) = (1, at, foot);
+                for j in order.into_iter().filter(|&j| values[j].is_some()) {
+                    let d = values[j].unwrap_or_default();
+                    if j.abs_diff(here) > gap + 1 || d <= level || d >= top {
+                        break;
+                    }
+                    (count, here, level) = (count + 1, j, d);
+                }
+                count
+            }
+        };
+        prop_assert_eq!(got, want, "{:?} at {} forward {}", values, at, forward);
+    }
 }
 
 #[test]
