@@ -1187,10 +1187,7 @@ fn a_slow_dip_is_read_from_its_profile_over_its_frames() {
     let lowest = measure_sequence(&fake(&dps), &MeasureConfig::paper());
     let d0 = lowest.depth_mm.unwrap_or_else(|| panic!("{lowest:?}"));
     assert!((d0 - 6.4).abs() > 0.15, "{d0} {lowest:?}");
-    let fitted = MeasureConfig {
-        twi_profile_min_frames: 4,
-        ..MeasureConfig::paper()
-    };
+    let fitted = profile_fits();
     let est = measure_sequence(&fake(&dps), &fitted);
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 0.06, "{d} {est:?}");
@@ -1240,9 +1237,8 @@ fn passes_of_a_camera_triggered_around_each_twi_are_no_train() {
         .map(|i| 40.0 - 10.0 * twi_dip_share(f64::from(i % 24) - 11.3, v))
         .collect();
     let fits = MeasureConfig {
-        twi_profile_min_frames: 4,
         twi_train_min_passes: 3,
-        ..MeasureConfig::paper()
+        ..profile_fits()
     };
     let est = measure_sequence(&fake(&dps), &fits);
     assert_eq!(est.twi_period_frames, None, "{est:?}");
@@ -1253,6 +1249,14 @@ fn passes_of_a_camera_triggered_around_each_twi_are_no_train() {
     );
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
     assert!((d - 6.4).abs() < 0.02, "{d} {est:?}");
+}
+
+/// The paper's reading with each pass's TWI top from its dip's profile fit.
+fn profile_fits() -> MeasureConfig {
+    MeasureConfig {
+        twi_profile_min_frames: 4,
+        ..MeasureConfig::paper()
+    }
 }
 
 /// dp of a wheel turning at 2 mm a frame past a TWI 10 px high on a 40 px
@@ -1275,10 +1279,7 @@ fn a_slow_dip_whose_floor_frames_went_unread_is_one_pass() {
     for f in &mut frames[43..58] {
         f.valid = false;
     }
-    let fits = MeasureConfig {
-        twi_profile_min_frames: 4,
-        ..MeasureConfig::paper()
-    };
+    let fits = profile_fits();
     let est = measure_sequence(&frames, &fits);
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert!(est.passes[0].accepted, "{est:?}");
@@ -1308,10 +1309,7 @@ fn two_narrow_dips_beside_unread_frames_stay_apart() {
     for f in &mut frames[11..20] {
         f.valid = false;
     }
-    let fits = MeasureConfig {
-        twi_profile_min_frames: 4,
-        ..MeasureConfig::paper()
-    };
+    let fits = profile_fits();
     let est = measure_sequence(&frames, &fits);
     assert_eq!(est.passes.len(), 2, "{est:?}");
     assert_eq!(est.depth_mm, None, "{est:?}");

@@ -694,22 +694,15 @@ fn shoulder_frames(
 ) -> usize {
     let Some(foot) = dp[at] else { return 0 };
     let top = plateau - config.twi_plateau_tol_frac * (plateau - foot);
+    // The next measured frame within one merge gap, and its dp.
+    let next_read = |from: usize| {
+        (1..=config.twi_merge_gap_frames + 1)
+            .map_while(|k| offset(from, k, forward, dp.len()))
+            .find_map(|j| dp[j].map(|d| (j, d)))
+    };
     let (mut count, mut here, mut level) = (1, at, foot);
-    'walk: loop {
-        for step in 1..=config.twi_merge_gap_frames + 1 {
-            let Some(j) = offset(here, step, forward, dp.len()) else {
-                break 'walk;
-            };
-            match dp[j] {
-                Some(d) if d > level && d < top => {
-                    (count, here, level) = (count + 1, j, d);
-                    continue 'walk;
-                }
-                Some(_) => break 'walk,
-                None => {}
-            }
-        }
-        break;
+    while let Some((j, d)) = next_read(here).filter(|&(_, d)| d > level && d < top) {
+        (count, here, level) = (count + 1, j, d);
     }
     count
 }
