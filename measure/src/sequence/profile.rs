@@ -156,6 +156,25 @@ fn refine<T>(
     eval: impl Fn(f64, f64) -> Option<(f64, T)>,
 ) -> (f64, T) {
     let mut best = start;
+    for _ in 0..REFINE_STARTS {
+        best = pattern_search(best, steps, &at, &eval);
+    }
+    best
+}
+
+/// Searches of [`refine`], each from where the last stopped with the
+/// grid's steps again: a search that halved its steps in a valley running
+/// across both axes can stop short of the valley's floor.
+const REFINE_STARTS: usize = 2;
+
+/// One pattern search of [`refine`].
+fn pattern_search<T>(
+    start: (f64, T),
+    steps: (f64, f64),
+    at: &impl Fn(&T) -> (f64, f64),
+    eval: &impl Fn(f64, f64) -> Option<(f64, T)>,
+) -> (f64, T) {
+    let mut best = start;
     let (mut d0, mut d1) = steps;
     let (mut halvings, mut moves) = (0, 0);
     while halvings < REFINE_HALVINGS && moves < REFINE_MOVES {
