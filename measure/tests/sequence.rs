@@ -97,6 +97,15 @@ fn fake(dps: &[f64]) -> Vec<tireeye_measure::FrameMeasurement> {
         .collect()
 }
 
+/// Marks frames unread: no valid reading, no dp (a frame whose groove
+/// the search did not find, or read off the track).
+fn unread(frames: &mut [FrameMeasurement]) {
+    for f in frames {
+        f.valid = false;
+        f.dp_px = None;
+    }
+}
+
 /// A valid frame's groove reading as an alternative.
 fn reading_of(f: &FrameMeasurement) -> tireeye_measure::GrooveAlternative {
     tireeye_measure::GrooveAlternative {
@@ -207,9 +216,7 @@ fn adjacent_frames_are_taken_past_the_ramps() {
 #[test]
 fn invalid_frames_only() {
     let mut frames = fake(&[60.0; 5]);
-    for f in &mut frames {
-        f.valid = false;
-    }
+    unread(&mut frames);
     let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.reason, Some(SequenceReason::NoValidFrames));
 }
@@ -319,10 +326,7 @@ fn dip_floor_not_read() -> Vec<tireeye_measure::FrameMeasurement> {
     dps[21] = 54.1;
     dps[22] = 58.6;
     let mut frames = fake(&dps);
-    for f in &mut frames[15..21] {
-        f.valid = false;
-        f.dp_px = None;
-    }
+    unread(&mut frames[15..21]);
     frames
 }
 
@@ -508,9 +512,7 @@ fn a_floor_reached_beside_unread_frames_counts() {
     let dip = [17.7, 18.4, 21.3, 23.8, 28.5];
     dps[15..20].copy_from_slice(&dip);
     let mut frames = fake(&dps);
-    for f in &mut frames[11..15] {
-        f.valid = false;
-    }
+    unread(&mut frames[11..15]);
     let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.passes.len(), 1, "{est:?}");
     assert!(est.passes[0].accepted, "{est:?}");
@@ -1276,9 +1278,7 @@ fn a_slow_dip_whose_floor_frames_went_unread_is_one_pass() {
     // the groove): the two shoulders are one pass, and the profile fit
     // over both finds the floor.
     let mut frames = fake(&slow_dip());
-    for f in &mut frames[43..58] {
-        f.valid = false;
-    }
+    unread(&mut frames[43..58]);
     let fits = profile_fits();
     let est = measure_sequence(&frames, &fits);
     assert_eq!(est.passes.len(), 1, "{est:?}");
@@ -1287,9 +1287,7 @@ fn a_slow_dip_whose_floor_frames_went_unread_is_one_pass() {
     assert!((d - 6.4).abs() < 0.05, "{d} {est:?}");
     // With most of one shoulder misread too (36–40), two of its frames
     // beside the gap and the whole other shoulder still make one dip.
-    for f in &mut frames[36..41] {
-        f.valid = false;
-    }
+    unread(&mut frames[36..41]);
     let est = measure_sequence(&frames, &fits);
     assert_eq!(est.passes.len(), 1, "{est:?}");
     let d = est.depth_mm.unwrap_or_else(|| panic!("{est:?}"));
@@ -1306,9 +1304,7 @@ fn two_narrow_dips_beside_unread_frames_stay_apart() {
     dps[20] = 45.0;
     dps[21] = 52.0;
     let mut frames = fake(&dps);
-    for f in &mut frames[11..20] {
-        f.valid = false;
-    }
+    unread(&mut frames[11..20]);
     let fits = profile_fits();
     let est = measure_sequence(&frames, &fits);
     assert_eq!(est.passes.len(), 2, "{est:?}");
@@ -1325,9 +1321,7 @@ fn a_slow_descent_into_unread_frames_is_no_floor() {
     let shoulder = [42.4, 43.9, 45.2, 47.2, 49.2, 51.2];
     dps[34..40].copy_from_slice(&shoulder);
     let mut frames = fake(&dps);
-    for f in &mut frames[24..34] {
-        f.valid = false;
-    }
+    unread(&mut frames[24..34]);
     let est = measure_sequence(&frames, &MeasureConfig::paper());
     assert_eq!(est.depth_mm, None, "{est:?}");
     assert_eq!(est.reason, Some(SequenceReason::DipFloorUnseen), "{est:?}");

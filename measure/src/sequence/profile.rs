@@ -220,9 +220,9 @@ pub struct TrainFit {
 }
 
 /// Periods tried about the guess, as a fraction of it on each side, and
-/// the grid's relative step.
+/// the train grid's relative step.
 const PERIOD_SPAN: f64 = 0.2;
-const PERIOD_STEP: f64 = 0.0005;
+const PERIOD_STEP: f64 = 0.001;
 
 /// The product `a·T²` of a train's curvature and squared period (frames)
 /// for `count` TWIs about the circumference: a wheel turning by `ω` a frame
@@ -272,14 +272,11 @@ fn fit_train_once(
         };
         Some((r, fit))
     };
-    // The coarse grid: centres over one period of the longest period
+    // The grid: centres over one period of the longest period
     // tried (a centre a period on is the same train), periods over the
     // span; each cell's residual, `None` where no height is positive.
-    let (dc, dt) = (
-        CENTRE_STEP * COARSE_CENTRE,
-        PERIOD_STEP * COARSE_PERIOD * period_guess,
-    );
-    let t_steps = (2.0 * PERIOD_SPAN / (PERIOD_STEP * COARSE_PERIOD)).round() as usize + 1;
+    let (dc, dt) = (TRAIN_CENTRE_STEP, PERIOD_STEP * period_guess);
+    let t_steps = (2.0 * PERIOD_SPAN / PERIOD_STEP).round() as usize + 1;
     let c_steps = (period_guess * (1.0 + PERIOD_SPAN) / dc).ceil() as usize;
     let t_at = |ti: usize| period_guess * (1.0 - PERIOD_SPAN) + ti as f64 * dt;
     let c_at = |ci: usize| mid + ci as f64 * dc;
@@ -287,9 +284,9 @@ fn fit_train_once(
         .flat_map(|ti| (0..c_steps).map(move |ci| (ti, ci)))
         .map(|(ti, ci)| eval(c_at(ci), t_at(ti)).map(|e| e.0))
         .collect();
-    let minima = coarse_minima(&grid, t_steps, c_steps);
+    let minima = grid_minima(&grid, t_steps, c_steps);
     let mut best = None;
-    for (ti, ci) in minima.into_iter().take(COARSE_STARTS) {
+    for (ti, ci) in minima.into_iter().take(TRAIN_STARTS) {
         if let Some(start) = eval(c_at(ci), t_at(ti)) {
             let fit = refine(start, (dc, dt), |f| (f.centre, f.period), eval);
             best = better(best, Some(fit));
@@ -298,22 +295,19 @@ fn fit_train_once(
     best.map(|(_, fit)| fit)
 }
 
-/// The train's coarse grid takes every `COARSE_CENTRE`-th centre and
-/// every `COARSE_PERIOD`-th period of the steps [`CENTRE_STEP`] and
-/// [`PERIOD_STEP`], and [`refine`] walks down from its `COARSE_STARTS`
-/// best local minima: a quarter of the full grid's cells, and the same
-/// fits (a step of 0.1 frames in the centre and 0.1 % in the period moves
-/// a dip three periods from the middle by about 0.1 frames, inside the
-/// valley of its fit). Coarser grids (0.25 % in the period, or fewer
-/// starts) stop short in the narrow valley of a train whose period is
-/// nearly a whole number of frames (`a_sparsely_sampled_train_is_fitted_back`).
-const COARSE_CENTRE: f64 = 2.0;
-const COARSE_PERIOD: f64 = 2.0;
-const COARSE_STARTS: usize = 8;
+/// Step of the train grid's centres, frames; [`refine`] walks down from
+/// the grid's `TRAIN_STARTS` best local minima. A step of 0.1 frames in
+/// the centre and [`PERIOD_STEP`] (0.1 %) in the period moves a dip three
+/// periods from the middle by about 0.1 frames, inside the valley of its
+/// fit; coarser grids (0.25 % in the period, or fewer starts) stop short
+/// in the narrow valley of a train whose period is nearly a whole number
+/// of frames (`a_sparsely_sampled_train_is_fitted_back`).
+const TRAIN_CENTRE_STEP: f64 = 0.1;
+const TRAIN_STARTS: usize = 8;
 
 /// The local minima of a grid of `rows × cols` residuals (`None`: no
 /// fit there), best first: the cells no neighbour (of the eight) beats.
-fn coarse_minima(grid: &[Option<f64>], rows: usize, cols: usize) -> Vec<(usize, usize)> {
+fn grid_minima(grid: &[Option<f64>], rows: usize, cols: usize) -> Vec<(usize, usize)> {
     let at = |r: usize, c: usize| grid[r * cols + c];
     let mut minima: Vec<(f64, (usize, usize))> = Vec::new();
     for r in 0..rows {
